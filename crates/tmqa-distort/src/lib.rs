@@ -1,0 +1,1 @@
+//! Distortions of a textured mesh as in the paper's dataset (SPEC section 1).

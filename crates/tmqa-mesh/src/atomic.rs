@@ -1,0 +1,32 @@
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use crate::MeshError;
+
+/// Writes a file through a temporary sibling and a rename, so that a reader (or a rerun of
+/// an interrupted batch job) never sees a half-written file.
+pub fn atomic_write(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), MeshError> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(".tmqa-")
+        .tempfile_in(dir)
+        .map_err(|e| MeshError::io(dir, e))?;
+    {
+        let mut writer = BufWriter::new(tmp.as_file());
+        write(&mut writer).map_err(|e| MeshError::io(path, e))?;
+        writer.flush().map_err(|e| MeshError::io(path, e))?;
+    }
+    tmp.persist(path).map_err(|e| MeshError::io(path, e.error))?;
+    Ok(())
+}
+
+/// [`atomic_write`] for a buffer that is already in memory.
+pub fn atomic_write_bytes(path: &Path, bytes: &[u8]) -> Result<(), MeshError> {
+    atomic_write(path, |w| w.write_all(bytes))
+}

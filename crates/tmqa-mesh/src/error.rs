@@ -1,0 +1,24 @@
+use std::path::PathBuf;
+
+/// Everything that can go wrong while reading or writing a mesh. Each variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}{}: {message}", line_suffix(*.line))]
+    Parse { path: PathBuf, line: Option<usize>, message: String },
+    #[error("{path}: the mesh is empty ({message})")]
+    Empty { path: PathBuf, message: String },
+    #[error("{mtl}: texture '{texture}' of material '{material}' cannot be read: {reason}")]
+    Texture { mtl: PathBuf, material: String, texture: PathBuf, reason: String },
+}
+
+fn line_suffix(line: Option<usize>) -> String {
+    line.map(|l| format!(":{l}")).unwrap_or_default()
+}
+
+impl MeshError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        MeshError::Io { path: path.into(), source }
+    }
+}

@@ -1,0 +1,151 @@
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use glam::{Vec2, Vec3};
+
+/// One triangle: an index into each attribute stream for each of its three corners, plus
+/// its material. Corners that share a position but lie on different UV charts have the same
+/// `position` index and different `uv` indices: that is how seams are represented.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Triangle {
+    pub position: [u32; 3],
+    pub uv: [u32; 3],
+    pub normal: [u32; 3],
+    pub material: u32,
+}
+
+/// A decoded diffuse texture (8-bit sRGB, RGBA) and the file it came from.
+#[derive(Clone, Debug)]
+pub struct Texture {
+    pub path: PathBuf,
+    pub image: Arc<image::RgbaImage>,
+}
+
+/// A Lambertian material: the diffuse colour `Kd` (linear RGB) and, when present, the
+/// diffuse texture `map_Kd`, which replaces `Kd` as the albedo.
+#[derive(Clone, Debug)]
+pub struct Material {
+    pub name: String,
+    pub diffuse: [f32; 3],
+    pub texture: Option<Texture>,
+}
+
+impl Material {
+    pub fn flat(name: impl Into<String>, diffuse: [f32; 3]) -> Self {
+        Material { name: name.into(), diffuse, texture: None }
+    }
+}
+
+/// A textured triangle mesh with OBJ-style separate index streams.
+///
+/// Invariants (checked by [`Mesh::validate`], upheld by the loaders): every index is in
+/// range, every coordinate is finite, `uvs` and `normals` are never empty (a mesh without
+/// texture coordinates holds one `(0, 0)` UV that all corners use).
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    pub positions: Vec<Vec3>,
+    pub uvs: Vec<Vec2>,
+    pub normals: Vec<Vec3>,
+    pub triangles: Vec<Triangle>,
+    pub materials: Vec<Material>,
+}
+
+/// Axis-aligned bounds and the bounding sphere about the box centre, used to normalise
+/// every model to the same size on screen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    pub min: Vec3,
+    pub max: Vec3,
+    pub center: Vec3,
+    pub radius: f32,
+}
+
+impl Mesh {
+    /// Bounds of the positions that triangles actually use (unreferenced vertices are ignored,
+    /// so that a simplified stimulus that kept stale vertices normalises like its source).
+    pub fn bounds(&self) -> Bounds {
+        let mut used = vec![false; self.positions.len()];
+        for t in &self.triangles {
+            for &i in &t.position {
+                used[i as usize] = true;
+            }
+        }
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for (p, _) in self.positions.iter().zip(&used).filter(|(_, u)| **u) {
+            min = min.min(*p);
+            max = max.max(*p);
+        }
+        if min.x > max.x {
+            min = Vec3::ZERO;
+            max = Vec3::ZERO;
+        }
+        let center = (min + max) * 0.5;
+        let radius = self
+            .positions
+            .iter()
+            .zip(&used)
+            .filter(|(_, u)| **u)
+            .map(|(p, _)| p.distance(center))
+            .fold(0.0f32, f32::max);
+        Bounds { min, max, center, radius }
+    }
+
+    /// Replaces the normals by smooth, area-weighted vertex normals (one per position).
+    ///
+    /// Distorted stimuli carry no normals, so reference and stimulus are both shaded with
+    /// normals computed by this same rule; that keeps an undistorted stimulus pixel-identical
+    /// to its reference.
+    pub fn compute_smooth_normals(&mut self) {
+        let mut acc = vec![Vec3::ZERO; self.positions.len()];
+        for t in &self.triangles {
+            let [a, b, c] = t.position.map(|i| self.positions[i as usize]);
+            // The cross product's length is twice the area: area weighting comes for free.
+            let n = (b - a).cross(c - a);
+            for &i in &t.position {
+                acc[i as usize] += n;
+            }
+        }
+        self.normals = acc.into_iter().map(|n| n.try_normalize().unwrap_or(Vec3::Z)).collect();
+        if self.normals.is_empty() {
+            self.normals.push(Vec3::Z);
+        }
+        for t in &mut self.triangles {
+            t.normal = t.position;
+        }
+    }
+
+    /// Checks the invariants; `Err` holds a sentence saying what is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.triangles.is_empty() {
+            return Err("no triangles".into());
+        }
+        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
+            return Err(format!("vertex {} has a non-finite coordinate {:?}", i + 1, self.positions[i]));
+        }
+        if let Some(i) = self.uvs.iter().position(|p| !p.is_finite()) {
+            return Err(format!("texture coordinate {} is not finite {:?}", i + 1, self.uvs[i]));
+        }
+        for (k, t) in self.triangles.iter().enumerate() {
+            let bad = t.position.iter().any(|&i| i as usize >= self.positions.len())
+                || t.uv.iter().any(|&i| i as usize >= self.uvs.len())
+                || t.normal.iter().any(|&i| i as usize >= self.normals.len())
+                || t.material as usize >= self.materials.len();
+            if bad {
+                return Err(format!("triangle {} has an index out of range", k + 1));
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of distinct positions referenced by triangles.
+    pub fn used_vertex_count(&self) -> usize {
+        let mut used = vec![false; self.positions.len()];
+        for t in &self.triangles {
+            for &i in &t.position {
+                used[i as usize] = true;
+            }
+        }
+        used.into_iter().filter(|u| *u).count()
+    }
+}
