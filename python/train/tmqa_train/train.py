@@ -1,0 +1,187 @@
+"""Training Graphics-LPIPS: the paper's recipe (section 5.2) and the authors' code.
+
+- batches of N_I = 4 stimuli x N_p = 150 patches of the main view (view-independent
+  variant: 4 views, N_p = 300); a stimulus with n patches gives floor(N_p / n) full passes
+  plus N_p mod n random ones (data.sample_patches), patches redrawn every epoch;
+- stimulus score = mean of its N_p patch scores; loss = MSE between stimulus scores and
+  normalised MOS over the batch (`loss='l1'`: mean absolute error, the released variant);
+- Adam lr 1e-4, betas (0.5, 0.999); 5 epochs at lr, then 5 with linear decay done as the
+  authors' code does it (lr drops by lr/5 after each epoch past the 5th: epochs 6..10 run at
+  1.0, 0.8, 0.6, 0.4, 0.2 x lr);
+- frozen AlexNet trunk; after every optimiser step every 1x1 head weight is clamped >= 0.
+Checkpoints (out/latest.pt after every `save_every` steps and each epoch, out/epoch<e>.pt,
+out/final.pt) hold the model, optimiser, position and RNG state: `resume=True` continues
+exactly where a run stopped (the epoch's batch plan is a function of (seed, epoch)).
+"""
+import csv
+import json
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from .contract import PATCH_CLIP
+from .data import PatchStore, Stimulus, sample_patches
+from .model import GraphicsLPIPS, build_graphics_lpips
+
+
+@dataclass
+class TrainConfig:
+    out: str
+    init: str = "random"          # random | lpips
+    loss: str = "mse"             # mse | l1
+    epochs: int = 5
+    epochs_decay: int = 5
+    n_stimuli: int = 4            # N_I
+    n_patches: int = 150          # N_p (300 with view_independent, unless given)
+    lr: float = 1e-4
+    beta1: float = 0.5
+    view_independent: bool = False
+    seed: int = 0
+    save_every: int = 200         # steps between latest.pt saves
+    max_steps: int = 0            # 0 = no limit (tests use a limit)
+    device: str = "auto"
+    progress: bool = True
+
+    def views(self):
+        return [0, 1, 2, 3] if self.view_independent else [0]
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+def lr_at_epoch(cfg: TrainConfig, epoch: int) -> float:
+    """1-based epoch -> learning rate (the authors' schedule, see module doc)."""
+    return cfg.lr * (1.0 - max(0, epoch - 1 - cfg.epochs) / max(cfg.epochs_decay, 1))
+
+
+def epoch_plan(cfg: TrainConfig, stimuli: list[Stimulus], epoch: int):
+    """Batches of (stimulus, patch ids) for one epoch: shuffled stimuli, resampled patches."""
+    rng = np.random.default_rng([cfg.seed, epoch])
+    usable = [s for s in stimuli if any(s.vp[v] for v in cfg.views())]
+    order = rng.permutation(len(usable))
+    plan = []
+    for s in (usable[i] for i in order):
+        ids = [i for ids in s.patch_ids(cfg.views()) for i in ids]
+        plan.append((s, [ids[j] for j in sample_patches(len(ids), cfg.n_patches, rng)]))
+    return [plan[b:b + cfg.n_stimuli] for b in range(0, len(plan), cfg.n_stimuli)]
+
+
+def stimulus_loss(pred, target, kind):
+    return torch.mean((pred - target) ** 2) if kind == "mse" else torch.mean(torch.abs(pred - target))
+
+
+def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
+          test_set: list[Stimulus] | None = None, resume: bool = False) -> dict:
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    device = pick_device(cfg.device)
+    model = build_graphics_lpips(cfg.init, cfg.seed).to(device)
+    opt = torch.optim.Adam(model.heads.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999))
+    state = {"epoch": 1, "batch": 0, "step": 0, "history": []}
+    latest = out / "latest.pt"
+    if resume and latest.exists():
+        ck = torch.load(latest, map_location=device, weights_only=False)
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        torch.set_rng_state(ck["torch_rng"])
+        state = ck["state"]
+        print(f"resumed from {latest}: epoch {state['epoch']}, batch {state['batch']}, step {state['step']}")
+    else:
+        torch.manual_seed(cfg.seed)
+    (out / "config.json").write_text(json.dumps(asdict(cfg), indent=2))
+
+    def save(path):
+        torch.save({"model": model.state_dict(), "head_kind": "graphics", "optimizer": opt.state_dict(),
+                    "torch_rng": torch.get_rng_state(), "state": state, "config": asdict(cfg)}, path)
+
+    n_epochs = cfg.epochs + cfg.epochs_decay
+    done = False
+    while state["epoch"] <= n_epochs and not done:
+        epoch = state["epoch"]
+        for g in opt.param_groups:
+            g["lr"] = lr_at_epoch(cfg, epoch)
+        batches = epoch_plan(cfg, train_set, epoch)
+        model.train()
+        bar = tqdm(batches[state["batch"]:], desc=f"epoch {epoch}/{n_epochs}", disable=not cfg.progress,
+                   initial=state["batch"], total=len(batches))
+        for batch in bar:
+            ref, dist = zip(*(store.pair(s, ids) for s, ids in batch))
+            ref, dist = torch.cat(ref).to(device), torch.cat(dist).to(device)
+            target = torch.tensor([s.mos for s, _ in batch], dtype=torch.float32, device=device)
+            pred = model(ref, dist).view(len(batch), -1).mean(dim=1)
+            loss = stimulus_loss(pred, target, cfg.loss)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            model.heads.clamp_()
+            state["batch"] += 1
+            state["step"] += 1
+            state["history"].append([state["step"], epoch, float(loss)])
+            bar.set_postfix(loss=f"{float(loss):.4f}")
+            if cfg.save_every and state["step"] % cfg.save_every == 0:
+                save(latest)
+            if cfg.max_steps and state["step"] >= cfg.max_steps:
+                done = True
+                break
+        if not done:
+            state["epoch"] += 1
+            state["batch"] = 0
+            save(latest)
+            save(out / f"epoch{epoch}.pt")
+    save(out / "final.pt")
+    result = {"steps": state["step"], "history": state["history"], "checkpoint": str(out / "final.pt")}
+    if test_set:
+        scores = score_stimuli(model, store, test_set, cfg.views(), device, cfg.progress)
+        write_scores(out / "test_scores.csv", test_set, scores)
+        from .metrics import report
+        result["test"] = report(scores, [s.mos for s in test_set])
+        print(f"test: SROCC {result['test']['SROCC']:.4f}  PLCC(logistic) {result['test']['PLCC_logistic']:.4f}")
+    return result
+
+
+@torch.no_grad()
+def score_stimuli(model: GraphicsLPIPS, store: PatchStore, stimuli, views, device=None,
+                  progress=False, batch=256) -> np.ndarray:
+    """The CLI's score: each patch clipped at 1, mean over a view's patches, mean over views."""
+    device = device or next(model.parameters()).device
+    model.eval()
+    scores = []
+    for s in tqdm(stimuli, desc="scoring", disable=not progress):
+        per_view = []
+        for ids in s.patch_ids(views):
+            if not ids:
+                continue
+            d = []
+            for b in range(0, len(ids), batch):
+                ref, dist = store.pair(s, ids[b:b + batch])
+                d.append(model(ref.to(device), dist.to(device)).clamp(max=PATCH_CLIP).cpu())
+            per_view.append(float(torch.cat(d).mean()))
+        scores.append(float(np.mean(per_view)) if per_view else math.nan)
+    return np.array(scores)
+
+
+def write_scores(path, stimuli, scores):
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["stimulus", "model", "score", "mos", "ci"])
+        for s, v in zip(stimuli, scores):
+            w.writerow([s.stimulus, s.model, f"{v:.8g}", f"{s.mos:.8g}", f"{s.ci:.8g}"])
+
+
+def load_checkpoint(path, device="cpu") -> GraphicsLPIPS:
+    """A checkpoint written by train() (our key names) -> model in eval mode."""
+    from .model import load_state_exact
+    ck = torch.load(path, map_location=device, weights_only=False)
+    if "model" not in ck:
+        raise ValueError(f"{path}: not a tmqa_train checkpoint (no 'model'); authors' .pth files go through `convert`")
+    m = GraphicsLPIPS(ck.get("head_kind", "graphics"))
+    load_state_exact(m, ck["model"], str(path))
+    return m.eval()
