@@ -1,0 +1,50 @@
+//! Writes LoD levels of an OBJ source, for the comparison and benchmark scripts in `bench/`.
+//!
+//! `cargo run --release -p tmqa-distort --example simplify_levels -- SRC.obj OUT_DIR [K...]`
+//! writes `OUT_DIR/L<K>.obj` (+ `.mtl` naming the source's textures by absolute path) for
+//! each level K (default 1..10), all from one progressive pass, and prints one JSON line with
+//! the face counts and the load and simplification times in seconds.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use tmqa_distort::simplify::{lod_face_targets, simplify_progressive};
+use tmqa_mesh::{load_obj, write_obj, LoadOptions};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [source, out_dir, levels @ ..] = &args[..] else {
+        return Err("usage: simplify_levels SRC.obj OUT_DIR [LEVEL...]".into());
+    };
+    let levels: Vec<usize> = if levels.is_empty() { (1..=10).collect() } else { levels.iter().map(|k| k.parse()).collect::<Result<_, _>>()? };
+    if let Some(bad) = levels.iter().find(|k| !(1..=10).contains(*k)) {
+        return Err(format!("level {bad} is not in 1..=10").into());
+    }
+    let started = Instant::now();
+    let mesh = load_obj(Path::new(source), LoadOptions::default())?;
+    let load_s = started.elapsed().as_secs_f64();
+    let all_targets = lod_face_targets(mesh.triangles.len());
+    let targets: Vec<usize> = levels.iter().map(|k| all_targets[k - 1]).collect();
+    let started = Instant::now();
+    let meshes = simplify_progressive(&mesh, &targets);
+    let simplify_s = started.elapsed().as_secs_f64();
+
+    std::fs::create_dir_all(out_dir)?;
+    let texture_names: Vec<Option<String>> = mesh
+        .materials
+        .iter()
+        .map(|m| m.texture.as_ref().map(|t| std::fs::canonicalize(&t.path).unwrap_or_else(|_| t.path.clone()).display().to_string()))
+        .collect();
+    let mut report = Vec::new();
+    for ((level, target), simplified) in levels.iter().zip(&targets).zip(&meshes) {
+        let path: PathBuf = Path::new(out_dir).join(format!("L{level}.obj"));
+        write_obj(simplified, &path, &texture_names, false)?;
+        report.push(format!("{{\"level\":{level},\"target\":{target},\"faces\":{}}}", simplified.triangles.len()));
+    }
+    println!(
+        "{{\"faces0\":{},\"load_s\":{load_s:.4},\"simplify_s\":{simplify_s:.4},\"levels\":[{}]}}",
+        mesh.triangles.len(),
+        report.join(",")
+    );
+    Ok(())
+}

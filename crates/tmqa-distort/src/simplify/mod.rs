@@ -1,0 +1,76 @@
+//! Level-of-detail simplification (the paper's `simpL` L1..L10, SPEC section 1): quadric
+//! edge collapse that accounts for texture coordinates.
+//!
+//! # API
+//! - [`lod_face_targets`]`(f0)`: the face counts of L1..L10, `F0 - k (F0 - 2000) / 10`.
+//! - [`simplify_progressive`]`(mesh, targets)`: one mesh per target, all from **one** greedy
+//!   pass (the collapse order does not depend on the targets; the mesh is snapshotted as its
+//!   face count crosses each target), so L1..L10 cost about one run to L10.
+//! - [`simplify`]`(mesh, target)`: one level; bit-identical to the same target's mesh from
+//!   [`simplify_progressive`].
+//!
+//! Every output mesh is compacted (only used positions and UVs, in order of first use by
+//! the surviving triangles, which keep their source order) and carries smooth normals
+//! ([`Mesh::compute_smooth_normals`]). Materials are the source's.
+//!
+//! # Method
+//! - Error: Garland & Heckbert 1998's generalised quadrics over (x, y, z, u, v), area
+//!   weighted, one quadric per *wedge* (a vertex with one UV; a vertex on a UV seam has one
+//!   wedge per chart, and corners of different materials never share a wedge). The UVs are
+//!   scaled so that one UV unit is worth its length on the surface (square root of surface
+//!   area over UV area), making texture drift and geometric error commensurable; MeshLab's
+//!   `extratcoordw = 1` weights raw units instead, so its balance depends on the model's scale.
+//! - Placement: a collapse merges the wedges that face each other across the collapsed edge
+//!   and keeps the others apart; the new position minimises the sum of the merged quadrics
+//!   with every wedge's UV eliminated in closed form (Schur complement), so each wedge gets
+//!   its own optimal UV (as in Hoppe 1999, "New quadric metric for simplifying meshes with
+//!   appearance attributes", which solves wedges jointly). The system is solved with a tiny
+//!   Tikhonov pull towards the edge midpoint; the endpoints and the midpoint are the
+//!   fall-back candidates, the cheapest valid one wins.
+//! - Seams, borders and material boundaries: an edge is *constrained* when it has one face
+//!   (border), more than two (non-manifold) or two faces whose corners use different wedges
+//!   (UV seam or material boundary). As in meshoptimizer's simplifier (Kapoulkine) a vertex
+//!   on exactly two constrained edges may only move along its curve, and a vertex on one or
+//!   more than two (a seam corner, a non-manifold vertex) is locked: others may collapse into
+//!   it but it neither moves nor changes its UVs. Constrained edges add plane quadrics
+//!   perpendicular to their faces (GH97 boundary planes) so a curve keeps its shape.
+//! - Rejected collapses: both ends on curves joined by an unconstrained edge (a pinch), the
+//!   link condition fails (topology change), a surviving triangle's normal turns by more
+//!   than about 78 degrees or its UV triangle flips or it becomes degenerate.
+//! - Priority: quadric error plus a tiny edge-length term (so that flat regions, where the
+//!   error is zero, are decimated evenly), divided by `min(q, 0.3) / 0.3` where `q` is the
+//!   worst shape quality of the surviving triangles (MeshLab's `qualitythr = 0.3`).
+//! - Order: one binary heap with lazy invalidation (entries carry vertex versions; a popped
+//!   entry is re-evaluated and pushed back when its cost has grown); ties broken by vertex
+//!   indices, no hash-map iteration anywhere, so runs are deterministic.
+//!
+//! A mesh of at most 2000 faces is left as it is by [`lod_face_targets`]' targets (all ten
+//! levels equal the source). When no valid collapse is left above a target (a mesh made
+//! only of locked vertices), the level holds the smallest mesh reached.
+
+mod decimate;
+mod quadric;
+
+use tmqa_mesh::Mesh;
+
+/// The paper's face count of L10 (SPEC section 1).
+pub const LOD_FINAL_FACES: usize = 2000;
+
+/// Face counts of L1..L10 for a source of `f0` faces: `f0 - k (f0 - 2000) / 10`, rounded to
+/// the nearest integer. A source of at most 2000 faces gets `f0` for every level.
+pub fn lod_face_targets(f0: usize) -> [usize; 10] {
+    let excess = f0.saturating_sub(LOD_FINAL_FACES) as f64;
+    std::array::from_fn(|i| f0 - (excess * (i + 1) as f64 / 10.0).round() as usize)
+}
+
+/// Simplifies `mesh` to each of `targets` (face counts, any order) in one progressive pass;
+/// the result is in the order of `targets`. A target at or above the mesh's face count gives
+/// the compacted source.
+pub fn simplify_progressive(mesh: &Mesh, targets: &[usize]) -> Vec<Mesh> {
+    decimate::Decimator::new(mesh).run(targets)
+}
+
+/// Simplifies `mesh` to `target` faces (see [`simplify_progressive`]).
+pub fn simplify(mesh: &Mesh, target: usize) -> Mesh {
+    simplify_progressive(mesh, &[target]).pop().expect("one target gives one mesh")
+}

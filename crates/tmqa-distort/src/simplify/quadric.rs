@@ -1,0 +1,252 @@
+//! Error quadrics in f64: the 3D plane quadric (Garland & Heckbert 1997) and the 5D
+//! position + texture-coordinate quadric of Garland & Heckbert 1998, "Simplifying surfaces
+//! with color and texture using quadric error metrics", section 3.
+//!
+//! A quadric is `Q(x) = xᵀ A x + 2 bᵀ x + c`. The 5D one is kept in blocks over
+//! `(p, t)` = (position, texture coordinate) so that the texture coordinate can be eliminated
+//! in closed form (a Schur complement): that is what lets several wedges (one vertex, several
+//! UVs on a seam) share one position while each gets its own optimal UV.
+
+use glam::{DMat2, DMat3, DVec2, DVec3};
+
+/// `Q(p) = pᵀ A p + 2 bᵀ p + c` over positions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Quadric3 {
+    a: DMat3,
+    b: DVec3,
+    c: f64,
+}
+
+/// The zero quadric (glam's matrices default to the identity, hence no derive).
+impl Default for Quadric3 {
+    fn default() -> Self {
+        Quadric3 { a: DMat3::ZERO, b: DVec3::ZERO, c: 0.0 }
+    }
+}
+
+impl Quadric3 {
+    /// `weight` times the squared distance to the plane through `point` with unit `normal`.
+    pub(crate) fn plane(normal: DVec3, point: DVec3, weight: f64) -> Self {
+        let d = -normal.dot(point);
+        Quadric3 { a: outer3(normal, normal) * weight, b: normal * (d * weight), c: d * d * weight }
+    }
+
+    pub(crate) fn eval(&self, p: DVec3) -> f64 {
+        p.dot(self.a * p) + 2.0 * self.b.dot(p) + self.c
+    }
+
+    /// The minimiser of `Q(p) + λ |p - anchor|²`, with a small λ relative to the quadric's
+    /// scale. In directions where the quadric is flat (a planar region, a straight crease)
+    /// the solution stays at `anchor` instead of running off along a near-singular system;
+    /// elsewhere it is the quadric's optimum up to a relative bias of about λ.
+    pub(crate) fn regularised_minimum(&self, anchor: DVec3) -> Option<DVec3> {
+        /// λ relative to the mean eigenvalue of A.
+        const TIKHONOV: f64 = 1e-6;
+        let trace = self.a.x_axis.x + self.a.y_axis.y + self.a.z_axis.z;
+        let lambda = TIKHONOV * trace / 3.0 + f64::MIN_POSITIVE;
+        let m = self.a + DMat3::from_diagonal(DVec3::splat(lambda));
+        let det = m.determinant();
+        if !(det.abs() > 1e-30 * (trace / 3.0 + lambda).powi(3)) {
+            return None;
+        }
+        let p = m.inverse() * (anchor * lambda - self.b);
+        p.is_finite().then_some(p)
+    }
+}
+
+impl std::ops::Add for Quadric3 {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Quadric3 { a: self.a + o.a, b: self.b + o.b, c: self.c + o.c }
+    }
+}
+
+impl std::ops::AddAssign for Quadric3 {
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+/// `Q(p, t) = pᵀ A p + 2 pᵀ B t + tᵀ C t + 2 b_pᵀ p + 2 b_tᵀ t + c`, B being 3x2 (stored as
+/// its two columns, the coupling of p with u and with v).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Quadric5 {
+    a: DMat3,
+    b_u: DVec3,
+    b_v: DVec3,
+    c_tt: DMat2,
+    b_p: DVec3,
+    b_t: DVec2,
+    c: f64,
+}
+
+/// The zero quadric.
+impl Default for Quadric5 {
+    fn default() -> Self {
+        Quadric5 { a: DMat3::ZERO, b_u: DVec3::ZERO, b_v: DVec3::ZERO, c_tt: DMat2::ZERO, b_p: DVec3::ZERO, b_t: DVec2::ZERO, c: 0.0 }
+    }
+}
+
+impl Quadric5 {
+    /// `weight` times the squared 5D distance of `(p, t)` to the affine plane through the
+    /// triangle's three `(position, uv)` corners (GH98 section 3.2). Zero for a triangle
+    /// degenerate in 5D.
+    pub(crate) fn triangle(corners: [(DVec3, DVec2); 3], weight: f64) -> Self {
+        let lift = |(p, t): (DVec3, DVec2)| [p.x, p.y, p.z, t.x, t.y];
+        let [p, q, r] = corners.map(lift);
+        let sub = |x: &[f64; 5], y: &[f64; 5]| std::array::from_fn::<f64, 5, _>(|i| x[i] - y[i]);
+        let dot = |x: &[f64; 5], y: &[f64; 5]| (0..5).map(|i| x[i] * y[i]).sum::<f64>();
+        let e1 = sub(&q, &p);
+        let len1 = dot(&e1, &e1).sqrt();
+        if !(len1 > 0.0) {
+            return Quadric5::default();
+        }
+        let e1 = e1.map(|x| x / len1);
+        let pr = sub(&r, &p);
+        let along = dot(&e1, &pr);
+        let e2: [f64; 5] = std::array::from_fn(|i| pr[i] - along * e1[i]);
+        let len2 = dot(&e2, &e2).sqrt();
+        if !(len2 > 1e-12 * len1) {
+            return Quadric5::default();
+        }
+        let e2 = e2.map(|x| x / len2);
+        // A = I - e1 e1ᵀ - e2 e2ᵀ, b = (p·e1) e1 + (p·e2) e2 - p, c = p·p - (p·e1)² - (p·e2)².
+        let a = |i: usize, j: usize| weight * ((i == j) as u8 as f64 - e1[i] * e1[j] - e2[i] * e2[j]);
+        let (pe1, pe2) = (dot(&p, &e1), dot(&p, &e2));
+        let b: [f64; 5] = std::array::from_fn(|i| weight * (pe1 * e1[i] + pe2 * e2[i] - p[i]));
+        let c = weight * (dot(&p, &p) - pe1 * pe1 - pe2 * pe2);
+        Quadric5 {
+            a: DMat3::from_cols_array_2d(&std::array::from_fn(|j| std::array::from_fn(|i| a(i, j)))),
+            b_u: DVec3::new(a(0, 3), a(1, 3), a(2, 3)),
+            b_v: DVec3::new(a(0, 4), a(1, 4), a(2, 4)),
+            c_tt: DMat2::from_cols_array(&[a(3, 3), a(4, 3), a(3, 4), a(4, 4)]),
+            b_p: DVec3::new(b[0], b[1], b[2]),
+            b_t: DVec2::new(b[3], b[4]),
+            c,
+        }
+    }
+
+    pub(crate) fn eval(&self, p: DVec3, t: DVec2) -> f64 {
+        let bt = self.b_u * t.x + self.b_v * t.y;
+        p.dot(self.a * p) + 2.0 * p.dot(bt) + t.dot(self.c_tt * t) + 2.0 * self.b_p.dot(p) + 2.0 * self.b_t.dot(t) + self.c
+    }
+
+    /// `C⁻¹`, or `None` when the texture block carries no information (every face of the
+    /// wedge degenerate): then the wedge's UV cannot be improved and is kept.
+    fn texture_block_inverse(&self) -> Option<DMat2> {
+        let trace = self.c_tt.x_axis.x + self.c_tt.y_axis.y;
+        let det = self.c_tt.determinant();
+        (trace > 0.0 && det > 1e-14 * trace * trace).then(|| self.c_tt.inverse())
+    }
+
+    /// The UV minimising `Q(p, ·)`; `fallback` when the texture block is singular.
+    pub(crate) fn optimal_uv(&self, p: DVec3, fallback: DVec2) -> DVec2 {
+        match self.texture_block_inverse() {
+            Some(inv) => -(inv * (DVec2::new(self.b_u.dot(p), self.b_v.dot(p)) + self.b_t)),
+            None => fallback,
+        }
+    }
+
+    /// `min over t of Q(p, t)` as a quadric in `p` (the Schur complement of C), or, when the
+    /// texture block is singular, `Q(p, fixed_uv)`.
+    pub(crate) fn eliminate_uv(&self, fixed_uv: DVec2) -> Quadric3 {
+        match self.texture_block_inverse() {
+            Some(inv) => {
+                // B C⁻¹ Bᵀ and B C⁻¹ b_t, with B = [b_u b_v].
+                let bc_u = self.b_u * inv.x_axis.x + self.b_v * inv.x_axis.y;
+                let bc_v = self.b_u * inv.y_axis.x + self.b_v * inv.y_axis.y;
+                let bcbt = outer3(bc_u, self.b_u) + outer3(bc_v, self.b_v);
+                let bcb = bc_u * self.b_t.x + bc_v * self.b_t.y;
+                Quadric3 { a: self.a - bcbt, b: self.b_p - bcb, c: self.c - self.b_t.dot(inv * self.b_t) }
+            }
+            None => self.fix_uv(fixed_uv),
+        }
+    }
+
+    /// `Q(p, t)` with `t` fixed, as a quadric in `p`.
+    pub(crate) fn fix_uv(&self, t: DVec2) -> Quadric3 {
+        let bt = self.b_u * t.x + self.b_v * t.y;
+        Quadric3 { a: self.a, b: self.b_p + bt, c: t.dot(self.c_tt * t) + 2.0 * self.b_t.dot(t) + self.c }
+    }
+}
+
+impl std::ops::Add for Quadric5 {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Quadric5 {
+            a: self.a + o.a,
+            b_u: self.b_u + o.b_u,
+            b_v: self.b_v + o.b_v,
+            c_tt: self.c_tt + o.c_tt,
+            b_p: self.b_p + o.b_p,
+            b_t: self.b_t + o.b_t,
+            c: self.c + o.c,
+        }
+    }
+}
+
+impl std::ops::AddAssign for Quadric5 {
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+/// `x yᵀ`.
+fn outer3(x: DVec3, y: DVec3) -> DMat3 {
+    DMat3::from_cols(x * y.x, x * y.y, x * y.z)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn corners() -> [(DVec3, DVec2); 3] {
+        [
+            (DVec3::new(0.0, 0.0, 0.0), DVec2::new(0.0, 0.0)),
+            (DVec3::new(1.0, 0.0, 0.0), DVec2::new(0.5, 0.0)),
+            (DVec3::new(0.0, 1.0, 0.0), DVec2::new(0.0, 0.5)),
+        ]
+    }
+
+    #[test]
+    fn triangle_quadric_vanishes_on_its_plane_and_measures_distance_off_it() {
+        let q = Quadric5::triangle(corners(), 1.0);
+        // A point of the 5D plane: position (0.4, 0.2, 0) has uv (0.2, 0.1).
+        assert!(q.eval(DVec3::new(0.4, 0.2, 0.0), DVec2::new(0.2, 0.1)).abs() < 1e-12);
+        // Off the surface by 0.3 along z, uv consistent: squared distance 0.09.
+        assert!((q.eval(DVec3::new(0.4, 0.2, 0.3), DVec2::new(0.2, 0.1)) - 0.09).abs() < 1e-12);
+        // The optimal uv of an in-plane point is its parametric uv.
+        let t = q.optimal_uv(DVec3::new(0.4, 0.2, 0.0), DVec2::ZERO);
+        assert!((t - DVec2::new(0.2, 0.1)).length() < 1e-12);
+    }
+
+    #[test]
+    fn eliminating_uv_gives_the_minimum_over_uv() {
+        let [c0, c1, c2] = corners();
+        let tilted = [(c0.0, c0.1), (c1.0 + DVec3::Z * 0.2, c1.1), (c2.0, c2.1 + DVec2::X * 0.1)];
+        let q = Quadric5::triangle(corners(), 1.0) + Quadric5::triangle(tilted, 2.0);
+        let p = DVec3::new(0.3, 0.1, 0.05);
+        let t = q.optimal_uv(p, DVec2::ZERO);
+        let reduced = q.eliminate_uv(DVec2::ZERO);
+        assert!((reduced.eval(p) - q.eval(p, t)).abs() < 1e-12);
+        for step in [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y] {
+            assert!(q.eval(p, t + step * 1e-3) > q.eval(p, t));
+        }
+    }
+
+    #[test]
+    fn default_quadrics_are_zero() {
+        let (p, t) = (DVec3::new(1.0, 2.0, 3.0), DVec2::new(4.0, 5.0));
+        assert_eq!(Quadric3::default().eval(p), 0.0);
+        assert_eq!(Quadric5::default().eval(p, t), 0.0);
+    }
+
+    #[test]
+    fn plane_quadric_is_squared_distance_and_regularised_minimum_stays_at_anchor_in_flat_directions() {
+        let q = Quadric3::plane(DVec3::Z, DVec3::new(0.0, 0.0, 1.0), 2.0);
+        assert!((q.eval(DVec3::new(5.0, -3.0, 4.0)) - 18.0).abs() < 1e-12);
+        let anchor = DVec3::new(0.5, 0.25, 3.0);
+        let p = q.regularised_minimum(anchor).unwrap();
+        assert!((p - DVec3::new(0.5, 0.25, 1.0)).length() < 1e-5, "{p}");
+    }
+}
