@@ -1,1 +1,50 @@
-//! Distortions of a textured mesh as in the paper's dataset (SPEC section 1).
+//! The paper's distortions of a textured mesh and the stimulus grid made of them (SPEC
+//! section 1, the paper's section 3.3): simplification to a level of detail, Draco
+//! quantization of positions and texture coordinates, Lanczos down-sampling and JPEG
+//! compression of the texture; each stimulus with its size in bytes (Draco-encoded mesh plus
+//! JPEG), written in the authors' layout.
+//!
+//! - [`simplify`]: texture-aware quadric edge collapse, all levels in one progressive pass;
+//! - [`quantize`]: Draco's quantization, bit-exact with its decoder;
+//! - [`texture`]: Pillow-exact Lanczos resampling and libjpeg-turbo JPEG;
+//! - [`stimulus`]: one stimulus from a source and a [`Distortion`], and its files;
+//! - [`dataset`]: the grid (or a sub-grid) with each intermediate computed once.
+
+pub mod dataset;
+pub mod quantize;
+pub mod simplify;
+pub mod stimulus;
+pub mod texture;
+
+mod params;
+
+pub use params::{Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+
+/// What can go wrong while distorting. [`DistortError::InvalidParameter`] and
+/// [`DistortError::Mesh`] are the caller's input; the rest are failures while working.
+#[derive(Debug, thiserror::Error)]
+pub enum DistortError {
+    #[error("invalid {name} {value}: {allowed}")]
+    InvalidParameter { name: &'static str, value: String, allowed: &'static str },
+    #[error(transparent)]
+    Mesh(#[from] tmqa_mesh::MeshError),
+    #[error("the mesh has no faces")]
+    EmptyMesh,
+    #[error("{0}")]
+    Codec(String),
+    #[error(transparent)]
+    Draco(#[from] tmqa_draco::DracoError),
+    #[error("{path}: {source}")]
+    Io { path: std::path::PathBuf, source: std::io::Error },
+}
+
+impl DistortError {
+    /// Whether the error is caused by the caller's input (a bad parameter or source file).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, DistortError::InvalidParameter { .. } | DistortError::Mesh(_) | DistortError::EmptyMesh)
+    }
+
+    pub(crate) fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
+        DistortError::Io { path: path.into(), source }
+    }
+}

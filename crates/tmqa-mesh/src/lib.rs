@@ -3,10 +3,12 @@
 //! A [`Mesh`] keeps separate index streams for positions, texture coordinates and normals,
 //! exactly like OBJ's `v/vt/vn`, so that UV seams (one position, several UVs) survive
 //! loading, simplification and writing. Materials carry a diffuse texture (`map_Kd`) or a
-//! flat `Kd` colour. Everything that reads or writes files reports errors that name the file.
+//! flat `Kd` colour. [`load_mesh`] reads OBJ and glTF (`.gltf`, `.glb`, Draco-compressed with
+//! the `draco` feature). Everything that reads or writes files reports errors that name the file.
 
 mod atomic;
 mod error;
+mod gltf;
 mod model;
 mod obj;
 pub mod procedural;
@@ -14,4 +16,15 @@ pub mod procedural;
 pub use atomic::{atomic_write, atomic_write_bytes};
 pub use error::MeshError;
 pub use model::{Bounds, Material, Mesh, Texture, Triangle};
+pub use gltf::load_gltf;
 pub use obj::{load_obj, write_obj, LoadOptions, MissingTexture};
+
+/// Loads a mesh by its file extension: `.obj` (with its MTL), `.gltf` or `.glb`.
+pub fn load_mesh(path: &std::path::Path, options: LoadOptions) -> Result<Mesh, MeshError> {
+    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("obj") => load_obj(path, options),
+        Some("gltf" | "glb") => load_gltf(path, options),
+        _ => Err(MeshError::Parse { path: path.into(), line: None, message: "unknown mesh format: expected .obj, .gltf or .glb".into() }),
+    }
+}

@@ -1,0 +1,139 @@
+//! Distortion parameters, each a type that only holds valid values, and stimulus names.
+
+use std::fmt;
+use std::str::FromStr;
+
+use crate::DistortError;
+
+macro_rules! bounded_parameter {
+    ($(#[$doc:meta])* $name:ident($repr:ty), $label:literal, $range:expr, $allowed:literal) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub struct $name($repr);
+
+        impl $name {
+            pub fn new(value: $repr) -> Result<Self, DistortError> {
+                if $range.contains(&value) {
+                    Ok($name(value))
+                } else {
+                    Err(DistortError::InvalidParameter { name: $label, value: value.to_string(), allowed: $allowed })
+                }
+            }
+
+            pub fn get(self) -> $repr {
+                self.0
+            }
+        }
+
+        impl FromStr for $name {
+            type Err = DistortError;
+            fn from_str(s: &str) -> Result<Self, DistortError> {
+                let value = s.trim().parse::<$repr>().map_err(|_| DistortError::InvalidParameter {
+                    name: $label,
+                    value: format!("'{s}'"),
+                    allowed: $allowed,
+                })?;
+                $name::new(value)
+            }
+        }
+
+        impl fmt::Display for $name {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                self.0.fmt(f)
+            }
+        }
+    };
+}
+
+bounded_parameter!(
+    /// A simplification level `L1..L10` (SPEC section 1: faces F0 - k (F0 - 2000) / 10).
+    LevelOfDetail(u8), "level of detail", 1..=10, "must be 1 to 10"
+);
+bounded_parameter!(
+    /// Quantization bits of an attribute, within what Draco accepts.
+    QuantizationBits(u32), "quantization", 1..=30, "must be 1 to 30 bits (Draco's limit)"
+);
+bounded_parameter!(
+    /// The side of the square resampled texture, in pixels.
+    TextureSize(u32), "texture size", 1..=16384, "must be 1 to 16384 pixels"
+);
+bounded_parameter!(
+    /// JPEG quality on libjpeg's 1..100 scale.
+    JpegQuality(u8), "JPEG quality", 1..=100, "must be 1 to 100"
+);
+
+/// One point of the distortion space; `None` leaves that kind of distortion out.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Distortion {
+    pub lod: Option<LevelOfDetail>,
+    pub qp: Option<QuantizationBits>,
+    pub qt: Option<QuantizationBits>,
+    pub ts: Option<TextureSize>,
+    pub tq: Option<JpegQuality>,
+}
+
+impl Distortion {
+    /// The mesh part of the authors' names: `<model>_simpL<k>_qp<qp>_qt<qt>`, without the
+    /// parts that are left out.
+    pub fn mesh_name(&self, model: &str) -> String {
+        let mut name = model.to_string();
+        if let Some(k) = self.lod {
+            name += &format!("_simpL{k}");
+        }
+        if let Some(qp) = self.qp {
+            name += &format!("_qp{qp}");
+        }
+        if let Some(qt) = self.qt {
+            name += &format!("_qt{qt}");
+        }
+        name
+    }
+
+    /// The authors' stimulus name, `<model>_simpL<k>_qp<qp>_qt<qt>_decompJPEG_<TS>x<TS>_Q<TQ>`
+    /// (SPEC section 1), without the parts that are left out.
+    pub fn stimulus_name(&self, model: &str) -> String {
+        let mut name = self.mesh_name(model);
+        if self.ts.is_some() || self.tq.is_some() {
+            name += "_decompJPEG";
+        }
+        if let Some(ts) = self.ts {
+            name += &format!("_{ts}x{ts}");
+        }
+        if let Some(tq) = self.tq {
+            name += &format!("_Q{tq}");
+        }
+        name
+    }
+}
+
+/// The levels of each parameter in a grid of stimuli.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GridLevels {
+    pub lods: Vec<LevelOfDetail>,
+    pub qps: Vec<QuantizationBits>,
+    pub qts: Vec<QuantizationBits>,
+    pub sizes: Vec<TextureSize>,
+    pub qualities: Vec<JpegQuality>,
+}
+
+impl GridLevels {
+    /// The paper's levels (SPEC section 1): 10 x 5 x 5 x 5 x 5 = 6250 stimuli per source.
+    pub fn paper() -> Self {
+        GridLevels {
+            lods: (1..=10).map(LevelOfDetail).collect(),
+            qps: [7, 8, 9, 10, 11].map(QuantizationBits).to_vec(),
+            qts: [6, 7, 8, 9, 10].map(QuantizationBits).to_vec(),
+            sizes: [2048, 1440, 1024, 712, 512].map(TextureSize).to_vec(),
+            qualities: [90, 75, 50, 25, 10].map(JpegQuality).to_vec(),
+        }
+    }
+
+    /// The number of stimuli per source.
+    pub fn len(&self) -> usize {
+        self.lods.len() * self.qps.len() * self.qts.len() * self.sizes.len() * self.qualities.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}

@@ -1,0 +1,219 @@
+//! One stimulus: the pieces a [`Distortion`] makes of a source (the distorted mesh with its
+//! Draco size, the distorted textures) and the files they are written to.
+//!
+//! The pieces are separate so that [`crate::dataset`] computes each once and shares it
+//! between the stimuli that have it in common.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use tmqa_mesh::{Mesh, Triangle};
+
+use crate::quantize::quantize_mesh;
+use crate::texture::{encode_jpeg, resize_lanczos, rgba_to_rgb};
+use crate::{simplify, Distortion, DistortError, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+
+/// `draco_encoder`'s default compression level, the one the stimulus sizes are measured at.
+pub const DRACO_COMPRESSION_LEVEL: u32 = 7;
+
+/// A distorted mesh and the size of its Draco bitstream.
+#[derive(Clone, Debug)]
+pub struct DistortedMesh {
+    /// Positions and UVs as Draco's decoder returns them; no normals are written.
+    pub mesh: Mesh,
+    pub draco_bytes: usize,
+}
+
+impl DistortedMesh {
+    pub fn faces(&self) -> usize {
+        self.mesh.triangles.len()
+    }
+
+    pub fn vertices(&self) -> usize {
+        self.mesh.used_vertex_count()
+    }
+}
+
+/// An encoded texture image, ready to be written.
+#[derive(Clone, Debug)]
+pub struct TextureFile {
+    pub bytes: Arc<Vec<u8>>,
+    /// File extension without the dot: `jpg` or `png`, or the source file's own.
+    pub extension: String,
+}
+
+/// The simplified levels of `source` for `lods`, in the same order, from one progressive
+/// pass; `None` in `lods` stands for the unsimplified source.
+pub fn simplify_levels(source: &Mesh, lods: &[Option<LevelOfDetail>]) -> Vec<Mesh> {
+    let targets = simplify::lod_face_targets(source.triangles.len());
+    let wanted: Vec<usize> = lods.iter().filter_map(|l| l.map(|l| targets[l.get() as usize - 1])).collect();
+    let mut simplified = simplify::simplify_progressive(source, &wanted).into_iter();
+    lods.iter()
+        .map(|l| match l {
+            Some(_) => simplified.next().expect("one mesh per target"),
+            None => compact(source),
+        })
+        .collect()
+}
+
+/// Quantizes a (simplified) mesh and measures its Draco bitstream: the encoder is given the
+/// unquantized mesh and `qp`/`qt`, as the authors encoded their stimuli, and the returned
+/// mesh holds exactly the values Draco's decoder would return.
+pub fn distort_mesh(simplified: &Mesh, qp: Option<QuantizationBits>, qt: Option<QuantizationBits>) -> Result<DistortedMesh, DistortError> {
+    let mesh = compact(simplified);
+    let draco_bytes = draco_size(&mesh, qp, qt)?;
+    let mesh = quantize_mesh(&mesh, qp, qt)?;
+    Ok(DistortedMesh { mesh, draco_bytes })
+}
+
+/// The size in bytes of `mesh` (connectivity, positions, texture coordinates) encoded by
+/// Draco at `qp`/`qt` and compression level 7.
+pub fn draco_size(mesh: &Mesh, qp: Option<QuantizationBits>, qt: Option<QuantizationBits>) -> Result<usize, DistortError> {
+    let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
+    let uvs: Vec<[f32; 2]> = mesh.uvs.iter().map(|t| t.to_array()).collect();
+    let position_corners: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.position).collect();
+    let uv_corners: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.uv).collect();
+    let corner_mesh = tmqa_draco::CornerMesh { positions: &positions, uvs: &uvs, position_corners: &position_corners, uv_corners: &uv_corners };
+    let options = tmqa_draco::EncodeOptions {
+        position_bits: qp.map(QuantizationBits::get),
+        uv_bits: qt.map(QuantizationBits::get),
+        compression_level: DRACO_COMPRESSION_LEVEL,
+    };
+    Ok(tmqa_draco::encode(&corner_mesh, options)?.len())
+}
+
+/// The textures of `source`'s materials (`None` for an untextured material) after
+/// resampling to `ts` and JPEG at `tq`. Left-out steps: without `tq` the image is stored
+/// losslessly (PNG), and without either the source file's bytes are kept as they are.
+pub fn distort_textures(source: &Mesh, ts: Option<TextureSize>, tq: Option<JpegQuality>) -> Result<Vec<Option<TextureFile>>, DistortError> {
+    source
+        .materials
+        .iter()
+        .map(|m| m.texture.as_ref().map(|t| distort_texture(t, ts, tq)).transpose())
+        .collect()
+}
+
+fn distort_texture(texture: &tmqa_mesh::Texture, ts: Option<TextureSize>, tq: Option<JpegQuality>) -> Result<TextureFile, DistortError> {
+    if ts.is_none() && tq.is_none() {
+        if let Some(file) = original_file(&texture.path) {
+            return Ok(file);
+        }
+    }
+    let rgb = match ts {
+        Some(size) => resize_lanczos(&texture.image, size),
+        None => rgba_to_rgb(&texture.image),
+    };
+    match tq {
+        Some(quality) => Ok(TextureFile { bytes: Arc::new(encode_jpeg(&rgb, quality)?), extension: "jpg".into() }),
+        None => {
+            let mut png = Vec::new();
+            rgb.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).map_err(|e| DistortError::Codec(format!("PNG encoder: {e}")))?;
+            Ok(TextureFile { bytes: Arc::new(png), extension: "png".into() })
+        }
+    }
+}
+
+/// The bytes of a texture that came from a JPEG or PNG file still on disk.
+fn original_file(path: &Path) -> Option<TextureFile> {
+    let extension = path.extension()?.to_str()?.to_ascii_lowercase();
+    if !matches!(extension.as_str(), "jpg" | "jpeg" | "png") {
+        return None;
+    }
+    let bytes = std::fs::read(path).ok()?;
+    Some(TextureFile { bytes: Arc::new(bytes), extension })
+}
+
+/// File names for the textures of one stimulus: `<stem>.<ext>` when there is one texture,
+/// `<stem>_<material index>.<ext>` when there are several.
+pub fn texture_names(stem: &str, textures: &[Option<TextureFile>]) -> Vec<Option<String>> {
+    let several = textures.iter().flatten().count() > 1;
+    textures
+        .iter()
+        .enumerate()
+        .map(|(i, t)| t.as_ref().map(|t| if several { format!("{stem}_{i}.{}", t.extension) } else { format!("{stem}.{}", t.extension) }))
+        .collect()
+}
+
+/// Total size in bytes of the textures.
+pub fn texture_bytes(textures: &[Option<TextureFile>]) -> usize {
+    textures.iter().flatten().map(|t| t.bytes.len()).sum()
+}
+
+/// Writes each texture under `dir` with its name from [`texture_names`], atomically.
+pub fn write_textures(dir: &Path, textures: &[Option<TextureFile>], names: &[Option<String>]) -> Result<(), DistortError> {
+    for (texture, name) in textures.iter().zip(names) {
+        if let (Some(t), Some(n)) = (texture, name) {
+            tmqa_mesh::atomic_write_bytes(&dir.join(n), &t.bytes)?;
+        }
+    }
+    Ok(())
+}
+
+/// A whole stimulus in memory.
+#[derive(Clone, Debug)]
+pub struct Stimulus {
+    pub name: String,
+    pub distortion: Distortion,
+    pub mesh: DistortedMesh,
+    pub textures: Vec<Option<TextureFile>>,
+}
+
+impl Stimulus {
+    /// Applies `distortion` to `source` (SPEC section 1 order: simplification, quantization,
+    /// texture resampling, JPEG). `model` names the stimulus.
+    pub fn make(source: &Mesh, model: &str, distortion: Distortion) -> Result<Self, DistortError> {
+        let simplified = simplify_levels(source, &[distortion.lod]).pop().expect("one level");
+        let mesh = distort_mesh(&simplified, distortion.qp, distortion.qt)?;
+        let textures = distort_textures(source, distortion.ts, distortion.tq)?;
+        Ok(Stimulus { name: distortion.stimulus_name(model), distortion, mesh, textures })
+    }
+
+    pub fn texture_bytes(&self) -> usize {
+        texture_bytes(&self.textures)
+    }
+
+    /// Writes `<dir>/<name>.obj`, `.mtl` and the textures; returns the OBJ's path.
+    pub fn write(&self, dir: &Path) -> Result<PathBuf, DistortError> {
+        std::fs::create_dir_all(dir).map_err(|e| DistortError::io(dir, e))?;
+        let names = texture_names(&self.name, &self.textures);
+        write_textures(dir, &self.textures, &names)?;
+        let obj = dir.join(format!("{}.obj", self.name));
+        tmqa_mesh::write_obj(&self.mesh.mesh, &obj, &names, false)?;
+        Ok(obj)
+    }
+}
+
+/// `mesh` with only the positions and UVs that faces use, renumbered in order of first use
+/// (vertex counts and files then describe the stimulus, not the simplifier's leftovers).
+pub fn compact(mesh: &Mesh) -> Mesh {
+    fn renumber(len: usize, corners: impl Iterator<Item = u32>) -> (Vec<u32>, Vec<usize>) {
+        let mut new_index = vec![u32::MAX; len];
+        let mut kept = Vec::new();
+        for i in corners {
+            if new_index[i as usize] == u32::MAX {
+                new_index[i as usize] = kept.len() as u32;
+                kept.push(i as usize);
+            }
+        }
+        (new_index, kept)
+    }
+    let (position_index, kept_positions) = renumber(mesh.positions.len(), mesh.triangles.iter().flat_map(|t| t.position));
+    let (uv_index, kept_uvs) = renumber(mesh.uvs.len(), mesh.triangles.iter().flat_map(|t| t.uv));
+    let (normal_index, kept_normals) = renumber(mesh.normals.len(), mesh.triangles.iter().flat_map(|t| t.normal));
+    Mesh {
+        positions: kept_positions.iter().map(|&i| mesh.positions[i]).collect(),
+        uvs: kept_uvs.iter().map(|&i| mesh.uvs[i]).collect(),
+        normals: kept_normals.iter().map(|&i| mesh.normals[i]).collect(),
+        triangles: mesh
+            .triangles
+            .iter()
+            .map(|t| Triangle {
+                position: t.position.map(|i| position_index[i as usize]),
+                uv: t.uv.map(|i| uv_index[i as usize]),
+                normal: t.normal.map(|i| normal_index[i as usize]),
+                material: t.material,
+            })
+            .collect(),
+        materials: mesh.materials.clone(),
+    }
+}

@@ -1,0 +1,261 @@
+//! glTF 2.0 input (`.gltf` with its files, or `.glb`), including Draco-compressed primitives
+//! (`KHR_draco_mesh_compression`, decoded by Google's Draco through `tmqa-draco` when the
+//! crate is built with the `draco` feature).
+//!
+//! What is kept is what a stimulus needs: triangles of the default scene (or the first
+//! scene) with every node's world transform applied to the positions, the first texture
+//! coordinate set with V flipped to OBJ's convention (v' = 1 - v: glTF's origin is the
+//! image's top-left corner, OBJ's its bottom-left), and each material's base colour texture
+//! and factor as the diffuse albedo. Normals are recomputed (smooth), as for distorted
+//! stimuli. Identical positions and UVs are welded, as the OBJ reader does, so that seams
+//! are shared positions with several UVs.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use glam::{Mat4, Vec2, Vec3};
+
+use crate::{LoadOptions, Material, Mesh, MeshError, MissingTexture, Texture, Triangle};
+
+const DRACO_EXTENSION: &str = "KHR_draco_mesh_compression";
+
+/// Loads a `.gltf` or `.glb` file; `options` says what an unreadable texture does.
+pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
+    let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
+    let parse = |message: String| MeshError::Parse { path: path.into(), line: None, message };
+    // Without validation: the crate's validator rejects the Draco extension it does not know.
+    let gltf = ::gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| parse(format!("not a valid glTF file: {e}")))?;
+    for required in gltf.extensions_required() {
+        if required != DRACO_EXTENSION && required != "KHR_materials_pbrSpecularGlossiness" {
+            return Err(parse(format!("requires the unsupported extension {required}")));
+        }
+    }
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let buffers = load_buffers(path, dir, &gltf)?;
+    let mut builder = Builder::default();
+    let scene = gltf.default_scene().or_else(|| gltf.scenes().next()).ok_or_else(|| parse("has no scene".into()))?;
+    let mut stack: Vec<(::gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    while let Some((node, parent)) = stack.pop() {
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if let Some(mesh) = node.mesh() {
+            for primitive in mesh.primitives() {
+                let corners = read_primitive(&gltf, &primitive, &buffers).map_err(parse)?;
+                builder.add(corners, &world, primitive.material().index());
+            }
+        }
+        stack.extend(node.children().map(|c| (c, world)));
+    }
+    let materials = load_materials(path, dir, &gltf, &buffers, &builder.materials_used, options)?;
+    let mut mesh = builder.finish(materials);
+    if mesh.triangles.is_empty() {
+        return Err(MeshError::Empty { path: path.into(), message: "no triangles in the scene".into() });
+    }
+    mesh.compute_smooth_normals();
+    mesh.validate().map_err(parse)?;
+    Ok(mesh)
+}
+
+/// The bytes of every buffer: the GLB's binary chunk, or files beside the `.gltf`.
+fn load_buffers(path: &Path, dir: &Path, gltf: &::gltf::Gltf) -> Result<Vec<Vec<u8>>, MeshError> {
+    gltf.buffers()
+        .map(|buffer| match buffer.source() {
+            ::gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| MeshError::Parse {
+                path: path.into(),
+                line: None,
+                message: "refers to a binary chunk it does not have".into(),
+            }),
+            ::gltf::buffer::Source::Uri(uri) => read_uri(path, dir, uri),
+        })
+        .collect()
+}
+
+/// Reads a file a glTF refers to (relative to the glTF, percent-escapes decoded).
+fn read_uri(path: &Path, dir: &Path, uri: &str) -> Result<Vec<u8>, MeshError> {
+    if uri.starts_with("data:") {
+        return Err(MeshError::Parse { path: path.into(), line: None, message: "embedded data URIs are not supported; use a .glb".into() });
+    }
+    let file = dir.join(percent_decode(uri));
+    std::fs::read(&file).map_err(|e| MeshError::io(file, e))
+}
+
+fn percent_decode(uri: &str) -> String {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok()).and_then(|h| u8::from_str_radix(h, 16).ok());
+        match (bytes[i], hex) {
+            (b'%', Some(byte)) => {
+                out.push(byte);
+                i += 3;
+            }
+            (b, _) => {
+                out.push(b);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// One primitive as a triangle soup: per corner, a position (model space) and a UV (glTF
+/// convention, not yet flipped).
+struct Corners {
+    positions: Vec<[f32; 3]>,
+    uvs: Option<Vec<[f32; 2]>>,
+    /// Three indices into `positions`/`uvs` per triangle.
+    triangles: Vec<[u32; 3]>,
+}
+
+fn read_primitive(gltf: &::gltf::Gltf, primitive: &::gltf::Primitive, buffers: &[Vec<u8>]) -> Result<Corners, String> {
+    if primitive.mode() != ::gltf::mesh::Mode::Triangles {
+        return Err(format!("primitive mode {:?} is not supported (only triangles)", primitive.mode()));
+    }
+    if let Some(draco) = primitive.extension_value(DRACO_EXTENSION) {
+        return read_draco_primitive(gltf, draco, buffers);
+    }
+    let reader = primitive.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+    let positions: Vec<[f32; 3]> = reader.read_positions().ok_or("a primitive has no positions")?.collect();
+    let uvs = reader.read_tex_coords(0).map(|t| t.into_f32().collect::<Vec<_>>());
+    let indices: Vec<u32> = match reader.read_indices() {
+        Some(i) => i.into_u32().collect(),
+        None => (0..positions.len() as u32).collect(),
+    };
+    if indices.iter().any(|&i| i as usize >= positions.len()) || uvs.as_ref().is_some_and(|u| u.len() != positions.len()) {
+        return Err("a primitive's indices or texture coordinates do not match its vertices".into());
+    }
+    Ok(Corners { positions, uvs, triangles: indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() })
+}
+
+#[cfg(feature = "draco")]
+fn read_draco_primitive(gltf: &::gltf::Gltf, extension: &::gltf::json::Value, buffers: &[Vec<u8>]) -> Result<Corners, String> {
+    let view_index = extension.get("bufferView").and_then(|v| v.as_u64()).ok_or("the Draco extension has no bufferView")? as usize;
+    let view = gltf.views().nth(view_index).ok_or("the Draco extension's bufferView does not exist")?;
+    let data = buffers.get(view.buffer().index()).and_then(|b| b.get(view.offset()..view.offset() + view.length())).ok_or("the Draco bufferView lies outside its buffer")?;
+    let attribute = |name: &str| extension.get("attributes").and_then(|a| a.get(name)).and_then(|v| v.as_u64()).map(|v| v as u32);
+    let ids = tmqa_draco::AttributeIds { position: attribute("POSITION"), uv: attribute("TEXCOORD_0") };
+    let decoded = tmqa_draco::decode(data, ids).map_err(|e| e.to_string())?;
+    // Without TEXCOORD_0 in the extension there are no texture coordinates, even if the
+    // stream happens to hold some.
+    let uvs = if ids.uv.is_some() { decoded.uvs } else { None };
+    Ok(Corners { positions: decoded.positions, uvs, triangles: decoded.faces })
+}
+
+#[cfg(not(feature = "draco"))]
+fn read_draco_primitive(_: &::gltf::Gltf, _: &::gltf::json::Value, _: &[Vec<u8>]) -> Result<Corners, String> {
+    Err("the file is Draco-compressed and tmqa-mesh was built without its `draco` feature".into())
+}
+
+/// Welds corners of all primitives into one mesh.
+#[derive(Default)]
+struct Builder {
+    mesh: Mesh,
+    position_ids: HashMap<[u32; 3], u32>,
+    uv_ids: HashMap<[u32; 2], u32>,
+    /// glTF material index (`None`: the default material) for each of our materials.
+    materials_used: Vec<Option<usize>>,
+}
+
+impl Builder {
+    fn add(&mut self, corners: Corners, world: &Mat4, material: Option<usize>) {
+        let material_id = match self.materials_used.iter().position(|&m| m == material) {
+            Some(i) => i,
+            None => {
+                self.materials_used.push(material);
+                self.materials_used.len() - 1
+            }
+        } as u32;
+        let positions: Vec<u32> = corners.positions.iter().map(|p| self.position(world.transform_point3(Vec3::from_array(*p)))).collect();
+        let uvs: Vec<u32> = match &corners.uvs {
+            Some(uvs) => uvs.iter().map(|t| self.uv(Vec2::new(t[0], 1.0 - t[1]))).collect(),
+            None => vec![self.uv(Vec2::ZERO); corners.positions.len()],
+        };
+        for t in &corners.triangles {
+            let position = t.map(|i| positions[i as usize]);
+            self.mesh.triangles.push(Triangle { position, uv: t.map(|i| uvs[i as usize]), normal: position, material: material_id });
+        }
+    }
+
+    fn position(&mut self, p: Vec3) -> u32 {
+        let positions = &mut self.mesh.positions;
+        *self.position_ids.entry(p.to_array().map(f32::to_bits)).or_insert_with(|| {
+            positions.push(p);
+            positions.len() as u32 - 1
+        })
+    }
+
+    fn uv(&mut self, t: Vec2) -> u32 {
+        let uvs = &mut self.mesh.uvs;
+        *self.uv_ids.entry(t.to_array().map(f32::to_bits)).or_insert_with(|| {
+            uvs.push(t);
+            uvs.len() as u32 - 1
+        })
+    }
+
+    fn finish(mut self, materials: Vec<Material>) -> Mesh {
+        self.mesh.materials = materials;
+        if self.mesh.uvs.is_empty() {
+            self.mesh.uvs.push(Vec2::ZERO);
+        }
+        self.mesh
+    }
+}
+
+/// Our materials, in the order of `used`: base colour factor and texture of each.
+fn load_materials(path: &Path, dir: &Path, gltf: &::gltf::Gltf, buffers: &[Vec<u8>], used: &[Option<usize>], options: LoadOptions) -> Result<Vec<Material>, MeshError> {
+    let mut images: HashMap<usize, Texture> = HashMap::new();
+    used.iter()
+        .map(|&index| {
+            let Some(material) = index.and_then(|i| gltf.materials().nth(i)) else {
+                return Ok(Material::flat("default", [1.0; 3]));
+            };
+            let name = material.name().map_or_else(|| format!("material{}", material.index().unwrap_or(0)), str::to_string);
+            let pbr = material.pbr_metallic_roughness();
+            let [r, g, b, _] = pbr.base_color_factor();
+            let mut out = Material::flat(name.clone(), [r, g, b]);
+            if let Some(info) = pbr.base_color_texture() {
+                if info.tex_coord() != 0 {
+                    eprintln!("warning: {}: material '{name}' samples texture coordinate set {}; using set 0", path.display(), info.tex_coord());
+                }
+                let image = info.texture().source();
+                if !images.contains_key(&image.index()) {
+                    match load_image(path, dir, &image, buffers) {
+                        Ok(texture) => {
+                            images.insert(image.index(), texture);
+                        }
+                        Err(reason) => match options.missing_texture {
+                            MissingTexture::Error => {
+                                return Err(MeshError::Texture { mtl: path.into(), material: name, texture: image_path(path, dir, &image), reason })
+                            }
+                            MissingTexture::UseKd => eprintln!("warning: {}: texture of material '{name}' cannot be read ({reason}); using its base colour", path.display()),
+                        },
+                    }
+                }
+                out.texture = images.get(&image.index()).cloned();
+            }
+            Ok(out)
+        })
+        .collect()
+}
+
+/// The file an image came from, or `<gltf>#image<i>` for an embedded one.
+fn image_path(path: &Path, dir: &Path, image: &::gltf::Image) -> PathBuf {
+    match image.source() {
+        ::gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => dir.join(percent_decode(uri)),
+        _ => PathBuf::from(format!("{}#image{}", path.display(), image.index())),
+    }
+}
+
+fn load_image(path: &Path, dir: &Path, image: &::gltf::Image, buffers: &[Vec<u8>]) -> Result<Texture, String> {
+    let bytes: Vec<u8> = match image.source() {
+        ::gltf::image::Source::View { view, .. } => buffers
+            .get(view.buffer().index())
+            .and_then(|b| b.get(view.offset()..view.offset() + view.length()))
+            .ok_or("the image's bufferView lies outside its buffer")?
+            .to_vec(),
+        ::gltf::image::Source::Uri { uri, .. } => read_uri(path, dir, uri).map_err(|e| e.to_string())?,
+    };
+    let decoded = image::load_from_memory(&bytes).map_err(|e| e.to_string())?;
+    Ok(Texture { path: image_path(path, dir, image), image: Arc::new(decoded.into_rgba8()) })
+}
