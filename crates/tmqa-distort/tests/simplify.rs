@@ -1,0 +1,317 @@
+//! Level-of-detail simplification on procedural meshes (targets, seams, borders, materials,
+//! flips, determinism, progressive levels) and, when `<repo>/../shared/models` exists, on
+//! the shared real models.
+
+use std::collections::BTreeMap;
+use std::f32::consts::{PI, TAU};
+use std::path::PathBuf;
+
+use glam::{Vec2, Vec3};
+use tmqa_distort::simplify::{lod_face_targets, simplify, simplify_progressive};
+use tmqa_mesh::{procedural, Material, Mesh, Triangle};
+
+fn bumpy_sphere(segments: u32, rings: u32) -> Mesh {
+    procedural::sphere(1.0, segments, rings, Material::flat("sphere", [1.0; 3]), |d| {
+        1.0 + 0.1 * (5.0 * d.x).sin() * (4.0 * d.y).cos() + 0.04 * (9.0 * d.z).sin()
+    })
+}
+
+/// An open tube of radius about 1 around the y axis, from y = -1 to y = 1: two borders (the
+/// rims) and one UV seam (u = 0 and u = 1 on the same meridian); u runs with the angle,
+/// v = (y + 1) / 2.
+fn wavy_tube(segments: u32, rows: u32) -> Mesh {
+    let mut mesh = Mesh { materials: vec![Material::flat("tube", [1.0; 3])], ..Default::default() };
+    for r in 0..=rows {
+        for s in 0..segments {
+            let (phi, y) = (TAU * s as f32 / segments as f32, -1.0 + 2.0 * r as f32 / rows as f32);
+            let radius = 1.0 + 0.15 * (3.0 * phi).sin() * (2.0 * y).cos();
+            mesh.positions.push(Vec3::new(radius * phi.cos(), y, radius * phi.sin()));
+        }
+        for s in 0..=segments {
+            mesh.uvs.push(Vec2::new(s as f32 / segments as f32, r as f32 / rows as f32));
+        }
+    }
+    let vertex = |r: u32, s: u32| r * segments + s % segments;
+    let uv = |r: u32, s: u32| r * (segments + 1) + s;
+    for r in 0..rows {
+        for s in 0..segments {
+            let quad = [(r, s), (r, s + 1), (r + 1, s + 1), (r + 1, s)];
+            for [i, j, k] in [[0, 2, 1], [0, 3, 2]] {
+                let corners = [quad[i], quad[j], quad[k]];
+                let t = Triangle { position: corners.map(|(r, s)| vertex(r, s)), uv: corners.map(|(r, s)| uv(r, s)), normal: [0; 3], material: 0 };
+                mesh.triangles.push(t);
+            }
+        }
+    }
+    mesh.compute_smooth_normals();
+    mesh
+}
+
+/// The square of `procedural::quad`, its left half (x < 0) in material 0, its right half
+/// in material 1, both materials using the same UVs, so the material boundary x = 0 is only
+/// visible through the materials.
+fn two_material_square(n: u32) -> Mesh {
+    let mut mesh = procedural::quad(1.0, n, Material::flat("left", [1.0, 0.0, 0.0]));
+    mesh.materials.push(Material::flat("right", [0.0, 0.0, 1.0]));
+    let positions = mesh.positions.clone();
+    for t in &mut mesh.triangles {
+        let centroid: Vec3 = t.position.iter().map(|&i| positions[i as usize]).sum::<Vec3>() / 3.0;
+        t.material = (centroid.x > 0.0) as u32;
+    }
+    mesh
+}
+
+fn corners(mesh: &Mesh, t: &Triangle) -> [(Vec3, Vec2); 3] {
+    std::array::from_fn(|c| (mesh.positions[t.position[c] as usize], mesh.uvs[t.uv[c] as usize]))
+}
+
+fn area(mesh: &Mesh, t: &Triangle) -> f32 {
+    let [a, b, c] = t.position.map(|i| mesh.positions[i as usize]);
+    0.5 * (b - a).cross(c - a).length()
+}
+
+/// Edges used by exactly one triangle, as position index pairs.
+fn border_edges(mesh: &Mesh) -> Vec<(u32, u32)> {
+    let mut count: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    for t in &mesh.triangles {
+        for c in 0..3 {
+            let (a, b) = (t.position[c], t.position[(c + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    count.into_iter().filter(|&(_, n)| n == 1).map(|(e, _)| e).collect()
+}
+
+fn assert_levels_hit_targets(levels: &[Mesh], targets: &[usize]) {
+    for (k, (mesh, &target)) in levels.iter().zip(targets).enumerate() {
+        let faces = mesh.triangles.len();
+        assert!(faces <= target && faces as f64 >= 0.99 * target as f64, "L{}: {faces} faces for a target of {target}", k + 1);
+        mesh.validate().unwrap_or_else(|e| panic!("L{}: {e}", k + 1));
+    }
+}
+
+/// No triangle repeats a vertex or has an area below 1e-12 of the squared bounding-box
+/// diagonal (the smallest source triangle of the shared models is about 1e-9 of it).
+fn assert_no_degenerate_faces(mesh: &Mesh, label: &str) {
+    let bounds = mesh.bounds();
+    let min_area = 1e-12 * (bounds.max - bounds.min).length_squared();
+    for (k, t) in mesh.triangles.iter().enumerate() {
+        let [a, b, c] = t.position;
+        assert!(a != b && b != c && a != c, "{label}: triangle {k} repeats a vertex");
+        assert!(area(mesh, t) > min_area, "{label}: triangle {k} has zero area");
+    }
+}
+
+#[test]
+fn lod_face_targets_follow_the_spec_formula() {
+    assert_eq!(lod_face_targets(100_000), [90_200, 80_400, 70_600, 60_800, 51_000, 41_200, 31_400, 21_600, 11_800, 2_000]);
+    // 12345 - k * 10345 / 10, rounded: 1034.5 rounds to 1035.
+    assert_eq!(lod_face_targets(12_345)[0], 11_310);
+    assert_eq!(lod_face_targets(12_345)[9], 2_000);
+    assert_eq!(lod_face_targets(2_000), [2_000; 10]);
+    assert_eq!(lod_face_targets(682), [682; 10]);
+}
+
+#[test]
+fn levels_reach_their_targets_within_one_percent() {
+    for (name, mesh) in [("sphere", bumpy_sphere(128, 64)), ("tube", wavy_tube(96, 48)), ("square", two_material_square(70))] {
+        let targets = lod_face_targets(mesh.triangles.len());
+        let levels = simplify_progressive(&mesh, &targets);
+        assert_levels_hit_targets(&levels, &targets);
+        for (k, level) in levels.iter().enumerate() {
+            assert_no_degenerate_faces(level, &format!("{name} L{}", k + 1));
+        }
+    }
+}
+
+#[test]
+fn sphere_corners_keep_their_side_of_the_seam_and_their_point_of_the_texture() {
+    let mesh = bumpy_sphere(128, 64);
+    let targets = lod_face_targets(mesh.triangles.len());
+    let levels = simplify_progressive(&mesh, &targets);
+    for (k, level) in levels.iter().enumerate() {
+        let mut worst_drift: f32 = 0.0;
+        for t in &level.triangles {
+            let c = corners(level, t);
+            // A triangle whose corners came from both sides of the seam spans almost the
+            // whole u range; within one side a triangle spans a few columns at most.
+            let (min_u, max_u) = c.iter().fold((f32::MAX, f32::MIN), |(lo, hi), (_, uv)| (lo.min(uv.x), hi.max(uv.x)));
+            assert!(max_u - min_u < 0.5, "L{}: a triangle straddles the seam (u from {min_u} to {max_u})", k + 1);
+            for (p, uv) in c {
+                assert!((-1e-3..=1.001).contains(&uv.x) && (-1e-3..=1.001).contains(&uv.y), "L{}: UV {uv} left the chart", k + 1);
+                // The sphere's chart maps uv to the direction (theta from the south pole, phi).
+                let (theta, phi) = (PI * uv.y, TAU * uv.x);
+                let textured = Vec3::new(theta.sin() * phi.sin(), -theta.cos(), theta.sin() * phi.cos());
+                worst_drift = worst_drift.max(p.normalize().distance(textured));
+            }
+        }
+        // L10 keeps 2000 of 16128 faces: its edges span about 0.1 radian; a corner showing
+        // the texture of a point farther away than that has drifted.
+        assert!(worst_drift < 0.1, "L{}: a corner shows the texture of a point {worst_drift} away", k + 1);
+    }
+}
+
+#[test]
+fn tube_keeps_its_rims_its_seam_and_its_linear_v() {
+    let mesh = wavy_tube(96, 48);
+    let targets = lod_face_targets(mesh.triangles.len());
+    for (k, level) in simplify_progressive(&mesh, &targets).iter().enumerate() {
+        for (a, b) in border_edges(level) {
+            for v in [a, b] {
+                let y = level.positions[v as usize].y;
+                // A rim vertex may slide by a hair (the rim planes are penalties, not hard
+                // constraints); one that left its rim for the next row would be 0.04 off.
+                assert!((y.abs() - 1.0).abs() < 1e-3, "L{}: border vertex at y = {y} left the rims", k + 1);
+            }
+        }
+        for t in &level.triangles {
+            let c = corners(level, t);
+            let (min_u, max_u) = c.iter().fold((f32::MAX, f32::MIN), |(lo, hi), (_, uv)| (lo.min(uv.x), hi.max(uv.x)));
+            assert!(max_u - min_u < 0.5, "L{}: a triangle straddles the seam", k + 1);
+            for (p, uv) in c {
+                assert!((uv.y - (p.y + 1.0) / 2.0).abs() < 2e-3, "L{}: v = {} at y = {}", k + 1, uv.y, p.y);
+            }
+        }
+    }
+}
+
+#[test]
+fn square_keeps_its_outline_its_material_boundary_and_its_exact_uvs() {
+    let mesh = two_material_square(70);
+    let targets = lod_face_targets(mesh.triangles.len());
+    for (k, level) in simplify_progressive(&mesh, &targets).iter().enumerate() {
+        let mut material_area = [0.0f32; 2];
+        for t in &level.triangles {
+            material_area[t.material as usize] += area(level, t);
+            for (p, uv) in corners(level, t) {
+                // Material 0 is the left half, material 1 the right half.
+                let side = if t.material == 0 { -p.x } else { p.x };
+                assert!(side > -1e-5, "L{}: material {} crossed x = 0 (x = {})", k + 1, t.material, p.x);
+                // The square's UVs are linear in the position; a collapse must keep them so.
+                assert!((uv - (p.truncate() + 1.0) / 2.0).length() < 1e-4, "L{}: UV {uv} at {p}", k + 1);
+            }
+        }
+        for (m, a) in material_area.into_iter().enumerate() {
+            assert!((a - 2.0).abs() < 1e-3, "L{}: material {m} covers {a} instead of 2", k + 1);
+        }
+        for (a, b) in border_edges(level) {
+            for v in [a, b] {
+                let p = level.positions[v as usize];
+                assert!((p.x.abs() - 1.0).abs() < 1e-5 || (p.y.abs() - 1.0).abs() < 1e-5, "L{}: border vertex {p} off the outline", k + 1);
+            }
+        }
+    }
+}
+
+#[test]
+fn no_face_flips_or_degenerates_on_a_star_shaped_surface() {
+    let mesh = bumpy_sphere(96, 48);
+    // Every face of the star-shaped source faces outwards; so must every simplified face.
+    let outward = |m: &Mesh, t: &Triangle| {
+        let [a, b, c] = t.position.map(|i| m.positions[i as usize]);
+        (b - a).cross(c - a).dot(a + b + c) > 0.0
+    };
+    assert!(mesh.triangles.iter().all(|t| outward(&mesh, t)));
+    let targets = lod_face_targets(mesh.triangles.len());
+    for (k, level) in simplify_progressive(&mesh, &targets).iter().enumerate() {
+        assert_no_degenerate_faces(level, &format!("L{}", k + 1));
+        let inward = level.triangles.iter().filter(|t| !outward(level, t)).count();
+        assert_eq!(inward, 0, "L{}: {inward} faces flipped", k + 1);
+    }
+}
+
+#[test]
+fn runs_are_bit_identical() {
+    let mesh = wavy_tube(80, 40);
+    let targets = lod_face_targets(mesh.triangles.len());
+    let (first, second) = (simplify_progressive(&mesh, &targets), simplify_progressive(&mesh, &targets));
+    for (x, y) in first.iter().zip(&second) {
+        assert_eq!(x.triangles, y.triangles);
+        let bits = |m: &Mesh| (m.positions.iter().map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>(), m.uvs.iter().map(|t| t.to_array().map(f32::to_bits)).collect::<Vec<_>>());
+        assert_eq!(bits(x), bits(y));
+    }
+}
+
+#[test]
+fn progressive_levels_equal_single_target_runs_and_shrink_monotonically() {
+    let mesh = bumpy_sphere(96, 48);
+    let targets = lod_face_targets(mesh.triangles.len());
+    let levels = simplify_progressive(&mesh, &targets);
+    assert!(levels.windows(2).all(|w| w[0].triangles.len() > w[1].triangles.len()));
+    for k in [0, 4, 9] {
+        let alone = simplify(&mesh, targets[k]);
+        assert_eq!(alone.triangles, levels[k].triangles, "L{}", k + 1);
+        assert_eq!(alone.positions, levels[k].positions, "L{}", k + 1);
+        assert_eq!(alone.uvs, levels[k].uvs, "L{}", k + 1);
+    }
+    // Targets in any order give the same meshes, in the order asked.
+    let reversed: Vec<usize> = targets.iter().rev().copied().collect();
+    let backwards = simplify_progressive(&mesh, &reversed);
+    assert_eq!(backwards[0].triangles, levels[9].triangles);
+    assert_eq!(backwards[9].triangles, levels[0].triangles);
+}
+
+#[test]
+fn meshes_below_2000_faces_keep_the_source_at_every_level() {
+    let mesh = bumpy_sphere(24, 12);
+    assert!(mesh.triangles.len() < 2000);
+    let targets = lod_face_targets(mesh.triangles.len());
+    assert_eq!(targets, [mesh.triangles.len(); 10]);
+    for level in simplify_progressive(&mesh, &targets) {
+        assert_eq!(level.triangles.len(), mesh.triangles.len());
+        // Untouched positions and UVs are the source's, bit for bit.
+        for (t, s) in level.triangles.iter().zip(&mesh.triangles) {
+            for c in 0..3 {
+                assert_eq!(level.positions[t.position[c] as usize], mesh.positions[s.position[c] as usize]);
+                assert_eq!(level.uvs[t.uv[c] as usize], mesh.uvs[s.uv[c] as usize]);
+            }
+        }
+    }
+}
+
+/// `<repo root>/../shared/models`, where the project's real models are, when present.
+fn shared_models() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/models");
+    dir.is_dir().then_some(dir)
+}
+
+/// Sources whose atlas is so fragmented that keeping every seam stops the pass above the
+/// last targets, and the face count where it stops (MeshLab's texture-aware decimation
+/// stops too, at 6367 faces for the smithsonian scan). Their levels below it are that
+/// floor; a floor that rises is a regression.
+const SEAM_BOUND_FLOORS: [(&str, usize); 1] = [("smithsonian_usnm1145291", 12_200)];
+
+#[test]
+fn shared_models_reach_their_levels_without_degenerate_faces() {
+    let Some(dir) = shared_models() else {
+        eprintln!("skipped: no shared models directory beside the repository");
+        return;
+    };
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(&dir).expect("shared models").map(|e| e.expect("entry").path()).collect();
+    entries.sort();
+    let mut ran = 0;
+    for model_dir in entries {
+        let mut objs: Vec<PathBuf> = std::fs::read_dir(&model_dir).into_iter().flatten().flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "obj")).collect();
+        objs.sort();
+        let Some(obj) = objs.first() else { continue };
+        let name = model_dir.file_name().unwrap().to_string_lossy().into_owned();
+        let mesh = tmqa_mesh::load_obj(obj, Default::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let targets = lod_face_targets(mesh.triangles.len());
+        let levels = simplify_progressive(&mesh, &targets);
+        let floor = SEAM_BOUND_FLOORS.iter().find(|(n, _)| *n == name).map(|&(_, f)| f);
+        let counts: Vec<usize> = levels.iter().map(|m| m.triangles.len()).collect();
+        eprintln!("ran {name}: {} faces -> {counts:?}", mesh.triangles.len());
+        for (k, (level, &target)) in levels.iter().zip(&targets).enumerate() {
+            let label = format!("{name} L{}", k + 1);
+            level.validate().unwrap_or_else(|e| panic!("{label}: {e}"));
+            assert_no_degenerate_faces(level, &label);
+            let faces = level.triangles.len();
+            let reached = faces <= target && faces as f64 >= 0.99 * target as f64;
+            let at_floor = floor.is_some_and(|f| target < f && faces <= f);
+            assert!(reached || at_floor, "{label}: {faces} faces for a target of {target}");
+        }
+        ran += 1;
+    }
+    eprintln!("{ran} shared models ran from {}", dir.display());
+    assert!(ran > 0, "the shared models directory holds no OBJ model");
+}
