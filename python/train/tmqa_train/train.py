@@ -27,6 +27,7 @@ from tqdm import tqdm
 from .contract import PATCH_CLIP
 from .data import PatchStore, Stimulus, sample_patches
 from .model import GraphicsLPIPS, build_graphics_lpips
+from .patches import to_tensor_array
 
 
 @dataclass
@@ -44,6 +45,8 @@ class TrainConfig:
     seed: int = 0
     save_every: int = 200         # steps between latest.pt saves
     max_steps: int = 0            # 0 = no limit (tests use a limit)
+    cache_features: bool = False  # keep trunk features of every patch in memory (small data only:
+                                  # ~128 kB per patch); the trunk is frozen, so results are the same
     device: str = "auto"
     progress: bool = True
 
@@ -102,6 +105,7 @@ def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
         torch.save({"model": model.state_dict(), "head_kind": "graphics", "optimizer": opt.state_dict(),
                     "torch_rng": torch.get_rng_state(), "state": state, "config": asdict(cfg)}, path)
 
+    cache = FeatureCache(model, store, device) if cfg.cache_features else None
     n_epochs = cfg.epochs + cfg.epochs_decay
     done = False
     while state["epoch"] <= n_epochs and not done:
@@ -113,10 +117,14 @@ def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
         bar = tqdm(batches[state["batch"]:], desc=f"epoch {epoch}/{n_epochs}", disable=not cfg.progress,
                    initial=state["batch"], total=len(batches))
         for batch in bar:
-            ref, dist = zip(*(store.pair(s, ids) for s, ids in batch))
-            ref, dist = torch.cat(ref).to(device), torch.cat(dist).to(device)
             target = torch.tensor([s.mos for s, _ in batch], dtype=torch.float32, device=device)
-            pred = model(ref, dist).view(len(batch), -1).mean(dim=1)
+            if cache is not None:
+                fr, fd = cache.batch(batch)
+                pred = model.heads(fr, fd)
+            else:
+                ref, dist = zip(*(store.pair(s, ids) for s, ids in batch))
+                pred = model(torch.cat(ref).to(device), torch.cat(dist).to(device))
+            pred = pred.view(len(batch), -1).mean(dim=1)
             loss = stimulus_loss(pred, target, cfg.loss)
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -124,8 +132,8 @@ def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
             model.heads.clamp_()
             state["batch"] += 1
             state["step"] += 1
-            state["history"].append([state["step"], epoch, float(loss)])
-            bar.set_postfix(loss=f"{float(loss):.4f}")
+            state["history"].append([state["step"], epoch, loss.item()])
+            bar.set_postfix(loss=f"{state['history'][-1][2]:.4f}")
             if cfg.save_every and state["step"] % cfg.save_every == 0:
                 save(latest)
             if cfg.max_steps and state["step"] >= cfg.max_steps:
@@ -145,6 +153,31 @@ def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
         result["test"] = report(scores, [s.mos for s in test_set])
         print(f"test: SROCC {result['test']['SROCC']:.4f}  PLCC(logistic) {result['test']['PLCC_logistic']:.4f}")
     return result
+
+
+class FeatureCache:
+    """Trunk features of each patch computed once (the trunk is frozen)."""
+
+    def __init__(self, model, store, device):
+        self.model, self.store, self.device, self.feats = model, store, device, {}
+
+    def _get(self, kind, s, ids):
+        keys = [(kind, s.model if kind == "ref" else s.stimulus, i) for i in ids]
+        todo = sorted({k for k in keys if k not in self.feats}, key=str)
+        if todo:
+            load = self.store.ref if kind == "ref" else self.store.dist
+            x = torch.from_numpy(to_tensor_array(np.stack([load(s, k[2]) for k in todo]))).to(self.device)
+            with torch.no_grad():
+                fs = self.model.features(x)
+            for n, k in enumerate(todo):
+                self.feats[k] = [f[n] for f in fs]
+        return [torch.stack([self.feats[k][layer] for k in keys]) for layer in range(5)]
+
+    def batch(self, batch):
+        parts = [(self._get("ref", s, ids), self._get("dist", s, ids)) for s, ids in batch]
+        fr = [torch.cat([p[0][layer] for p in parts]) for layer in range(5)]
+        fd = [torch.cat([p[1][layer] for p in parts]) for layer in range(5)]
+        return fr, fd
 
 
 @torch.no_grad()

@@ -1,0 +1,32 @@
+import os
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+torch.set_num_threads(int(os.environ.get("TMQA_TEST_THREADS", "1")))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from tmqa_train.contract import REPO_ROOT, shared_dir  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def shared():
+    sd = shared_dir()
+    if sd is None:
+        reason = f"shared data absent ({REPO_ROOT.parent / 'shared'} missing; set TMQA_SHARED)"
+        print(f"SKIP: {reason}")
+        pytest.skip(reason)
+    return sd
+
+
+@pytest.fixture(scope="session")
+def repo_root():
+    return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def lpips_model():
+    from tmqa_train.model import build_lpips_v01
+    return build_lpips_v01()
