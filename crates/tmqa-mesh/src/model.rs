@@ -91,12 +91,12 @@ impl Mesh {
         Bounds { min, max, center, radius }
     }
 
-    /// Replaces the normals by smooth, area-weighted vertex normals (one per position).
+    /// Smooth, area-weighted vertex normals, one per position.
     ///
-    /// Distorted stimuli carry no normals, so reference and stimulus are both shaded with
-    /// normals computed by this same rule; that keeps an undistorted stimulus pixel-identical
-    /// to its reference.
-    pub fn compute_smooth_normals(&mut self) {
+    /// Distorted stimuli carry no normals, so the renderer shades reference and stimulus with
+    /// normals from this same rule; that keeps an undistorted stimulus pixel-identical to its
+    /// reference.
+    pub fn smooth_normals(&self) -> Vec<Vec3> {
         let mut acc = vec![Vec3::ZERO; self.positions.len()];
         for t in &self.triangles {
             let [a, b, c] = t.position.map(|i| self.positions[i as usize]);
@@ -106,7 +106,12 @@ impl Mesh {
                 acc[i as usize] += n;
             }
         }
-        self.normals = acc.into_iter().map(|n| n.try_normalize().unwrap_or(Vec3::Z)).collect();
+        acc.into_iter().map(|n| n.try_normalize().unwrap_or(Vec3::Z)).collect()
+    }
+
+    /// Replaces the normals by [`Mesh::smooth_normals`].
+    pub fn compute_smooth_normals(&mut self) {
+        self.normals = self.smooth_normals();
         if self.normals.is_empty() {
             self.normals.push(Vec3::Z);
         }

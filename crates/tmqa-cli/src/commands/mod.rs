@@ -1,0 +1,3 @@
+pub mod common;
+pub mod progress;
+pub mod render;

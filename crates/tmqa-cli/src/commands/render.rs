@@ -1,0 +1,183 @@
+//! `tmqa render`: one mesh to PNG (one view, several views, or a turntable sequence).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{bail, Context};
+use clap::ValueEnum;
+use serde::Serialize;
+use tmqa_render::{Camera, Conditions, Mode, Normalization, Renderer, View, CONDITIONS};
+
+use super::common::{load_mesh, with_suffix, write_png};
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ModeArg {
+    Full,
+    Shading,
+    Albedo,
+    Mask,
+}
+
+impl From<ModeArg> for Mode {
+    fn from(m: ModeArg) -> Mode {
+        match m {
+            ModeArg::Full => Mode::Full,
+            ModeArg::Shading => Mode::Shading,
+            ModeArg::Albedo => Mode::Albedo,
+            ModeArg::Mask => Mode::Mask,
+        }
+    }
+}
+
+#[derive(clap::Args)]
+#[command(after_help = "Examples:\n  tmqa render ref.obj -o ref.png\n  tmqa render dist.obj --reference ref.obj -o dist.png\n  tmqa render ref.obj --views 4 -o views.png      # views_v0.png .. views_v3.png\n  tmqa render ref.obj --turntable 240 -o turn.png # turn_0000.png .. and turn.mp4 (ffmpeg)")]
+pub struct Args {
+    /// Mesh to render (OBJ with MTL and textures), or builtin:pebble for the built-in model
+    pub mesh: PathBuf,
+    /// Output PNG; several views or frames get a suffix (_v0, _0000). A JSON sidecar with the
+    /// camera, light and normalisation is written beside it (same stem, .json)
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Take the camera and normalisation from this reference mesh, so that the render lines up
+    /// pixel for pixel with the reference's
+    #[arg(long)]
+    pub reference: Option<PathBuf>,
+    /// What to show
+    #[arg(long, value_enum, default_value = "full")]
+    pub mode: ModeArg,
+    /// Render N views regularly placed around the vertical axis (4 = the paper's
+    /// view-independent cameras)
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=360), conflicts_with = "turntable")]
+    pub views: u32,
+    /// Render F frames of a full 360 degree turn (PNG sequence, plus MP4 H.264 30 fps 5 Mbps
+    /// when ffmpeg is installed)
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10000))]
+    pub turntable: Option<u32>,
+    /// Camera yaw around the vertical axis, degrees (0 = front, camera on +z)
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub yaw: f32,
+    /// Camera pitch, degrees (positive looks down from above), within -89..89
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub pitch: f32,
+    #[arg(long, default_value_t = 650)]
+    pub width: u32,
+    #[arg(long, default_value_t = 550)]
+    pub height: u32,
+    /// Print the sidecar JSON on standard output too
+    #[arg(long)]
+    pub json: bool,
+    /// Render materials whose texture file is missing with their Kd colour instead of failing
+    #[arg(long)]
+    pub missing_texture_kd: bool,
+}
+
+#[derive(Serialize)]
+struct Sidecar<'a> {
+    tmqa_version: &'static str,
+    mesh: &'a Path,
+    reference: &'a Path,
+    mode: Mode,
+    width: u32,
+    height: u32,
+    normalization: Normalization,
+    conditions: Conditions,
+    device: &'a tmqa_render::AdapterInfo,
+    triangles: usize,
+    frames: Vec<Frame>,
+    video: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct Frame {
+    image: PathBuf,
+    camera: Camera,
+    eye: [f32; 3],
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if !(-89.0..=89.0).contains(&args.pitch) || !args.yaw.is_finite() {
+        bail!("--pitch must be within -89..89 degrees and --yaw finite");
+    }
+    let mesh = load_mesh(&args.mesh, args.missing_texture_kd)?;
+    let reference_path = args.reference.clone().unwrap_or_else(|| args.mesh.clone());
+    let normalization = match &args.reference {
+        Some(path) => Normalization::of(&load_mesh(path, true)?),
+        None => Normalization::of(&mesh),
+    };
+    let renderer = Renderer::new()?;
+    let gpu_mesh = renderer.upload(&mesh)?;
+    let start = View { yaw_degrees: args.yaw, pitch_degrees: args.pitch };
+    let (views, names): (Vec<View>, Vec<PathBuf>) = match (args.turntable, args.views) {
+        (Some(frames), _) => start.around(frames).into_iter().enumerate().map(|(k, v)| (v, with_suffix(&args.output, &format!("_{k:04}"), "png"))).unzip(),
+        (None, 1) => (vec![start], vec![args.output.clone()]),
+        (None, n) => start.around(n).into_iter().enumerate().map(|(k, v)| (v, with_suffix(&args.output, &format!("_v{k}"), "png"))).unzip(),
+    };
+    if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let mode = Mode::from(args.mode);
+    let progress = (views.len() > 8).then(|| super::progress::bar(views.len() as u64, "rendering"));
+    let mut frames = Vec::with_capacity(views.len());
+    for (view, name) in views.into_iter().zip(names) {
+        let camera = Camera::new(normalization, view);
+        let image = renderer.render(&gpu_mesh, &camera, mode, args.width, args.height)?;
+        write_png(&name, &image)?;
+        frames.push(Frame { image: name, eye: camera.eye().to_array(), camera });
+        if let Some(p) = &progress {
+            p.inc(1);
+        }
+    }
+    if let Some(p) = progress {
+        p.finish_and_clear();
+    }
+    let video = match args.turntable {
+        Some(_) => encode_video(&args.output)?,
+        None => None,
+    };
+    let sidecar = Sidecar {
+        tmqa_version: env!("CARGO_PKG_VERSION"),
+        mesh: &args.mesh,
+        reference: &reference_path,
+        mode,
+        width: args.width,
+        height: args.height,
+        normalization,
+        conditions: CONDITIONS,
+        device: renderer.adapter_info(),
+        triangles: gpu_mesh.triangle_count,
+        frames,
+        video,
+    };
+    let json = serde_json::to_string_pretty(&sidecar)?;
+    tmqa_mesh::atomic_write_bytes(&with_suffix(&args.output, "", "json"), json.as_bytes())?;
+    if args.json {
+        println!("{json}");
+    }
+    Ok(())
+}
+
+/// Encodes the turntable frames as the paper's videos (H.264, 30 fps, 5 Mbps) when ffmpeg is
+/// installed; without ffmpeg the PNG sequence is the result and a note says so.
+fn encode_video(output: &Path) -> anyhow::Result<Option<PathBuf>> {
+    let video = with_suffix(output, "", "mp4");
+    let pattern = with_suffix(output, "_%04d", "png");
+    let tmp = with_suffix(output, ".partial", "mp4");
+    let status = Command::new("ffmpeg")
+        .args(["-y", "-loglevel", "error", "-framerate", "30", "-i"])
+        .arg(&pattern)
+        .args(["-c:v", "libx264", "-b:v", "5M", "-pix_fmt", "yuv420p", "-f", "mp4"])
+        .arg(&tmp)
+        .status();
+    match status {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            eprintln!("note: ffmpeg is not installed; wrote the PNG sequence only (apt-get install ffmpeg for the MP4)");
+            Ok(None)
+        }
+        Err(e) => Err(e).context("running ffmpeg"),
+        Ok(s) if !s.success() => bail!("ffmpeg failed ({s}) encoding {}", video.display()),
+        Ok(_) => {
+            std::fs::rename(&tmp, &video).with_context(|| format!("writing {}", video.display()))?;
+            Ok(Some(video))
+        }
+    }
+}

@@ -1,0 +1,41 @@
+//! Exit codes that mean something to a pipeline, and the one place errors are printed.
+//!
+//! 0 success; 1 a failure while working (rendering, inference, writing); 2 bad usage (clap's
+//! own code); 3 bad input data (a missing, corrupt or inconsistent mesh, texture, image or
+//! model); 4 no usable graphics device.
+
+use std::process::ExitCode;
+
+/// Marks an error as caused by the user's input data (exit code 3).
+#[derive(Debug)]
+pub struct BadInput;
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("bad input")
+    }
+}
+
+impl std::error::Error for BadInput {}
+
+pub fn report(result: anyhow::Result<()>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::from(code_for(&err))
+        }
+    }
+}
+
+fn code_for(err: &anyhow::Error) -> u8 {
+    for cause in err.chain() {
+        if cause.is::<tmqa_mesh::MeshError>() || cause.is::<BadInput>() {
+            return 3;
+        }
+        if let Some(render) = cause.downcast_ref::<tmqa_render::RenderError>() {
+            return if render.is_no_device() { 4 } else { 1 };
+        }
+    }
+    1
+}

@@ -1,0 +1,132 @@
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use bytemuck::{Pod, Zeroable};
+use tmqa_mesh::Mesh;
+use wgpu::util::DeviceExt;
+
+use crate::mipmap::mip_chain;
+use crate::{RenderError, Renderer};
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub(crate) struct Vertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    uv: [f32; 2],
+}
+
+impl Vertex {
+    pub(crate) const ATTRIBUTES: [wgpu::VertexAttribute; 3] =
+        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct MaterialParams {
+    diffuse: [f32; 4],
+    flags: [f32; 4],
+}
+
+/// A draw call: the vertices of one material's triangles.
+pub(crate) struct DrawRange {
+    pub vertices: std::ops::Range<u32>,
+    pub bind_group: wgpu::BindGroup,
+}
+
+/// A mesh uploaded to the device: one vertex buffer (three vertices per triangle, so UV
+/// seams need no splitting logic) ordered by material, and one bind group per material.
+pub struct GpuMesh {
+    pub(crate) vertex_buffer: wgpu::Buffer,
+    pub(crate) draws: Vec<DrawRange>,
+    pub triangle_count: usize,
+}
+
+impl Renderer {
+    /// Uploads `mesh`: its geometry with smooth normals (see [`crate::Conditions::normals`])
+    /// and each distinct texture once, with its mip chain.
+    pub fn upload(&self, mesh: &Mesh) -> Result<GpuMesh, RenderError> {
+        mesh.validate().map_err(RenderError::Request)?;
+        let normals = mesh.smooth_normals();
+        let mut order: Vec<usize> = (0..mesh.triangles.len()).collect();
+        order.sort_by_key(|&i| mesh.triangles[i].material);
+        let mut vertices = Vec::with_capacity(order.len() * 3);
+        for &i in &order {
+            let t = &mesh.triangles[i];
+            for c in 0..3 {
+                vertices.push(Vertex {
+                    position: mesh.positions[t.position[c] as usize].to_array(),
+                    normal: normals[t.position[c] as usize].to_array(),
+                    uv: mesh.uvs[t.uv[c] as usize].to_array(),
+                });
+            }
+        }
+        let vertex_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("tmqa vertices"),
+            contents: bytemuck::cast_slice(&vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+
+        // Materials often share one image (the tea set's ten parts): upload each image once.
+        let mut views: HashMap<*const image::RgbaImage, wgpu::TextureView> = HashMap::new();
+        let mut draws = Vec::new();
+        let mut start = 0usize;
+        while start < order.len() {
+            let material = mesh.triangles[order[start]].material;
+            let end = start + order[start..].iter().take_while(|&&i| mesh.triangles[i].material == material).count();
+            let m = &mesh.materials[material as usize];
+            let view = match &m.texture {
+                Some(texture) => views
+                    .entry(Arc::as_ptr(&texture.image))
+                    .or_insert_with(|| texture_view(&self.device, &self.queue, &texture.image))
+                    .clone(),
+                None => self.white_texture.clone(),
+            };
+            let params = MaterialParams {
+                diffuse: [m.diffuse[0], m.diffuse[1], m.diffuse[2], 1.0],
+                flags: [m.texture.is_some() as u32 as f32, 0.0, 0.0, 0.0],
+            };
+            let uniform = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("tmqa material"),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("tmqa material"),
+                layout: &self.material_layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&view) },
+                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
+                ],
+            });
+            draws.push(DrawRange { vertices: (start as u32 * 3)..(end as u32 * 3), bind_group });
+            start = end;
+        }
+        Ok(GpuMesh { vertex_buffer, draws, triangle_count: mesh.triangles.len() })
+    }
+}
+
+/// Uploads an sRGB texture with its full mip chain.
+pub(crate) fn texture_view(device: &wgpu::Device, queue: &wgpu::Queue, image: &image::RgbaImage) -> wgpu::TextureView {
+    let levels = mip_chain(image.width(), image.height(), image.as_raw());
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("tmqa albedo"),
+        size: wgpu::Extent3d { width: image.width(), height: image.height(), depth_or_array_layers: 1 },
+        mip_level_count: levels.len() as u32,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for (mip, level) in levels.iter().enumerate() {
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo { texture: &texture, mip_level: mip as u32, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+            &level.rgba,
+            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(level.width * 4), rows_per_image: Some(level.height) },
+            wgpu::Extent3d { width: level.width, height: level.height, depth_or_array_layers: 1 },
+        );
+    }
+    texture.create_view(&wgpu::TextureViewDescriptor::default())
+}

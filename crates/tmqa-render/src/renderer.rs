@@ -1,0 +1,331 @@
+use std::sync::Mutex;
+
+use bytemuck::{Pod, Zeroable};
+use image::RgbImage;
+use serde::Serialize;
+use wgpu::util::DeviceExt;
+
+use crate::conditions::srgb_to_linear;
+use crate::gpu_mesh::{texture_view, Vertex};
+use crate::{Camera, GpuMesh, Mode, RenderError, CONDITIONS};
+
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// Which device renders, for the JSON sidecar and error reports.
+#[derive(Clone, Debug, Serialize)]
+pub struct AdapterInfo {
+    pub name: String,
+    pub backend: String,
+    pub driver: String,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct FrameUniform {
+    clip_from_object: [[f32; 4]; 4],
+    view_from_object: [[f32; 4]; 4],
+    light_direction: [f32; 4],
+    params: [f32; 4],
+}
+
+/// Render targets of one size, kept between frames so that steady-state rendering allocates
+/// nothing.
+struct Targets {
+    width: u32,
+    height: u32,
+    color: wgpu::TextureView,
+    resolve: wgpu::Texture,
+    depth: wgpu::TextureView,
+    readback: wgpu::Buffer,
+    padded_row: u32,
+}
+
+/// An open headless device with the Lambertian pipeline. Create one per process and reuse it:
+/// opening the device and compiling the pipeline is most of the first frame's cost.
+pub struct Renderer {
+    pub(crate) device: wgpu::Device,
+    pub(crate) queue: wgpu::Queue,
+    pub(crate) material_layout: wgpu::BindGroupLayout,
+    pub(crate) sampler: wgpu::Sampler,
+    pub(crate) white_texture: wgpu::TextureView,
+    frame_layout: wgpu::BindGroupLayout,
+    pipeline: wgpu::RenderPipeline,
+    sample_count: u32,
+    targets: Mutex<Option<Targets>>,
+    info: AdapterInfo,
+}
+
+impl Renderer {
+    /// Opens Vulkan (Lavapipe on a CPU-only machine) or, when no Vulkan adapter exists, GL.
+    pub fn new() -> Result<Self, RenderError> {
+        let (adapter, _instance) = [wgpu::Backends::VULKAN, wgpu::Backends::GL]
+            .into_iter()
+            .find_map(|backends| {
+                let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+                    backends,
+                    flags: wgpu::InstanceFlags::empty(),
+                    ..wgpu::InstanceDescriptor::new_without_display_handle()
+                });
+                let options = wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::HighPerformance,
+                    force_fallback_adapter: false,
+                    compatible_surface: None,
+                    apply_limit_buckets: false,
+                };
+                pollster::block_on(instance.request_adapter(&options)).ok().map(|a| (a, instance))
+            })
+            .ok_or_else(|| RenderError::NoAdapter { tried: "Vulkan, GL".into() })?;
+        let adapter_info = adapter.get_info();
+        let info = AdapterInfo {
+            name: adapter_info.name.clone(),
+            backend: format!("{:?}", adapter_info.backend),
+            driver: format!("{} {}", adapter_info.driver, adapter_info.driver_info).trim().to_string(),
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("tmqa"),
+            required_features: wgpu::Features::empty(),
+            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::Device(format!("{} ({}): {e}", info.name, info.backend)))?;
+
+        let msaa_ok = adapter.get_texture_format_features(COLOR_FORMAT).flags.sample_count_supported(CONDITIONS.msaa_samples);
+        let sample_count = if msaa_ok { CONDITIONS.msaa_samples } else { 1 };
+
+        let uniform_entry = |binding, visibility| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility,
+            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+            count: None,
+        };
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("tmqa frame"),
+            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX_FRAGMENT)],
+        });
+        let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("tmqa material"),
+            entries: &[
+                uniform_entry(0, wgpu::ShaderStages::FRAGMENT),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("tmqa lambert"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("tmqa"),
+            bind_group_layouts: &[Some(&frame_layout), Some(&material_layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("tmqa lambert"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &Vertex::ATTRIBUTES,
+                })],
+            },
+            // No culling: scans are often open and inconsistently wound.
+            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: wgpu::MultisampleState { count: sample_count, ..Default::default() },
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(COLOR_FORMAT.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("tmqa trilinear repeat"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            address_mode_w: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let white_texture = texture_view(&device, &queue, &image::RgbaImage::from_pixel(1, 1, image::Rgba([255; 4])));
+        Ok(Renderer {
+            device,
+            queue,
+            material_layout,
+            sampler,
+            white_texture,
+            frame_layout,
+            pipeline,
+            sample_count,
+            targets: Mutex::new(None),
+            info,
+        })
+    }
+
+    pub fn adapter_info(&self) -> &AdapterInfo {
+        &self.info
+    }
+
+    /// Renders `mesh` seen by `camera` into an 8-bit sRGB image of `width` x `height`.
+    pub fn render(&self, mesh: &GpuMesh, camera: &Camera, mode: Mode, width: u32, height: u32) -> Result<RgbImage, RenderError> {
+        if width == 0 || height == 0 || width > 8192 || height > 8192 {
+            return Err(RenderError::Request(format!("image size {width}x{height} is outside 1..8192")));
+        }
+        let mut guard = self.targets.lock().map_err(|_| RenderError::Render("render targets poisoned".into()))?;
+        if !guard.as_ref().is_some_and(|t| t.width == width && t.height == height) {
+            *guard = Some(self.create_targets(width, height));
+        }
+        let targets = guard.as_ref().expect("targets were just created");
+
+        let view_from_object = camera.view_from_object();
+        let clip_from_object = camera.clip_from_view(width as f32 / height as f32) * view_from_object;
+        let [lx, ly, lz] = CONDITIONS.light_direction_view;
+        let frame = FrameUniform {
+            clip_from_object: clip_from_object.to_cols_array_2d(),
+            view_from_object: view_from_object.to_cols_array_2d(),
+            light_direction: [lx, ly, lz, 0.0],
+            params: [CONDITIONS.ambient, CONDITIONS.diffuse, mode.shader_id(), 0.0],
+        };
+        let frame_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("tmqa frame"),
+            contents: bytemuck::bytes_of(&frame),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let frame_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("tmqa frame"),
+            layout: &self.frame_layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame_buffer.as_entire_binding() }],
+        });
+
+        let background = if mode == Mode::Mask {
+            wgpu::Color::BLACK
+        } else {
+            let [r, g, b] = CONDITIONS.background_srgb.map(|c| srgb_to_linear(c) as f64);
+            wgpu::Color { r, g, b, a: 1.0 }
+        };
+        let resolve_view = targets.resolve.create_view(&Default::default());
+        let (view, resolve_target) =
+            if self.sample_count > 1 { (&targets.color, Some(&resolve_view)) } else { (&resolve_view, None) };
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("tmqa") });
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("tmqa"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(background), store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &targets.depth,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &frame_group, &[]);
+            pass.set_vertex_buffer(0, mesh.vertex_buffer.slice(..));
+            for draw in &mesh.draws {
+                pass.set_bind_group(1, &draw.bind_group, &[]);
+                pass.draw(draw.vertices.clone(), 0..1);
+            }
+        }
+        encoder.copy_texture_to_buffer(
+            targets.resolve.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &targets.readback,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(targets.padded_row), rows_per_image: Some(height) },
+            },
+            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        );
+        self.queue.submit([encoder.finish()]);
+
+        let slice = targets.readback.slice(..);
+        let (sender, receiver) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = sender.send(r);
+        });
+        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| RenderError::Render(e.to_string()))?;
+        receiver
+            .recv()
+            .map_err(|e| RenderError::Render(e.to_string()))?
+            .map_err(|e| RenderError::Render(e.to_string()))?;
+        let mut image = RgbImage::new(width, height);
+        {
+            let data = slice.get_mapped_range().map_err(|e| RenderError::Render(e.to_string()))?;
+            for (y, row) in image.chunks_exact_mut(width as usize * 3).enumerate() {
+                let src = &data[y * targets.padded_row as usize..][..width as usize * 4];
+                for (dst, px) in row.chunks_exact_mut(3).zip(src.chunks_exact(4)) {
+                    dst.copy_from_slice(&px[..3]);
+                }
+            }
+        }
+        targets.readback.unmap();
+        if mode == Mode::Mask {
+            for v in image.iter_mut() {
+                *v = if *v >= CONDITIONS.mask_threshold { 255 } else { 0 };
+            }
+        }
+        Ok(image)
+    }
+
+    fn create_targets(&self, width: u32, height: u32) -> Targets {
+        let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
+        let texture = |label, format, sample_count, usage| {
+            self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size,
+                mip_level_count: 1,
+                sample_count,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let attachment = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        let color = texture("tmqa color", COLOR_FORMAT, self.sample_count, attachment).create_view(&Default::default());
+        let resolve = texture("tmqa resolve", COLOR_FORMAT, 1, attachment | wgpu::TextureUsages::COPY_SRC);
+        let depth = texture("tmqa depth", DEPTH_FORMAT, self.sample_count, attachment).create_view(&Default::default());
+        let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("tmqa readback"),
+            size: padded_row as u64 * height as u64,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Targets { width, height, color, resolve, depth, readback, padded_row }
+    }
+}
