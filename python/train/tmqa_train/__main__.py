@@ -91,7 +91,8 @@ def cmd_train(a):
     cfg = TrainConfig(out=a.out, init=a.init, loss=a.loss, epochs=a.epochs, epochs_decay=a.epochs_decay,
                       n_stimuli=a.n_stimuli, n_patches=n_p, lr=a.lr, beta1=a.beta1,
                       view_independent=a.view_independent, seed=a.seed, save_every=a.save_every,
-                      max_steps=a.max_steps, device=a.device, progress=not a.no_progress)
+                      max_steps=a.max_steps, device=a.device, progress=not a.no_progress,
+                      workers=a.workers, cache_features=a.cache_features)
     store = PatchStore(a.data, a.ref_dir, a.stim_dir)
     test = _stimuli(a.test_csv, a.mos) if a.test_csv else None
     t = time.time()
@@ -197,7 +198,10 @@ def main(argv=None):
     s.add_argument("--save-every", type=int, default=200)
     s.add_argument("--max-steps", type=int, default=0)
     s.add_argument("--device", default="auto")
-    s.add_argument("--resume", action="store_true")
+    s.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
+    s.add_argument("--workers", type=int, default=-1, help="patch-loading processes (-1: 0 on CPU, 4 on CUDA)")
+    s.add_argument("--cache-features", action="store_true",
+                   help="keep trunk features in memory (small datasets only: ~128 kB per patch)")
     s.add_argument("--no-progress", action="store_true")
     s.set_defaults(fn=cmd_train)
 

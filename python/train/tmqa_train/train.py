@@ -45,6 +45,7 @@ class TrainConfig:
     seed: int = 0
     save_every: int = 200         # steps between latest.pt saves
     max_steps: int = 0            # 0 = no limit (tests use a limit)
+    workers: int = -1             # patch-loading worker processes (-1: 0 on CPU, 4 on CUDA)
     cache_features: bool = False  # keep trunk features of every patch in memory (small data only:
                                   # ~128 kB per patch); the trunk is frozen, so results are the same
     device: str = "auto"
@@ -114,16 +115,23 @@ def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
             g["lr"] = lr_at_epoch(cfg, epoch)
         batches = epoch_plan(cfg, train_set, epoch)
         model.train()
-        bar = tqdm(batches[state["batch"]:], desc=f"epoch {epoch}/{n_epochs}", disable=not cfg.progress,
+        todo = batches[state["batch"]:]
+        if cache is None:
+            workers = cfg.workers if cfg.workers >= 0 else (4 if device.type == "cuda" else 0)
+            loader = torch.utils.data.DataLoader(BatchLoader(store, todo), batch_size=None,
+                                                 num_workers=workers, pin_memory=device.type == "cuda")
+        else:
+            loader = todo
+        bar = tqdm(zip(todo, loader), desc=f"epoch {epoch}/{n_epochs}", disable=not cfg.progress,
                    initial=state["batch"], total=len(batches))
-        for batch in bar:
+        for batch, loaded in bar:
             target = torch.tensor([s.mos for s, _ in batch], dtype=torch.float32, device=device)
             if cache is not None:
                 fr, fd = cache.batch(batch)
                 pred = model.heads(fr, fd)
             else:
-                ref, dist = zip(*(store.pair(s, ids) for s, ids in batch))
-                pred = model(torch.cat(ref).to(device), torch.cat(dist).to(device))
+                ref, dist = loaded
+                pred = model(ref.to(device, non_blocking=True), dist.to(device, non_blocking=True))
             pred = pred.view(len(batch), -1).mean(dim=1)
             loss = stimulus_loss(pred, target, cfg.loss)
             opt.zero_grad(set_to_none=True)
@@ -153,6 +161,20 @@ def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
         result["test"] = report(scores, [s.mos for s in test_set])
         print(f"test: SROCC {result['test']['SROCC']:.4f}  PLCC(logistic) {result['test']['PLCC_logistic']:.4f}")
     return result
+
+
+class BatchLoader(torch.utils.data.Dataset):
+    """Item b = (ref patches, dist patches) of batch b of an epoch plan (for DataLoader workers)."""
+
+    def __init__(self, store, batches):
+        self.store, self.batches = store, batches
+
+    def __len__(self):
+        return len(self.batches)
+
+    def __getitem__(self, b):
+        ref, dist = zip(*(self.store.pair(s, ids) for s, ids in self.batches[b]))
+        return torch.cat(ref), torch.cat(dist)
 
 
 class FeatureCache:
