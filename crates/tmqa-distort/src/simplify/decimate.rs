@@ -610,7 +610,8 @@ impl<'m> Decimator<'m> {
             let new_normal = (new[1] - new[0]).cross(new[2] - new[0]);
             let squared_edges = (new[1] - new[0]).length_squared() + (new[2] - new[1]).length_squared() + (new[0] - new[2]).length_squared();
             let quality = 2.0 * 3f64.sqrt() * new_normal.length() / squared_edges;
-            if !(quality > DEGENERATE_QUALITY) {
+            // NaN: all three corners at one point.
+            if quality.is_nan() || quality <= DEGENERATE_QUALITY {
                 return None;
             }
             if let (Some(before), Some(after)) = (old_normal.try_normalize(), new_normal.try_normalize()) {
@@ -620,7 +621,7 @@ impl<'m> Decimator<'m> {
             }
             let old_uv_area = (old_uv[1] - old_uv[0]).perp_dot(old_uv[2] - old_uv[0]);
             let new_uv_area = (new_uv[1] - new_uv[0]).perp_dot(new_uv[2] - new_uv[0]);
-            if old_uv_area.abs() > 1e-6 * old_normal.length() && !(old_uv_area * new_uv_area > 0.0) {
+            if old_uv_area.abs() > 1e-6 * old_normal.length() && old_uv_area * new_uv_area <= 0.0 {
                 return None;
             }
             worst = worst.min(quality);

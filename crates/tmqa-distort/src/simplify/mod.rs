@@ -31,9 +31,14 @@
 //!   (border), more than two (non-manifold) or two faces whose corners use different wedges
 //!   (UV seam or material boundary). As in meshoptimizer's simplifier (Kapoulkine) a vertex
 //!   on exactly two constrained edges may only move along its curve, and a vertex on one or
-//!   more than two (a seam corner, a non-manifold vertex) is locked: others may collapse into
-//!   it but it neither moves nor changes its UVs. Constrained edges add plane quadrics
-//!   perpendicular to their faces (GH97 boundary planes) so a curve keeps its shape.
+//!   more than two (a seam's end, a junction of charts) is locked: others may collapse into
+//!   it but it neither moves nor changes its UVs; two locked vertices joined by a
+//!   constrained edge may merge into one of them when every wedge of the one that moves
+//!   continues into a wedge of the other. Non-manifold vertices are pinned (never merged
+//!   into anything). With a locked end, a wedge of the moving end that continues into no
+//!   wedge of the locked one rejects the collapse (its chart would be dragged along).
+//!   Constrained edges add plane quadrics perpendicular to their faces (GH97 boundary
+//!   planes) so a curve keeps its shape.
 //! - Rejected collapses: both ends on curves joined by an unconstrained edge (a pinch), the
 //!   link condition fails (topology change), a surviving triangle's normal turns by more
 //!   than about 78 degrees or its UV triangle flips or it becomes degenerate.
@@ -41,12 +46,17 @@
 //!   error is zero, are decimated evenly), divided by `min(q, 0.3) / 0.3` where `q` is the
 //!   worst shape quality of the surviving triangles (MeshLab's `qualitythr = 0.3`).
 //! - Order: one binary heap with lazy invalidation (entries carry vertex versions; a popped
-//!   entry is re-evaluated and pushed back when its cost has grown); ties broken by vertex
-//!   indices, no hash-map iteration anywhere, so runs are deterministic.
+//!   entry is re-evaluated and pushed back when its cost has grown; a collapse re-evaluates
+//!   the edges of the merged vertex; when the heap runs dry every edge is evaluated again,
+//!   since rejected edges elsewhere may have become valid); ties broken by vertex indices,
+//!   no hash-map iteration anywhere, so runs are deterministic (the initial evaluation runs
+//!   on rayon, each edge independently, which changes nothing).
 //!
 //! A mesh of at most 2000 faces is left as it is by [`lod_face_targets`]' targets (all ten
-//! levels equal the source). When no valid collapse is left above a target (a mesh made
-//! only of locked vertices), the level holds the smallest mesh reached.
+//! levels equal the source). When no valid collapse is left above a target, the level holds
+//! the smallest mesh reached: keeping every seam has a floor on heavily fragmented atlases
+//! (the shared smithsonian scan, 100k faces, stops at about 12k; MeshLab's decimation, which
+//! treats its unwelded seams as borders, stops at about 6.4k).
 
 mod decimate;
 mod quadric;

@@ -46,7 +46,7 @@ impl Quadric3 {
         let lambda = TIKHONOV * trace / 3.0 + f64::MIN_POSITIVE;
         let m = self.a + DMat3::from_diagonal(DVec3::splat(lambda));
         let det = m.determinant();
-        if !(det.abs() > 1e-30 * (trace / 3.0 + lambda).powi(3)) {
+        if det.is_nan() || det.abs() <= 1e-30 * (trace / 3.0 + lambda).powi(3) {
             return None;
         }
         let p = m.inverse() * (anchor * lambda - self.b);
@@ -98,7 +98,7 @@ impl Quadric5 {
         let dot = |x: &[f64; 5], y: &[f64; 5]| (0..5).map(|i| x[i] * y[i]).sum::<f64>();
         let e1 = sub(&q, &p);
         let len1 = dot(&e1, &e1).sqrt();
-        if !(len1 > 0.0) {
+        if len1 == 0.0 {
             return Quadric5::default();
         }
         let e1 = e1.map(|x| x / len1);
@@ -106,7 +106,7 @@ impl Quadric5 {
         let along = dot(&e1, &pr);
         let e2: [f64; 5] = std::array::from_fn(|i| pr[i] - along * e1[i]);
         let len2 = dot(&e2, &e2).sqrt();
-        if !(len2 > 1e-12 * len1) {
+        if len2 <= 1e-12 * len1 {
             return Quadric5::default();
         }
         let e2 = e2.map(|x| x / len2);

@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""Compares our LoD simplification with pymeshlab's texture-aware quadric edge collapse on
+every shared model at L1, L5, L9 and L10 (SPEC section 1).
+
+Geometry: symmetric RMS and Hausdorff distance to the source, with MeshLab's Hausdorff filter
+(uniform-grid closest-point queries on the surfaces) in both directions (simplified -> source
+and source -> simplified), the same number of face samples for both tools; distances are in
+thousandths of the source's bounding-box diagonal. Symmetric RMS is the RMS over the samples
+of both directions, Hausdorff the larger maximum.
+
+Usage: /root/.venvs/tmqa-dev/bin/python bench/simplify_compare.py [--out DIR] [--samples N]
+(CARGO_TARGET_DIR says where the `simplify_levels` example is built.)
+"""
+
+import argparse
+import math
+import tempfile
+from pathlib import Path
+
+import simplify_common as common
+
+LEVELS = [1, 5, 9, 10]
+
+
+def one_way(ms, sampled, target, samples):
+    r = ms.get_hausdorff_distance(sampledmesh=sampled, targetmesh=target, samplevert=False, sampleedge=False,
+                                  sampleface=True, samplenum=samples)
+    return r["RMS"], r["max"], r["n_samples"]
+
+
+def distances(source_obj, simplified_obj, samples):
+    """(symmetric RMS, Hausdorff, bbox diagonal) between two OBJ files."""
+    ms = common.load(source_obj)
+    diagonal = ms.current_mesh().bounding_box().diagonal()
+    ms.load_new_mesh(str(simplified_obj))
+    rms1, max1, n1 = one_way(ms, 1, 0, samples)
+    rms2, max2, n2 = one_way(ms, 0, 1, samples)
+    rms = math.sqrt((n1 * rms1 ** 2 + n2 * rms2 ** 2) / (n1 + n2))
+    return rms, max(max1, max2), diagonal
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, help="where the simplified OBJs go (default: a temporary directory)")
+    parser.add_argument("--samples", type=int, default=200_000)
+    parser.add_argument("--no-build", action="store_true", help="use the example binary as it is")
+    args = parser.parse_args()
+    if not args.no_build:
+        common.build_ours()
+    out = args.out or Path(tempfile.mkdtemp(prefix="simplify_compare_"))
+    print("Geometry only: the albedo-render PSNR column needs `tmqa render`, not used here.")
+    print(f"distances x 1e-3 of the bounding-box diagonal, {args.samples} face samples per direction\n")
+    print("| model | level | target | faces ours | faces MeshLab | RMS ours | RMS MeshLab | RMS ratio | Hausdorff ours | Hausdorff MeshLab |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    ratios = []
+    for name, obj in common.shared_models():
+        source = common.load(obj)  # held: a MeshSet's meshes die with it
+        f0 = source.current_mesh().face_number()
+        targets = common.lod_face_targets(f0)
+        ours_dir, meshlab_dir = out / "ours" / name, out / "meshlab" / name
+        meshlab_dir.mkdir(parents=True, exist_ok=True)
+        report = common.run_ours(obj, ours_dir, LEVELS)
+        ours_faces = {entry["level"]: entry["faces"] for entry in report["levels"]}
+        for level in LEVELS:
+            target = targets[level - 1]
+            ms = common.load(obj)
+            common.meshlab_decimate(ms, target)
+            meshlab_obj = meshlab_dir / f"L{level}.obj"
+            ms.save_current_mesh(str(meshlab_obj))
+            meshlab_faces = ms.current_mesh().face_number()
+            rms_o, hd_o, diagonal = distances(obj, ours_dir / f"L{level}.obj", args.samples)
+            rms_m, hd_m, _ = distances(obj, meshlab_obj, args.samples)
+            scale = 1e3 / diagonal
+            # Below 2000 faces both leave the source as it is: no ratio to take.
+            unchanged = rms_m * scale < 1e-6
+            ratio = float("nan") if unchanged else rms_o / rms_m
+            if not unchanged:
+                ratios.append(ratio)
+            print(f"| {name} | L{level} | {target} | {ours_faces[level]} | {meshlab_faces} | {rms_o * scale:.4f} | "
+                  f"{rms_m * scale:.4f} | {ratio:.3f} | {hd_o * scale:.3f} | {hd_m * scale:.3f} |", flush=True)
+    if ratios:
+        geometric_mean = math.exp(sum(map(math.log, ratios)) / len(ratios))
+        print(f"\nRMS ratio ours/MeshLab: geometric mean {geometric_mean:.3f}, worst {max(ratios):.3f} (target <= 1.1)")
+    print(f"meshes in {out}")
+
+
+if __name__ == "__main__":
+    main()
