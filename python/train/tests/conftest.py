@@ -15,7 +15,8 @@ from tmqa_train.contract import REPO_ROOT, shared_dir  # noqa: E402
 def shared():
     sd = shared_dir()
     if sd is None:
-        reason = f"shared data absent ({REPO_ROOT.parent / 'shared'} missing; set TMQA_SHARED)"
+        where = os.environ.get("TMQA_SHARED", str(REPO_ROOT.parent / "shared"))
+        reason = f"shared data absent ({where} is not a folder; set TMQA_SHARED)"
         print(f"SKIP: {reason}")
         pytest.skip(reason)
     return sd
