@@ -19,8 +19,6 @@ struct Cli {
 enum Command {
     /// Render a textured mesh headlessly (Lambertian, the paper's conditions) to PNG
     Render(commands::render::Args),
-    /// Write one distorted stimulus (simplification, Draco quantization, texture resampling and JPEG) with its size
-    /// Write the paper's grid of distorted stimuli (or a sub-grid) in the authors' layout, with a manifest
 }
 
 fn main() -> std::process::ExitCode {
