@@ -3,6 +3,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import torch
 
 from synthetic import make_dataset
@@ -39,9 +40,11 @@ def small_data(tmp_path):
     return PatchStore(tmp_path / "layout"), read_split(csv_path)
 
 
-def test_resume_is_exact_and_heads_stay_non_negative(tmp_path):
+@pytest.mark.parametrize("cache_features", [True, False])
+def test_resume_is_exact_and_heads_stay_non_negative(tmp_path, cache_features):
     store, stims = small_data(tmp_path)
-    kw = dict(epochs=2, epochs_decay=1, n_patches=4, save_every=1, cache_features=True, progress=False, device="cpu")
+    kw = dict(epochs=2, epochs_decay=1, n_patches=4, save_every=1, cache_features=cache_features,
+              progress=False, device="cpu")
     full = train(TrainConfig(out=str(tmp_path / "a"), **kw), store, stims)
     train(TrainConfig(out=str(tmp_path / "b"), max_steps=7, **kw), store, stims)  # interrupted run
     resumed = train(TrainConfig(out=str(tmp_path / "b"), **kw), store, stims, resume=True)

@@ -96,6 +96,8 @@ def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         torch.set_rng_state(ck["torch_rng"])
+        if ck.get("cuda_rng") is not None and device.type == "cuda":
+            torch.cuda.set_rng_state(ck["cuda_rng"], device)
         state = ck["state"]
         print(f"resumed from {latest}: epoch {state['epoch']}, batch {state['batch']}, step {state['step']}")
     else:
@@ -104,7 +106,9 @@ def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
 
     def save(path):
         torch.save({"model": model.state_dict(), "head_kind": "graphics", "optimizer": opt.state_dict(),
-                    "torch_rng": torch.get_rng_state(), "state": state, "config": asdict(cfg)}, path)
+                    "torch_rng": torch.get_rng_state(),
+                    "cuda_rng": torch.cuda.get_rng_state(device) if device.type == "cuda" else None,
+                    "state": state, "config": asdict(cfg)}, path)
 
     cache = FeatureCache(model, store, device) if cfg.cache_features else None
     n_epochs = cfg.epochs + cfg.epochs_decay
@@ -118,8 +122,10 @@ def train(cfg: TrainConfig, store: PatchStore, train_set: list[Stimulus],
         todo = batches[state["batch"]:]
         if cache is None:
             workers = cfg.workers if cfg.workers >= 0 else (4 if device.type == "cuda" else 0)
+            # own generator: creating the loader must not consume the global RNG (exact resume)
             loader = torch.utils.data.DataLoader(BatchLoader(store, todo), batch_size=None,
-                                                 num_workers=workers, pin_memory=device.type == "cuda")
+                                                 num_workers=workers, pin_memory=device.type == "cuda",
+                                                 generator=torch.Generator().manual_seed(cfg.seed))
         else:
             loader = todo
         bar = tqdm(zip(todo, loader), desc=f"epoch {epoch}/{n_epochs}", disable=not cfg.progress,
