@@ -169,9 +169,7 @@ pub fn generate(sources: &[Source], root: &Path, levels: &GridLevels, shard: Sha
         return Err(DistortError::InvalidParameter { name: "grid", value: "(empty)".into(), allowed: "every parameter needs at least one level" });
     }
     let layouts: Vec<ModelLayout> = sources.iter().map(|s| ModelLayout { name: s.name.clone(), root: root.join(&s.name) }).collect();
-    let all_units: Vec<Unit> = (0..sources.len())
-        .flat_map(|model| levels.lods.iter().flat_map(move |&lod| levels.qps.iter().flat_map(move |&qp| levels.qts.iter().map(move |&qt| Unit { model, lod, qp, qt }))))
-        .collect();
+    let all_units = units(sources.len(), levels);
     let units = &all_units[shard.range(all_units.len())];
     let textures_per_mesh = levels.sizes.len() * levels.qualities.len();
     let models: Vec<usize> = dedup_sorted(units.iter().map(|u| u.model));
@@ -225,6 +223,19 @@ pub fn generate(sources: &[Source], root: &Path, levels: &GridLevels, shard: Sha
         textures_made,
         manifest,
     })
+}
+
+/// Every (model, LoD, qp, qt) unit of the grid, in grid order.
+fn units(models: usize, levels: &GridLevels) -> Vec<Unit> {
+    (0..models)
+        .flat_map(|model| levels.lods.iter().flat_map(move |&lod| levels.qps.iter().flat_map(move |&qp| levels.qts.iter().map(move |&qt| Unit { model, lod, qp, qt }))))
+        .collect()
+}
+
+/// How many stimuli `shard` of the grid `levels` of `models` sources holds.
+pub fn stimuli_in_shard(models: usize, levels: &GridLevels, shard: Shard) -> usize {
+    let units = models * levels.lods.len() * levels.qps.len() * levels.qts.len();
+    shard.range(units).len() * levels.sizes.len() * levels.qualities.len()
 }
 
 fn check_names(sources: &[Source]) -> Result<(), DistortError> {

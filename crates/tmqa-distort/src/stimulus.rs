@@ -100,7 +100,7 @@ fn distort_texture(texture: &tmqa_mesh::Texture, ts: Option<TextureSize>, tq: Op
         }
     }
     let rgb = match ts {
-        Some(size) => resize_lanczos(&texture.image, size),
+        Some(size) => resize_lanczos(&texture.image, size.get(), size.get()),
         None => rgba_to_rgb(&texture.image),
     };
     match tq {

@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 
 use image::{RgbImage, RgbaImage};
 
-use crate::{DistortError, JpegQuality, TextureSize};
+use crate::{DistortError, JpegQuality};
 
 /// Pillow's Lanczos window: `sinc(x) sinc(x / 3)` on [-3, 3).
 fn lanczos(x: f64) -> f64 {
@@ -108,16 +108,16 @@ fn resample_columns(src: &RgbImage, out_h: u32) -> RgbImage {
     })
 }
 
-/// Resizes to `size` x `size` exactly as Pillow's `resize((size, size), Image.LANCZOS)` does
-/// on an RGB image. The alpha channel is dropped (JPEG has none).
-pub fn resize_lanczos(image: &RgbaImage, size: TextureSize) -> RgbImage {
+/// Resizes to `width` x `height` exactly as Pillow's `resize((width, height), Image.LANCZOS)`
+/// does on an RGB image (the paper's textures are square: `TS` x `TS`). The alpha channel is
+/// dropped (JPEG has none).
+pub fn resize_lanczos(image: &RgbaImage, width: u32, height: u32) -> RgbImage {
     let rgb = rgba_to_rgb(image);
-    let target = size.get();
     let (w, h) = rgb.dimensions();
     // Pillow skips a pass whose size does not change.
-    let rgb = if w != target { resample_rows(&rgb, target) } else { rgb };
-    if h != target {
-        resample_columns(&rgb, target)
+    let rgb = if w != width { resample_rows(&rgb, width) } else { rgb };
+    if h != height {
+        resample_columns(&rgb, height)
     } else {
         rgb
     }

@@ -1,0 +1,89 @@
+//! `tmqa dataset`: the paper's grid of stimuli (or a sub-grid) of one or more sources, in
+//! the authors' layout, with a manifest (SPEC section 1; the work is in
+//! `tmqa_distort::dataset`).
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use tmqa_distort::dataset::{generate, stimuli_in_shard, Shard, Source};
+use tmqa_distort::{GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+
+use super::distort::{distort_error, model_name};
+use super::{common, progress};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Source meshes (.obj, .gltf, .glb); NAME=PATH names the model (default: the file's stem)
+    #[arg(required = true)]
+    pub sources: Vec<String>,
+    /// Dataset root: <root>/<model>/source, <root>/<model>/distortions, <root>/manifest.csv
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Levels of detail to make, comma-separated (default: 1..10)
+    #[arg(long, value_delimiter = ',', value_parser = str::parse::<LevelOfDetail>)]
+    pub lod: Vec<LevelOfDetail>,
+    /// Position quantization bits (default: 7,8,9,10,11)
+    #[arg(long, value_delimiter = ',', value_parser = str::parse::<QuantizationBits>)]
+    pub qp: Vec<QuantizationBits>,
+    /// Texture-coordinate quantization bits (default: 6,7,8,9,10)
+    #[arg(long, value_delimiter = ',', value_parser = str::parse::<QuantizationBits>)]
+    pub qt: Vec<QuantizationBits>,
+    /// Texture sizes (default: 2048,1440,1024,712,512)
+    #[arg(long, value_delimiter = ',', value_parser = str::parse::<TextureSize>)]
+    pub ts: Vec<TextureSize>,
+    /// JPEG qualities (default: 90,75,50,25,10)
+    #[arg(long, value_delimiter = ',', value_parser = str::parse::<JpegQuality>)]
+    pub tq: Vec<JpegQuality>,
+    /// Make only block i of n (0-based) of the grid, e.g. 0/4; writes manifest_shard<i>of<n>.csv
+    #[arg(long, value_parser = str::parse::<Shard>)]
+    pub shard: Option<Shard>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let levels = grid_levels(&args);
+    let sources = args
+        .sources
+        .iter()
+        .map(|spec| {
+            let (name, path) = match spec.split_once('=') {
+                Some((name, path)) => (name.to_string(), PathBuf::from(path)),
+                None => (model_name(spec.as_ref()), PathBuf::from(spec)),
+            };
+            let mesh = common::load_mesh(&path, false)?;
+            Ok(Source { name, mesh })
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
+    let bar = progress::bar(stimuli_in_shard(sources.len(), &levels, shard) as u64, "stimuli");
+    let summary = generate(&sources, &args.output, &levels, shard, &|n| bar.inc(n as u64)).map_err(distort_error)?;
+    bar.finish_and_clear();
+    eprintln!(
+        "{} stimuli complete ({} meshes made, {} already there; {} texture folders made); manifest {}",
+        summary.stimuli,
+        summary.meshes_made,
+        summary.meshes_skipped,
+        summary.textures_made,
+        summary.manifest.display()
+    );
+    Ok(())
+}
+
+/// The grid the arguments ask for: the paper's levels for every list left empty.
+fn grid_levels(args: &Args) -> GridLevels {
+    fn or_paper<T: Clone>(given: &[T], paper: Vec<T>) -> Vec<T> {
+        if given.is_empty() {
+            paper
+        } else {
+            given.to_vec()
+        }
+    }
+    let paper = GridLevels::paper();
+    GridLevels {
+        lods: or_paper(&args.lod, paper.lods),
+        qps: or_paper(&args.qp, paper.qps),
+        qts: or_paper(&args.qt, paper.qts),
+        sizes: or_paper(&args.ts, paper.sizes),
+        qualities: or_paper(&args.tq, paper.qualities),
+    }
+}

@@ -1,0 +1,84 @@
+//! `tmqa distort`: one stimulus of a source, as in the paper's dataset (SPEC section 1).
+
+use std::path::{Path, PathBuf};
+
+use tmqa_distort::dataset::{MeshRecord, StimulusRecord};
+use tmqa_distort::stimulus::Stimulus;
+use tmqa_distort::{DistortError, Distortion, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+
+use super::common;
+use crate::exit::BadInput;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Source mesh (.obj with its MTL, .gltf or .glb)
+    pub source: PathBuf,
+    /// Simplification level L1..L10 (faces F0 - k (F0 - 2000) / 10); omitted: not simplified
+    #[arg(long, value_parser = str::parse::<LevelOfDetail>)]
+    pub lod: Option<LevelOfDetail>,
+    /// Position quantization bits (paper: 7..11); omitted: not quantized
+    #[arg(long, value_parser = str::parse::<QuantizationBits>)]
+    pub qp: Option<QuantizationBits>,
+    /// Texture-coordinate quantization bits (paper: 6..10); omitted: not quantized
+    #[arg(long, value_parser = str::parse::<QuantizationBits>)]
+    pub qt: Option<QuantizationBits>,
+    /// Texture side after Lanczos resampling (paper: 2048, 1440, 1024, 712, 512); omitted: kept
+    #[arg(long, value_parser = str::parse::<TextureSize>)]
+    pub ts: Option<TextureSize>,
+    /// JPEG quality (paper: 90, 75, 50, 25, 10); omitted: the texture is stored losslessly
+    #[arg(long, value_parser = str::parse::<JpegQuality>)]
+    pub tq: Option<JpegQuality>,
+    /// Output folder for the OBJ, MTL and texture
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Model name the stimulus name starts with (default: the source file's stem)
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Print the result as one JSON object (the manifest's columns)
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mesh = common::load_mesh(&args.source, false)?;
+    let model = args.name.clone().unwrap_or_else(|| model_name(&args.source));
+    let distortion = Distortion { lod: args.lod, qp: args.qp, qt: args.qt, ts: args.ts, tq: args.tq };
+    let stimulus = Stimulus::make(&mesh, &model, distortion).map_err(distort_error)?;
+    let obj = stimulus.write(&args.output).map_err(distort_error)?;
+    let mesh_record = MeshRecord { faces: stimulus.mesh.faces(), vertices: stimulus.mesh.vertices(), mesh_bytes: stimulus.mesh.draco_bytes };
+    let record = StimulusRecord::new(&model, distortion, mesh_record, stimulus.texture_bytes(), obj.display().to_string());
+    if args.json {
+        println!("{}", serde_json::to_string(&record)?);
+    } else {
+        let level = |v: Option<String>| v.unwrap_or_else(|| "-".into());
+        println!("stimulus   {}", record.stimulus);
+        println!("written    {}", record.path);
+        println!(
+            "params     lod {}  qp {}  qt {}  ts {}  tq {}",
+            level(record.lod.map(|v| v.to_string())),
+            level(record.qp.map(|v| v.to_string())),
+            level(record.qt.map(|v| v.to_string())),
+            level(record.ts.map(|v| v.to_string())),
+            level(record.tq.map(|v| v.to_string()))
+        );
+        println!("faces      {}  vertices {}", record.faces, record.vertices);
+        println!("mesh       {} bytes (Draco, compression level 7)", record.mesh_bytes);
+        println!("texture    {} bytes", record.texture_bytes);
+        println!("total      {} bytes", record.total_bytes);
+    }
+    Ok(())
+}
+
+/// The model name of a source file: its stem (`model.obj` gives `model`).
+pub fn model_name(path: &Path) -> String {
+    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into())
+}
+
+/// Marks the distortion errors that the user's input caused (exit code 3).
+pub fn distort_error(err: DistortError) -> anyhow::Error {
+    if err.is_bad_input() {
+        anyhow::Error::new(err).context(BadInput)
+    } else {
+        err.into()
+    }
+}
