@@ -103,6 +103,11 @@ def compare_models(tmqa, model_dirs):
                 plain_dir = os.path.join(tmp, "plain%d" % lod)
                 plain = tmqa_distort(tmqa, src, plain_dir, lod=lod)
                 v, vt, fv, ft = read_obj(plain["path"])
+                # draco_encoder would encode OBJ materials as an extra attribute; the stimulus
+                # size counts connectivity, positions and texture coordinates only.
+                geometry_only = os.path.join(tmp, "geometry%d.obj" % lod)
+                with open(plain["path"]) as src_obj, open(geometry_only, "w") as dst:
+                    dst.writelines(l for l in src_obj if not l.startswith(("mtllib", "usemtl")))
                 for qp, qt in [(11, 10), (9, 8), (7, 6)]:
                     q = tmqa_distort(tmqa, src, os.path.join(tmp, "q"), lod=lod, qp=qp, qt=qt)
                     qv, qvt, _, _ = read_obj(q["path"])
@@ -110,7 +115,7 @@ def compare_models(tmqa, model_dirs):
                     ref_t = decode_preserving_order(np.column_stack([vt, np.zeros(len(vt), np.float32)]), ft, qt)[:, :2]
                     exact = np.array_equal(ref_v.view(np.uint32), qv.view(np.uint32)) and np.array_equal(ref_t.view(np.uint32), qvt.view(np.uint32))
                     drc = os.path.join(tmp, "ref.drc")
-                    subprocess.run(["draco_encoder", "-i", plain["path"], "-o", drc, "-cl", "7", "-qp", str(qp), "-qt", str(qt)], check=True, capture_output=True)
+                    subprocess.run(["draco_encoder", "-i", geometry_only, "-o", drc, "-cl", "7", "-qp", str(qp), "-qt", str(qt)], check=True, capture_output=True)
                     ref_size = os.path.getsize(drc)
                     diff = (q["mesh_bytes"] - ref_size) / ref_size * 100
                     worst = max(worst, abs(diff))
