@@ -28,7 +28,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tmqa_mesh::Mesh;
 
-use crate::stimulus::{distort_mesh, distort_textures, simplify_levels, texture_names, write_textures, TextureFile};
+use crate::stimulus::{distort_mesh, distort_textures, extensions, simplify_levels, texture_names, write_textures};
 use crate::{Distortion, DistortError, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
 
 /// A source model and the name its stimuli carry.
@@ -267,7 +267,7 @@ fn write_source(source: &Source, layout: &ModelLayout) -> Result<(), DistortErro
     }
     create_dir(&dir)?;
     let textures = distort_textures(&source.mesh, None, None)?;
-    let names = texture_names(&source.name, &textures);
+    let names = texture_names(&source.name, &extensions(&textures));
     write_textures(&dir, &textures, &names)?;
     // The OBJ last: its presence marks the source complete.
     tmqa_mesh::write_obj(&source.mesh, &obj, &names, true)?;
@@ -291,12 +291,8 @@ fn write_grid_textures(mesh: &Mesh, layout: &ModelLayout, levels: &GridLevels) -
 
 /// The texture names inside every distortion folder: the model's name, `.jpg`.
 fn grid_texture_names(mesh: &Mesh, model: &str) -> Vec<Option<String>> {
-    let jpeg_placeholders: Vec<Option<TextureFile>> = mesh
-        .materials
-        .iter()
-        .map(|m| m.texture.as_ref().map(|_| TextureFile { bytes: Default::default(), extension: "jpg".into() }))
-        .collect();
-    texture_names(model, &jpeg_placeholders)
+    let jpeg: Vec<Option<&str>> = mesh.materials.iter().map(|m| m.texture.as_ref().map(|_| "jpg")).collect();
+    texture_names(model, &jpeg)
 }
 
 /// The unit's saved record when all its files are there, else `None`.

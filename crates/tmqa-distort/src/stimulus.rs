@@ -123,15 +123,21 @@ fn original_file(path: &Path) -> Option<TextureFile> {
     Some(TextureFile { bytes: Arc::new(bytes), extension })
 }
 
-/// File names for the textures of one stimulus: `<stem>.<ext>` when there is one texture,
+/// File names for the textures of one stimulus, from each material's texture file
+/// extension (`None`: untextured): `<stem>.<ext>` when there is one texture,
 /// `<stem>_<material index>.<ext>` when there are several.
-pub fn texture_names(stem: &str, textures: &[Option<TextureFile>]) -> Vec<Option<String>> {
-    let several = textures.iter().flatten().count() > 1;
-    textures
+pub fn texture_names(stem: &str, extensions: &[Option<&str>]) -> Vec<Option<String>> {
+    let several = extensions.iter().flatten().count() > 1;
+    extensions
         .iter()
         .enumerate()
-        .map(|(i, t)| t.as_ref().map(|t| if several { format!("{stem}_{i}.{}", t.extension) } else { format!("{stem}.{}", t.extension) }))
+        .map(|(i, ext)| ext.map(|ext| if several { format!("{stem}_{i}.{ext}") } else { format!("{stem}.{ext}") }))
         .collect()
+}
+
+/// The extension of each texture, for [`texture_names`].
+pub fn extensions(textures: &[Option<TextureFile>]) -> Vec<Option<&str>> {
+    textures.iter().map(|t| t.as_ref().map(|t| t.extension.as_str())).collect()
 }
 
 /// Total size in bytes of the textures.
@@ -175,7 +181,7 @@ impl Stimulus {
     /// Writes `<dir>/<name>.obj`, `.mtl` and the textures; returns the OBJ's path.
     pub fn write(&self, dir: &Path) -> Result<PathBuf, DistortError> {
         std::fs::create_dir_all(dir).map_err(|e| DistortError::io(dir, e))?;
-        let names = texture_names(&self.name, &self.textures);
+        let names = texture_names(&self.name, &extensions(&self.textures));
         write_textures(dir, &self.textures, &names)?;
         let obj = dir.join(format!("{}.obj", self.name));
         tmqa_mesh::write_obj(&self.mesh.mesh, &obj, &names, false)?;

@@ -37,7 +37,10 @@ fn corners_of(positions: &[[f32; 3]], uvs: &[[f32; 2]], corners: impl Iterator<I
     v
 }
 
-fn arrays(mesh: &Mesh) -> (Vec<[f32; 3]>, Vec<[f32; 2]>, Vec<u32>, Vec<u32>) {
+/// Positions, UVs, and the position and UV index of each corner.
+type CornerArrays = (Vec<[f32; 3]>, Vec<[f32; 2]>, Vec<u32>, Vec<u32>);
+
+fn arrays(mesh: &Mesh) -> CornerArrays {
     (
         mesh.positions.iter().map(|p| p.to_array()).collect(),
         mesh.uvs.iter().map(|t| t.to_array()).collect(),

@@ -121,7 +121,7 @@ fn check_bits(name: &str, bits: Option<u32>) -> Result<c_int, DracoError> {
 /// Encodes `mesh` as `draco_encoder -qp -qt -cl` would encode the same mesh read from OBJ.
 pub fn encode(mesh: &CornerMesh, options: EncodeOptions) -> Result<Vec<u8>, DracoError> {
     let corners = mesh.position_corners.len();
-    if corners == 0 || corners % 3 != 0 {
+    if corners == 0 || !corners.is_multiple_of(3) {
         return Err(DracoError::InvalidInput(format!("{corners} corner indices do not make whole triangles")));
     }
     let has_uvs = !mesh.uvs.is_empty();

@@ -4,7 +4,10 @@ use tmqa_draco::{decode, encode, AttributeIds, CornerMesh, EncodeOptions};
 
 /// An `n` x `n` grid of quads in the unit square, UVs equal to (x, y), with a seam: the
 /// right half's UVs are shifted by 0.5 so that the middle column has two UVs per position.
-fn grid(n: u32) -> (Vec<[f32; 3]>, Vec<[f32; 2]>, Vec<u32>, Vec<u32>) {
+/// Positions, UVs, and the position and UV index of each corner.
+type CornerArrays = (Vec<[f32; 3]>, Vec<[f32; 2]>, Vec<u32>, Vec<u32>);
+
+fn grid(n: u32) -> CornerArrays {
     let id = |i: u32, j: u32| j * (n + 1) + i;
     let positions: Vec<[f32; 3]> = (0..=n).flat_map(|j| (0..=n).map(move |i| [i as f32 / n as f32, j as f32 / n as f32, (i * j) as f32 * 0.01])).collect();
     let mut uvs: Vec<[f32; 2]> = positions.iter().map(|p| [p[0], p[1]]).collect();

@@ -219,10 +219,10 @@ fn load_materials(path: &Path, dir: &Path, gltf: &::gltf::Gltf, buffers: &[Vec<u
                     eprintln!("warning: {}: material '{name}' samples texture coordinate set {}; using set 0", path.display(), info.tex_coord());
                 }
                 let image = info.texture().source();
-                if !images.contains_key(&image.index()) {
+                if let std::collections::hash_map::Entry::Vacant(slot) = images.entry(image.index()) {
                     match load_image(path, dir, &image, buffers) {
                         Ok(texture) => {
-                            images.insert(image.index(), texture);
+                            slot.insert(texture);
                         }
                         Err(reason) => match options.missing_texture {
                             MissingTexture::Error => {
