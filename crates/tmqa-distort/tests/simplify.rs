@@ -275,11 +275,11 @@ fn shared_models() -> Option<PathBuf> {
     dir.is_dir().then_some(dir)
 }
 
-/// Sources whose atlas is so fragmented that keeping every seam stops the pass above the
-/// last targets, and the face count where it stops (MeshLab's texture-aware decimation
-/// stops too, at 6367 faces for the smithsonian scan). Their levels below it are that
-/// floor; a floor that rises is a regression.
-const SEAM_BOUND_FLOORS: [(&str, usize); 1] = [("smithsonian_usnm1145291", 12_200)];
+/// Sources whose atlas is so fragmented that keeping charts apart stops the pass above the
+/// last target, and the face count where it stops (about 7140; MeshLab's texture-aware
+/// decimation stops too, at 6367 faces for the smithsonian scan). Their levels below it are
+/// that floor; a floor that rises is a regression.
+const SEAM_BOUND_FLOORS: [(&str, usize); 1] = [("smithsonian_usnm1145291", 7_300)];
 
 #[test]
 fn shared_models_reach_their_levels_without_degenerate_faces() {

@@ -19,6 +19,13 @@ const CURVE_WEIGHT: f64 = 1.0;
 const QUALITY_THRESHOLD: f64 = 0.3;
 /// A collapse leaving a triangle of shape quality below this is degenerate and rejected.
 const DEGENERATE_QUALITY: f64 = 1e-4;
+/// Cost factor of a collapse that moves a locked vertex (a junction of charts, a seam's
+/// end). Keeping them all in place has a floor on fragmented atlases (every junction of
+/// three charts stays a vertex for good), and the collapses left near that floor straighten
+/// long seams at a large geometric cost. Moving a junction keeps every corner on its chart,
+/// but the wedges that nothing continues get UVs re-solved from their own quadrics, so that
+/// chart's border shifts a little: allowed, at this premium, when it is the cheaper damage.
+const JUNCTION_PENALTY: f64 = 10.0;
 /// Cosine of the largest turn of a surviving triangle's normal (about 78 degrees).
 const MIN_NORMAL_COS: f64 = 0.2;
 /// Weight of the squared squared edge length added to every cost: it orders collapses whose
@@ -34,9 +41,9 @@ enum Kind {
     /// On exactly two constrained edges (a border, a seam or a material boundary): moves only
     /// along that curve.
     Curve,
-    /// A curve's end or a junction of curves: never moves, but may absorb a neighbour and
-    /// may collapse into another locked vertex along a constrained edge when all its wedges
-    /// continue into that vertex's wedges.
+    /// A curve's end or a junction of curves: kept in place while it absorbs a neighbour or
+    /// collapses into another locked vertex along a constrained edge (when all its wedges
+    /// continue into that vertex's wedges); moving it costs [`JUNCTION_PENALTY`] times more.
     Locked,
     /// Non-manifold: never moves, never collapses into another vertex.
     Pinned,
@@ -417,9 +424,28 @@ impl<'m> Decimator<'m> {
 
     /// Whether collapsing edge (a, b) is allowed and, if so, where the merged vertex goes
     /// and what it costs. Leaves the collapse's faces and wedge groups in `s`.
+    ///
+    /// A locked end is first kept in place; the collapse that moves it instead (see
+    /// [`JUNCTION_PENALTY`]) is the alternative, and the cheaper valid one is the plan.
     fn evaluate(&self, a: u32, b: u32, s: &mut Scratch) -> Option<Plan> {
+        let locked_end = self.kind[a as usize] == Kind::Locked || self.kind[b as usize] == Kind::Locked;
+        if !locked_end {
+            return self.evaluate_placement(a, b, false, s);
+        }
+        let moving = self.evaluate_placement(a, b, true, s).map(|plan| Plan { cost: plan.cost * JUNCTION_PENALTY, ..plan });
+        let kept = self.evaluate_placement(a, b, false, s);
+        match (kept, moving) {
+            (Some(k), Some(m)) if m.cost < k.cost => self.evaluate_placement(a, b, true, s).map(|_| m),
+            (None, Some(m)) => self.evaluate_placement(a, b, true, s).map(|_| m),
+            (kept, _) => kept,
+        }
+    }
+
+    /// [`Decimator::evaluate`] with locked vertices kept in place, or, with
+    /// `move_locked`, free to move like curve vertices (only pinned ones stay).
+    fn evaluate_placement(&self, a: u32, b: u32, move_locked: bool, s: &mut Scratch) -> Option<Plan> {
         let (kind_a, kind_b) = (self.kind[a as usize], self.kind[b as usize]);
-        let fixed = |k: Kind| k >= Kind::Locked;
+        let fixed = |k: Kind| k == Kind::Pinned || (k == Kind::Locked && !move_locked);
         if kind_a == Kind::Pinned && kind_b == Kind::Pinned {
             return None;
         }

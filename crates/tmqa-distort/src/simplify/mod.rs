@@ -31,12 +31,17 @@
 //!   (border), more than two (non-manifold) or two faces whose corners use different wedges
 //!   (UV seam or material boundary). As in meshoptimizer's simplifier (Kapoulkine) a vertex
 //!   on exactly two constrained edges may only move along its curve, and a vertex on one or
-//!   more than two (a seam's end, a junction of charts) is locked: others may collapse into
-//!   it but it neither moves nor changes its UVs; two locked vertices joined by a
-//!   constrained edge may merge into one of them when every wedge of the one that moves
-//!   continues into a wedge of the other. Non-manifold vertices are pinned (never merged
-//!   into anything). With a locked end, a wedge of the moving end that continues into no
-//!   wedge of the locked one rejects the collapse (its chart would be dragged along).
+//!   more than two (a seam's end, a junction of charts) is locked: others collapse into it
+//!   while it keeps its position and UVs; two locked vertices joined by a constrained edge
+//!   may merge into one of them when every wedge of the one that moves continues into a
+//!   wedge of the other (a wedge that continues nowhere rejects the collapse: its chart
+//!   would be dragged along). Keeping junctions fixed has a floor on fragmented atlases
+//!   (each junction of three charts stays a vertex for good) and, near it, the collapses
+//!   left straighten long seams at a large geometric cost; so a collapse may also move a
+//!   locked vertex like a curve vertex, at ten times the cost (the cheaper of the two
+//!   plans wins): every corner stays on its chart, but the wedges nothing continues get
+//!   UVs re-solved from their own quadrics, shifting that chart's border a little.
+//!   Non-manifold vertices are pinned (never moved, never merged into anything).
 //!   Constrained edges add plane quadrics perpendicular to their faces (GH97 boundary
 //!   planes) so a curve keeps its shape.
 //! - Rejected collapses: both ends on curves joined by an unconstrained edge (a pinch), the
@@ -54,9 +59,9 @@
 //!
 //! A mesh of at most 2000 faces is left as it is by [`lod_face_targets`]' targets (all ten
 //! levels equal the source). When no valid collapse is left above a target, the level holds
-//! the smallest mesh reached: keeping every seam has a floor on heavily fragmented atlases
-//! (the shared smithsonian scan, 100k faces, stops at about 12k; MeshLab's decimation, which
-//! treats its unwelded seams as borders, stops at about 6.4k).
+//! the smallest mesh reached: keeping every chart apart has a floor on heavily fragmented
+//! atlases (the shared smithsonian scan, 100k faces, stops at about 7.1k; MeshLab's
+//! decimation, which treats its unwelded seams as borders, stops at about 6.4k).
 
 mod decimate;
 mod quadric;
