@@ -19,12 +19,24 @@ struct Cli {
 enum Command {
     /// Render a textured mesh headlessly (Lambertian, the paper's conditions) to PNG
     Render(commands::render::Args),
+    /// Write one distorted stimulus (simplification, Draco quantization, texture resampling and JPEG) with its size
+    Distort(commands::distort::Args),
+    /// Write the paper's grid of distorted stimuli (or a sub-grid) in the authors' layout, with a manifest
+    Dataset(commands::dataset::Args),
 }
 
 fn main() -> std::process::ExitCode {
+    // Mesa's implicit Vulkan layer "device_select" opens a Wayland connection while listing
+    // devices and prints an XDG_RUNTIME_DIR error on headless machines; a headless renderer
+    // has nothing to select. Set before any thread exists.
+    if std::env::var_os("NODEVICE_SELECT").is_none() {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => commands::render::run(args),
+        Command::Distort(args) => commands::distort::run(args),
+        Command::Dataset(args) => commands::dataset::run(args),
     };
     exit::report(result)
 }

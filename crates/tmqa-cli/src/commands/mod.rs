@@ -1,3 +1,5 @@
 pub mod common;
+pub mod dataset;
+pub mod distort;
 pub mod progress;
 pub mod render;

@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::ValueEnum;
@@ -85,6 +86,16 @@ struct Sidecar<'a> {
     triangles: usize,
     frames: Vec<Frame>,
     video: Option<PathBuf>,
+    timings: Timings,
+}
+
+/// Wall-clock seconds of the set-up stages; each frame records its own `render_s` (the first
+/// includes the driver's warm-up).
+#[derive(Serialize, Default)]
+struct Timings {
+    load_s: f64,
+    device_s: f64,
+    upload_s: f64,
 }
 
 #[derive(Serialize)]
@@ -92,20 +103,29 @@ struct Frame {
     image: PathBuf,
     camera: Camera,
     eye: [f32; 3],
+    /// Seconds to render and read back this frame (PNG encoding excluded).
+    render_s: f64,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !(-89.0..=89.0).contains(&args.pitch) || !args.yaw.is_finite() {
         bail!("--pitch must be within -89..89 degrees and --yaw finite");
     }
+    let mut timings = Timings::default();
+    let clock = Instant::now();
     let mesh = load_mesh(&args.mesh, args.missing_texture_kd)?;
     let reference_path = args.reference.clone().unwrap_or_else(|| args.mesh.clone());
     let normalization = match &args.reference {
         Some(path) => Normalization::of(&load_mesh(path, true)?),
         None => Normalization::of(&mesh),
     };
+    timings.load_s = clock.elapsed().as_secs_f64();
+    let clock = Instant::now();
     let renderer = Renderer::new()?;
+    timings.device_s = clock.elapsed().as_secs_f64();
+    let clock = Instant::now();
     let gpu_mesh = renderer.upload(&mesh)?;
+    timings.upload_s = clock.elapsed().as_secs_f64();
     let start = View { yaw_degrees: args.yaw, pitch_degrees: args.pitch };
     let (views, names): (Vec<View>, Vec<PathBuf>) = match (args.turntable, args.views) {
         (Some(frames), _) => start.around(frames).into_iter().enumerate().map(|(k, v)| (v, with_suffix(&args.output, &format!("_{k:04}"), "png"))).unzip(),
@@ -120,9 +140,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut frames = Vec::with_capacity(views.len());
     for (view, name) in views.into_iter().zip(names) {
         let camera = Camera::new(normalization, view);
+        let clock = Instant::now();
         let image = renderer.render(&gpu_mesh, &camera, mode, args.width, args.height)?;
+        let render_s = clock.elapsed().as_secs_f64();
         write_png(&name, &image)?;
-        frames.push(Frame { image: name, eye: camera.eye().to_array(), camera });
+        frames.push(Frame { image: name, eye: camera.eye().to_array(), camera, render_s });
         if let Some(p) = &progress {
             p.inc(1);
         }
@@ -147,6 +169,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         triangles: gpu_mesh.triangle_count,
         frames,
         video,
+        timings,
     };
     let json = serde_json::to_string_pretty(&sidecar)?;
     tmqa_mesh::atomic_write_bytes(&with_suffix(&args.output, "", "json"), json.as_bytes())?;
