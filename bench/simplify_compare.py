@@ -8,14 +8,23 @@ and source -> simplified), the same number of face samples for both tools; dista
 thousandths of the source's bounding-box diagonal. Symmetric RMS is the RMS over the samples
 of both directions, Hausdorff the larger maximum.
 
+Texture: with a `tmqa` binary (--tmqa, else $CARGO_TARGET_DIR/release/tmqa when built), the
+albedo render (`tmqa render --mode albedo`, camera and normalisation from the source) of each
+simplified mesh against the source's, PSNR over the pixels that either object covers
+(`--mode mask`); without one the table is geometry only and says so.
+
 Usage: /root/.venvs/tmqa-dev/bin/python bench/simplify_compare.py [--out DIR] [--samples N]
 (CARGO_TARGET_DIR says where the `simplify_levels` example is built.)
 """
 
 import argparse
 import math
+import subprocess
 import tempfile
 from pathlib import Path
+
+import numpy as np
+from PIL import Image
 
 import simplify_common as common
 
@@ -39,19 +48,41 @@ def distances(source_obj, simplified_obj, samples):
     return rms, max(max1, max2), diagonal
 
 
+def render(tmqa, mesh, reference, mode, png):
+    subprocess.run([str(tmqa), "render", str(mesh), "--reference", str(reference), "--mode", mode, "-o", str(png)],
+                   check=True, capture_output=True)
+    return np.asarray(Image.open(png).convert("RGB"), dtype=np.float64)
+
+
+def albedo_psnr(tmqa, source_obj, simplified_obj, work):
+    """PSNR (dB) of the simplified mesh's albedo render against the source's, over the
+    pixels that either object covers."""
+    ref = render(tmqa, source_obj, source_obj, "albedo", work / "ref_albedo.png")
+    ref_mask = render(tmqa, source_obj, source_obj, "mask", work / "ref_mask.png").max(axis=2) > 127
+    img = render(tmqa, simplified_obj, source_obj, "albedo", work / "albedo.png")
+    mask = render(tmqa, simplified_obj, source_obj, "mask", work / "mask.png").max(axis=2) > 127
+    covered = ref_mask | mask
+    mse = ((ref - img)[covered] ** 2).mean()
+    return float("inf") if mse == 0 else 10 * math.log10(255 ** 2 / mse)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="where the simplified OBJs go (default: a temporary directory)")
     parser.add_argument("--samples", type=int, default=200_000)
     parser.add_argument("--no-build", action="store_true", help="use the example binary as it is")
+    parser.add_argument("--tmqa", type=Path, default=common.TARGET_DIR / "release" / "tmqa", help="tmqa CLI for the renders")
     args = parser.parse_args()
+    tmqa = args.tmqa if args.tmqa.is_file() else None
     if not args.no_build:
         common.build_ours()
     out = args.out or Path(tempfile.mkdtemp(prefix="simplify_compare_"))
-    print("Geometry only: the albedo-render PSNR column needs `tmqa render`, not used here.")
+    if tmqa is None:
+        print(f"Geometry only: no tmqa binary at {args.tmqa} for the albedo-render PSNR columns.")
     print(f"distances x 1e-3 of the bounding-box diagonal, {args.samples} face samples per direction\n")
-    print("| model | level | target | faces ours | faces MeshLab | RMS ours | RMS MeshLab | RMS ratio | Hausdorff ours | Hausdorff MeshLab |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| model | level | target | faces ours | faces MeshLab | RMS ours | RMS MeshLab | RMS ratio | Hausdorff ours | Hausdorff MeshLab"
+          + (" | PSNR ours | PSNR MeshLab |" if tmqa else " |"))
+    print("|---" * (12 if tmqa else 10) + "|")
     ratios = []
     for name, obj in common.shared_models():
         source = common.load(obj)  # held: a MeshSet's meshes die with it
@@ -76,8 +107,13 @@ def main():
             ratio = float("nan") if unchanged else rms_o / rms_m
             if not unchanged:
                 ratios.append(ratio)
-            print(f"| {name} | L{level} | {target} | {ours_faces[level]} | {meshlab_faces} | {rms_o * scale:.4f} | "
-                  f"{rms_m * scale:.4f} | {ratio:.3f} | {hd_o * scale:.3f} | {hd_m * scale:.3f} |", flush=True)
+            row = (f"| {name} | L{level} | {target} | {ours_faces[level]} | {meshlab_faces} | {rms_o * scale:.4f} | "
+                   f"{rms_m * scale:.4f} | {ratio:.3f} | {hd_o * scale:.3f} | {hd_m * scale:.3f} |")
+            if tmqa:
+                psnr_o = albedo_psnr(tmqa, obj, ours_dir / f"L{level}.obj", ours_dir)
+                psnr_m = albedo_psnr(tmqa, obj, meshlab_obj, meshlab_dir)
+                row += f" {psnr_o:.2f} | {psnr_m:.2f} |"
+            print(row, flush=True)
     if ratios:
         geometric_mean = math.exp(sum(map(math.log, ratios)) / len(ratios))
         print(f"\nRMS ratio ours/MeshLab: geometric mean {geometric_mean:.3f}, worst {max(ratios):.3f} (target <= 1.1)")
