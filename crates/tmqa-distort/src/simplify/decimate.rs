@@ -428,24 +428,24 @@ impl<'m> Decimator<'m> {
     /// A locked end is first kept in place; the collapse that moves it instead (see
     /// [`JUNCTION_PENALTY`]) is the alternative, and the cheaper valid one is the plan.
     fn evaluate(&self, a: u32, b: u32, s: &mut Scratch) -> Option<Plan> {
+        self.topology_allows(a, b, s)?;
         let locked_end = self.kind[a as usize] == Kind::Locked || self.kind[b as usize] == Kind::Locked;
         if !locked_end {
-            return self.evaluate_placement(a, b, false, s);
+            return self.place(a, b, false, s);
         }
-        let moving = self.evaluate_placement(a, b, true, s).map(|plan| Plan { cost: plan.cost * JUNCTION_PENALTY, ..plan });
-        let kept = self.evaluate_placement(a, b, false, s);
+        let moving = self.place(a, b, true, s).map(|plan| Plan { cost: plan.cost * JUNCTION_PENALTY, ..plan });
+        let kept = self.place(a, b, false, s);
         match (kept, moving) {
-            (Some(k), Some(m)) if m.cost < k.cost => self.evaluate_placement(a, b, true, s).map(|_| m),
-            (None, Some(m)) => self.evaluate_placement(a, b, true, s).map(|_| m),
+            (Some(k), Some(m)) if m.cost < k.cost => self.place(a, b, true, s).map(|_| m),
+            (None, Some(m)) => self.place(a, b, true, s).map(|_| m),
             (kept, _) => kept,
         }
     }
 
-    /// [`Decimator::evaluate`] with locked vertices kept in place, or, with
-    /// `move_locked`, free to move like curve vertices (only pinned ones stay).
-    fn evaluate_placement(&self, a: u32, b: u32, move_locked: bool, s: &mut Scratch) -> Option<Plan> {
+    /// Whether the collapse keeps the mesh manifold, the curves and the charts' topology;
+    /// leaves the edge's faces and the other faces around a and b in `s`.
+    fn topology_allows(&self, a: u32, b: u32, s: &mut Scratch) -> Option<()> {
         let (kind_a, kind_b) = (self.kind[a as usize], self.kind[b as usize]);
-        let fixed = |k: Kind| k == Kind::Pinned || (k == Kind::Locked && !move_locked);
         if kind_a == Kind::Pinned && kind_b == Kind::Pinned {
             return None;
         }
@@ -477,9 +477,15 @@ impl<'m> Decimator<'m> {
         if s.ring_faces.len() < if closed_edge { 3 } else { 1 } {
             return None;
         }
-        if !self.link_condition_holds(a, b, s) {
-            return None;
-        }
+        self.link_condition_holds(a, b, s).then_some(())
+    }
+
+    /// Groups the wedges and places the merged vertex, with locked vertices kept in place
+    /// or, with `move_locked`, free to move like curve vertices (pinned ones always stay).
+    /// Needs the faces that [`Decimator::topology_allows`] left in `s`.
+    fn place(&self, a: u32, b: u32, move_locked: bool, s: &mut Scratch) -> Option<Plan> {
+        let (kind_a, kind_b) = (self.kind[a as usize], self.kind[b as usize]);
+        let fixed = |k: Kind| k == Kind::Pinned || (k == Kind::Locked && !move_locked);
         let locked = match (fixed(kind_a), fixed(kind_b)) {
             (false, false) => {
                 self.group_wedges(a, b, None, s)?;
