@@ -52,8 +52,10 @@ fn uv_seams_survive_load_and_write() {
     let back = load_obj(&path, LoadOptions::default()).unwrap();
     assert_eq!(back.triangles.len(), sphere.triangles.len());
     assert_eq!(back.positions.len(), sphere.positions.len());
-    // Seam positions have two UVs (u = 0 and u = 1): more UVs than positions.
-    assert_eq!(back.uvs.len(), sphere.uvs.len());
+    // Seam positions have two UVs (u = 0 and u = 1): the file keeps every UV that a corner uses.
+    let used_uvs: std::collections::BTreeSet<u32> = sphere.triangles.iter().flat_map(|t| t.uv).collect();
+    assert_eq!(back.uvs.len(), used_uvs.len());
+    assert!(back.uvs.len() > back.positions.len());
     let corners = |m: &tmqa_mesh::Mesh| {
         let mut v: Vec<[f32; 5]> = m
             .triangles
