@@ -1,4 +1,4 @@
-/* Baseline JPEG encoding of an RGB buffer with libjpeg(-turbo), configured as Pillow's
+/* JPEG through libjpeg(-turbo), as Pillow uses it. Encoding: an RGB buffer, configured as Pillow's
  * JpegEncode.c configures it for save(quality=Q) with default options: jpeg_set_defaults
  * (YCbCr, 2x2 luma sampling = 4:2:0, standard Huffman tables, islow DCT), then
  * jpeg_set_quality(Q, force_baseline=TRUE), JFIF header, no optimisation, not progressive. */
@@ -65,3 +65,39 @@ int tmqa_jpeg_encode_rgb(const unsigned char *rgb, unsigned width, unsigned heig
 }
 
 void tmqa_jpeg_free(unsigned char *buffer) { free(buffer); }
+
+/* Decodes a JPEG to RGB with libjpeg's defaults (islow IDCT, fancy upsampling), as Pillow's
+ * Image.open(...).convert("RGB") does, so that resampled textures start from the same pixels.
+ * On success returns 0 and a malloc'd buffer of width * height * 3 bytes. */
+int tmqa_jpeg_decode_rgb(const unsigned char *data, unsigned long len, unsigned char **out,
+                         unsigned *width, unsigned *height, char *message, size_t message_len) {
+    struct jpeg_decompress_struct cinfo;
+    struct shim_error err;
+    unsigned char *volatile pixels = NULL;
+    cinfo.err = jpeg_std_error(&err.mgr);
+    err.mgr.error_exit = shim_error_exit;
+    err.message = message;
+    err.message_len = message_len;
+    if (setjmp(err.jump)) {
+        jpeg_destroy_decompress(&cinfo);
+        free(pixels);
+        return 1;
+    }
+    jpeg_create_decompress(&cinfo);
+    jpeg_mem_src(&cinfo, data, len);
+    jpeg_read_header(&cinfo, TRUE);
+    cinfo.out_color_space = JCS_RGB;
+    jpeg_start_decompress(&cinfo);
+    size_t stride = (size_t)cinfo.output_width * 3;
+    pixels = malloc(stride * cinfo.output_height + 1);
+    while (cinfo.output_scanline < cinfo.output_height) {
+        JSAMPROW row = (JSAMPROW)(pixels + stride * cinfo.output_scanline);
+        jpeg_read_scanlines(&cinfo, &row, 1);
+    }
+    *width = cinfo.output_width;
+    *height = cinfo.output_height;
+    jpeg_finish_decompress(&cinfo);
+    jpeg_destroy_decompress(&cinfo);
+    *out = pixels;
+    return 0;
+}

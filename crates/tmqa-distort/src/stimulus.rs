@@ -10,7 +10,7 @@ use std::sync::Arc;
 use tmqa_mesh::{Mesh, Triangle};
 
 use crate::quantize::quantize_mesh;
-use crate::texture::{encode_jpeg, resize_lanczos, rgba_to_rgb};
+use crate::texture::{decode_jpeg, encode_jpeg, resize_lanczos, rgba_to_rgb};
 use crate::{simplify, Distortion, DistortError, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
 
 /// `draco_encoder`'s default compression level, the one the stimulus sizes are measured at.
@@ -99,9 +99,10 @@ fn distort_texture(texture: &tmqa_mesh::Texture, ts: Option<TextureSize>, tq: Op
             return Ok(file);
         }
     }
+    let source = source_pixels(texture);
     let rgb = match ts {
-        Some(size) => resize_lanczos(&texture.image, size.get(), size.get()),
-        None => rgba_to_rgb(&texture.image),
+        Some(size) => resize_lanczos(&source, size.get(), size.get()),
+        None => source,
     };
     match tq {
         Some(quality) => Ok(TextureFile { bytes: Arc::new(encode_jpeg(&rgb, quality)?), extension: "jpg".into() }),
@@ -111,6 +112,16 @@ fn distort_texture(texture: &tmqa_mesh::Texture, ts: Option<TextureSize>, tq: Op
             Ok(TextureFile { bytes: Arc::new(png), extension: "png".into() })
         }
     }
+}
+
+/// The texture's RGB pixels (alpha dropped: JPEG has none). A JPEG file is decoded again by
+/// libjpeg-turbo, as Pillow decodes it, so that resampling starts from Pillow's pixels; what
+/// libjpeg cannot turn into RGB (CMYK) keeps the loader's decoding.
+fn source_pixels(texture: &tmqa_mesh::Texture) -> image::RgbImage {
+    original_file(&texture.path)
+        .filter(|file| matches!(file.extension.as_str(), "jpg" | "jpeg"))
+        .and_then(|file| decode_jpeg(&file.bytes).ok())
+        .unwrap_or_else(|| rgba_to_rgb(&texture.image))
 }
 
 /// The bytes of a texture that came from a JPEG or PNG file still on disk.

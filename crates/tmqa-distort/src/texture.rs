@@ -109,17 +109,21 @@ fn resample_columns(src: &RgbImage, out_h: u32) -> RgbImage {
 }
 
 /// Resizes to `width` x `height` exactly as Pillow's `resize((width, height), Image.LANCZOS)`
-/// does on an RGB image (the paper's textures are square: `TS` x `TS`). The alpha channel is
-/// dropped (JPEG has none).
-pub fn resize_lanczos(image: &RgbaImage, width: u32, height: u32) -> RgbImage {
-    let rgb = rgba_to_rgb(image);
+/// does on an RGB image (the paper's textures are square: `TS` x `TS`).
+pub fn resize_lanczos(rgb: &RgbImage, width: u32, height: u32) -> RgbImage {
     let (w, h) = rgb.dimensions();
     // Pillow skips a pass whose size does not change.
-    let rgb = if w != width { resample_rows(&rgb, width) } else { rgb };
-    if h != height {
-        resample_columns(&rgb, height)
+    let rows;
+    let rgb = if w != width {
+        rows = resample_rows(rgb, width);
+        &rows
     } else {
         rgb
+    };
+    if h != height {
+        resample_columns(rgb, height)
+    } else {
+        rgb.clone()
     }
 }
 
@@ -129,6 +133,7 @@ pub fn rgba_to_rgb(image: &RgbaImage) -> RgbImage {
 }
 
 unsafe extern "C" {
+    fn tmqa_jpeg_decode_rgb(data: *const u8, len: std::ffi::c_ulong, out: *mut *mut u8, width: *mut u32, height: *mut u32, error: *mut std::ffi::c_char, error_len: usize) -> i32;
     fn tmqa_jpeg_encode_rgb(rgb: *const u8, width: u32, height: u32, quality: i32, out: *mut *mut u8, out_len: *mut std::ffi::c_ulong, error: *mut std::ffi::c_char, error_len: usize) -> i32;
     fn tmqa_jpeg_free(buffer: *mut u8);
 }
@@ -151,5 +156,24 @@ pub fn encode_jpeg(image: &RgbImage, quality: JpegQuality) -> Result<Vec<u8>, Di
         let bytes = std::slice::from_raw_parts(out, len as usize).to_vec();
         tmqa_jpeg_free(out);
         Ok(bytes)
+    }
+}
+
+/// Decodes a JPEG with libjpeg-turbo's default settings, as Pillow's `Image.open` does (the
+/// `image` crate's decoder rounds differently by a few levels).
+pub fn decode_jpeg(bytes: &[u8]) -> Result<RgbImage, DistortError> {
+    let mut out: *mut u8 = std::ptr::null_mut();
+    let (mut w, mut h) = (0u32, 0u32);
+    let mut error = [0 as std::ffi::c_char; 256];
+    // SAFETY: the shim reads `len` bytes; on success it returns a malloc'd buffer of
+    // w * h * 3 bytes, copied here and freed once.
+    unsafe {
+        if tmqa_jpeg_decode_rgb(bytes.as_ptr(), bytes.len() as std::ffi::c_ulong, &mut out, &mut w, &mut h, error.as_mut_ptr(), error.len()) != 0 {
+            let message = std::ffi::CStr::from_ptr(error.as_ptr()).to_string_lossy().into_owned();
+            return Err(DistortError::Codec(format!("JPEG decoder: {message}")));
+        }
+        let pixels = std::slice::from_raw_parts(out, w as usize * h as usize * 3).to_vec();
+        tmqa_jpeg_free(out);
+        Ok(RgbImage::from_raw(w, h, pixels).expect("w * h * 3 bytes"))
     }
 }

@@ -3,7 +3,7 @@
 //! settings themselves (IJG tables scaled by quality, 4:2:0).
 
 use image::{RgbImage, RgbaImage};
-use tmqa_distort::texture::{encode_jpeg, resize_lanczos};
+use tmqa_distort::texture::{decode_jpeg, encode_jpeg, resize_lanczos, rgba_to_rgb};
 use tmqa_distort::{JpegQuality, TextureSize};
 
 /// The test image of bench/texture_compare.py (`test_image`), as RGBA.
@@ -25,7 +25,7 @@ fn psnr(a: &RgbImage, b: &RgbImage) -> f64 {
 fn resize_is_pillows_lanczos_bit_for_bit() {
     // Shrinking both ways, shrinking one way and enlarging the other, and one pass only.
     for (w, h) in [(40, 40), (30, 60), (97, 40)] {
-        let ours = resize_lanczos(&test_image(), w, h);
+        let ours = resize_lanczos(&rgba_to_rgb(&test_image()), w, h);
         assert_eq!(ours.as_raw(), &data(&format!("pillow_lanczos_{w}x{h}.rgb")), "{w} x {h}");
     }
 }
@@ -33,14 +33,14 @@ fn resize_is_pillows_lanczos_bit_for_bit() {
 #[test]
 fn enlarging_keeps_a_constant_image_constant() {
     let grey = RgbaImage::from_pixel(13, 7, image::Rgba([77, 128, 200, 255]));
-    let up = resize_lanczos(&grey, 50, 50);
+    let up = resize_lanczos(&rgba_to_rgb(&grey), 50, 50);
     assert_eq!(up.dimensions(), (50, 50));
     assert!(up.pixels().all(|p| p.0 == [77, 128, 200]));
 }
 
 #[test]
 fn jpeg_matches_pillows_within_40_db_and_5_percent() {
-    let rgb = tmqa_distort::texture::rgba_to_rgb(&test_image());
+    let rgb = rgba_to_rgb(&test_image());
     for q in [90u8, 75, 25, 10] {
         let ours = encode_jpeg(&rgb, JpegQuality::new(q).unwrap()).unwrap();
         let pillow = data(&format!("pillow_q{q}.jpg"));
@@ -71,7 +71,7 @@ fn segments(jpeg: &[u8]) -> Vec<(u8, &[u8])> {
 
 #[test]
 fn jpeg_is_baseline_420_with_ijg_scaled_tables() {
-    let rgb = tmqa_distort::texture::rgba_to_rgb(&test_image());
+    let rgb = rgba_to_rgb(&test_image());
     let jpeg = encode_jpeg(&rgb, JpegQuality::new(50).unwrap()).unwrap();
     let segs = segments(&jpeg);
     let (_, sof) = segs.iter().find(|(m, _)| *m == 0xC0).expect("baseline SOF0");
@@ -92,4 +92,15 @@ fn bad_texture_parameters_are_refused() {
     assert!(TextureSize::new(0).unwrap_err().to_string().contains("texture size"));
     assert!(JpegQuality::new(0).is_err());
     assert!(JpegQuality::new(101).is_err());
+}
+
+#[test]
+fn jpeg_decoding_round_trips_through_libjpeg() {
+    let rgb = rgba_to_rgb(&test_image());
+    let jpeg = encode_jpeg(&rgb, JpegQuality::new(90).unwrap()).unwrap();
+    let decoded = decode_jpeg(&jpeg).unwrap();
+    assert_eq!(decoded.dimensions(), rgb.dimensions());
+    // The image crate's own decoder differs only by its rounding.
+    assert!(psnr(&decoded, &image::load_from_memory(&jpeg).unwrap().into_rgb8()) > 40.0);
+    assert!(decode_jpeg(b"not a jpeg").is_err());
 }
