@@ -66,6 +66,24 @@ def albedo_psnr(tmqa, source_obj, simplified_obj, work):
     return float("inf") if mse == 0 else 10 * math.log10(255 ** 2 / mse)
 
 
+def point_textures_at_source(meshlab_obj, source_obj):
+    """MeshLab's MTL names textures relative to where it saved (and a texture it failed to
+    read as dummy.png): point them at the source's files, as our OBJs do."""
+    source_dir = source_obj.parent
+    source_textures = sorted({line.split()[-1] for mtl in source_dir.glob("*.mtl") for line in mtl.read_text().splitlines()
+                              if line.strip().startswith("map_Kd")})
+    mtl = Path(str(meshlab_obj) + ".mtl")
+    lines = []
+    for line in mtl.read_text().splitlines():
+        if line.strip().startswith("map_Kd"):
+            name = line.split()[-1]
+            if not (source_dir / name).is_file() and len(source_textures) == 1:
+                name = source_textures[0]
+            line = f"map_Kd {(source_dir / name).resolve()}"
+        lines.append(line)
+    mtl.write_text("\n".join(lines) + "\n")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="where the simplified OBJs go (default: a temporary directory)")
@@ -97,7 +115,8 @@ def main():
             ms = common.load(obj)
             common.meshlab_decimate(ms, target)
             meshlab_obj = meshlab_dir / f"L{level}.obj"
-            ms.save_current_mesh(str(meshlab_obj))
+            ms.save_current_mesh(str(meshlab_obj), save_textures=False)
+            point_textures_at_source(meshlab_obj, obj)
             meshlab_faces = ms.current_mesh().face_number()
             rms_o, hd_o, diagonal = distances(obj, ours_dir / f"L{level}.obj", args.samples)
             rms_m, hd_m, _ = distances(obj, meshlab_obj, args.samples)
