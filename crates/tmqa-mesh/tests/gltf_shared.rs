@@ -59,6 +59,10 @@ fn compare(name: &str, gltf: &str, obj: &str) {
 
 #[test]
 fn smithsonian_draco_glb_matches_its_obj() {
+    if !cfg!(feature = "draco") {
+        eprintln!("skipped smithsonian: Draco GLB needs the draco feature (cargo test --features draco)");
+        return;
+    }
     compare("smithsonian_usnm1145291", "gltf/USNM_1145291-150k-2048-medium-100k-2048_draco.glb", "model.obj");
 }
 

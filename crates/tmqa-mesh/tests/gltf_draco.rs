@@ -1,0 +1,65 @@
+//! A Draco-compressed GLB made here (KHR_draco_mesh_compression), read back through libdraco.
+#![cfg(feature = "draco")]
+
+use glam::{Vec2, Vec3};
+use tmqa_mesh::{load_mesh, LoadOptions};
+
+/// A GLB whose only primitive is a Draco stream of a unit quad (unquantized, so values are
+/// exact) in a node translated by (0, 0, 5).
+fn draco_glb() -> Vec<u8> {
+    let positions = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let uvs = [[0.0f32, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+    let corners = [0u32, 1, 2, 0, 2, 3];
+    let mesh = tmqa_draco::CornerMesh { positions: &positions, uvs: &uvs, position_corners: &corners, uv_corners: &corners };
+    let options = tmqa_draco::EncodeOptions { position_bits: None, uv_bits: None, compression_level: 7 };
+    let mut bin = tmqa_draco::encode(&mesh, options).unwrap();
+    let draco_len = bin.len();
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let mut json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["KHR_draco_mesh_compression"],"extensionsRequired":["KHR_draco_mesh_compression"],
+"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0,"translation":[0,0,5]}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"TEXCOORD_0":1}},"indices":2,
+"extensions":{{"KHR_draco_mesh_compression":{{"bufferView":0,"attributes":{{"POSITION":0,"TEXCOORD_0":1}}}}}}}}]}}],
+"accessors":[{{"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},{{"componentType":5126,"count":4,"type":"VEC2"}},{{"componentType":5125,"count":6,"type":"SCALAR"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":{draco_len}}}],"buffers":[{{"byteLength":{}}}]}}"#,
+        bin.len()
+    );
+    while json.len() % 4 != 0 {
+        json.push(' ');
+    }
+    let mut glb = Vec::new();
+    glb.extend(b"glTF");
+    glb.extend(2u32.to_le_bytes());
+    glb.extend(((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
+    glb.extend((json.len() as u32).to_le_bytes());
+    glb.extend(b"JSON");
+    glb.extend(json.as_bytes());
+    glb.extend((bin.len() as u32).to_le_bytes());
+    glb.extend(b"BIN\0");
+    glb.extend(&bin);
+    glb
+}
+
+#[test]
+fn draco_compressed_glb_loads_with_transform_and_flipped_v() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("quad.glb");
+    std::fs::write(&path, draco_glb()).unwrap();
+    let mesh = load_mesh(&path, LoadOptions::default()).unwrap();
+    assert_eq!(mesh.triangles.len(), 2);
+    assert_eq!(mesh.positions.len(), 4);
+    let mut positions: Vec<[i32; 3]> = mesh.positions.iter().map(|p| p.to_array().map(|c| c as i32)).collect();
+    positions.sort();
+    assert_eq!(positions, [[0, 0, 5], [0, 1, 5], [1, 0, 5], [1, 1, 5]]);
+    // Each corner keeps its own UV, V flipped: the corner at (1, 1) has glTF UV (1, 0).
+    for t in &mesh.triangles {
+        for c in 0..3 {
+            let p = mesh.positions[t.position[c] as usize];
+            let uv = mesh.uvs[t.uv[c] as usize];
+            assert_eq!(uv, Vec2::new(p.x, p.y), "corner at {p}");
+        }
+    }
+    assert!(mesh.positions.contains(&Vec3::new(1.0, 1.0, 5.0)));
+}
