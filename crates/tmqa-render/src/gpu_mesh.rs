@@ -28,16 +28,18 @@ struct MaterialParams {
     flags: [f32; 4],
 }
 
-/// A draw call: the vertices of one material's triangles.
+/// A draw call: the indices of one material's triangles.
 pub(crate) struct DrawRange {
-    pub vertices: std::ops::Range<u32>,
+    pub indices: std::ops::Range<u32>,
     pub bind_group: wgpu::BindGroup,
 }
 
-/// A mesh uploaded to the device: one vertex buffer (three vertices per triangle, so UV
-/// seams need no splitting logic) ordered by material, and one bind group per material.
+/// A mesh uploaded to the device: one vertex per distinct (position, UV) corner, so a UV seam
+/// splits its vertices and nothing else does; triangles ordered by material; one bind group
+/// per material.
 pub struct GpuMesh {
     pub(crate) vertex_buffer: wgpu::Buffer,
+    pub(crate) index_buffer: wgpu::Buffer,
     pub(crate) draws: Vec<DrawRange>,
     pub triangle_count: usize,
 }
@@ -50,21 +52,16 @@ impl Renderer {
         let normals = mesh.smooth_normals();
         let mut order: Vec<usize> = (0..mesh.triangles.len()).collect();
         order.sort_by_key(|&i| mesh.triangles[i].material);
-        let mut vertices = Vec::with_capacity(order.len() * 3);
-        for &i in &order {
-            let t = &mesh.triangles[i];
-            for c in 0..3 {
-                vertices.push(Vertex {
-                    position: mesh.positions[t.position[c] as usize].to_array(),
-                    normal: normals[t.position[c] as usize].to_array(),
-                    uv: mesh.uvs[t.uv[c] as usize].to_array(),
-                });
-            }
-        }
+        let (vertices, indices) = corner_vertices(mesh, &order, &normals);
         let vertex_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("tmqa vertices"),
             contents: bytemuck::cast_slice(&vertices),
             usage: wgpu::BufferUsages::VERTEX,
+        });
+        let index_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("tmqa indices"),
+            contents: bytemuck::cast_slice(&indices),
+            usage: wgpu::BufferUsages::INDEX,
         });
 
         // Materials often share one image (the tea set's ten parts): upload each image once.
@@ -100,11 +97,50 @@ impl Renderer {
                     wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
                 ],
             });
-            draws.push(DrawRange { vertices: (start as u32 * 3)..(end as u32 * 3), bind_group });
+            draws.push(DrawRange { indices: (start as u32 * 3)..(end as u32 * 3), bind_group });
             start = end;
         }
-        Ok(GpuMesh { vertex_buffer, draws, triangle_count: mesh.triangles.len() })
+        Ok(GpuMesh { vertex_buffer, index_buffer, draws, triangle_count: mesh.triangles.len() })
     }
+}
+
+/// The vertex and index streams of `mesh`'s triangles taken in `order`. Sharing vertices
+/// between triangles (instead of three per triangle) divides the vertex work by about six on
+/// a closed mesh.
+fn corner_vertices(mesh: &Mesh, order: &[usize], normals: &[glam::Vec3]) -> (Vec<Vertex>, Vec<u32>) {
+    // Most positions have a single UV: remember the first vertex made for each position and
+    // only consult the map for the seam corners that differ from it.
+    let mut first_vertex = vec![u32::MAX; mesh.positions.len()];
+    let mut seam_vertices: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut vertices: Vec<Vertex> = Vec::with_capacity(mesh.positions.len() + mesh.positions.len() / 8);
+    let mut indices = Vec::with_capacity(order.len() * 3);
+    let mut first_uv = vec![u32::MAX; mesh.positions.len()];
+    for &i in order {
+        let t = &mesh.triangles[i];
+        for c in 0..3 {
+            let (p, uv) = (t.position[c], t.uv[c]);
+            let mut make = || {
+                vertices.push(Vertex {
+                    position: mesh.positions[p as usize].to_array(),
+                    normal: normals[p as usize].to_array(),
+                    uv: mesh.uvs[uv as usize].to_array(),
+                });
+                vertices.len() as u32 - 1
+            };
+            let index = if first_vertex[p as usize] == u32::MAX {
+                let v = make();
+                first_vertex[p as usize] = v;
+                first_uv[p as usize] = uv;
+                v
+            } else if first_uv[p as usize] == uv {
+                first_vertex[p as usize]
+            } else {
+                *seam_vertices.entry((p, uv)).or_insert_with(make)
+            };
+            indices.push(index);
+        }
+    }
+    (vertices, indices)
 }
 
 /// Uploads an sRGB texture with its full mip chain.

@@ -257,9 +257,10 @@ impl Renderer {
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &frame_group, &[]);
             pass.set_vertex_buffer(0, mesh.vertex_buffer.slice(..));
+            pass.set_index_buffer(mesh.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
             for draw in &mesh.draws {
                 pass.set_bind_group(1, &draw.bind_group, &[]);
-                pass.draw(draw.vertices.clone(), 0..1);
+                pass.draw_indexed(draw.indices.clone(), 0, 0..1);
             }
         }
         encoder.copy_texture_to_buffer(
