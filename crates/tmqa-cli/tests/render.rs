@@ -95,6 +95,7 @@ fn bad_input_exits_3_naming_the_file() {
     let missing = tmqa(&["render", "/nonexistent/model.obj", "-o", s(&png)]);
     assert_eq!(missing.status.code(), Some(3));
     assert!(stderr(&missing).contains("/nonexistent/model.obj"), "{}", stderr(&missing));
+    assert_eq!(stderr(&missing).matches("os error 2").count(), 1, "the cause is said once: {}", stderr(&missing));
 
     let bad = tmp.path().join("bad.obj");
     std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n").unwrap();

@@ -22,6 +22,12 @@ pub fn atomic_write(
         write(&mut writer).map_err(|e| MeshError::io(path, e))?;
         writer.flush().map_err(|e| MeshError::io(path, e))?;
     }
+    // Temporary files are created owner-only; the result is an ordinary shareable file.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(|e| MeshError::io(path, e))?;
+    }
     tmp.persist(path).map_err(|e| MeshError::io(path, e.error))?;
     Ok(())
 }

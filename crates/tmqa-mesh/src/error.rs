@@ -3,8 +3,9 @@ use std::path::PathBuf;
 /// Everything that can go wrong while reading or writing a mesh. Each variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum MeshError {
-    #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    // Not a `#[source]`: the message already says it, and error chains would repeat it.
+    #[error("{path}: {error}")]
+    Io { path: PathBuf, error: std::io::Error },
     #[error("{path}{}: {message}", line_suffix(*.line))]
     Parse { path: PathBuf, line: Option<usize>, message: String },
     #[error("{path}: the mesh is empty ({message})")]
@@ -19,6 +20,6 @@ fn line_suffix(line: Option<usize>) -> String {
 
 impl MeshError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        MeshError::Io { path: path.into(), source }
+        MeshError::Io { path: path.into(), error: source }
     }
 }
