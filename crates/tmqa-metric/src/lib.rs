@@ -1,1 +1,30 @@
+//! Perceptual quality of a textured mesh from renders of it: the Graphics-LPIPS procedure of
+//! Nehmé et al. (ACM TOG 2023, section 5) and the content measures of its section 3.2.
+//!
+//! Renders come from `tmqa-render`; this crate cuts them into patches ([`patches`]), runs a
+//! two-graph ONNX model on them ([`model`], [`backend`]) and aggregates per-patch distances
+//! into a score ([`score`]). It also holds the image baselines (PSNR, SSIM, MS-SSIM), the
+//! spatial information and visual attention complexity measures, and the manifest scorer.
+//! The default model is LPIPS (AlexNet, v0.1 heads) applied to rendered patches, not the
+//! authors' trained Graphics-LPIPS weights, which cannot be had here.
+//!
+//! Inference runs on ONNX Runtime when its library can be found ([`backend::find_library`]:
+//! `ORT_DYLIB_PATH`, or the `onnxruntime` wheel of the active virtual environment) and on the
+//! built-in tract otherwise. `ort` 2.0.0-rc.15 needs ONNX Runtime 1.17 or newer; tested with
+//! PyPI's `onnxruntime==1.32.0`.
 
+pub mod attention;
+pub mod backend;
+pub mod baselines;
+pub mod contract;
+mod error;
+pub mod features;
+pub mod heatmap;
+pub mod model;
+pub mod patches;
+pub mod score;
+pub mod spatial;
+
+pub use backend::BackendChoice;
+pub use error::{MetricError, Result};
+pub use score::{Metric, ReferenceView, Timings, ViewScore};

@@ -1,0 +1,48 @@
+//! Inference throughput of the embedded model on one backend, for `bench/score_bench.sh`
+//! (which runs onnxruntime-python on the same graphs and prints the ratio).
+//!
+//! A "pair" is what scoring one patch of an uncached stimulus costs: features of the
+//! reference patch, features of the distorted patch, and the head on the two.
+//!
+//! cargo run --release -p tmqa-metric --example inference_throughput -- ort 64 5
+
+use std::time::Instant;
+
+use image::RgbImage;
+use tmqa_metric::patches::Patch;
+use tmqa_metric::{BackendChoice, Metric, Timings};
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let backend: BackendChoice = args.next().unwrap_or_else(|| "auto".into()).parse().expect("backend: ort, tract or auto");
+    let pairs: u32 = args.next().map_or(64, |a| a.parse().expect("pair count"));
+    let repeats: u32 = args.next().map_or(5, |a| a.parse().expect("repeat count"));
+    let metric = Metric::load(None, backend).expect("model and backend load");
+
+    // Deterministic patches side by side: a smooth pattern and a noisy copy of it.
+    let mut state = 1u32;
+    let mut noise = move || {
+        state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+        (state >> 24) as i32 - 128
+    };
+    let reference = RgbImage::from_fn(64 * pairs, 64, |x, y| image::Rgb([(x % 256) as u8, (y * 4 % 256) as u8, ((x + y) % 256) as u8]));
+    let distorted = RgbImage::from_fn(64 * pairs, 64, |x, y| {
+        image::Rgb(reference.get_pixel(x, y).0.map(|v| (v as i32 + noise() / 8).clamp(0, 255) as u8))
+    });
+    let patches: Vec<Patch> = (0..pairs).map(|i| Patch { x: 64 * i, y: 0, coverage: 1.0 }).collect();
+
+    let mut best = f64::MAX;
+    for _ in 0..repeats {
+        let mut timings = Timings::default();
+        let start = Instant::now();
+        let r = metric.features(&reference, &patches, &mut timings).expect("features");
+        let d = metric.features(&distorted, &patches, &mut timings).expect("features");
+        metric.distances(&r, &d, &mut timings).expect("head");
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    println!(
+        "{{\"backend\": \"{}\", \"pairs\": {pairs}, \"repeats\": {repeats}, \"best_s\": {best:.6}, \"pairs_per_s\": {:.1}}}",
+        metric.backend_name(),
+        pairs as f64 / best
+    );
+}

@@ -1,0 +1,63 @@
+//! Inference backends for the two graphs of the contract.
+//!
+//! ONNX Runtime (through `ort`, loaded at run time from the user's `libonnxruntime.so`) is
+//! the fast path; tract is built in and always works, so the executable scores with nothing
+//! else installed. Both take the same graphs and agree to float rounding.
+
+mod onnxruntime;
+mod tract;
+
+use crate::error::Result;
+use crate::features::Features;
+use crate::model::OnnxModel;
+
+pub use onnxruntime::{find_library, OrtBackend};
+pub use tract::TractBackend;
+
+/// Which backend to use; `Auto` prefers ONNX Runtime and falls back to tract.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BackendChoice {
+    #[default]
+    Auto,
+    Ort,
+    Tract,
+}
+
+impl std::str::FromStr for BackendChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(Self::Auto),
+            "ort" | "onnxruntime" => Ok(Self::Ort),
+            "tract" => Ok(Self::Tract),
+            other => Err(format!("unknown backend {other:?}: use ort, tract or auto")),
+        }
+    }
+}
+
+/// Runs the feature graph and the head graph of one model.
+pub trait Backend: Send + Sync {
+    /// Human-readable name, e.g. `onnxruntime 1.32.0` or `tract`.
+    fn name(&self) -> String;
+    /// Features of `count` patches given as one NCHW batch (`patches::to_tensor`).
+    fn features(&self, patches: &[f32], count: usize) -> Result<Features>;
+    /// One raw (unclipped) distance per patch pair.
+    fn distances(&self, reference: &Features, distorted: &Features) -> Result<Vec<f32>>;
+}
+
+/// Builds the chosen backend for `model`. With `Auto` a missing or unusable ONNX Runtime is
+/// not an error: tract is used and the reason is returned as a note for the user.
+pub fn create(model: &OnnxModel, choice: BackendChoice) -> Result<(Box<dyn Backend>, Option<String>)> {
+    match choice {
+        BackendChoice::Tract => Ok((Box::new(TractBackend::new(model)?), None)),
+        BackendChoice::Ort => Ok((Box::new(OrtBackend::new(model)?), None)),
+        BackendChoice::Auto => match OrtBackend::new(model) {
+            Ok(ort) => Ok((Box::new(ort), None)),
+            Err(err @ crate::MetricError::Backend { .. }) => {
+                let note = format!("{err}; using the built-in tract backend (slower)");
+                Ok((Box::new(TractBackend::new(model)?), Some(note)))
+            }
+            Err(err) => Err(err),
+        },
+    }
+}

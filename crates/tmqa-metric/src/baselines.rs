@@ -1,0 +1,178 @@
+//! Classic full-reference image metrics computed on the same renders as the learned score:
+//! PSNR, SSIM and MS-SSIM, on 8-bit RGB with data range 255, channels averaged.
+//!
+//! SSIM follows Wang et al. 2004 as scikit-image computes it with `gaussian_weights=True`
+//! (sigma 1.5, 11 x 11 window, population covariances, K1 = 0.01, K2 = 0.03), averaging the
+//! SSIM map over the pixels where the window lies fully inside the image. MS-SSIM follows
+//! Wang, Simoncelli and Bovik 2003 as `pytorch-msssim` computes it: five scales with weights
+//! (0.0448, 0.2856, 0.3001, 0.2363, 0.1333), contrast-structure terms at the first four and
+//! SSIM at the last, negative terms clamped at 0, 2 x 2 average pooling between scales with
+//! zero padding of odd sides.
+
+use image::RgbImage;
+
+const DATA_RANGE: f64 = 255.0;
+const SIGMA: f64 = 1.5;
+/// scipy's `truncate = 3.5` gives radius int(3.5 * 1.5 + 0.5) = 5, an 11-tap window.
+const RADIUS: usize = 5;
+const C1: f64 = (0.01 * DATA_RANGE) * (0.01 * DATA_RANGE);
+const C2: f64 = (0.03 * DATA_RANGE) * (0.03 * DATA_RANGE);
+const MS_SSIM_WEIGHTS: [f64; 5] = [0.0448, 0.2856, 0.3001, 0.2363, 0.1333];
+
+/// The three baselines of one image pair.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Baselines {
+    /// Infinite for identical images (serialised as null).
+    pub psnr: f64,
+    pub ssim: f64,
+    /// None when the image is too small for five scales (shorter side <= 160).
+    pub ms_ssim: Option<f64>,
+}
+
+pub fn baselines(reference: &RgbImage, distorted: &RgbImage) -> Baselines {
+    Baselines { psnr: psnr(reference, distorted), ssim: ssim(reference, distorted), ms_ssim: ms_ssim(reference, distorted) }
+}
+
+fn assert_same_size(a: &RgbImage, b: &RgbImage) {
+    assert_eq!(a.dimensions(), b.dimensions(), "baselines compare images of one size");
+}
+
+/// 10 log10(255^2 / MSE) over all samples.
+pub fn psnr(reference: &RgbImage, distorted: &RgbImage) -> f64 {
+    assert_same_size(reference, distorted);
+    let squared: f64 = reference
+        .as_raw()
+        .iter()
+        .zip(distorted.as_raw())
+        .map(|(&a, &b)| (a as f64 - b as f64).powi(2))
+        .sum();
+    let mse = squared / reference.as_raw().len() as f64;
+    10.0 * (DATA_RANGE * DATA_RANGE / mse).log10()
+}
+
+/// Mean SSIM over the three channels.
+pub fn ssim(reference: &RgbImage, distorted: &RgbImage) -> f64 {
+    assert_same_size(reference, distorted);
+    let [a, b] = [reference, distorted].map(channels);
+    a.iter().zip(&b).map(|(x, y)| ssim_terms(x, y).0).sum::<f64>() / 3.0
+}
+
+/// Mean MS-SSIM over the three channels.
+pub fn ms_ssim(reference: &RgbImage, distorted: &RgbImage) -> Option<f64> {
+    assert_same_size(reference, distorted);
+    let levels = MS_SSIM_WEIGHTS.len();
+    let smallest = reference.width().min(reference.height()) as usize;
+    if smallest <= 2 * RADIUS * (1 << (levels - 1)) {
+        return None;
+    }
+    let [a, b] = [reference, distorted].map(channels);
+    let per_channel = a.into_iter().zip(b).map(|(mut x, mut y)| {
+        let mut product = 1.0;
+        for (level, weight) in MS_SSIM_WEIGHTS.iter().enumerate() {
+            let (ssim, cs) = ssim_terms(&x, &y);
+            if level + 1 == levels {
+                product *= ssim.max(0.0).powf(*weight);
+            } else {
+                product *= cs.max(0.0).powf(*weight);
+                x = x.half();
+                y = y.half();
+            }
+        }
+        product
+    });
+    Some(per_channel.sum::<f64>() / 3.0)
+}
+
+/// One channel as f64 samples, row-major.
+#[derive(Debug, Clone)]
+struct Plane {
+    width: usize,
+    height: usize,
+    data: Vec<f64>,
+}
+
+fn channels(image: &RgbImage) -> [Plane; 3] {
+    let (width, height) = (image.width() as usize, image.height() as usize);
+    std::array::from_fn(|c| Plane { width, height, data: image.pixels().map(|p| p.0[c] as f64).collect() })
+}
+
+fn gaussian_kernel() -> [f64; 2 * RADIUS + 1] {
+    let mut kernel = std::array::from_fn(|i| {
+        let x = i as f64 - RADIUS as f64;
+        (-0.5 * x * x / (SIGMA * SIGMA)).exp()
+    });
+    let total: f64 = kernel.iter().sum();
+    kernel.iter_mut().for_each(|k| *k /= total);
+    kernel
+}
+
+impl Plane {
+    fn map2(&self, other: &Plane, f: impl Fn(f64, f64) -> f64) -> Plane {
+        Plane { width: self.width, height: self.height, data: self.data.iter().zip(&other.data).map(|(&a, &b)| f(a, b)).collect() }
+    }
+
+    /// Separable Gaussian filter over the positions where the window fits ("valid"): the
+    /// border pixels scikit-image crops after filtering are never produced.
+    fn gaussian_valid(&self) -> Plane {
+        let kernel = gaussian_kernel();
+        let taps = kernel.len();
+        let (w, h) = (self.width - taps + 1, self.height - taps + 1);
+        let mut rows = vec![0.0; w * self.height];
+        for y in 0..self.height {
+            let line = &self.data[y * self.width..(y + 1) * self.width];
+            for x in 0..w {
+                rows[y * w + x] = kernel.iter().zip(&line[x..x + taps]).map(|(k, v)| k * v).sum();
+            }
+        }
+        let mut out = vec![0.0; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                out[y * w + x] = kernel.iter().enumerate().map(|(i, k)| k * rows[(y + i) * w + x]).sum();
+            }
+        }
+        Plane { width: w, height: h, data: out }
+    }
+
+    /// 2 x 2 average pooling, stride 2; an odd side gets one zero sample of padding on each
+    /// end, counted in the average (torch's `avg_pool2d(padding = side % 2)`).
+    fn half(&self) -> Plane {
+        let (pad_x, pad_y) = (self.width % 2, self.height % 2);
+        let (w, h) = ((self.width + 2 * pad_x - 2) / 2 + 1, (self.height + 2 * pad_y - 2) / 2 + 1);
+        let sample = |x: isize, y: isize| {
+            if x < 0 || y < 0 || x >= self.width as isize || y >= self.height as isize {
+                0.0
+            } else {
+                self.data[y as usize * self.width + x as usize]
+            }
+        };
+        let mut data = Vec::with_capacity(w * h);
+        for oy in 0..h {
+            for ox in 0..w {
+                let (x0, y0) = ((2 * ox) as isize - pad_x as isize, (2 * oy) as isize - pad_y as isize);
+                data.push((sample(x0, y0) + sample(x0 + 1, y0) + sample(x0, y0 + 1) + sample(x0 + 1, y0 + 1)) / 4.0);
+            }
+        }
+        Plane { width: w, height: h, data }
+    }
+}
+
+/// Mean SSIM and mean contrast-structure term of one channel pair.
+fn ssim_terms(x: &Plane, y: &Plane) -> (f64, f64) {
+    let mu_x = x.gaussian_valid();
+    let mu_y = y.gaussian_valid();
+    let xx = x.map2(x, |a, b| a * b).gaussian_valid();
+    let yy = y.map2(y, |a, b| a * b).gaussian_valid();
+    let xy = x.map2(y, |a, b| a * b).gaussian_valid();
+    let n = mu_x.data.len();
+    let (mut ssim_sum, mut cs_sum) = (0.0, 0.0);
+    for i in 0..n {
+        let (mx, my) = (mu_x.data[i], mu_y.data[i]);
+        let var_x = xx.data[i] - mx * mx;
+        let var_y = yy.data[i] - my * my;
+        let cov = xy.data[i] - mx * my;
+        let cs = (2.0 * cov + C2) / (var_x + var_y + C2);
+        ssim_sum += (2.0 * mx * my + C1) / (mx * mx + my * my + C1) * cs;
+        cs_sum += cs;
+    }
+    (ssim_sum / n as f64, cs_sum / n as f64)
+}

@@ -1,0 +1,98 @@
+//! The patch rules and ONNX model contract shared with `python/train`.
+//!
+//! `contract/tmqa_contract.json` is the one written definition; the constants below are what
+//! the Rust side uses, and a test checks that they equal the file, so the two cannot drift.
+
+/// The contract file itself, embedded so the executable can report what it follows.
+pub const CONTRACT_JSON: &str = include_str!("../../../contract/tmqa_contract.json");
+
+/// `contract_version` of the file the constants were checked against; models store it as the
+/// `tmqa.contract` metadata string.
+pub const CONTRACT_VERSION: u32 = 1;
+/// Snapshot size of the paper (SPEC section 2): width x height.
+pub const RENDER_WIDTH: u32 = 650;
+pub const RENDER_HEIGHT: u32 = 550;
+/// Side of a square patch, in pixels.
+pub const PATCH_SIZE: u32 = 64;
+/// Distance between neighbouring patch origins, in pixels.
+pub const PATCH_STRIDE: u32 = 32;
+/// Default fraction of object pixels (in the reference's mask) a patch needs to be kept.
+pub const MIN_COVERAGE: f64 = 0.65;
+/// A mask pixel at or above this value is object.
+pub const MASK_THRESHOLD: u8 = 128;
+/// Each patch score is clipped at this value before averaging (the authors' test code).
+pub const PATCH_CLIP: f32 = 1.0;
+
+/// Feature-extractor graph: input name and per-tap output names and channel counts.
+pub const FEATURES_FILE: &str = "features.onnx";
+pub const FEATURES_INPUT: &str = "patch";
+pub const FEATURE_OUTPUTS: [&str; 5] = ["f0", "f1", "f2", "f3", "f4"];
+pub const FEATURE_CHANNELS: [usize; 5] = [64, 192, 384, 256, 256];
+pub const FEATURE_SPATIAL: [usize; 5] = [15, 7, 3, 3, 3];
+
+/// Head graph: inputs `ref_f0..4`, `dist_f0..4`, output `distance` [N].
+pub const HEAD_FILE: &str = "head.onnx";
+pub const HEAD_REF_INPUTS: [&str; 5] = ["ref_f0", "ref_f1", "ref_f2", "ref_f3", "ref_f4"];
+pub const HEAD_DIST_INPUTS: [&str; 5] = ["dist_f0", "dist_f1", "dist_f2", "dist_f3", "dist_f4"];
+pub const HEAD_OUTPUT: &str = "distance";
+
+/// Metadata keys every exported model carries.
+pub const META_CONTRACT: &str = "tmqa.contract";
+pub const META_NAME: &str = "tmqa.name";
+pub const META_VERSION: &str = "tmqa.version";
+pub const META_DESCRIPTION: &str = "tmqa.description";
+pub const META_GRAPH: &str = "tmqa.graph";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::Value;
+
+    fn contract() -> Value {
+        serde_json::from_str(CONTRACT_JSON).expect("contract JSON parses")
+    }
+
+    fn strings(value: &Value) -> Vec<String> {
+        value.as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_owned()).collect()
+    }
+
+    fn numbers(value: &Value) -> Vec<usize> {
+        value.as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect()
+    }
+
+    #[test]
+    fn constants_equal_the_contract_file() {
+        let c = contract();
+        assert_eq!(c["contract_version"].as_u64(), Some(CONTRACT_VERSION as u64));
+        assert_eq!(c["render"]["width"].as_u64(), Some(RENDER_WIDTH as u64));
+        assert_eq!(c["render"]["height"].as_u64(), Some(RENDER_HEIGHT as u64));
+        assert_eq!(c["patches"]["size"].as_u64(), Some(PATCH_SIZE as u64));
+        assert_eq!(c["patches"]["stride"].as_u64(), Some(PATCH_STRIDE as u64));
+        assert_eq!(c["patches"]["min_coverage"].as_f64(), Some(MIN_COVERAGE));
+        assert!(c["patches"]["coverage"].as_str().unwrap().contains(&format!(">= {MASK_THRESHOLD}")));
+        assert_eq!(c["score"]["patch_clip"].as_f64(), Some(PATCH_CLIP as f64));
+
+        let f = &c["features_graph"];
+        assert_eq!(f["file"], FEATURES_FILE);
+        assert_eq!(f["input"], FEATURES_INPUT);
+        assert_eq!(strings(&f["outputs"]), FEATURE_OUTPUTS);
+        assert_eq!(numbers(&f["channels"]), FEATURE_CHANNELS);
+        assert_eq!(numbers(&f["spatial_at_64"]), FEATURE_SPATIAL);
+        let shape = &f["input_shape"];
+        assert_eq!(shape[1].as_u64(), Some(3));
+        assert_eq!(shape[2].as_u64(), Some(PATCH_SIZE as u64));
+        assert_eq!(shape[3].as_u64(), Some(PATCH_SIZE as u64));
+
+        let h = &c["head_graph"];
+        assert_eq!(h["file"], HEAD_FILE);
+        let inputs = strings(&h["inputs"]);
+        assert_eq!(inputs[..5], HEAD_REF_INPUTS);
+        assert_eq!(inputs[5..], HEAD_DIST_INPUTS);
+        assert_eq!(h["output"], HEAD_OUTPUT);
+
+        let keys: Vec<&String> = c["metadata_keys"].as_object().unwrap().keys().collect();
+        for key in [META_CONTRACT, META_NAME, META_VERSION, META_DESCRIPTION, META_GRAPH] {
+            assert!(keys.iter().any(|k| k.as_str() == key), "{key} missing from the contract");
+        }
+    }
+}
