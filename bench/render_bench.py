@@ -4,7 +4,8 @@
 Per-frame time, 650x550, the same 11 cameras (tmqa's `--views 11`, read from its sidecar),
 full Lambertian mode in tmqa and pyrender's default lit shader with one directional light
 (no shadows) in pyrender, as installed ("stock": on OSMesa pyrender renders ONE sample per
-pixel) and with its 4x MSAA framebuffer forced on ("msaa", like tmqa; see render_compare.py):
+pixel; compared with `tmqa --msaa 1`) and with its 4x MSAA framebuffer forced on ("msaa";
+compared with tmqa's default 4x MSAA; see render_compare.py):
   * tmqa: the sidecar's per-frame render_s (render + readback, PNG encoding excluded);
     first = frame 0, steady = median of frames 1..10. The mesh upload (upload_s) is not part
     of frame 0, so "first + upload" is printed too.
@@ -73,11 +74,11 @@ def write_sphere(directory, segments=1000, rings=500):
     return obj
 
 
-def tmqa_frames(tmqa, mesh, directory):
-    """`tmqa render --views 11`; returns the sidecar."""
+def tmqa_frames(tmqa, mesh, directory, msaa):
+    """`tmqa render --views 11 --msaa N`; returns the sidecar."""
     out = os.path.join(directory, "tmqa.png")
     subprocess.run([tmqa, "render", mesh, "-o", out, "--views", str(VIEWS), "--width", str(WIDTH),
-                    "--height", str(HEIGHT)], check=True, stdout=subprocess.DEVNULL)
+                    "--height", str(HEIGHT), "--msaa", str(msaa)], check=True, stdout=subprocess.DEVNULL)
     with open(out[:-4] + ".json") as f:
         return json.load(f)
 
@@ -138,15 +139,18 @@ def main():
         sphere = write_sphere(tmp)
         print(f"wrote the 1M-triangle sphere in {time.perf_counter() - start:.1f} s")
         print(f"\n{'mesh':12} {'triangles':>9} {'':8} {'first ms':>9} {'steady ms':>9}  (tmqa load/device/upload s)")
+        # Like against like: tmqa at 1 sample against stock pyrender (1 sample on OSMesa), and
+        # tmqa at 4x MSAA (its default) against pyrender with its 4x MSAA framebuffer.
         for name, mesh in [("smithsonian", SCAN), ("sphere_1m", sphere)]:
-            sidecar = tmqa_frames(tmqa, mesh, tmp)
-            t = [f["render_s"] for f in sidecar["frames"]]
-            tm = sidecar["timings"]
-            t_first, t_steady = t[0], statistics.median(t[1:])
-            print(f"{name:12} {sidecar['triangles']:>9} {'tmqa':8} {t_first * 1e3:9.1f} {t_steady * 1e3:9.1f}  "
-                  f"({tm['load_s']:.2f}/{tm['device_s']:.2f}/{tm['upload_s']:.2f}; first + upload "
-                  f"{(t_first + tm['upload_s']) * 1e3:.0f} ms)")
-            for variant in ("stock", "msaa"):
+            for msaa, variant in ((1, "stock"), (4, "msaa")):
+                sidecar = tmqa_frames(tmqa, mesh, tmp, msaa)
+                t = [f["render_s"] for f in sidecar["frames"]]
+                tm = sidecar["timings"]
+                t_first, t_steady = t[0], statistics.median(t[1:])
+                label = f"tmqa x{msaa}"
+                print(f"{name:12} {sidecar['triangles']:>9} {label:8} {t_first * 1e3:9.1f} {t_steady * 1e3:9.1f}  "
+                      f"({tm['load_s']:.2f}/{tm['device_s']:.2f}/{tm['upload_s']:.2f}; first + upload "
+                      f"{(t_first + tm['upload_s']) * 1e3:.0f} ms)")
                 p = pyrender_frames(mesh, sidecar, Variant(variant))
                 p_first, p_steady = p[0], statistics.median(p[1:])
                 label = "pyr " + variant
@@ -154,9 +158,9 @@ def main():
                       f"first {p_first / t_first:.2f}x (vs tmqa first + upload {p_first / (t_first + tm['upload_s']):.2f}x), "
                       f"steady {p_steady / t_steady:.2f}x; load avg {load_average()}")
         print(f"\nwhole process, {os.path.basename(os.path.dirname(SCAN))}, load + 1 frame + PNG, median of 3:")
-        t_med, t_all = wall([tmqa, "render", SCAN, "-o", os.path.join(tmp, "one.png")])
-        print(f"  tmqa render     {t_med:6.2f} s  (runs {', '.join(f'{x:.2f}' for x in t_all)})")
-        for variant in ("stock", "msaa"):
+        for msaa, variant in ((1, "stock"), (4, "msaa")):
+            t_med, t_all = wall([tmqa, "render", SCAN, "-o", os.path.join(tmp, "one.png"), "--msaa", str(msaa)])
+            print(f"  tmqa --msaa {msaa}   {t_med:6.2f} s  (runs {', '.join(f'{x:.2f}' for x in t_all)})")
             p_med, p_all = wall([sys.executable, os.path.abspath(__file__), "--job", SCAN,
                                  os.path.join(tmp, "one_py.png"), variant])
             print(f"  pyrender {variant:6} {p_med:6.2f} s  (runs {', '.join(f'{x:.2f}' for x in p_all)}); "

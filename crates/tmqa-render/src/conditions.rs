@@ -57,7 +57,8 @@ pub struct Conditions {
     /// The bounding sphere of the reference, scaled to radius 1, is framed so that it fills
     /// this fraction of the image height.
     pub sphere_fill: f32,
-    /// Multisample anti-aliasing samples per pixel (pyrender's offscreen renderer also uses 4).
+    /// Multisample anti-aliasing samples per pixel, the default (`Renderer::with_samples`
+    /// takes 1 for speed). pyrender uses 4 on EGL; on OSMesa it renders 1.
     pub msaa_samples: u32,
     /// Mask threshold on the resolved, sRGB-encoded coverage: 160 lies between 1/4 (137) and
     /// 2/4 (188) of the samples, so a pixel is object when at least half its samples are.

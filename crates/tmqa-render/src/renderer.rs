@@ -7,7 +7,7 @@ use wgpu::util::DeviceExt;
 
 use crate::conditions::srgb_to_linear;
 use crate::gpu_mesh::{texture_view, Vertex};
-use crate::{Camera, GpuMesh, Mode, RenderError, CONDITIONS};
+use crate::{Camera, Conditions, GpuMesh, Mode, RenderError, CONDITIONS};
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -57,8 +57,19 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// Opens Vulkan (Lavapipe on a CPU-only machine) or, when no Vulkan adapter exists, GL.
+    /// Opens Vulkan (Lavapipe on a CPU-only machine) or, when no Vulkan adapter exists, GL,
+    /// with the default [`Conditions::msaa_samples`](crate::Conditions::msaa_samples).
     pub fn new() -> Result<Self, RenderError> {
+        Self::with_samples(CONDITIONS.msaa_samples)
+    }
+
+    /// Like [`Renderer::new`] with `samples` MSAA samples per pixel (1 or 4). One sample is
+    /// about three times faster on Lavapipe, whose cost is dominated by rasterising samples,
+    /// at the price of aliased silhouettes and texture edges.
+    pub fn with_samples(samples: u32) -> Result<Self, RenderError> {
+        if samples != 1 && samples != 4 {
+            return Err(RenderError::Request(format!("{samples} MSAA samples: use 1 or 4")));
+        }
         let (adapter, _instance) = [wgpu::Backends::VULKAN, wgpu::Backends::GL]
             .into_iter()
             .find_map(|backends| {
@@ -90,8 +101,8 @@ impl Renderer {
         }))
         .map_err(|e| RenderError::Device(format!("{} ({}): {e}", info.name, info.backend)))?;
 
-        let msaa_ok = adapter.get_texture_format_features(COLOR_FORMAT).flags.sample_count_supported(CONDITIONS.msaa_samples);
-        let sample_count = if msaa_ok { CONDITIONS.msaa_samples } else { 1 };
+        let msaa_ok = adapter.get_texture_format_features(COLOR_FORMAT).flags.sample_count_supported(samples);
+        let sample_count = if msaa_ok { samples } else { 1 };
 
         let uniform_entry = |binding, visibility| wgpu::BindGroupLayoutEntry {
             binding,
@@ -193,6 +204,11 @@ impl Renderer {
 
     pub fn adapter_info(&self) -> &AdapterInfo {
         &self.info
+    }
+
+    /// The conditions this renderer applies: [`CONDITIONS`] with its actual sample count.
+    pub fn conditions(&self) -> Conditions {
+        Conditions { msaa_samples: self.sample_count, ..CONDITIONS }
     }
 
     /// Renders `mesh` seen by `camera` into an 8-bit sRGB image of `width` x `height`.

@@ -5,9 +5,10 @@ use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
+use clap::builder::TypedValueParser;
 use clap::ValueEnum;
 use serde::Serialize;
-use tmqa_render::{Camera, Conditions, Mode, Normalization, Renderer, View, CONDITIONS};
+use tmqa_render::{Camera, Conditions, Mode, Normalization, Renderer, View};
 
 use super::common::{load_mesh, with_suffix, write_png};
 
@@ -64,6 +65,9 @@ pub struct Args {
     pub width: u32,
     #[arg(long, default_value_t = 550)]
     pub height: u32,
+    /// MSAA samples per pixel: 4 (default, anti-aliased) or 1 (about 3x faster on a CPU)
+    #[arg(long, default_value_t = 4, value_parser = clap::builder::PossibleValuesParser::new(["1", "4"]).map(|s| s.parse::<u32>().unwrap()))]
+    pub msaa: u32,
     /// Print the sidecar JSON on standard output too
     #[arg(long)]
     pub json: bool,
@@ -121,7 +125,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     timings.load_s = clock.elapsed().as_secs_f64();
     let clock = Instant::now();
-    let renderer = Renderer::new()?;
+    let renderer = Renderer::with_samples(args.msaa)?;
     timings.device_s = clock.elapsed().as_secs_f64();
     let clock = Instant::now();
     let gpu_mesh = renderer.upload(&mesh)?;
@@ -164,7 +168,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         width: args.width,
         height: args.height,
         normalization,
-        conditions: CONDITIONS,
+        conditions: renderer.conditions(),
         device: renderer.adapter_info(),
         triangles: gpu_mesh.triangle_count,
         frames,
