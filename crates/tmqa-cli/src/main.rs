@@ -23,6 +23,12 @@ enum Command {
     Distort(commands::distort::Args),
     /// Write the paper's grid of distorted stimuli (or a sub-grid) in the authors' layout, with a manifest
     Dataset(commands::dataset::Args),
+    /// Perceptual score of a distorted mesh or image against its reference, or of a whole manifest
+    Score(commands::score::Args),
+    /// Content characterisation of source models: SI_geo, SI_col, VAC and sizes
+    Characterize(commands::characterize::Args),
+    /// Distort a built-in model at increasing strengths and score it: no input needed
+    Demo(commands::demo::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -37,6 +43,9 @@ fn main() -> std::process::ExitCode {
         Command::Render(args) => commands::render::run(args),
         Command::Distort(args) => commands::distort::run(args),
         Command::Dataset(args) => commands::dataset::run(args),
+        Command::Score(args) => commands::score::run(args),
+        Command::Characterize(args) => commands::characterize::run(args),
+        Command::Demo(args) => commands::demo::run(args),
     };
     exit::report(result)
 }

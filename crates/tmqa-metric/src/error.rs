@@ -14,13 +14,17 @@ pub enum MetricError {
     Input(String),
     #[error("{}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
+    #[error("loading a mesh")]
+    Mesh(#[from] tmqa_mesh::MeshError),
+    #[error("rendering")]
+    Render(#[from] tmqa_render::RenderError),
 }
 
 impl MetricError {
     /// True when the error comes from what the user gave (a model, images, a manifest)
     /// rather than from the machine: the CLI maps these to its bad-input exit code.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, Self::Model { .. } | Self::Input(_))
+        matches!(self, Self::Model { .. } | Self::Input(_) | Self::Mesh(_))
     }
 }
 

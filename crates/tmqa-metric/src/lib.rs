@@ -17,13 +17,16 @@ pub mod attention;
 pub mod backend;
 pub mod baselines;
 pub mod contract;
+pub mod content;
 mod error;
 pub mod features;
 pub mod heatmap;
+pub mod manifest;
 pub mod model;
 pub mod patches;
 pub mod score;
 pub mod spatial;
+pub mod stimulus;
 
 pub use backend::BackendChoice;
 pub use error::{MetricError, Result};

@@ -1,0 +1,209 @@
+//! `tmqa score`: the perceptual score of a distorted mesh (or image) against its reference,
+//! or of every stimulus of a dataset manifest.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::Args as ClapArgs;
+use serde_json::json;
+use tmqa_metric::baselines::{self, Baselines};
+use tmqa_metric::contract::MIN_COVERAGE;
+use tmqa_metric::patches::ObjectMask;
+use tmqa_metric::stimulus::PreparedReference;
+use tmqa_metric::{heatmap, manifest, BackendChoice, Metric, ReferenceView, Timings, ViewScore};
+use tmqa_render::Renderer;
+
+use crate::commands::common::{load_mesh, write_png};
+use crate::commands::progress;
+use crate::exit::BadInput;
+
+#[derive(ClapArgs)]
+#[command(after_help = "The default model is LPIPS (AlexNet, v0.1 heads) on rendered patches, not the authors' trained \
+Graphics-LPIPS; --model runs any model exported by python/train. Higher is worse: 0 = identical.")]
+pub struct Args {
+    /// Reference and distorted mesh (OBJ or glTF; builtin:pebble for the demo model), or images with --images
+    #[arg(num_args = 0..=2, value_names = ["REF", "DIST"])]
+    inputs: Vec<PathBuf>,
+    /// REF and DIST are images (PNG/JPEG of one size) to score directly
+    #[arg(long)]
+    images: bool,
+    /// Object mask for --images (pixel >= 128 is object); default: the whole image
+    #[arg(long, requires = "images")]
+    mask: Option<PathBuf>,
+    /// Score every stimulus of a `tmqa dataset` manifest; results go beside it
+    #[arg(long, conflicts_with_all = ["inputs", "images", "heatmap"])]
+    manifest: Option<PathBuf>,
+    /// Number of views around the model, starting at the main view
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
+    views: u32,
+    /// Print JSON: score, model, per-view scores, patches, baselines, timings
+    #[arg(long)]
+    json: bool,
+    /// Also compute PSNR, SSIM and MS-SSIM on the same renders
+    #[arg(long)]
+    metrics: bool,
+    /// Write the per-patch scores over the (main view's) stimulus render to this PNG
+    #[arg(long, value_name = "OUT.png")]
+    heatmap: Option<PathBuf>,
+    /// Model directory (features.onnx + head.onnx) or a file in it; default: embedded LPIPS
+    #[arg(long, value_name = "DIR")]
+    model: Option<PathBuf>,
+    /// Inference backend: ort (ONNX Runtime, needs libonnxruntime.so), tract (built in) or auto
+    #[arg(long, default_value = "auto")]
+    backend: BackendChoice,
+    /// Fraction of a patch that must be object in the reference's mask for it to count
+    #[arg(long, default_value_t = MIN_COVERAGE)]
+    min_coverage: f64,
+    /// Re-render each reference for every stimulus (to measure what caching saves)
+    #[arg(long, hide = true, requires = "manifest")]
+    no_reference_cache: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if !(0.0..=1.0).contains(&args.min_coverage) {
+        return Err(anyhow::anyhow!("--min-coverage must be in [0, 1], got {}", args.min_coverage).context(BadInput));
+    }
+    let setup = Instant::now();
+    let metric = Metric::load(args.model.as_deref(), args.backend)?;
+    if let Some(note) = &metric.backend_note {
+        eprintln!("note: {note}");
+    }
+    match (&args.manifest, args.inputs.as_slice()) {
+        (Some(path), _) => score_manifest(&metric, path, &args),
+        (None, [reference, distorted]) if args.images => score_images(&metric, reference, distorted, &args, setup),
+        (None, [reference, distorted]) => score_meshes(&metric, reference, distorted, &args, setup),
+        _ => bail!("give REF and DIST, or --manifest MANIFEST.csv (see tmqa score --help)"),
+    }
+}
+
+fn load_image(path: &Path) -> anyhow::Result<image::RgbImage> {
+    Ok(image::open(path).with_context(|| format!("cannot read image {}", path.display())).context(BadInput)?.to_rgb8())
+}
+
+fn score_images(metric: &Metric, reference: &Path, distorted: &Path, args: &Args, setup: Instant) -> anyhow::Result<()> {
+    let setup_s = setup.elapsed().as_secs_f64();
+    let load = Instant::now();
+    let (reference_image, distorted_image) = (load_image(reference)?, load_image(distorted)?);
+    if reference_image.dimensions() != distorted_image.dimensions() {
+        return Err(anyhow::anyhow!(
+            "{} is {:?} but {} is {:?}: images must have one size",
+            reference.display(),
+            reference_image.dimensions(),
+            distorted.display(),
+            distorted_image.dimensions()
+        )
+        .context(BadInput));
+    }
+    let mask = match &args.mask {
+        Some(path) => ObjectMask::from_gray(
+            &image::open(path).with_context(|| format!("cannot read mask {}", path.display())).context(BadInput)?.to_luma8(),
+        ),
+        None => ObjectMask::full(reference_image.width(), reference_image.height()),
+    };
+    let load_s = load.elapsed().as_secs_f64();
+    let mut timings = Timings::default();
+    let view = ReferenceView::new(metric, &reference_image, &mask, args.min_coverage, &mut timings)?;
+    let scored = view.score(metric, &distorted_image, &mut timings)?;
+    let baselines = args.metrics.then(|| vec![baselines::baselines(&reference_image, &distorted_image)]);
+    report(metric, &[scored], &[distorted_image], baselines, args, json!({"setup_s": setup_s, "load_s": load_s}), timings)
+}
+
+fn score_meshes(metric: &Metric, reference: &Path, distorted: &Path, args: &Args, setup: Instant) -> anyhow::Result<()> {
+    let renderer = Renderer::new()?;
+    let setup_s = setup.elapsed().as_secs_f64();
+    let load = Instant::now();
+    let (reference_mesh, distorted_mesh) = std::thread::scope(|s| {
+        let r = s.spawn(|| load_mesh(reference, false));
+        let d = load_mesh(distorted, false);
+        (r.join().expect("mesh loading does not panic"), d)
+    });
+    let (reference_mesh, distorted_mesh) = (reference_mesh?, distorted_mesh?);
+    let load_s = load.elapsed().as_secs_f64();
+    let mut timings = Timings::default();
+    let prepared = PreparedReference::new(metric, &renderer, &reference_mesh, args.views, args.min_coverage, &mut timings)?;
+    let scored = prepared.score(metric, &renderer, &distorted_mesh, args.metrics, &mut timings)?;
+    report(metric, &scored.views, &scored.renders, scored.baselines, args, json!({"setup_s": setup_s, "load_s": load_s}), timings)
+}
+
+fn report(
+    metric: &Metric,
+    views: &[ViewScore],
+    renders: &[image::RgbImage],
+    baselines: Option<Vec<Baselines>>,
+    args: &Args,
+    mut times: serde_json::Value,
+    timings: Timings,
+) -> anyhow::Result<()> {
+    let score = tmqa_metric::score::mean_over_views(views);
+    if let Some(out) = &args.heatmap {
+        write_png(out, &heatmap::draw(&renders[0], &views[0]))?;
+    }
+    let model = &metric.model;
+    if args.json {
+        times["render_s"] = json!(timings.render_s);
+        times["patches_s"] = json!(timings.patches_s);
+        times["inference_s"] = json!(timings.inference_s);
+        let views_json: Vec<_> = views
+            .iter()
+            .map(|v| {
+                let patches: Vec<_> = v.patches.iter().zip(&v.patch_scores).map(|(p, s)| json!({"x": p.x, "y": p.y, "coverage": p.coverage, "score": s})).collect();
+                json!({"score": v.score, "patch_count": v.patches.len(), "patches": patches})
+            })
+            .collect();
+        let out = json!({
+            "score": score,
+            "model": model,
+            "backend": metric.backend_name(),
+            "views": views_json,
+            "patch_count": views.iter().map(|v| v.patches.len()).sum::<usize>(),
+            "baselines": baselines,
+            "timings": times,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!("score {score:.4}");
+    println!("model {} {} ({}), backend {}", model.name, model.version, model.source, metric.backend_name());
+    println!("      {}", model.description);
+    for (k, v) in views.iter().enumerate() {
+        println!("view {k}: {:.4} over {} patches", v.score, v.patches.len());
+    }
+    for (k, b) in baselines.iter().flatten().enumerate() {
+        let ms = b.ms_ssim.map_or("n/a".to_owned(), |v| format!("{v:.4}"));
+        println!("view {k}: PSNR {:.2} dB, SSIM {:.4}, MS-SSIM {ms}", b.psnr, b.ssim);
+    }
+    Ok(())
+}
+
+fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<()> {
+    let renderer = Renderer::new()?;
+    let bar = progress::bar(0, "scoring");
+    let options = manifest::Options {
+        views: args.views,
+        min_coverage: args.min_coverage,
+        with_baselines: args.metrics,
+        cache_references: !args.no_reference_cache,
+    };
+    let start = Instant::now();
+    let summary = manifest::score_manifest(metric, &renderer, path, options, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    let wall_s = start.elapsed().as_secs_f64();
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&json!({"summary": summary, "wall_s": wall_s, "model": metric.model, "backend": metric.backend_name()}))?);
+    } else {
+        println!(
+            "scored {} stimuli ({} already done) in {wall_s:.1} s with {} {} on {}: {}",
+            summary.scored,
+            summary.already_done,
+            metric.model.name,
+            metric.model.version,
+            metric.backend_name(),
+            summary.results.display()
+        );
+    }
+    Ok(())
+}
