@@ -29,6 +29,10 @@ pub fn report(result: anyhow::Result<()>) -> ExitCode {
 }
 
 fn code_for(err: &anyhow::Error) -> u8 {
+    // `.context(BadInput)` is found by downcasting the error itself, not its chain.
+    if err.downcast_ref::<BadInput>().is_some() {
+        return 3;
+    }
     for cause in err.chain() {
         if cause.is::<tmqa_mesh::MeshError>() || cause.is::<BadInput>() {
             return 3;
