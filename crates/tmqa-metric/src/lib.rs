@@ -3,7 +3,9 @@
 //!
 //! Renders come from `tmqa-render`; this crate cuts them into patches ([`patches`]), runs a
 //! two-graph ONNX model on them ([`model`], [`backend`]) and aggregates per-patch distances
-//! into a score ([`score`]). It also holds the image baselines (PSNR, SSIM, MS-SSIM), the
+//! into a score ([`score`]). [`stimulus`] renders a reference once and scores its stimuli
+//! against it, [`manifest`] does so for a whole `tmqa dataset` manifest, and [`content`]
+//! characterises meshes. It also holds the image baselines (PSNR, SSIM, MS-SSIM), the
 //! spatial information and visual attention complexity measures.
 //! The default model is LPIPS (AlexNet, v0.1 heads) applied to rendered patches, not the
 //! authors' trained Graphics-LPIPS weights, which cannot be had here.
