@@ -24,6 +24,8 @@ import tempfile
 import numpy as np
 import DracoPy
 
+import cli_modes  # bench/cli_modes.py, beside this script
+
 
 def f32_hex(values):
     return [struct.pack(">f", float(v)).hex() for v in values]
@@ -124,15 +126,7 @@ def compare_models(tmqa, model_dirs):
 
 
 def main():
-    if len(sys.argv) >= 3 and sys.argv[1] == "vectors":
-        write_vectors(sys.argv[2])
-    elif len(sys.argv) >= 3 and sys.argv[1] == "models":
-        here = os.path.dirname(os.path.abspath(__file__))
-        dirs = sys.argv[3:] or sorted(os.path.join(here, "../../shared/models", x) for x in os.listdir(os.path.join(here, "../../shared/models")))
-        compare_models(sys.argv[2], dirs)
-    else:
-        print(__doc__)
-        sys.exit(2)
+    cli_modes.run(__doc__, write_vectors, compare_models)
 
 
 if __name__ == "__main__":

@@ -26,6 +26,8 @@ from PIL import Image
 
 import PIL
 
+import cli_modes  # bench/cli_modes.py, beside this script
+
 SIZES = [2048, 1440, 1024, 712, 512]
 QUALITIES = [90, 75, 50, 25, 10]
 
@@ -120,16 +122,7 @@ def compare_models(tmqa, model_dirs):
 
 
 def main():
-    if len(sys.argv) >= 3 and sys.argv[1] == "vectors":
-        write_vectors(sys.argv[2])
-    elif len(sys.argv) >= 3 and sys.argv[1] == "models":
-        here = os.path.dirname(os.path.abspath(__file__))
-        root = os.path.join(here, "../../shared/models")
-        dirs = sys.argv[3:] or sorted(os.path.join(root, x) for x in os.listdir(root))
-        compare_models(sys.argv[2], dirs)
-    else:
-        print(__doc__)
-        sys.exit(2)
+    cli_modes.run(__doc__, write_vectors, compare_models)
 
 
 if __name__ == "__main__":
