@@ -18,7 +18,6 @@ import json
 import os
 import struct
 import subprocess
-import sys
 import tempfile
 
 import numpy as np

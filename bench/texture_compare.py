@@ -13,12 +13,10 @@
 
 Run with the dev venv: /root/.venvs/tmqa-dev/bin/python bench/texture_compare.py ...
 """
-import base64
 import io
 import json
 import os
 import subprocess
-import sys
 import tempfile
 
 import numpy as np
