@@ -51,19 +51,25 @@ for backend in ort tract; do
     start=$(date +%s.%N)
     json=$("$TMQA" score "$REF" "${DISTS[1]}" --json --backend "$backend")
     wall=$(echo "$(date +%s.%N) - $start" | bc)
-    line=$(echo "$json" | "$PYTHON" -c 'import json,sys; d=json.load(sys.stdin); t=d["timings"]; print(f"score {d[\"score\"]:.4f} ({d[\"patch_count\"]} patches, {d[\"backend\"]}): setup {t[\"setup_s\"]:.3f} s, load {t[\"load_s\"]:.3f} s, render {t[\"render_s\"]:.3f} s, patches {t[\"patches_s\"]:.3f} s, inference {t[\"inference_s\"]:.3f} s")')
+    line=$(echo "$json" | "$PYTHON" -c "import json,sys; d=json.load(sys.stdin); t=d['timings']; print(f\"score {d['score']:.4f} ({d['patch_count']} patches, {d['backend']}): setup {t['setup_s']:.3f} s, load {t['load_s']:.3f} s, render {t['render_s']:.3f} s, patches {t['patches_s']:.3f} s, inference {t['inference_s']:.3f} s\")")
     if [ -z "$best" ] || [ "$(echo "$wall < $best" | bc)" = 1 ]; then best=$wall; best_line=$line; fi
   done
   printf '%-6s wall %.3f s; %s\n' "$backend" "$best" "$best_line"
 done
 
 echo
-echo "== 2. inference throughput, 64 patch pairs (features of both + head), best of 5 =="
-rust=$("$TARGET/release/examples/inference_throughput" ort 64 5)
+echo "== 2. inference throughput, 64 patch pairs (features of both + head), best of 3 rounds x 10 =="
+# The two sides alternate, so that the machine's load drifts over both alike.
+best_pairs() { "$PYTHON" -c "import json,sys; print(json.dumps(max((json.loads(l) for l in sys.stdin), key=lambda r: r['pairs_per_s'])))"; }
+for _ in 1 2 3; do
+  "$TARGET/release/examples/inference_throughput" ort 64 10 >> "$WORK/rust.jsonl"
+  "$PYTHON" bench/ort_python_throughput.py "$MODEL_DIR" 64 10 >> "$WORK/python.jsonl"
+done
+rust=$(best_pairs < "$WORK/rust.jsonl")
+python=$(best_pairs < "$WORK/python.jsonl")
 tract=$("$TARGET/release/examples/inference_throughput" tract 64 5)
-python=$("$PYTHON" bench/ort_python_throughput.py "$MODEL_DIR" 64 5)
 echo "$rust"; echo "$tract"; echo "$python"
-"$PYTHON" -c 'import json,sys; r,p=json.loads(sys.argv[1]),json.loads(sys.argv[2]); print(f"ratio rust-ort / onnxruntime-python = {r[\"pairs_per_s\"]/p[\"pairs_per_s\"]:.3f}")' "$rust" "$python"
+"$PYTHON" -c "import json,sys; r,p=json.loads(sys.argv[1]),json.loads(sys.argv[2]); print(f\"ratio rust-ort / onnxruntime-python = {r['pairs_per_s']/p['pairs_per_s']:.3f}\")" "$rust" "$python"
 
 echo
 echo "== 3. manifest of $N stimuli of $MODEL, with and without reference caching =="

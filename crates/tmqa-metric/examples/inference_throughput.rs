@@ -31,18 +31,22 @@ fn main() {
     });
     let patches: Vec<Patch> = (0..pairs).map(|i| Patch { x: 64 * i, y: 0, coverage: 1.0 }).collect();
 
-    let mut best = f64::MAX;
+    // Best of the repeats, of the backend calls alone (what onnxruntime-python is timed on)
+    // and of the whole, which adds cutting the patches out of the images.
+    let (mut best, mut best_with_patches) = (f64::MAX, f64::MAX);
     for _ in 0..repeats {
         let mut timings = Timings::default();
         let start = Instant::now();
         let r = metric.features(&reference, &patches, &mut timings).expect("features");
         let d = metric.features(&distorted, &patches, &mut timings).expect("features");
         metric.distances(&r, &d, &mut timings).expect("head");
-        best = best.min(start.elapsed().as_secs_f64());
+        best_with_patches = best_with_patches.min(start.elapsed().as_secs_f64());
+        best = best.min(timings.inference_s);
     }
     println!(
-        "{{\"backend\": \"{}\", \"pairs\": {pairs}, \"repeats\": {repeats}, \"best_s\": {best:.6}, \"pairs_per_s\": {:.1}}}",
+        "{{\"backend\": \"{}\", \"pairs\": {pairs}, \"repeats\": {repeats}, \"best_s\": {best:.6}, \"pairs_per_s\": {:.1}, \"with_patch_cutting_pairs_per_s\": {:.1}}}",
         metric.backend_name(),
-        pairs as f64 / best
+        pairs as f64 / best,
+        pairs as f64 / best_with_patches
     );
 }

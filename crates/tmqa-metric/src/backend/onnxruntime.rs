@@ -117,6 +117,10 @@ fn session(runtime: &Runtime, graph: &Graph) -> Result<Session> {
             .with_optimization_level(GraphOptimizationLevel::Level3)?
             .with_log_level(ort::logging::LogLevel::Error)?
             .with_intra_threads(threads)?
+            // Spinning workers of one session, idle between runs, took the cores from the
+            // other: the features run after a head run took twice as long (0.05 s instead of
+            // 0.027 s for 64 patches on 2 cores). Without spinning both run at full speed.
+            .with_intra_op_spinning(false)?
             .commit_from_memory(&graph.bytes)?)
     };
     build().map_err(|err| graph.error(format!("ONNX Runtime cannot load it: {err}")))

@@ -5,8 +5,9 @@ them, so the Rust tests compare against committed numbers and need no Python:
 - PSNR, SSIM: scikit-image (`peak_signal_noise_ratio`, `structural_similarity` with
   gaussian_weights=True, sigma=1.5, use_sample_covariance=False, data_range=255,
   channel_axis=-1);
-- MS-SSIM: a float64 NumPy transcription of pytorch-msssim's `ms_ssim` (torch is not
-  installable here), whose single-scale part is checked against scikit-image's SSIM below;
+- MS-SSIM: a float64 NumPy transcription of pytorch-msssim's `ms_ssim` (this venv has no
+  torch), whose single-scale part is checked against scikit-image's SSIM below; the values
+  are checked against pytorch-msssim itself by python/train/tests/test_baseline_vectors.py;
 - SI: VQEG siti-tools' legacy `SiTiCalculator.si` on the BT.601 luma (rounded to 8 bits,
   cast to float) of each image.
 
