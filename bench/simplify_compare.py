@@ -88,6 +88,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="where the simplified OBJs go (default: a temporary directory)")
     parser.add_argument("--samples", type=int, default=200_000)
+    parser.add_argument("--models", nargs="*", help="only these shared models (default: all)")
     parser.add_argument("--no-build", action="store_true", help="use the example binary as it is")
     parser.add_argument("--tmqa", type=Path, default=common.TARGET_DIR / "release" / "tmqa", help="tmqa CLI for the renders")
     args = parser.parse_args()
@@ -103,6 +104,8 @@ def main():
     print("|---" * (12 if tmqa else 10) + "|")
     ratios = []
     for name, obj in common.shared_models():
+        if args.models and name not in args.models:
+            continue
         source = common.load(obj)  # held: a MeshSet's meshes die with it
         f0 = source.current_mesh().face_number()
         targets = common.lod_face_targets(f0)

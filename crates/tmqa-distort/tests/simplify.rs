@@ -151,6 +151,131 @@ fn sphere_corners_keep_their_side_of_the_seam_and_their_point_of_the_texture() {
     }
 }
 
+/// `count` tori on a grid (genus `count`), each of `segments` x `sides` quads with one UV
+/// chart, its seams along u = 0 and v = 0.
+fn tori(count: u32, segments: u32, sides: u32) -> Mesh {
+    let mut mesh = Mesh { materials: vec![Material::flat("tori", [1.0; 3])], ..Default::default() };
+    for k in 0..count {
+        let (base_p, base_t) = (mesh.positions.len() as u32, mesh.uvs.len() as u32);
+        let offset = Vec3::new(3.0 * (k % 20) as f32, 0.0, 3.0 * (k / 20) as f32);
+        for i in 0..segments {
+            for j in 0..sides {
+                let (phi, theta) = (TAU * i as f32 / segments as f32, TAU * j as f32 / sides as f32);
+                let ring = 1.0 + 0.35 * theta.cos();
+                mesh.positions.push(offset + Vec3::new(ring * phi.cos(), 0.35 * theta.sin(), ring * phi.sin()));
+            }
+        }
+        for i in 0..=segments {
+            for j in 0..=sides {
+                mesh.uvs.push(Vec2::new(i as f32 / segments as f32, j as f32 / sides as f32));
+            }
+        }
+        let vertex = |i: u32, j: u32| base_p + (i % segments) * sides + j % sides;
+        let uv = |i: u32, j: u32| base_t + i * (sides + 1) + j;
+        for i in 0..segments {
+            for j in 0..sides {
+                let quad = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+                for [a, b, c] in [[0, 1, 2], [0, 2, 3]] {
+                    let corners = [quad[a], quad[b], quad[c]];
+                    let t = Triangle { position: corners.map(|(i, j)| vertex(i, j)), uv: corners.map(|(i, j)| uv(i, j)), normal: [0; 3], material: 0 };
+                    mesh.triangles.push(t);
+                }
+            }
+        }
+    }
+    mesh.compute_smooth_normals();
+    mesh
+}
+
+/// V - E + F over the used positions: 2 - 2 genus per closed component.
+fn euler_characteristic(mesh: &Mesh) -> i64 {
+    let mut edges: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    let mut vertices = std::collections::BTreeSet::new();
+    for t in &mesh.triangles {
+        for c in 0..3 {
+            let (a, b) = (t.position[c], t.position[(c + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            vertices.insert(a);
+        }
+    }
+    vertices.len() as i64 - edges.len() as i64 + mesh.triangles.len() as i64
+}
+
+#[test]
+fn handles_are_kept_while_possible_then_closed_to_reach_l10() {
+    // 300 tori of 144 faces: L10's 2000 faces leave 6.7 per torus, fewer than the 14 of the
+    // smallest triangulated torus, so L10 is only reached by closing handles.
+    let mesh = tori(300, 12, 6);
+    assert_eq!(euler_characteristic(&mesh), 0);
+    let targets = lod_face_targets(mesh.triangles.len());
+    let levels = simplify_progressive(&mesh, &targets);
+    assert_levels_hit_targets(&levels, &targets);
+    for (k, level) in levels.iter().enumerate() {
+        assert_no_degenerate_faces(level, &format!("tori L{}", k + 1));
+    }
+    for (k, level) in levels[..5].iter().enumerate() {
+        assert_eq!(euler_characteristic(level), 0, "L{} closed a handle although collapses keeping them were left", k + 1);
+    }
+    let chi = euler_characteristic(&levels[9]);
+    println!("tori: Euler characteristic 0 at the source and L1..L5, {chi} at L10");
+    assert!(chi > 0, "L10 has every handle: it cannot have 2000 faces");
+}
+
+/// The bumpy sphere with its texture cut into 8 x 8-quad charts laid out apart in the atlas
+/// (as a scan's fragmented atlas is): chart (bx, by) of the 12 x 6 grid maps into the inner
+/// part of atlas cell (bx, by).
+fn patchwork_sphere() -> Mesh {
+    const CELLS: (f32, f32) = (12.0, 6.0);
+    const MARGIN: f32 = 0.1;
+    let sphere = bumpy_sphere(96, 48);
+    let mut mesh = Mesh { uvs: Vec::new(), triangles: Vec::new(), ..sphere.clone() };
+    let mut index: BTreeMap<(u32, [u32; 2]), u32> = BTreeMap::new();
+    for t in &sphere.triangles {
+        let centroid = t.uv.iter().map(|&i| sphere.uvs[i as usize]).sum::<Vec2>() / 3.0;
+        let cell = [(centroid.x * CELLS.0).floor().min(CELLS.0 - 1.0) as u32, (centroid.y * CELLS.1).floor().min(CELLS.1 - 1.0) as u32];
+        let mut triangle = *t;
+        for c in 0..3 {
+            triangle.uv[c] = *index.entry((t.uv[c], cell)).or_insert_with(|| {
+                let local = sphere.uvs[t.uv[c] as usize] * Vec2::new(CELLS.0, CELLS.1) - Vec2::new(cell[0] as f32, cell[1] as f32);
+                let inner = (Vec2::new(cell[0] as f32, cell[1] as f32) + Vec2::splat(MARGIN) + local * (1.0 - 2.0 * MARGIN)) / Vec2::new(CELLS.0, CELLS.1);
+                mesh.uvs.push(inner);
+                mesh.uvs.len() as u32 - 1
+            });
+        }
+        mesh.triangles.push(triangle);
+    }
+    mesh
+}
+
+#[test]
+fn a_fragmented_atlas_reaches_l10_with_every_corner_on_its_chart() {
+    let mesh = patchwork_sphere();
+    let targets = lod_face_targets(mesh.triangles.len());
+    let levels = simplify_progressive(&mesh, &targets);
+    assert_levels_hit_targets(&levels, &targets);
+    let cell_of = |uv: Vec2| ((uv.x * 12.0).floor(), (uv.y * 6.0).floor());
+    for (k, level) in levels.iter().enumerate() {
+        // How far (atlas UV units) corners stray outside their chart's rectangle.
+        let mut worst_outside: f32 = 0.0;
+        for t in &level.triangles {
+            let uvs = t.uv.map(|i| level.uvs[i as usize]);
+            let cell = cell_of(uvs[0]);
+            let inner_min = Vec2::new((cell.0 + 0.1) / 12.0, (cell.1 + 0.1) / 6.0);
+            let inner_max = Vec2::new((cell.0 + 0.9) / 12.0, (cell.1 + 0.9) / 6.0);
+            for uv in uvs {
+                assert_eq!(cell_of(uv), cell, "L{}: a triangle spans two charts: {uvs:?}", k + 1);
+                worst_outside = worst_outside.max((inner_min - uv).max(uv - inner_max).max_element());
+            }
+        }
+        println!("patchwork L{}: corners at most {worst_outside:.2e} outside their chart", k + 1);
+        // A corner sliding along a seam, or a moved junction, gets its UV re-solved from its
+        // quadric, a little off the chart's border line (measured: 3e-5 at L1 growing to 1e-3
+        // at L10). Allowed up to 2e-3: two texels of a 1024-texel atlas, within the padding
+        // that atlas packers leave around charts; here charts are 0.017 apart.
+        assert!(worst_outside < 2e-3, "L{}: a corner is {worst_outside} outside its chart", k + 1);
+    }
+}
+
 #[test]
 fn tube_keeps_its_rims_its_seam_and_its_linear_v() {
     let mesh = wavy_tube(96, 48);

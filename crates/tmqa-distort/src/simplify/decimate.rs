@@ -19,13 +19,6 @@ const CURVE_WEIGHT: f64 = 1.0;
 const QUALITY_THRESHOLD: f64 = 0.3;
 /// A collapse leaving a triangle of shape quality below this is degenerate and rejected.
 const DEGENERATE_QUALITY: f64 = 1e-4;
-/// Cost factor of a collapse that moves a locked vertex (a junction of charts, a seam's
-/// end). Keeping them all in place has a floor on fragmented atlases (every junction of
-/// three charts stays a vertex for good), and the collapses left near that floor straighten
-/// long seams at a large geometric cost. Moving a junction keeps every corner on its chart,
-/// but the wedges that nothing continues get UVs re-solved from their own quadrics, so that
-/// chart's border shifts a little: allowed, at this premium, when it is the cheaper damage.
-const JUNCTION_PENALTY: f64 = 10.0;
 /// Cosine of the largest turn of a surviving triangle's normal (about 78 degrees).
 const MIN_NORMAL_COS: f64 = 0.2;
 /// Weight of the squared squared edge length added to every cost: it orders collapses whose
@@ -43,7 +36,8 @@ enum Kind {
     Curve,
     /// A curve's end or a junction of curves: kept in place while it absorbs a neighbour or
     /// collapses into another locked vertex along a constrained edge (when all its wedges
-    /// continue into that vertex's wedges); moving it costs [`JUNCTION_PENALTY`] times more.
+    /// continue into that vertex's wedges), or moved like a curve vertex when that is cheaper
+    /// (see [`Decimator::evaluate`]).
     Locked,
     /// Non-manifold: never moves, never collapses into another vertex.
     Pinned,
@@ -105,13 +99,20 @@ struct WedgeGroup {
 #[derive(Default)]
 struct Scratch {
     edge_faces: Vec<u32>,
+    /// Faces around a and b that survive the collapse.
     ring_faces: Vec<u32>,
+    /// Pairs of faces around a and b that the collapse folds onto each other back to back
+    /// (closing a handle); they go with the edge's faces.
+    folded_faces: Vec<u32>,
     neighbours_a: Vec<u32>,
     neighbours_b: Vec<u32>,
     /// The neighbours of a vertex whose edges are being pushed.
     star: Vec<u32>,
     slots: Vec<WedgeSlot>,
     groups: Vec<WedgeGroup>,
+    /// The collapse joins two seam vertices by an edge inside their chart (see
+    /// [`Decimator::topology_allows`]).
+    chart_pinch: bool,
 }
 
 /// The outcome of a valid collapse evaluation.
@@ -173,6 +174,8 @@ pub(crate) struct Decimator<'m> {
 
     position: Vec<DVec3>,
     kind: Vec<Kind>,
+    /// On an edge of one face (the surface's border, not a seam).
+    on_border: Vec<bool>,
     version: Vec<u32>,
     moved: Vec<bool>,
     curve_quadric: Vec<Quadric3>,
@@ -188,6 +191,8 @@ pub(crate) struct Decimator<'m> {
     face_material: Vec<u32>,
     face_alive: Vec<bool>,
     face_count: usize,
+    /// Whether collapses must pass the link condition (see [`Decimator::run`]).
+    keep_topology: bool,
 }
 
 impl<'m> Decimator<'m> {
@@ -248,6 +253,7 @@ impl<'m> Decimator<'m> {
             scale,
             uv_scale,
             kind: vec![Kind::Free; position.len()],
+            on_border: vec![false; position.len()],
             version: vec![0; position.len()],
             moved: vec![false; position.len()],
             curve_quadric: vec![Quadric3::default(); position.len()],
@@ -262,6 +268,7 @@ impl<'m> Decimator<'m> {
             face_wedges,
             face_material,
             face_count,
+            keep_topology: true,
         };
         decimator.classify_vertices();
         decimator
@@ -292,7 +299,11 @@ impl<'m> Decimator<'m> {
             neighbours[a as usize] += 1;
             neighbours[b as usize] += 1;
             let constrained = match group {
-                [_] => true,
+                [_] => {
+                    self.on_border[a as usize] = true;
+                    self.on_border[b as usize] = true;
+                    true
+                }
                 [(_, _, f), (_, _, g)] => self.wedge_at(*f, a) != self.wedge_at(*g, a) || self.wedge_at(*f, b) != self.wedge_at(*g, b),
                 _ => {
                     non_manifold[a as usize] = true;
@@ -353,7 +364,16 @@ impl<'m> Decimator<'m> {
                     // Rejected collapses are dropped, and only the edges at a collapse are
                     // re-evaluated; edges rejected elsewhere may have become valid since.
                     if !collapsed_since_rebuild {
-                        break;
+                        if !self.keep_topology {
+                            break;
+                        }
+                        // No collapse keeps the topology any more. High-genus scans floor
+                        // here far above 2000 faces: the shared smithsonian coral (genus
+                        // about 400) stops at 5.9k, with nine edges in ten failing the link
+                        // condition because every handle is down to a triangular tunnel. From
+                        // here on collapses may close handles, as MeshLab's decimation does
+                        // by default (preservetopology = false).
+                        self.keep_topology = false;
                     }
                     heap = self.initial_heap();
                     collapsed_since_rebuild = false;
@@ -425,15 +445,21 @@ impl<'m> Decimator<'m> {
     /// Whether collapsing edge (a, b) is allowed and, if so, where the merged vertex goes
     /// and what it costs. Leaves the collapse's faces and wedge groups in `s`.
     ///
-    /// A locked end is first kept in place; the collapse that moves it instead (see
-    /// [`JUNCTION_PENALTY`]) is the alternative, and the cheaper valid one is the plan.
+    /// A locked end (a junction of charts, a seam's end) is either kept in place or moved like
+    /// a curve vertex, whichever valid plan is cheaper. Keeping junctions in place has a floor
+    /// on fragmented atlases (every junction of three charts stays a vertex for good), and the
+    /// collapses left near it straighten long seams at a large geometric cost. Moving one
+    /// keeps every corner on its chart, but the wedges that nothing continues get UVs
+    /// re-solved from their own quadrics, so that chart's border shifts a little. Making the
+    /// move ten times dearer left the shared smithsonian scan's L9 at RMS 2.7e-3 of the
+    /// diagonal instead of 2.0e-3 and changed nefertiti's texture PSNR by 0.3 dB at most.
     fn evaluate(&self, a: u32, b: u32, s: &mut Scratch) -> Option<Plan> {
         self.topology_allows(a, b, s)?;
         let locked_end = self.kind[a as usize] == Kind::Locked || self.kind[b as usize] == Kind::Locked;
         if !locked_end {
             return self.place(a, b, false, s);
         }
-        let moving = self.place(a, b, true, s).map(|plan| Plan { cost: plan.cost * JUNCTION_PENALTY, ..plan });
+        let moving = self.place(a, b, true, s);
         let kept = self.place(a, b, false, s);
         match (kept, moving) {
             (Some(k), Some(m)) if m.cost < k.cost => self.place(a, b, true, s).map(|_| m),
@@ -468,16 +494,57 @@ impl<'m> Decimator<'m> {
             _ => true,
         };
         let on_curve = |k: Kind| k != Kind::Free;
-        if constrained != (on_curve(kind_a) && on_curve(kind_b)) {
-            // A constrained edge needs both ends on its curve; an unconstrained edge between
-            // two curve vertices would pinch the surface (or a chart) together.
+        // A constrained edge has both ends on curves. An unconstrained edge between two curve
+        // vertices pinches together what lies between their curves: next to a border that is
+        // the surface itself (a bowtie vertex), rejected; between seams the surface stays
+        // manifold and only the chart is pinched at the merged vertex, which keeps one wedge
+        // per side. Fragmented atlases need those: at the floor of the shared smithsonian
+        // scan without them (7.1k faces) 2/3 of the edges were such pinches.
+        s.chart_pinch = !constrained && on_curve(kind_a) && on_curve(kind_b);
+        if s.chart_pinch && (self.on_border[a as usize] || self.on_border[b as usize]) {
             return None;
         }
         let closed_edge = s.edge_faces.len() == 2;
         if s.ring_faces.len() < if closed_edge { 3 } else { 1 } {
             return None;
         }
-        self.link_condition_holds(a, b, s).then_some(())
+        if s.edge_faces.len() > 2 {
+            return None;
+        }
+        s.folded_faces.clear();
+        if self.keep_topology {
+            self.link_condition_holds(a, b, s).then_some(())
+        } else {
+            self.find_folds(a, b, s)
+        }
+    }
+
+    /// Moves the pairs of ring faces that would have the same three vertices once a and b
+    /// are merged to `s.folded_faces`: closing a handle folds two faces onto each other back
+    /// to back, and both go. `None` when such a pair would face the same way (two copies of
+    /// one face, whose removal would leave a hole).
+    fn find_folds(&self, a: u32, b: u32, s: &mut Scratch) -> Option<()> {
+        let merged = |f: u32| self.face_vertices[f as usize].map(|v| if v == b { a } else { v });
+        let sorted = |mut v: [u32; 3]| {
+            v.sort_unstable();
+            v
+        };
+        let mut i = 0;
+        while i < s.ring_faces.len() {
+            let vf = merged(s.ring_faces[i]);
+            let Some(j) = (i + 1..s.ring_faces.len()).find(|&j| sorted(merged(s.ring_faces[j])) == sorted(vf)) else {
+                i += 1;
+                continue;
+            };
+            let vg = merged(s.ring_faces[j]);
+            let same_way = (0..3).any(|r| vg == [vf[r], vf[(r + 1) % 3], vf[(r + 2) % 3]]);
+            if same_way {
+                return None;
+            }
+            s.folded_faces.push(s.ring_faces.swap_remove(j));
+            s.folded_faces.push(s.ring_faces.swap_remove(i));
+        }
+        Some(())
     }
 
     /// Groups the wedges and places the merged vertex, with locked vertices kept in place
@@ -546,7 +613,7 @@ impl<'m> Decimator<'m> {
                 opposite_count += 1;
             }
         }
-        common == opposite_count && s.edge_faces.len() <= 2
+        common == opposite_count
     }
 
     /// Groups the wedges of a and b into the wedges of the merged vertex: wedges that meet
@@ -678,7 +745,7 @@ impl<'m> Decimator<'m> {
                 self.wedge_moved[w] = true;
             }
         }
-        for &f in &s.edge_faces {
+        for &f in s.edge_faces.iter().chain(&s.folded_faces) {
             self.face_alive[f as usize] = false;
             self.face_count -= 1;
             for v in self.face_vertices[f as usize] {
@@ -700,8 +767,11 @@ impl<'m> Decimator<'m> {
         self.vertex_faces[sv].extend(moved_faces);
         let removed_curve = self.curve_quadric[rv];
         self.curve_quadric[sv] += removed_curve;
-        self.kind[sv] = self.kind[sv].max(self.kind[rv]);
+        let merged = self.kind[sv].max(self.kind[rv]);
+        // A pinched chart leaves the merged vertex on both curves: a junction.
+        self.kind[sv] = if s.chart_pinch { merged.max(Kind::Locked) } else { merged };
         self.kind[rv] = Kind::Removed;
+        self.on_border[sv] |= self.on_border[rv];
         self.version[sv] += 1;
         survivor
     }

@@ -38,15 +38,26 @@
 //!   would be dragged along). Keeping junctions fixed has a floor on fragmented atlases
 //!   (each junction of three charts stays a vertex for good) and, near it, the collapses
 //!   left straighten long seams at a large geometric cost; so a collapse may also move a
-//!   locked vertex like a curve vertex, at ten times the cost (the cheaper of the two
-//!   plans wins): every corner stays on its chart, but the wedges nothing continues get
-//!   UVs re-solved from their own quadrics, shifting that chart's border a little.
+//!   locked vertex like a curve vertex (the cheaper of the two plans wins): every corner
+//!   stays on its chart, but the wedges nothing continues get UVs re-solved from their own
+//!   quadrics, shifting that chart's border a little.
+//!   An unconstrained edge between two curve vertices pinches what lies between their
+//!   curves: next to a border that is the surface (a bowtie vertex), rejected; between
+//!   seams it only pinches the chart at the merged vertex, which keeps one wedge per side
+//!   and becomes a junction.
 //!   Non-manifold vertices are pinned (never moved, never merged into anything).
 //!   Constrained edges add plane quadrics perpendicular to their faces (GH97 boundary
 //!   planes) so a curve keeps its shape.
-//! - Rejected collapses: both ends on curves joined by an unconstrained edge (a pinch), the
-//!   link condition fails (topology change), a surviving triangle's normal turns by more
-//!   than about 78 degrees or its UV triangle flips or it becomes degenerate.
+//! - Rejected collapses: a pinch next to a border, the link condition fails (topology
+//!   change; see below), a surviving triangle's normal turns by more than about 78 degrees or
+//!   its UV triangle flips or it becomes degenerate.
+//! - Topology: collapses keep it (the link condition) for as long as any such collapse is
+//!   left. High-genus scans then floor far above 2000 faces (the shared smithsonian coral,
+//!   genus about 400, at 5.9k, every handle down to a triangular tunnel), so from there on
+//!   the link condition is dropped and collapses may close handles, as MeshLab's decimation
+//!   does by default (`preservetopology = false`); two faces that a collapse folds onto each
+//!   other back to back go with it, and a collapse that would make two copies of one face
+//!   is rejected.
 //! - Priority: quadric error plus a tiny edge-length term (so that flat regions, where the
 //!   error is zero, are decimated evenly), divided by `min(q, 0.3) / 0.3` where `q` is the
 //!   worst shape quality of the surviving triangles (MeshLab's `qualitythr = 0.3`).
@@ -59,9 +70,9 @@
 //!
 //! A mesh of at most 2000 faces is left as it is by [`lod_face_targets`]' targets (all ten
 //! levels equal the source). When no valid collapse is left above a target, the level holds
-//! the smallest mesh reached: keeping every chart apart has a floor on heavily fragmented
-//! atlases (the shared smithsonian scan, 100k faces, stops at about 7.1k; MeshLab's
-//! decimation, which treats its unwelded seams as borders, stops at about 6.4k).
+//! the smallest mesh reached (every shared model reaches its L10 of 2000 faces; MeshLab's
+//! decimation, which treats the smithsonian scan's unwelded seams as borders, stops at 6.4k
+//! there).
 
 mod decimate;
 mod quadric;
