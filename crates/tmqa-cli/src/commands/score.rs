@@ -65,16 +65,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Err(anyhow::anyhow!("--min-coverage must be in [0, 1], got {}", args.min_coverage).context(BadInput));
     }
     let setup = Instant::now();
+    match (&args.manifest, args.inputs.as_slice()) {
+        (Some(path), _) => score_manifest(&load_metric(&args)?, path, &args),
+        (None, [reference, distorted]) if args.images => score_images(&load_metric(&args)?, reference, distorted, &args, setup),
+        (None, [reference, distorted]) => score_meshes(reference, distorted, &args),
+        _ => bail!("give REF and DIST, or --manifest MANIFEST.csv (see tmqa score --help)"),
+    }
+}
+
+fn load_metric(args: &Args) -> anyhow::Result<Metric> {
     let metric = Metric::load(args.model.as_deref(), args.backend)?;
     if let Some(note) = &metric.backend_note {
         eprintln!("note: {note}");
     }
-    match (&args.manifest, args.inputs.as_slice()) {
-        (Some(path), _) => score_manifest(&metric, path, &args),
-        (None, [reference, distorted]) if args.images => score_images(&metric, reference, distorted, &args, setup),
-        (None, [reference, distorted]) => score_meshes(&metric, reference, distorted, &args, setup),
-        _ => bail!("give REF and DIST, or --manifest MANIFEST.csv (see tmqa score --help)"),
-    }
+    Ok(metric)
 }
 
 fn load_image(path: &Path) -> anyhow::Result<image::RgbImage> {
@@ -109,21 +113,28 @@ fn score_images(metric: &Metric, reference: &Path, distorted: &Path, args: &Args
     report(metric, &[scored], &[distorted_image], baselines, args, json!({"setup_s": setup_s, "load_s": load_s}), timings)
 }
 
-fn score_meshes(metric: &Metric, reference: &Path, distorted: &Path, args: &Args, setup: Instant) -> anyhow::Result<()> {
-    let renderer = Renderer::new()?;
-    let setup_s = setup.elapsed().as_secs_f64();
-    let load = Instant::now();
-    let (reference_mesh, distorted_mesh) = std::thread::scope(|s| {
-        let r = s.spawn(|| load_mesh(reference, false));
-        let d = load_mesh(distorted, false);
-        (r.join().expect("mesh loading does not panic"), d)
+/// The two meshes load, each on its own thread, while the model and the graphics device
+/// start up (about 0.15 s each for a 100k-face scan on 2 cores); `load_s` is the longer
+/// load, which overlaps `setup_s`.
+fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Result<()> {
+    let timed_load = |path: &Path| {
+        let start = Instant::now();
+        load_mesh(path, false).map(|mesh| (mesh, start.elapsed().as_secs_f64()))
+    };
+    let (setup_s, started, [reference_load, distorted_load]) = std::thread::scope(|s| {
+        let loads = [reference, distorted].map(|path| s.spawn(move || timed_load(path)));
+        let setup = Instant::now();
+        let started = load_metric(args).and_then(|metric| Ok((metric, Renderer::new()?)));
+        let setup_s = setup.elapsed().as_secs_f64();
+        (setup_s, started, loads.map(|load| load.join().expect("mesh loading does not panic")))
     });
-    let (reference_mesh, distorted_mesh) = (reference_mesh?, distorted_mesh?);
-    let load_s = load.elapsed().as_secs_f64();
+    let ((reference_mesh, reference_s), (distorted_mesh, distorted_s)) = (reference_load?, distorted_load?);
+    let (metric, renderer) = started?;
+    let load_s = reference_s.max(distorted_s);
     let mut timings = Timings::default();
-    let prepared = PreparedReference::new(metric, &renderer, &reference_mesh, args.views, args.min_coverage, &mut timings)?;
-    let scored = prepared.score(metric, &renderer, &distorted_mesh, args.metrics, &mut timings)?;
-    report(metric, &scored.views, &scored.renders, scored.baselines, args, json!({"setup_s": setup_s, "load_s": load_s}), timings)
+    let prepared = PreparedReference::new(&metric, &renderer, &reference_mesh, args.views, args.min_coverage, &mut timings)?;
+    let scored = prepared.score(&metric, &renderer, &distorted_mesh, args.metrics, &mut timings)?;
+    report(&metric, &scored.views, &scored.renders, scored.baselines, args, json!({"setup_s": setup_s, "load_s": load_s}), timings)
 }
 
 fn report(
