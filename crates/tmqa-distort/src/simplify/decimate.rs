@@ -12,9 +12,15 @@ use super::quadric::{Quadric3, Quadric5};
 
 /// Multiplier on the UV scale that makes one UV unit worth its length on the surface.
 const UV_WEIGHT: f64 = 1.0;
-/// Weight of a constrained edge's perpendicular plane, times its squared length (the face
-/// quadrics are weighted by area, so both are squared lengths).
-const CURVE_WEIGHT: f64 = 1.0;
+/// Weights of a constrained edge's perpendicular plane, times its squared length (the face
+/// quadrics are weighted by area, so both are squared lengths). A border is a silhouette:
+/// at weight 1 nefertiti's open base drifted by a pixel along its rim and its L1 albedo PSNR
+/// fell 4.6 dB below MeshLab's; at 1000 it equals MeshLab's. A UV seam or material boundary
+/// keeps weight 1: lighter (0.1) followed the surface better (smithsonian L9 RMS 1.7e-3 of
+/// the diagonal instead of 2.0e-3) but let seam corners' UVs stray twice as far off their
+/// chart (the seam tests of tests/simplify.rs).
+const BORDER_WEIGHT: f64 = 1000.0;
+const SEAM_WEIGHT: f64 = 1.0;
 /// MeshLab's `qualitythr`: collapses that leave a triangle of worse shape quality cost more.
 const QUALITY_THRESHOLD: f64 = 0.3;
 /// A collapse leaving a triangle of shape quality below this is degenerate and rejected.
@@ -320,7 +326,8 @@ impl<'m> Decimator<'m> {
             let along = pb - pa;
             for &(_, _, f) in group {
                 let Some(perpendicular) = along.cross(self.face_normal(f)).try_normalize() else { continue };
-                let plane = Quadric3::plane(perpendicular, pa, CURVE_WEIGHT * along.length_squared());
+                let weight = if group.len() == 1 { BORDER_WEIGHT } else { SEAM_WEIGHT };
+                let plane = Quadric3::plane(perpendicular, pa, weight * along.length_squared());
                 self.curve_quadric[a as usize] += plane;
                 self.curve_quadric[b as usize] += plane;
             }

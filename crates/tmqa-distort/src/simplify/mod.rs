@@ -47,7 +47,8 @@
 //!   and becomes a junction.
 //!   Non-manifold vertices are pinned (never moved, never merged into anything).
 //!   Constrained edges add plane quadrics perpendicular to their faces (GH97 boundary
-//!   planes) so a curve keeps its shape.
+//!   planes) so a curve keeps its shape: heavily on borders, which are silhouettes, lightly
+//!   on seams, which only have to keep charts apart.
 //! - Rejected collapses: a pinch next to a border, the link condition fails (topology
 //!   change; see below), a surviving triangle's normal turns by more than about 78 degrees or
 //!   its UV triangle flips or it becomes degenerate.
