@@ -30,15 +30,17 @@ pub struct Characteristics {
     pub texture_pixels: u64,
 }
 
-/// Renders `mesh` from its main view in the three modes the measures need and computes them.
+/// Renders `mesh` from its main view in the modes the measures need (full with its mask,
+/// shading, albedo) and computes them.
 pub fn characterize(renderer: &Renderer, mesh: &Mesh) -> Result<Characteristics> {
     let camera = cameras(mesh, 1).remove(0);
     let gpu = renderer.upload(mesh)?;
     let render = |mode| renderer.render(&gpu, &camera, mode, RENDER_WIDTH, RENDER_HEIGHT);
-    let mask = ObjectMask::from_rgb(&render(Mode::Mask)?);
+    let (full, mask) = renderer.render_with_mask(&gpu, &camera, RENDER_WIDTH, RENDER_HEIGHT)?;
+    let mask = ObjectMask::from_gray(&mask);
     let si_geo = spatial_information(&luma(&render(Mode::Shading)?));
     let si_col = spatial_information_without_silhouette(&luma(&render(Mode::Albedo)?), &mask);
-    let vac = visual_attention_complexity(&render(Mode::Full)?);
+    let vac = visual_attention_complexity(&full);
     let mut textures: Vec<&std::path::Path> = Vec::new();
     let mut sizes = Vec::new();
     for texture in mesh.materials.iter().filter_map(|m| m.texture.as_ref()) {

@@ -29,15 +29,6 @@ impl ObjectMask {
         }
     }
 
-    /// The renderer's `Mode::Mask` output is grey written as RGB; its first channel decides.
-    pub fn from_rgb(mask: &RgbImage) -> Self {
-        Self {
-            width: mask.width(),
-            height: mask.height(),
-            object: mask.pixels().map(|p| p.0[0] >= MASK_THRESHOLD).collect(),
-        }
-    }
-
     /// Every pixel is object: plain images scored without a mask.
     pub fn full(width: u32, height: u32) -> Self {
         Self { width, height, object: vec![true; (width * height) as usize] }

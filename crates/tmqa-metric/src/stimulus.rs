@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use image::RgbImage;
 use tmqa_mesh::Mesh;
-use tmqa_render::{Camera, Mode, Renderer, View};
+use tmqa_render::{Camera, GpuMesh, Mode, RenderError, Renderer, View};
 
 use crate::baselines::{self, Baselines};
 use crate::contract::{RENDER_HEIGHT, RENDER_WIDTH};
@@ -20,13 +20,17 @@ pub fn cameras(reference: &Mesh, views: u32) -> Vec<Camera> {
     View::MAIN.around(views.max(1)).into_iter().map(|view| Camera::from_reference(reference, view)).collect()
 }
 
-fn render(renderer: &Renderer, mesh: &Mesh, cameras: &[Camera], modes: &[Mode], timings: &mut Timings) -> Result<Vec<Vec<RgbImage>>> {
+/// One render per camera of `mesh`, uploaded once, by `draw`; the time goes to `render_s`.
+fn render_views<T>(
+    renderer: &Renderer,
+    mesh: &Mesh,
+    cameras: &[Camera],
+    timings: &mut Timings,
+    draw: impl Fn(&GpuMesh, &Camera) -> std::result::Result<T, RenderError>,
+) -> Result<Vec<T>> {
     let start = Instant::now();
     let gpu = renderer.upload(mesh)?;
-    let images = cameras
-        .iter()
-        .map(|camera| modes.iter().map(|&mode| renderer.render(&gpu, camera, mode, RENDER_WIDTH, RENDER_HEIGHT)).collect())
-        .collect::<Result<Vec<Vec<_>>, _>>()?;
+    let images = cameras.iter().map(|camera| draw(&gpu, camera)).collect::<std::result::Result<Vec<_>, _>>()?;
     timings.render_s += start.elapsed().as_secs_f64();
     Ok(images)
 }
@@ -52,11 +56,14 @@ pub struct StimulusScore {
 impl PreparedReference {
     pub fn new(metric: &Metric, renderer: &Renderer, reference: &Mesh, views: u32, min_coverage: f64, timings: &mut Timings) -> Result<Self> {
         let cameras = cameras(reference, views);
+        // The mask comes from the full render's coverage: one pass per view, not two.
+        let renders_and_masks = render_views(renderer, reference, &cameras, timings, |gpu, camera| {
+            renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT)
+        })?;
         let mut renders = Vec::with_capacity(cameras.len());
         let mut prepared = Vec::with_capacity(cameras.len());
-        for pair in render(renderer, reference, &cameras, &[Mode::Full, Mode::Mask], timings)? {
-            let [full, mask]: [RgbImage; 2] = pair.try_into().expect("two modes rendered");
-            prepared.push(ReferenceView::new(metric, &full, &ObjectMask::from_rgb(&mask), min_coverage, timings)?);
+        for (full, mask) in renders_and_masks {
+            prepared.push(ReferenceView::new(metric, &full, &ObjectMask::from_gray(&mask), min_coverage, timings)?);
             renders.push(full);
         }
         Ok(Self { cameras, renders, views: prepared })
@@ -66,7 +73,7 @@ impl PreparedReference {
     /// also PSNR, SSIM and MS-SSIM of each view's renders.
     pub fn score(&self, metric: &Metric, renderer: &Renderer, stimulus: &Mesh, with_baselines: bool, timings: &mut Timings) -> Result<StimulusScore> {
         let renders: Vec<RgbImage> =
-            render(renderer, stimulus, &self.cameras, &[Mode::Full], timings)?.into_iter().flatten().collect();
+            render_views(renderer, stimulus, &self.cameras, timings, |gpu, camera| renderer.render(gpu, camera, Mode::Full, RENDER_WIDTH, RENDER_HEIGHT))?;
         let views = self.views.iter().zip(&renders).map(|(view, image)| view.score(metric, image, timings)).collect::<Result<Vec<_>>>()?;
         let baselines = with_baselines.then(|| self.renders.iter().zip(&renders).map(|(r, d)| baselines::baselines(r, d)).collect());
         Ok(StimulusScore { score: mean_over_views(&views), views, renders, baselines })

@@ -60,8 +60,9 @@ pub struct Conditions {
     /// Multisample anti-aliasing samples per pixel, the default (`Renderer::with_samples`
     /// takes 1 for speed). pyrender uses 4 on EGL; on OSMesa it renders 1.
     pub msaa_samples: u32,
-    /// Mask threshold on the resolved, sRGB-encoded coverage: 160 lies between 1/4 (137) and
-    /// 2/4 (188) of the samples, so a pixel is object when at least half its samples are.
+    /// Mask threshold on the resolved coverage (alpha, 0..255, linear): 96 lies between 1/4
+    /// (64) and 2/4 (128) of the samples, so a pixel is object when at least half its
+    /// samples are.
     pub mask_threshold: u8,
     /// Texture filtering: trilinear through a full mip chain built in linear light.
     pub texture_filter: &'static str,
@@ -81,7 +82,7 @@ pub const CONDITIONS: Conditions = Conditions {
     fov_y_degrees: 30.0,
     sphere_fill: 1.0,
     msaa_samples: 4,
-    mask_threshold: 160,
+    mask_threshold: 96,
     texture_filter: "trilinear, full mip chain (box filter in linear light)",
     texture_wrap: "repeat",
     normals: "smooth area-weighted from geometry, two-sided",

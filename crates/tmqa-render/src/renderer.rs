@@ -1,7 +1,7 @@
 use std::sync::Mutex;
 
 use bytemuck::{Pod, Zeroable};
-use image::RgbImage;
+use image::{GrayImage, RgbImage, RgbaImage};
 use serde::Serialize;
 use wgpu::util::DeviceExt;
 
@@ -213,6 +213,27 @@ impl Renderer {
 
     /// Renders `mesh` seen by `camera` into an 8-bit sRGB image of `width` x `height`.
     pub fn render(&self, mesh: &GpuMesh, camera: &Camera, mode: Mode, width: u32, height: u32) -> Result<RgbImage, RenderError> {
+        let rgba = self.render_rgba(mesh, camera, mode, width, height)?;
+        Ok(match mode {
+            Mode::Mask => {
+                let mask = object_mask(&rgba);
+                RgbImage::from_fn(width, height, |x, y| image::Rgb([mask.get_pixel(x, y).0[0]; 3]))
+            }
+            _ => drop_alpha(&rgba),
+        })
+    }
+
+    /// The [`Mode::Full`] render and the object mask (255 object, 0 background; what
+    /// [`Mode::Mask`] renders, in one channel) from one pass: the mask is the resolved
+    /// coverage that the alpha channel carries.
+    pub fn render_with_mask(&self, mesh: &GpuMesh, camera: &Camera, width: u32, height: u32) -> Result<(RgbImage, GrayImage), RenderError> {
+        let rgba = self.render_rgba(mesh, camera, Mode::Full, width, height)?;
+        Ok((drop_alpha(&rgba), object_mask(&rgba)))
+    }
+
+    /// The resolved render, with the fraction of each pixel's samples that the object covers
+    /// in alpha (the background clears to alpha 0, every fragment writes 1).
+    fn render_rgba(&self, mesh: &GpuMesh, camera: &Camera, mode: Mode, width: u32, height: u32) -> Result<RgbaImage, RenderError> {
         if width == 0 || height == 0 || width > 8192 || height > 8192 {
             return Err(RenderError::Request(format!("image size {width}x{height} is outside 1..8192")));
         }
@@ -243,10 +264,10 @@ impl Renderer {
         });
 
         let background = if mode == Mode::Mask {
-            wgpu::Color::BLACK
+            wgpu::Color::TRANSPARENT
         } else {
             let [r, g, b] = CONDITIONS.background_srgb.map(|c| srgb_to_linear(c) as f64);
-            wgpu::Color { r, g, b, a: 1.0 }
+            wgpu::Color { r, g, b, a: 0.0 }
         };
         let resolve_view = targets.resolve.create_view(&Default::default());
         let (view, resolve_target) =
@@ -299,22 +320,14 @@ impl Renderer {
             .recv()
             .map_err(|e| RenderError::Render(e.to_string()))?
             .map_err(|e| RenderError::Render(e.to_string()))?;
-        let mut image = RgbImage::new(width, height);
+        let mut image = RgbaImage::new(width, height);
         {
             let data = slice.get_mapped_range().map_err(|e| RenderError::Render(e.to_string()))?;
-            for (y, row) in image.chunks_exact_mut(width as usize * 3).enumerate() {
-                let src = &data[y * targets.padded_row as usize..][..width as usize * 4];
-                for (dst, px) in row.chunks_exact_mut(3).zip(src.chunks_exact(4)) {
-                    dst.copy_from_slice(&px[..3]);
-                }
+            for (y, row) in image.chunks_exact_mut(width as usize * 4).enumerate() {
+                row.copy_from_slice(&data[y * targets.padded_row as usize..][..width as usize * 4]);
             }
         }
         targets.readback.unmap();
-        if mode == Mode::Mask {
-            for v in image.iter_mut() {
-                *v = if *v >= CONDITIONS.mask_threshold { 255 } else { 0 };
-            }
-        }
         Ok(image)
     }
 
@@ -345,4 +358,17 @@ impl Renderer {
         });
         Targets { width, height, color, resolve, depth, readback, padded_row }
     }
+}
+
+fn drop_alpha(rgba: &RgbaImage) -> RgbImage {
+    RgbImage::from_fn(rgba.width(), rgba.height(), |x, y| {
+        let [r, g, b, _] = rgba.get_pixel(x, y).0;
+        image::Rgb([r, g, b])
+    })
+}
+
+/// 255 where the resolved coverage (alpha, linear even in an sRGB target) reaches
+/// [`Conditions::mask_threshold`], else 0.
+fn object_mask(rgba: &RgbaImage) -> GrayImage {
+    GrayImage::from_fn(rgba.width(), rgba.height(), |x, y| image::Luma([if rgba.get_pixel(x, y).0[3] >= CONDITIONS.mask_threshold { 255 } else { 0 }]))
 }

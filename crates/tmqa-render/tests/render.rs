@@ -205,3 +205,15 @@ fn views_circle_the_object() {
     let c = camera.pixel_of(Vec3::from(camera.normalization.center), W, H);
     assert!((c - Vec2::new(W as f32 / 2.0, H as f32 / 2.0)).length() < 1e-3);
 }
+
+#[test]
+fn render_with_mask_is_the_full_and_mask_renders_in_one_pass() {
+    let r = renderer();
+    let pebble = procedural::textured_pebble(96, 48, 256);
+    let camera = Camera::from_reference(&pebble, View::MAIN);
+    let gpu = r.upload(&pebble).unwrap();
+    let (full, mask) = r.render_with_mask(&gpu, &camera, W, H).unwrap();
+    assert_eq!(full, r.render(&gpu, &camera, Mode::Full, W, H).unwrap());
+    let mask_mode = r.render(&gpu, &camera, Mode::Mask, W, H).unwrap();
+    assert!(mask.enumerate_pixels().all(|(x, y, p)| mask_mode.get_pixel(x, y).0 == [p.0[0]; 3]));
+}
