@@ -4,8 +4,11 @@
 #     with ONNX Runtime and with tract (target: <= 1.0 s with ort on 2 cores);
 #  2. inference throughput of the Rust ort path against onnxruntime-python on the same ONNX
 #     graphs (target: ratio >= 0.95);
-#  3. manifest scoring of N stimuli of one reference with and without reference caching
-#     (target: >= 1.7x).
+#  3. manifest scoring with and without reference caching (target: >= 1.7x): (a) the
+#     manifest of a 250-stimulus `tmqa dataset` sub-grid of the scan, the workload --manifest
+#     is for (stimuli simplified, quantized and compressed); (b) N stimuli cycling through five
+#     full-resolution distortions, each as heavy to load and render as the reference itself,
+#     the least favourable case for caching.
 # Usage: bench/score_bench.sh [N_STIMULI=250]. Needs ../shared, a Python with onnxruntime
 # (PYTHON, default the tmqa-dev venv) whose libonnxruntime.so is used unless ORT_DYLIB_PATH
 # is set, and builds the release binary into $CARGO_TARGET_DIR (default target/).
@@ -71,21 +74,32 @@ tract=$("$TARGET/release/examples/inference_throughput" tract 64 5)
 echo "$rust"; echo "$tract"; echo "$python"
 "$PYTHON" -c "import json,sys; r,p=json.loads(sys.argv[1]),json.loads(sys.argv[2]); print(f\"ratio rust-ort / onnxruntime-python = {r['pairs_per_s']/p['pairs_per_s']:.3f}\")" "$rust" "$python"
 
+# Scores a manifest with and without reference caching; prints both times and the ratio.
+score_both_ways() {
+  local manifest=$1 count=$2
+  declare -A took
+  for mode in cached uncached; do
+    rm -f "$(dirname "$manifest")/manifest_scores.csv"
+    flag=(); [ "$mode" = uncached ] && flag=(--no-reference-cache)
+    start=$(date +%s.%N)
+    "$TMQA" score --manifest "$manifest" --backend ort "${flag[@]}" > /dev/null
+    took[$mode]=$(echo "$(date +%s.%N) - $start" | bc)
+    printf '%-9s %.1f s (%.1f stimuli/s)\n' "$mode" "${took[$mode]}" "$(echo "$count / ${took[$mode]}" | bc -l)"
+  done
+  printf 'caching speed-up %.2fx\n' "$(echo "${took[uncached]} / ${took[cached]}" | bc -l)"
+}
+
 echo
-echo "== 3. manifest of $N stimuli of $MODEL, with and without reference caching =="
+echo "== 3a. manifest of a tmqa dataset sub-grid of $MODEL (L1..L10 x qp 7..11 x Q 90..10, qt 8, 1024 px: 250 stimuli), with and without reference caching =="
+"$TMQA" dataset "$SHARED/models/$MODEL/model.obj" -o "$WORK/grid" --qt 8 --ts 1024 > /dev/null 2>&1
+score_both_ways "$WORK/grid/manifest.csv" "$(($(wc -l < "$WORK/grid/manifest.csv") - 1))"
+
+echo
+echo "== 3b. manifest of $N stimuli of $MODEL cycling through the five full-resolution qp distortions above =="
 MANIFEST=$ROOT/manifest.csv
 echo "stimulus,model,lod,qp,qt,ts,tq,faces,vertices,mesh_bytes,texture_bytes,total_bytes,path" > "$MANIFEST"
 for i in $(seq 0 $((N - 1))); do
   d=${DISTS[$((i % 5))]}
   echo "${MODEL}_bench$i,$MODEL,,,,,,,,,,,${d#"$ROOT"/}" >> "$MANIFEST"
 done
-declare -A took
-for mode in cached uncached; do
-  rm -f "$ROOT/manifest_scores.csv"
-  flag=(); [ "$mode" = uncached ] && flag=(--no-reference-cache)
-  start=$(date +%s.%N)
-  "$TMQA" score --manifest "$MANIFEST" --backend ort "${flag[@]}" > /dev/null
-  took[$mode]=$(echo "$(date +%s.%N) - $start" | bc)
-  printf '%-9s %.1f s (%.1f stimuli/s)\n' "$mode" "${took[$mode]}" "$(echo "$N / ${took[$mode]}" | bc -l)"
-done
-printf 'caching speed-up %.2fx\n' "$(echo "${took[uncached]} / ${took[cached]}" | bc -l)"
+score_both_ways "$MANIFEST" "$N"
