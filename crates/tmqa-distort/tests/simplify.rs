@@ -268,11 +268,11 @@ fn a_fragmented_atlas_reaches_l10_with_every_corner_on_its_chart() {
             }
         }
         println!("patchwork L{}: corners at most {worst_outside:.2e} outside their chart", k + 1);
-        // A corner sliding along a seam, or a moved junction, gets its UV re-solved from its
-        // quadric, a little off the chart's border line (measured: 3e-5 at L1 growing to 1e-3
-        // at L10). Allowed up to 2e-3: two texels of a 1024-texel atlas, within the padding
+        // Seam corners slide along their chart's outline; where the outline bends the segment
+        // chosen may cut a corner slightly (measured: 3e-5 at L1, 3.3e-4 at L10). Allowed up
+        // to 1e-3 as in the sphere test: two texels of a 2048-texel atlas, within the padding
         // that atlas packers leave around charts; here charts are 0.017 apart.
-        assert!(worst_outside < 2e-3, "L{}: a corner is {worst_outside} outside its chart", k + 1);
+        assert!(worst_outside < 1e-3, "L{}: a corner is {worst_outside} outside its chart", k + 1);
     }
 }
 

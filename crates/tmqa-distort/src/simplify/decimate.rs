@@ -16,11 +16,11 @@ const UV_WEIGHT: f64 = 1.0;
 /// quadrics are weighted by area, so both are squared lengths). A border is a silhouette:
 /// at weight 1 nefertiti's open base drifted by a pixel along its rim and its L1 albedo PSNR
 /// fell 4.6 dB below MeshLab's; at 1000 it equals MeshLab's. A UV seam or material boundary
-/// keeps weight 1: lighter (0.1) followed the surface better (smithsonian L9 RMS 1.7e-3 of
-/// the diagonal instead of 2.0e-3) but let seam corners' UVs stray twice as far off their
-/// chart (the seam tests of tests/simplify.rs).
+/// only has to keep charts apart (the wedges' UVs are held to their chart's outline, see
+/// [`Decimator::solve_uvs`]), and a light plane lets the surface be followed: 0.1 rather
+/// than 1 took the smithsonian scan's L9 RMS from 2.05e-3 to 1.86e-3 of the diagonal.
 const BORDER_WEIGHT: f64 = 1000.0;
-const SEAM_WEIGHT: f64 = 1.0;
+const SEAM_WEIGHT: f64 = 0.1;
 /// MeshLab's `qualitythr`: collapses that leave a triangle of worse shape quality cost more.
 const QUALITY_THRESHOLD: f64 = 0.3;
 /// A collapse leaving a triangle of shape quality below this is degenerate and rejected.
@@ -98,6 +98,12 @@ struct WedgeGroup {
     /// The wedge that survives: the locked vertex's, else the smallest index.
     representative: u32,
     locked: bool,
+    /// Whether the UV is held to the chart's outline: a group of one wedge (the far side of
+    /// a seam at a moving vertex, which merges with nothing) slides towards its outline
+    /// neighbours' UVs; two wedges merging along a seam stay on the segment between them.
+    on_outline: bool,
+    /// The UVs it may slide towards.
+    outline: [Option<DVec2>; 2],
 }
 
 /// Buffers reused by every evaluation; after a successful [`Decimator::evaluate`] they
@@ -119,6 +125,10 @@ struct Scratch {
     /// The collapse joins two seam vertices by an edge inside their chart (see
     /// [`Decimator::topology_allows`]).
     chart_pinch: bool,
+    /// The collapsed edge is constrained (a border, seam or material boundary).
+    along_curve: bool,
+    /// (vertex, wedge) of the corners next to a wedge, while its outline is sought.
+    wedge_corners: Vec<(u32, u32)>,
 }
 
 /// The outcome of a valid collapse evaluation.
@@ -310,7 +320,7 @@ impl<'m> Decimator<'m> {
                     self.on_border[b as usize] = true;
                     true
                 }
-                [(_, _, f), (_, _, g)] => self.wedge_at(*f, a) != self.wedge_at(*g, a) || self.wedge_at(*f, b) != self.wedge_at(*g, b),
+                [(_, _, f), (_, _, g)] => self.corners_differ(*f, *g, a, b),
                 _ => {
                     non_manifold[a as usize] = true;
                     non_manifold[b as usize] = true;
@@ -497,7 +507,7 @@ impl<'m> Decimator<'m> {
         s.ring_faces.extend(self.vertex_faces[b as usize].iter().filter(|&&f| !self.face_vertices[f as usize].contains(&a)));
 
         let constrained = match s.edge_faces[..] {
-            [f, g] => self.wedge_at(f, a) != self.wedge_at(g, a) || self.wedge_at(f, b) != self.wedge_at(g, b),
+            [f, g] => self.corners_differ(f, g, a, b),
             _ => true,
         };
         let on_curve = |k: Kind| k != Kind::Free;
@@ -508,6 +518,7 @@ impl<'m> Decimator<'m> {
         // per side. Fragmented atlases need those: at the floor of the shared smithsonian
         // scan without them (7.1k faces) 2/3 of the edges were such pinches.
         s.chart_pinch = !constrained && on_curve(kind_a) && on_curve(kind_b);
+        s.along_curve = constrained;
         if s.chart_pinch && (self.on_border[a as usize] || self.on_border[b as usize]) {
             return None;
         }
@@ -559,7 +570,9 @@ impl<'m> Decimator<'m> {
     /// Needs the faces that [`Decimator::topology_allows`] left in `s`.
     fn place(&self, a: u32, b: u32, move_locked: bool, s: &mut Scratch) -> Option<Plan> {
         let (kind_a, kind_b) = (self.kind[a as usize], self.kind[b as usize]);
-        let fixed = |k: Kind| k == Kind::Pinned || (k == Kind::Locked && !move_locked);
+        // A curve vertex stays on its curve when a free vertex collapses into it.
+        let curve_with_free = matches!((kind_a, kind_b), (Kind::Curve, Kind::Free) | (Kind::Free, Kind::Curve));
+        let fixed = |k: Kind| k == Kind::Pinned || (k == Kind::Locked && !move_locked) || (curve_with_free && k == Kind::Curve);
         let locked = match (fixed(kind_a), fixed(kind_b)) {
             (false, false) => {
                 self.group_wedges(a, b, None, s)?;
@@ -594,8 +607,11 @@ impl<'m> Decimator<'m> {
                 let mut candidates = [reduced.regularised_minimum(midpoint).unwrap_or(midpoint), pa, pb, midpoint]
                     .map(|p| (reduced.eval(p), p));
                 candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
-                candidates.into_iter().find_map(|(error, p)| {
+                // The error with the UVs actually chosen: the reduced quadric assumes every UV
+                // free, but UVs held to a chart's outline only slide along it.
+                candidates.into_iter().find_map(|(_, p)| {
                     self.solve_uvs(p, s);
+                    let error = curve.eval(p) + s.groups.iter().map(|g| g.quadric.eval(p, g.uv)).sum::<f64>();
                     Some((p, error, self.ring_quality(a, b, p, s)?))
                 })?
             }
@@ -684,13 +700,82 @@ impl<'m> Decimator<'m> {
                 return None;
             }
         }
+        for g in 0..s.groups.len() {
+            if s.groups[g].locked {
+                continue;
+            }
+            let mut members = s.slots.iter().filter(|slot| slot.group == g);
+            let (first, second, third) = (members.next(), members.next(), members.next());
+            if let (true, Some(x), Some(y), None) = (s.along_curve, first, second, third) {
+                // Two wedges merging along a seam: the merged UV stays between them, on the outline.
+                let (ux, uy) = (self.wedge_uv[x.wedge as usize], self.wedge_uv[y.wedge as usize]);
+                let group = &mut s.groups[g];
+                group.on_outline = true;
+                group.outline = [Some(ux), Some(uy)];
+                continue;
+            }
+            let (Some(&slot), None) = (first, second) else { continue };
+            let vertex = if slot.on_a { a } else { b };
+            let outline = self.outline_neighbours(vertex, slot.wedge, [a, b], &mut s.wedge_corners);
+            let group = &mut s.groups[g];
+            group.on_outline = true;
+            group.outline = outline;
+        }
         Some(())
     }
 
-    /// Each unlocked group's optimal UV at `p`.
+    /// The UVs, in `wedge`'s chart, of the vertices next to `vertex` along that chart's
+    /// outline, ignoring the collapsing ones. An edge from `vertex` is on the outline when
+    /// only one of the faces using `wedge` has it (the face across uses another wedge, or
+    /// there is none).
+    fn outline_neighbours(&self, vertex: u32, wedge: u32, collapsing: [u32; 2], corners: &mut Vec<(u32, u32)>) -> [Option<DVec2>; 2] {
+        corners.clear();
+        for &f in &self.vertex_faces[vertex as usize] {
+            let (vertices, wedges) = (self.face_vertices[f as usize], self.face_wedges[f as usize]);
+            if let Some(c) = (0..3).find(|&c| vertices[c] == vertex && wedges[c] == wedge) {
+                corners.extend([1, 2].map(|k| (vertices[(c + k) % 3], wedges[(c + k) % 3])));
+            }
+        }
+        let mut found = [None; 2];
+        let mut count = 0;
+        for &(other, other_wedge) in corners.iter() {
+            if count == 2 || collapsing.contains(&other) || corners.iter().filter(|(v, _)| *v == other).count() != 1 {
+                continue;
+            }
+            found[count] = Some(self.wedge_uv[other_wedge as usize]);
+            count += 1;
+        }
+        found
+    }
+
+    /// Whether faces f and g, both on edge (a, b), use different wedges at a or at b: the
+    /// edge is a UV seam or a material boundary.
+    fn corners_differ(&self, f: u32, g: u32, a: u32, b: u32) -> bool {
+        self.wedge_at(f, a) != self.wedge_at(g, a) || self.wedge_at(f, b) != self.wedge_at(g, b)
+    }
+
+    /// Each unlocked group's optimal UV at `p`: free inside its chart, or, held to the
+    /// outline, the best point of the segments towards its outline UVs (its own UV when it
+    /// has none). Solved freely, these UVs strayed off their chart (up to 2e-3 of the atlas
+    /// on the procedural seam tests); held, they stay within 3e-4.
     fn solve_uvs(&self, p: DVec3, s: &mut Scratch) {
         for group in s.groups.iter_mut().filter(|g| !g.locked) {
-            group.uv = group.quadric.optimal_uv(p, self.wedge_uv[group.representative as usize]);
+            let own = self.wedge_uv[group.representative as usize];
+            group.uv = if !group.on_outline {
+                group.quadric.optimal_uv(p, own)
+            } else {
+                let along = |to: DVec2| {
+                    // The error along the segment is a parabola in t; three samples give it.
+                    let at = |t: f64| group.quadric.eval(p, own + (to - own) * t);
+                    let (start, middle, end) = (at(0.0), at(0.5), at(1.0));
+                    let curvature = 2.0 * (end - 2.0 * middle + start);
+                    let slope = end - start - curvature;
+                    let t = if curvature > 0.0 { (-slope / (2.0 * curvature)).clamp(0.0, 1.0) } else if end < start { 1.0 } else { 0.0 };
+                    let uv = own + (to - own) * t;
+                    (group.quadric.eval(p, uv), uv)
+                };
+                group.outline.iter().flatten().map(|&to| along(to)).fold((group.quadric.eval(p, own), own), |best, next| if next.0 < best.0 { next } else { best }).1
+            };
         }
     }
 

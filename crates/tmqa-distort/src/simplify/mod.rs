@@ -24,7 +24,10 @@
 //!   and keeps the others apart; the new position minimises the sum of the merged quadrics
 //!   with every wedge's UV eliminated in closed form (Schur complement), so each wedge gets
 //!   its own optimal UV (as in Hoppe 1999, "New quadric metric for simplifying meshes with
-//!   appearance attributes", which solves wedges jointly). The system is solved with a tiny
+//!   appearance attributes", which solves wedges jointly). UVs on a chart's outline stay on
+//!   it: wedges merging along a seam get the best point between their two UVs, and a wedge
+//!   that merges with nothing (the far side of a seam) slides along the outline towards its
+//!   neighbours' UVs; a free vertex collapsing into a curve vertex leaves it in place. The system is solved with a tiny
 //!   Tikhonov pull towards the edge midpoint; the endpoints and the midpoint are the
 //!   fall-back candidates, the cheapest valid one wins.
 //! - Seams, borders and material boundaries: an edge is *constrained* when it has one face
