@@ -129,6 +129,10 @@ struct Scratch {
     along_curve: bool,
     /// (vertex, wedge) of the corners next to a wedge, while its outline is sought.
     wedge_corners: Vec<(u32, u32)>,
+    /// `slots` and `groups` of the plan that moves a locked end, while the one keeping it
+    /// is evaluated (see [`Decimator::evaluate`]).
+    moving_slots: Vec<WedgeSlot>,
+    moving_groups: Vec<WedgeGroup>,
 }
 
 /// The outcome of a valid collapse evaluation.
@@ -477,11 +481,18 @@ impl<'m> Decimator<'m> {
             return self.place(a, b, false, s);
         }
         let moving = self.place(a, b, true, s);
+        // The moving plan's wedge groups are set aside rather than recomputed if it wins.
+        std::mem::swap(&mut s.slots, &mut s.moving_slots);
+        std::mem::swap(&mut s.groups, &mut s.moving_groups);
         let kept = self.place(a, b, false, s);
         match (kept, moving) {
-            (Some(k), Some(m)) if m.cost < k.cost => self.place(a, b, true, s).map(|_| m),
-            (None, Some(m)) => self.place(a, b, true, s).map(|_| m),
-            (kept, _) => kept,
+            (Some(k), Some(m)) if m.cost >= k.cost => Some(k),
+            (_, Some(m)) => {
+                std::mem::swap(&mut s.slots, &mut s.moving_slots);
+                std::mem::swap(&mut s.groups, &mut s.moving_groups);
+                Some(m)
+            }
+            (kept, None) => kept,
         }
     }
 
