@@ -33,18 +33,24 @@ fn wavy_tube(segments: u32, rows: u32) -> Mesh {
     }
     let vertex = |r: u32, s: u32| r * segments + s % segments;
     let uv = |r: u32, s: u32| r * (segments + 1) + s;
+    push_grid_triangles(&mut mesh, rows, segments, vertex, uv);
+    mesh.compute_smooth_normals();
+    mesh
+}
+
+/// Two triangles per cell of a `rows` x `columns` grid of corners (r, c), each corner's
+/// position and UV index given by `vertex` and `uv`.
+fn push_grid_triangles(mesh: &mut Mesh, rows: u32, columns: u32, vertex: impl Fn(u32, u32) -> u32, uv: impl Fn(u32, u32) -> u32) {
     for r in 0..rows {
-        for s in 0..segments {
-            let quad = [(r, s), (r, s + 1), (r + 1, s + 1), (r + 1, s)];
-            for [i, j, k] in [[0, 2, 1], [0, 3, 2]] {
-                let corners = [quad[i], quad[j], quad[k]];
-                let t = Triangle { position: corners.map(|(r, s)| vertex(r, s)), uv: corners.map(|(r, s)| uv(r, s)), normal: [0; 3], material: 0 };
+        for c in 0..columns {
+            let cell = [(r, c), (r + 1, c), (r + 1, c + 1), (r, c + 1)];
+            for [i, j, k] in [[0, 1, 2], [0, 2, 3]] {
+                let corners = [cell[i], cell[j], cell[k]];
+                let t = Triangle { position: corners.map(|(r, c)| vertex(r, c)), uv: corners.map(|(r, c)| uv(r, c)), normal: [0; 3], material: 0 };
                 mesh.triangles.push(t);
             }
         }
     }
-    mesh.compute_smooth_normals();
-    mesh
 }
 
 /// The square of `procedural::quad`, its left half (x < 0) in material 0, its right half
@@ -172,16 +178,7 @@ fn tori(count: u32, segments: u32, sides: u32) -> Mesh {
         }
         let vertex = |i: u32, j: u32| base_p + (i % segments) * sides + j % sides;
         let uv = |i: u32, j: u32| base_t + i * (sides + 1) + j;
-        for i in 0..segments {
-            for j in 0..sides {
-                let quad = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
-                for [a, b, c] in [[0, 1, 2], [0, 2, 3]] {
-                    let corners = [quad[a], quad[b], quad[c]];
-                    let t = Triangle { position: corners.map(|(i, j)| vertex(i, j)), uv: corners.map(|(i, j)| uv(i, j)), normal: [0; 3], material: 0 };
-                    mesh.triangles.push(t);
-                }
-            }
-        }
+        push_grid_triangles(&mut mesh, segments, sides, vertex, uv);
     }
     mesh.compute_smooth_normals();
     mesh
