@@ -44,7 +44,8 @@ def build_ours():
 
 
 def run_ours(obj, out_dir, levels):
-    """Writes out_dir/L<k>.obj for each level; returns the example's JSON report."""
+    """Writes out_dir/L<k>.obj for each level k (out_dir/F<n>.obj for a level "f<n>", n faces);
+    returns the example's JSON report."""
     out = subprocess.run([str(OURS), str(obj), str(out_dir), *map(str, levels)], check=True, capture_output=True, text=True)
     return json.loads(out.stdout)
 

@@ -121,24 +121,34 @@ def main():
             ms.save_current_mesh(str(meshlab_obj), save_textures=False)
             point_textures_at_source(meshlab_obj, obj)
             meshlab_faces = ms.current_mesh().face_number()
-            rms_o, hd_o, diagonal = distances(obj, ours_dir / f"L{level}.obj", args.samples)
-            rms_m, hd_m, _ = distances(obj, meshlab_obj, args.samples)
+            rows = [(f"L{level}", ours_dir / f"L{level}.obj", ours_faces[level])]
+            # MeshLab may stop short of the target (no valid collapse left): then the level's
+            # row compares meshes of different sizes, and one more row compares ours at
+            # MeshLab's face count, the comparison the target is about.
+            short = meshlab_faces > 1.01 * target
+            if short:
+                at_dir = ours_dir / f"at_meshlab_L{level}"
+                extra = common.run_ours(obj, at_dir, [f"f{meshlab_faces}"])
+                rows.append((f"L{level} at MeshLab's faces", at_dir / f"F{meshlab_faces}.obj", extra["levels"][0]["faces"]))
+            rms_m, hd_m, diagonal = distances(obj, meshlab_obj, args.samples)
+            psnr_m = albedo_psnr(tmqa, obj, meshlab_obj, meshlab_dir) if tmqa else None
             scale = 1e3 / diagonal
-            # Below 2000 faces both leave the source as it is: no ratio to take.
-            unchanged = rms_m * scale < 1e-6
-            ratio = float("nan") if unchanged else rms_o / rms_m
-            if not unchanged:
-                ratios.append(ratio)
-            row = (f"| {name} | L{level} | {target} | {ours_faces[level]} | {meshlab_faces} | {rms_o * scale:.4f} | "
-                   f"{rms_m * scale:.4f} | {ratio:.3f} | {hd_o * scale:.3f} | {hd_m * scale:.3f} |")
-            if tmqa:
-                psnr_o = albedo_psnr(tmqa, obj, ours_dir / f"L{level}.obj", ours_dir)
-                psnr_m = albedo_psnr(tmqa, obj, meshlab_obj, meshlab_dir)
-                row += f" {psnr_o:.2f} | {psnr_m:.2f} |"
-            print(row, flush=True)
+            for label, ours_obj, faces in rows:
+                rms_o, hd_o, _ = distances(obj, ours_obj, args.samples)
+                # Below 2000 faces both leave the source as it is: no ratio to take.
+                unchanged = rms_m * scale < 1e-6
+                ratio = float("nan") if unchanged else rms_o / rms_m
+                same_size = abs(faces - meshlab_faces) <= 0.01 * meshlab_faces
+                if not unchanged and same_size:
+                    ratios.append(ratio)
+                row = (f"| {name} | {label} | {target} | {faces} | {meshlab_faces} | {rms_o * scale:.4f} | "
+                       f"{rms_m * scale:.4f} | {ratio:.3f}{'' if same_size else ' (sizes differ)'} | {hd_o * scale:.3f} | {hd_m * scale:.3f} |")
+                if tmqa:
+                    row += f" {albedo_psnr(tmqa, obj, ours_obj, ours_obj.parent):.2f} | {psnr_m:.2f} |"
+                print(row, flush=True)
     if ratios:
         geometric_mean = math.exp(sum(map(math.log, ratios)) / len(ratios))
-        print(f"\nRMS ratio ours/MeshLab: geometric mean {geometric_mean:.3f}, worst {max(ratios):.3f} (target <= 1.1)")
+        print(f"\nRMS ratio ours/MeshLab over the rows of equal face counts: geometric mean {geometric_mean:.3f}, worst {max(ratios):.3f} (target <= 1.1)")
     print(f"meshes in {out}")
 
 

@@ -199,9 +199,10 @@ fn euler_characteristic(mesh: &Mesh) -> i64 {
 }
 
 #[test]
-fn handles_are_kept_while_possible_then_closed_to_reach_l10() {
+fn handles_are_kept_while_cheaper_collapses_are_left_then_closed_to_reach_l10() {
     // 300 tori of 144 faces: L10's 2000 faces leave 6.7 per torus, fewer than the 14 of the
-    // smallest triangulated torus, so L10 is only reached by closing handles.
+    // smallest triangulated torus, so L10 is only reached by closing handles, and closing
+    // one costs more than any collapse that keeps it until the tori are nearly that small.
     let mesh = tori(300, 12, 6);
     assert_eq!(euler_characteristic(&mesh), 0);
     let targets = lod_face_targets(mesh.triangles.len());
@@ -211,7 +212,7 @@ fn handles_are_kept_while_possible_then_closed_to_reach_l10() {
         assert_no_degenerate_faces(level, &format!("tori L{}", k + 1));
     }
     for (k, level) in levels[..5].iter().enumerate() {
-        assert_eq!(euler_characteristic(level), 0, "L{} closed a handle although collapses keeping them were left", k + 1);
+        assert_eq!(euler_characteristic(level), 0, "L{} closed a handle although cheaper collapses were left", k + 1);
     }
     let chi = euler_characteristic(&levels[9]);
     println!("tori: Euler characteristic 0 at the source and L1..L5, {chi} at L10");

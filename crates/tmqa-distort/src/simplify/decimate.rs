@@ -27,6 +27,13 @@ const QUALITY_THRESHOLD: f64 = 0.3;
 const DEGENERATE_QUALITY: f64 = 1e-4;
 /// Cosine of the largest turn of a surviving triangle's normal (about 78 degrees).
 const MIN_NORMAL_COS: f64 = 0.2;
+/// Weight of the surface that a collapse folding faces away removes (see
+/// [`Decimator::find_folds`]): each folded face costs its area times its longest squared edge
+/// times this, a quadric-like error (area times squared distance) for surface whose points are
+/// now about an edge length from what remains. Without it closing handles is free in quadric
+/// terms and the shared smithsonian scan's L5 kept a Hausdorff distance of 16e-3 of the
+/// diagonal (2.3e-3 with it; MeshLab 2.9e-3); 0.25 left its L9 at 20e-3, 1 at 9e-3.
+const FOLD_WEIGHT: f64 = 1.0;
 /// Weight of the squared squared edge length added to every cost: it orders collapses whose
 /// quadric error is zero (planar, linearly textured regions) from the shortest edge up, so
 /// such regions are decimated evenly. Tiny, so that it never outweighs a real error.
@@ -114,10 +121,10 @@ struct Scratch {
     /// Faces around a and b that survive the collapse.
     ring_faces: Vec<u32>,
     /// Pairs of faces around a and b that the collapse folds onto each other back to back
-    /// (closing a handle); they go with the edge's faces.
+    /// (closing a handle); they go with the edge's faces (see [`Decimator::find_folds`]).
     folded_faces: Vec<u32>,
-    neighbours_a: Vec<u32>,
-    neighbours_b: Vec<u32>,
+    /// The error of the surface that the folded faces take away (see [`FOLD_WEIGHT`]).
+    fold_error: f64,
     /// The neighbours of a vertex whose edges are being pushed.
     star: Vec<u32>,
     slots: Vec<WedgeSlot>,
@@ -211,8 +218,6 @@ pub(crate) struct Decimator<'m> {
     face_material: Vec<u32>,
     face_alive: Vec<bool>,
     face_count: usize,
-    /// Whether collapses must pass the link condition (see [`Decimator::run`]).
-    keep_topology: bool,
 }
 
 impl<'m> Decimator<'m> {
@@ -288,7 +293,6 @@ impl<'m> Decimator<'m> {
             face_wedges,
             face_material,
             face_count,
-            keep_topology: true,
         };
         decimator.classify_vertices();
         decimator
@@ -385,16 +389,7 @@ impl<'m> Decimator<'m> {
                     // Rejected collapses are dropped, and only the edges at a collapse are
                     // re-evaluated; edges rejected elsewhere may have become valid since.
                     if !collapsed_since_rebuild {
-                        if !self.keep_topology {
-                            break;
-                        }
-                        // No collapse keeps the topology any more. High-genus scans floor
-                        // here far above 2000 faces: the shared smithsonian coral (genus
-                        // about 400) stops at 5.9k, with nine edges in ten failing the link
-                        // condition because every handle is down to a triangular tunnel. From
-                        // here on collapses may close handles, as MeshLab's decimation does
-                        // by default (preservetopology = false).
-                        self.keep_topology = false;
+                        break;
                     }
                     heap = self.initial_heap();
                     collapsed_since_rebuild = false;
@@ -496,8 +491,9 @@ impl<'m> Decimator<'m> {
         }
     }
 
-    /// Whether the collapse keeps the mesh manifold, the curves and the charts' topology;
-    /// leaves the edge's faces and the other faces around a and b in `s`.
+    /// Whether the collapse keeps the curves and the charts' topology and makes no duplicate
+    /// face; leaves the edge's faces, the faces it folds away and the other faces around a
+    /// and b in `s`.
     fn topology_allows(&self, a: u32, b: u32, s: &mut Scratch) -> Option<()> {
         let (kind_a, kind_b) = (self.kind[a as usize], self.kind[b as usize]);
         if kind_a == Kind::Pinned && kind_b == Kind::Pinned {
@@ -540,28 +536,26 @@ impl<'m> Decimator<'m> {
         if s.edge_faces.len() > 2 {
             return None;
         }
-        s.folded_faces.clear();
-        if self.keep_topology {
-            self.link_condition_holds(a, b, s).then_some(())
-        } else {
-            self.find_folds(a, b, s)
-        }
+        self.find_folds(a, b, s)
     }
 
     /// Moves the pairs of ring faces that would have the same three vertices once a and b
-    /// are merged to `s.folded_faces`: closing a handle folds two faces onto each other back
-    /// to back, and both go. `None` when such a pair would face the same way (two copies of
-    /// one face, whose removal would leave a hole).
+    /// are merged to `s.folded_faces`, and sets `s.fold_error`. Such a pair ends up back to
+    /// back: the collapse squeezes a tunnel shut (closing a handle) or flattens a thin part
+    /// away, and both faces go. `None` when such a pair would face the same way (two copies
+    /// of one face, whose removal would leave a hole).
     fn find_folds(&self, a: u32, b: u32, s: &mut Scratch) -> Option<()> {
         let merged = |f: u32| self.face_vertices[f as usize].map(|v| if v == b { a } else { v });
         let sorted = |mut v: [u32; 3]| {
             v.sort_unstable();
             v
         };
+        s.folded_faces.clear();
         let mut i = 0;
         while i < s.ring_faces.len() {
             let vf = merged(s.ring_faces[i]);
-            let Some(j) = (i + 1..s.ring_faces.len()).find(|&j| sorted(merged(s.ring_faces[j])) == sorted(vf)) else {
+            let key = sorted(vf);
+            let Some(j) = (i + 1..s.ring_faces.len()).find(|&j| sorted(merged(s.ring_faces[j])) == key) else {
                 i += 1;
                 continue;
             };
@@ -573,6 +567,15 @@ impl<'m> Decimator<'m> {
             s.folded_faces.push(s.ring_faces.swap_remove(j));
             s.folded_faces.push(s.ring_faces.swap_remove(i));
         }
+        s.fold_error = s
+            .folded_faces
+            .iter()
+            .map(|&f| {
+                let [p, q, r] = self.face_vertices[f as usize].map(|v| self.position[v as usize]);
+                let longest_squared = (q - p).length_squared().max((r - q).length_squared()).max((p - r).length_squared());
+                FOLD_WEIGHT * 0.5 * (q - p).cross(r - p).length() * longest_squared
+            })
+            .sum();
         Some(())
     }
 
@@ -628,26 +631,9 @@ impl<'m> Decimator<'m> {
             }
         };
         let length = (pb - pa).length_squared();
+        let error = error + s.fold_error;
         let cost = (error.max(0.0) + LENGTH_TIE_BREAK * length * length) * QUALITY_THRESHOLD / quality.min(QUALITY_THRESHOLD);
         Some(Plan { cost, position, locked })
-    }
-
-    /// The link condition (Dey et al. 1999): the vertices adjacent to both ends are exactly
-    /// the third vertices of the edge's faces; otherwise the collapse changes the topology.
-    fn link_condition_holds(&self, a: u32, b: u32, s: &mut Scratch) -> bool {
-        self.collect_neighbours(a, &mut s.neighbours_a);
-        self.collect_neighbours(b, &mut s.neighbours_b);
-        let common = s.neighbours_a.iter().filter(|v| s.neighbours_b.binary_search(v).is_ok()).count();
-        let mut opposite: [u32; 2] = [u32::MAX; 2];
-        let mut opposite_count = 0;
-        for &f in &s.edge_faces {
-            let third = self.face_vertices[f as usize].into_iter().find(|&v| v != a && v != b).expect("a triangle");
-            if opposite_count < 2 && !opposite[..opposite_count].contains(&third) {
-                opposite[opposite_count] = third;
-                opposite_count += 1;
-            }
-        }
-        common == opposite_count
     }
 
     /// Groups the wedges of a and b into the wedges of the merged vertex: wedges that meet

@@ -52,16 +52,19 @@
 //!   Constrained edges add plane quadrics perpendicular to their faces (GH97 boundary
 //!   planes) so a curve keeps its shape: heavily on borders, which are silhouettes, lightly
 //!   on seams, which only have to keep charts apart.
-//! - Rejected collapses: a pinch next to a border, the link condition fails (topology
-//!   change; see below), a surviving triangle's normal turns by more than about 78 degrees or
-//!   its UV triangle flips or it becomes degenerate.
-//! - Topology: collapses keep it (the link condition) for as long as any such collapse is
-//!   left. High-genus scans then floor far above 2000 faces (the shared smithsonian coral,
-//!   genus about 400, at 5.9k, every handle down to a triangular tunnel), so from there on
-//!   the link condition is dropped and collapses may close handles, as MeshLab's decimation
-//!   does by default (`preservetopology = false`); two faces that a collapse folds onto each
-//!   other back to back go with it, and a collapse that would make two copies of one face
-//!   is rejected.
+//! - Rejected collapses: a pinch next to a border, a surviving triangle's normal turns by
+//!   more than about 78 degrees or its UV triangle flips or it becomes degenerate, or two
+//!   surviving faces would be copies of one face.
+//! - Topology: collapses may change it, as MeshLab's decimation does by default
+//!   (`preservetopology = false`): two faces that a collapse folds onto each other back to
+//!   back go with it, which closes a tunnel or takes a thin part away. The surface they take
+//!   away costs its area times its longest squared edge, added to the quadric error, so a
+//!   handle closes when that is cheaper than what keeping it would cost. Keeping topology
+//!   (the link condition of Dey et al. 1999) floors high-genus scans far above 2000 faces
+//!   (the shared smithsonian coral, genus about 400, at 5.9k, every handle down to a
+//!   triangular tunnel) and costs them a lot before the floor: its L9 RMS distance was 1.86e-3
+//!   of the diagonal keeping topology, 1.14e-3 with this rule (MeshLab 1.31e-3). Collapses
+//!   that close handles leave a few non-manifold edges (134 on that L9, 31 in the source).
 //! - Priority: quadric error plus a tiny edge-length term (so that flat regions, where the
 //!   error is zero, are decimated evenly), divided by `min(q, 0.3) / 0.3` where `q` is the
 //!   worst shape quality of the surviving triangles (MeshLab's `qualitythr = 0.3`).
@@ -75,8 +78,8 @@
 //! A mesh of at most 2000 faces is left as it is by [`lod_face_targets`]' targets (all ten
 //! levels equal the source). When no valid collapse is left above a target, the level holds
 //! the smallest mesh reached (every shared model reaches its L10 of 2000 faces; MeshLab's
-//! decimation, which treats the smithsonian scan's unwelded seams as borders, stops at 6.4k
-//! there).
+//! decimation, which cuts the smithsonian scan along its UV seams into 2.3k pieces, stops at
+//! 6.4k there).
 
 mod decimate;
 mod quadric;
