@@ -129,6 +129,10 @@ struct Scratch {
     star: Vec<u32>,
     slots: Vec<WedgeSlot>,
     groups: Vec<WedgeGroup>,
+    /// Index into `groups` of each provisional group of `slots`, while grouping.
+    group_index: Vec<usize>,
+    /// The sorted vertices of each ring face once a and b are merged, while folds are sought.
+    merged_keys: Vec<[u32; 3]>,
     /// The collapse joins two seam vertices by an edge inside their chart (see
     /// [`Decimator::topology_allows`]).
     chart_pinch: bool,
@@ -395,12 +399,7 @@ impl<'m> Decimator<'m> {
                     collapsed_since_rebuild = false;
                     continue;
                 };
-                let (a, b) = (entry.a as usize, entry.b as usize);
-                let current = self.kind[a] != Kind::Removed
-                    && self.kind[b] != Kind::Removed
-                    && self.version[a] == entry.version_a
-                    && self.version[b] == entry.version_b;
-                if !current {
+                if !self.is_current(&entry) {
                     continue;
                 }
                 let Some(plan) = self.evaluate(entry.a, entry.b, &mut scratch) else { continue };
@@ -412,11 +411,23 @@ impl<'m> Decimator<'m> {
                 }
                 let survivor = self.execute(entry.a, entry.b, plan, &scratch);
                 self.push_edges_of(survivor, &mut heap, &mut scratch);
+                // Nine popped entries in ten are stale (their edge was re-evaluated since, or
+                // is gone). Dropping them in one pass once they outnumber the live edges
+                // (about 1.5 per face) keeps the heap small and its pops in cache.
+                if heap.len() > 3 * self.face_count {
+                    heap.retain(|entry| self.is_current(entry));
+                }
                 collapsed_since_rebuild = true;
                 levels.take_due(&self);
             }
         }
         levels.finish(&self)
+    }
+
+    /// Whether neither end of the entry's edge has changed since it was evaluated.
+    fn is_current(&self, entry: &Candidate) -> bool {
+        let (a, b) = (entry.a as usize, entry.b as usize);
+        self.kind[a] != Kind::Removed && self.kind[b] != Kind::Removed && self.version[a] == entry.version_a && self.version[b] == entry.version_b
     }
 
     /// Every currently valid collapse.
@@ -551,21 +562,25 @@ impl<'m> Decimator<'m> {
             v
         };
         s.folded_faces.clear();
+        s.merged_keys.clear();
+        s.merged_keys.extend(s.ring_faces.iter().map(|&f| sorted(merged(f))));
         let mut i = 0;
         while i < s.ring_faces.len() {
-            let vf = merged(s.ring_faces[i]);
-            let key = sorted(vf);
-            let Some(j) = (i + 1..s.ring_faces.len()).find(|&j| sorted(merged(s.ring_faces[j])) == key) else {
+            let key = s.merged_keys[i];
+            let Some(j) = (i + 1..s.ring_faces.len()).find(|&j| s.merged_keys[j] == key) else {
                 i += 1;
                 continue;
             };
-            let vg = merged(s.ring_faces[j]);
+            let (vf, vg) = (merged(s.ring_faces[i]), merged(s.ring_faces[j]));
             let same_way = (0..3).any(|r| vg == [vf[r], vf[(r + 1) % 3], vf[(r + 2) % 3]]);
             if same_way {
                 return None;
             }
-            s.folded_faces.push(s.ring_faces.swap_remove(j));
-            s.folded_faces.push(s.ring_faces.swap_remove(i));
+            // j > i: removing j first leaves i where it is.
+            for k in [j, i] {
+                s.folded_faces.push(s.ring_faces.swap_remove(k));
+                s.merged_keys.swap_remove(k);
+            }
         }
         s.fold_error = s
             .folded_faces
@@ -662,14 +677,15 @@ impl<'m> Decimator<'m> {
             }
         }
         s.groups.clear();
-        let mut group_index = vec![usize::MAX; s.slots.len()];
+        s.group_index.clear();
+        s.group_index.resize(s.slots.len(), usize::MAX);
         for k in 0..s.slots.len() {
             let slot = s.slots[k];
-            if group_index[slot.group] == usize::MAX {
-                group_index[slot.group] = s.groups.len();
+            if s.group_index[slot.group] == usize::MAX {
+                s.group_index[slot.group] = s.groups.len();
                 s.groups.push(WedgeGroup { representative: u32::MAX, ..Default::default() });
             }
-            let g = group_index[slot.group];
+            let g = s.group_index[slot.group];
             s.slots[k].group = g;
             let slot_is_locked = locked == Some(if slot.on_a { a } else { b });
             let group = &mut s.groups[g];
