@@ -681,15 +681,17 @@ impl<'m> Decimator<'m> {
         s.group_index.resize(s.slots.len(), usize::MAX);
         for k in 0..s.slots.len() {
             let slot = s.slots[k];
+            let wedge_quadric = &self.wedge_quadric[slot.wedge as usize];
             if s.group_index[slot.group] == usize::MAX {
                 s.group_index[slot.group] = s.groups.len();
-                s.groups.push(WedgeGroup { representative: u32::MAX, ..Default::default() });
+                s.groups.push(WedgeGroup { quadric: *wedge_quadric, representative: u32::MAX, ..Default::default() });
+            } else {
+                s.groups[s.group_index[slot.group]].quadric += *wedge_quadric;
             }
             let g = s.group_index[slot.group];
             s.slots[k].group = g;
             let slot_is_locked = locked == Some(if slot.on_a { a } else { b });
             let group = &mut s.groups[g];
-            group.quadric += self.wedge_quadric[slot.wedge as usize];
             if slot_is_locked {
                 if group.locked {
                     return None;
