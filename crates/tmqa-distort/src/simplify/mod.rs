@@ -48,7 +48,7 @@
 //!   curves: next to a border that is the surface (a bowtie vertex), rejected; between
 //!   seams it only pinches the chart at the merged vertex, which keeps one wedge per side
 //!   and becomes a junction.
-//!   Non-manifold vertices are pinned (never moved, never merged into anything).
+//!   The source's non-manifold vertices are pinned (never moved, never merged into anything).
 //!   Constrained edges add plane quadrics perpendicular to their faces (GH97 boundary
 //!   planes) so a curve keeps its shape: heavily on borders, which are silhouettes, lightly
 //!   on seams, which only have to keep charts apart.
@@ -70,7 +70,8 @@
 //!   worst shape quality of the surviving triangles (MeshLab's `qualitythr = 0.3`).
 //! - Order: one binary heap with lazy invalidation (entries carry vertex versions; a popped
 //!   entry is re-evaluated and pushed back when its cost has grown; a collapse re-evaluates
-//!   the edges of the merged vertex; when the heap runs dry every edge is evaluated again,
+//!   the edges of the merged vertex; stale entries are dropped in one pass whenever they
+//!   outnumber the live edges; when the heap runs dry every edge is evaluated again,
 //!   since rejected edges elsewhere may have become valid); ties broken by vertex indices,
 //!   no hash-map iteration anywhere, so runs are deterministic (the initial evaluation runs
 //!   on rayon, each edge independently, which changes nothing).
