@@ -398,11 +398,113 @@ fn shared_models() -> Option<PathBuf> {
     dir.is_dir().then_some(dir)
 }
 
-/// Sources whose atlas is so fragmented that keeping charts apart stops the pass above the
-/// last target, and the face count where it stops (about 7140; MeshLab's texture-aware
-/// decimation stops too, at 6367 faces for the smithsonian scan). Their levels below it are
-/// that floor; a floor that rises is a regression.
-const SEAM_BOUND_FLOORS: [(&str, usize); 1] = [("smithsonian_usnm1145291", 7_300)];
+/// The closest point to `p` on triangle (a, b, c) (Ericson, "Real-Time Collision
+/// Detection", section 5.1.5: by the Voronoi region of the triangle that `p` falls in).
+fn closest_on_triangle(p: Vec3, [a, b, c]: [Vec3; 3]) -> Vec3 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denominator = va + vb + vc;
+    a + ab * (vb / denominator) + ac * (vc / denominator)
+}
+
+/// The largest distance from a vertex of `source` to the surface of `level`, over the
+/// source's bounding-box diagonal: a one-sided Hausdorff distance over the vertices, which
+/// shows surface that the level lost. Triangles are binned in a uniform grid; a query
+/// searches growing shells of cells until no closer triangle can be left.
+fn farthest_source_vertex(source: &Mesh, level: &Mesh) -> f32 {
+    let bounds = source.bounds();
+    let diagonal = (bounds.max - bounds.min).length();
+    let cell = diagonal / 200.0;
+    let cell_of = |p: Vec3| ((p - bounds.min) / cell).floor().as_ivec3();
+    let mut grid: std::collections::HashMap<glam::IVec3, Vec<u32>> = std::collections::HashMap::new();
+    for (f, t) in level.triangles.iter().enumerate() {
+        let corners = t.position.map(|i| level.positions[i as usize]);
+        let (lo, hi) = (cell_of(corners[0].min(corners[1]).min(corners[2])), cell_of(corners[0].max(corners[1]).max(corners[2])));
+        for x in lo.x..=hi.x {
+            for y in lo.y..=hi.y {
+                for z in lo.z..=hi.z {
+                    grid.entry(glam::IVec3::new(x, y, z)).or_default().push(f as u32);
+                }
+            }
+        }
+    }
+    let used: std::collections::BTreeSet<u32> = source.triangles.iter().flat_map(|t| t.position).collect();
+    let mut farthest: f32 = 0.0;
+    for &v in &used {
+        let p = source.positions[v as usize];
+        let centre = cell_of(p);
+        let mut best = f32::INFINITY;
+        for shell in 0..200i32 {
+            // Every triangle within `shell` cells of p's cell has been seen; the next shell
+            // lies at least `shell` cells away.
+            if shell as f32 * cell > best {
+                break;
+            }
+            for x in -shell..=shell {
+                for y in -shell..=shell {
+                    for z in -shell..=shell {
+                        if x.abs().max(y.abs()).max(z.abs()) != shell {
+                            continue;
+                        }
+                        for &f in grid.get(&(centre + glam::IVec3::new(x, y, z))).into_iter().flatten() {
+                            let corners = level.triangles[f as usize].position.map(|i| level.positions[i as usize]);
+                            best = best.min(closest_on_triangle(p, corners).distance(p));
+                        }
+                    }
+                }
+            }
+        }
+        farthest = farthest.max(best);
+    }
+    farthest / diagonal
+}
+
+#[test]
+fn farthest_source_vertex_is_the_distance_to_the_nearest_triangle() {
+    // The unit square [0, 1]^2 at z = 0 against a source triangle with two vertices on it
+    // and one standing off: 0.3 above its inside, 1 beside its edge x = 1, or
+    // sqrt(1 + 1 + 0.16) from its corner (1, 1, 0).
+    let square = procedural::quad(0.5, 1, Material::flat("square", [1.0; 3]));
+    let level = Mesh { positions: square.positions.iter().map(|p| Vec3::new(p.x + 0.5, p.y + 0.5, 0.0)).collect(), ..square };
+    let on_square = [Vec3::new(0.2, 0.2, 0.0), Vec3::new(0.8, 0.2, 0.0)];
+    for (off, expected) in [(Vec3::new(0.5, 0.5, 0.3), 0.3), (Vec3::new(2.0, 0.5, 0.0), 1.0), (Vec3::new(2.0, 2.0, 0.4), 2.16f32.sqrt())] {
+        let source = Mesh {
+            positions: vec![off, on_square[0], on_square[1]],
+            uvs: vec![Vec2::ZERO],
+            triangles: vec![Triangle { position: [0, 1, 2], uv: [0; 3], normal: [0; 3], material: 0 }],
+            materials: level.materials.clone(),
+            ..Default::default()
+        };
+        let bounds = source.bounds();
+        let farthest = farthest_source_vertex(&source, &level) * (bounds.max - bounds.min).length();
+        assert!((farthest - expected).abs() < 1e-5, "{off}: {farthest}, expected {expected}");
+    }
+}
 
 #[test]
 fn shared_models_reach_their_levels_without_degenerate_faces() {
@@ -421,7 +523,6 @@ fn shared_models_reach_their_levels_without_degenerate_faces() {
         let mesh = tmqa_mesh::load_obj(obj, Default::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
         let targets = lod_face_targets(mesh.triangles.len());
         let levels = simplify_progressive(&mesh, &targets);
-        let floor = SEAM_BOUND_FLOORS.iter().find(|(n, _)| *n == name).map(|&(_, f)| f);
         let counts: Vec<usize> = levels.iter().map(|m| m.triangles.len()).collect();
         eprintln!("ran {name}: {} faces -> {counts:?}", mesh.triangles.len());
         for (k, (level, &target)) in levels.iter().zip(&targets).enumerate() {
@@ -429,10 +530,15 @@ fn shared_models_reach_their_levels_without_degenerate_faces() {
             level.validate().unwrap_or_else(|e| panic!("{label}: {e}"));
             assert_no_degenerate_faces(level, &label);
             let faces = level.triangles.len();
-            let reached = faces <= target && faces as f64 >= 0.99 * target as f64;
-            let at_floor = floor.is_some_and(|f| target < f && faces <= f);
-            assert!(reached || at_floor, "{label}: {faces} faces for a target of {target}");
+            assert!(faces <= target && faces as f64 >= 0.99 * target as f64, "{label}: {faces} faces for a target of {target}");
         }
+        // Surface a level loses (a tunnel squeezed shut and dropped, a thin part folded away)
+        // leaves source vertices far from it. Counting the surface that such collapses take
+        // away took the smithsonian scan's L5 from 2.3e-2 to 4.8e-3 of the diagonal; the
+        // other models are at 4.1e-3 at most.
+        let farthest = farthest_source_vertex(&mesh, &levels[4]);
+        eprintln!("  {name} L5: every source vertex within {farthest:.2e} of the diagonal");
+        assert!(farthest < 1e-2, "{name} L5: a source vertex lies {farthest:.2e} of the diagonal from the surface");
         ran += 1;
     }
     eprintln!("{ran} shared models ran from {}", dir.display());
