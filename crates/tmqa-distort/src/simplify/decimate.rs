@@ -779,17 +779,9 @@ impl<'m> Decimator<'m> {
             group.uv = if !group.on_outline {
                 group.quadric.optimal_uv(p, own)
             } else {
-                let along = |to: DVec2| {
-                    // The error along the segment is a parabola in t; three samples give it.
-                    let at = |t: f64| group.quadric.eval(p, own + (to - own) * t);
-                    let (start, middle, end) = (at(0.0), at(0.5), at(1.0));
-                    let curvature = 2.0 * (end - 2.0 * middle + start);
-                    let slope = end - start - curvature;
-                    let t = if curvature > 0.0 { (-slope / (2.0 * curvature)).clamp(0.0, 1.0) } else if end < start { 1.0 } else { 0.0 };
-                    let uv = own + (to - own) * t;
-                    (group.quadric.eval(p, uv), uv)
-                };
-                group.outline.iter().flatten().map(|&to| along(to)).fold((group.quadric.eval(p, own), own), |best, next| if next.0 < best.0 { next } else { best }).1
+                let quadric = &group.quadric;
+                let along = |to: &DVec2| quadric.best_uv_on_segment(p, own, *to);
+                group.outline.iter().flatten().map(along).fold((quadric.eval(p, own), own), |best, next| if next.0 < best.0 { next } else { best }).1
             };
         }
     }

@@ -131,6 +131,22 @@ impl Quadric5 {
         p.dot(self.a * p) + 2.0 * p.dot(bt) + t.dot(self.c_tt * t) + 2.0 * self.b_p.dot(p) + 2.0 * self.b_t.dot(t) + self.c
     }
 
+    /// The point of the UV segment from `from` to `to` minimising `Q(p, ·)`, and its error.
+    /// Along the segment the error is a parabola in the parameter; its vertex, clamped to
+    /// the segment, or the cheaper end when it opens downwards (rounding on a flat one).
+    pub(crate) fn best_uv_on_segment(&self, p: DVec3, from: DVec2, to: DVec2) -> (f64, DVec2) {
+        // Q(p, t) = tᵀ C t + 2 gᵀ t + k for this p.
+        let g = DVec2::new(self.b_u.dot(p), self.b_v.dot(p)) + self.b_t;
+        let k = p.dot(self.a * p) + 2.0 * self.b_p.dot(p) + self.c;
+        let at = |t: DVec2| t.dot(self.c_tt * t) + 2.0 * g.dot(t) + k;
+        let d = to - from;
+        let curvature = d.dot(self.c_tt * d);
+        let half_slope = d.dot(self.c_tt * from) + g.dot(d);
+        let s = if curvature > 0.0 { (-half_slope / curvature).clamp(0.0, 1.0) } else if at(to) < at(from) { 1.0 } else { 0.0 };
+        let uv = from + d * s;
+        (at(uv), uv)
+    }
+
     /// `C⁻¹`, or `None` when the texture block carries no information (every face of the
     /// wedge degenerate): then the wedge's UV cannot be improved and is kept.
     fn texture_block_inverse(&self) -> Option<DMat2> {
@@ -218,6 +234,24 @@ mod tests {
         // The optimal uv of an in-plane point is its parametric uv.
         let t = q.optimal_uv(DVec3::new(0.4, 0.2, 0.0), DVec2::ZERO);
         assert!((t - DVec2::new(0.2, 0.1)).length() < 1e-12);
+    }
+
+    #[test]
+    fn best_uv_on_a_segment_is_the_minimum_of_sampled_points() {
+        let [c0, c1, c2] = corners();
+        let tilted = [(c0.0, c0.1), (c1.0 + DVec3::Z * 0.2, c1.1), (c2.0, c2.1 + DVec2::X * 0.1)];
+        let q = Quadric5::triangle(corners(), 1.0) + Quadric5::triangle(tilted, 2.0);
+        let p = DVec3::new(0.3, 0.1, 0.05);
+        // A segment through the free optimum, one that stops short of it, one beside it.
+        let optimum = q.optimal_uv(p, DVec2::ZERO);
+        for (from, to) in [(optimum - DVec2::new(0.2, 0.1), optimum + DVec2::new(0.3, 0.15)), (DVec2::ZERO, optimum * 0.5), (DVec2::new(0.0, 0.4), DVec2::new(0.4, 0.4))] {
+            let (error, uv) = q.best_uv_on_segment(p, from, to);
+            assert!((error - q.eval(p, uv)).abs() < 1e-12);
+            let sampled = (0..=1000).map(|i| q.eval(p, from + (to - from) * (i as f64 / 1000.0))).fold(f64::INFINITY, f64::min);
+            assert!(error <= sampled + 1e-12 && error >= sampled - 1e-6, "{from} {to}: {error} vs sampled {sampled}");
+        }
+        let (error, uv) = q.best_uv_on_segment(p, optimum - DVec2::new(0.2, 0.1), optimum + DVec2::new(0.3, 0.15));
+        assert!((uv - optimum).length() < 1e-9 && (error - q.eval(p, optimum)).abs() < 1e-12);
     }
 
     #[test]
