@@ -271,7 +271,7 @@ impl<'m> Decimator<'m> {
             let [a, b, c] = corners.map(|(p, _)| p);
             let quadric = Quadric5::triangle(corners, 0.5 * (b - a).cross(c - a).length());
             for c in 0..3 {
-                wedge_quadric[w[c] as usize] += quadric;
+                wedge_quadric[w[c] as usize] += &quadric;
                 vertex_faces[v[c] as usize].push(f as u32);
             }
         }
@@ -686,7 +686,7 @@ impl<'m> Decimator<'m> {
                 s.group_index[slot.group] = s.groups.len();
                 s.groups.push(WedgeGroup { quadric: *wedge_quadric, representative: u32::MAX, ..Default::default() });
             } else {
-                s.groups[s.group_index[slot.group]].quadric += *wedge_quadric;
+                s.groups[s.group_index[slot.group]].quadric += wedge_quadric;
             }
             let g = s.group_index[slot.group];
             s.slots[k].group = g;

@@ -201,9 +201,18 @@ impl std::ops::Add for Quadric5 {
     }
 }
 
-impl std::ops::AddAssign for Quadric5 {
-    fn add_assign(&mut self, o: Self) {
-        *self = *self + o;
+/// In place and by reference: a Quadric5 is 25 floats, and the decimator adds them up for
+/// every collapse it evaluates (by value, each addition copied three of them).
+impl std::ops::AddAssign<&Quadric5> for Quadric5 {
+    #[inline]
+    fn add_assign(&mut self, o: &Self) {
+        self.a += o.a;
+        self.b_u += o.b_u;
+        self.b_v += o.b_v;
+        self.c_tt += o.c_tt;
+        self.b_p += o.b_p;
+        self.b_t += o.b_t;
+        self.c += o.c;
     }
 }
 
