@@ -146,6 +146,19 @@ struct Scratch {
     moving_groups: Vec<WedgeGroup>,
 }
 
+/// What [`Decimator::ring_quality`] compares a face with after a collapse, kept per face
+/// because a face is compared far more often (about 10 million times for the shared
+/// smithsonian scan) than it changes.
+#[derive(Clone, Copy, Debug)]
+struct FaceShape {
+    /// `None` for a face of zero area.
+    unit_normal: Option<DVec3>,
+    /// Twice the area.
+    normal_length: f64,
+    /// Twice the signed UV area.
+    uv_area: f64,
+}
+
 /// The outcome of a valid collapse evaluation.
 #[derive(Clone, Copy, Debug)]
 struct Plan {
@@ -221,6 +234,7 @@ pub(crate) struct Decimator<'m> {
     face_wedges: Vec<[u32; 3]>,
     face_material: Vec<u32>,
     face_alive: Vec<bool>,
+    face_shape: Vec<FaceShape>,
     face_count: usize,
 }
 
@@ -293,12 +307,14 @@ impl<'m> Decimator<'m> {
             wedge_quadric,
             wedge_source_uv,
             face_alive: vec![true; face_count],
+            face_shape: Vec::new(),
             face_vertices,
             face_wedges,
             face_material,
             face_count,
         };
         decimator.classify_vertices();
+        decimator.face_shape = (0..face_count as u32).map(|f| decimator.current_shape(f)).collect();
         decimator
     }
 
@@ -793,10 +809,8 @@ impl<'m> Decimator<'m> {
         let mut worst: f64 = 1.0;
         for &f in &s.ring_faces {
             let (v, w) = (self.face_vertices[f as usize], self.face_wedges[f as usize]);
-            let old = v.map(|i| self.position[i as usize]);
-            let old_uv = w.map(|i| self.wedge_uv[i as usize]);
-            let mut new = old;
-            let mut new_uv = old_uv;
+            let mut new = v.map(|i| self.position[i as usize]);
+            let mut new_uv = w.map(|i| self.wedge_uv[i as usize]);
             for c in 0..3 {
                 if v[c] == a || v[c] == b {
                     new[c] = p;
@@ -804,7 +818,7 @@ impl<'m> Decimator<'m> {
                     new_uv[c] = s.groups[slot.group].uv;
                 }
             }
-            let old_normal = (old[1] - old[0]).cross(old[2] - old[0]);
+            let before = self.face_shape[f as usize];
             let new_normal = (new[1] - new[0]).cross(new[2] - new[0]);
             let squared_edges = (new[1] - new[0]).length_squared() + (new[2] - new[1]).length_squared() + (new[0] - new[2]).length_squared();
             let quality = 2.0 * 3f64.sqrt() * new_normal.length() / squared_edges;
@@ -812,19 +826,25 @@ impl<'m> Decimator<'m> {
             if quality.is_nan() || quality <= DEGENERATE_QUALITY {
                 return None;
             }
-            if let (Some(before), Some(after)) = (old_normal.try_normalize(), new_normal.try_normalize()) {
+            if let (Some(before), Some(after)) = (before.unit_normal, new_normal.try_normalize()) {
                 if before.dot(after) < MIN_NORMAL_COS {
                     return None;
                 }
             }
-            let old_uv_area = (old_uv[1] - old_uv[0]).perp_dot(old_uv[2] - old_uv[0]);
             let new_uv_area = (new_uv[1] - new_uv[0]).perp_dot(new_uv[2] - new_uv[0]);
-            if old_uv_area.abs() > 1e-6 * old_normal.length() && old_uv_area * new_uv_area <= 0.0 {
+            if before.uv_area.abs() > 1e-6 * before.normal_length && before.uv_area * new_uv_area <= 0.0 {
                 return None;
             }
             worst = worst.min(quality);
         }
         Some(worst)
+    }
+
+    fn current_shape(&self, face: u32) -> FaceShape {
+        let [p0, p1, p2] = self.face_vertices[face as usize].map(|v| self.position[v as usize]);
+        let [t0, t1, t2] = self.face_wedges[face as usize].map(|w| self.wedge_uv[w as usize]);
+        let normal = (p1 - p0).cross(p2 - p0);
+        FaceShape { unit_normal: normal.try_normalize(), normal_length: normal.length(), uv_area: (t1 - t0).perp_dot(t2 - t0) }
     }
 
     /// Performs the collapse that `s` describes; returns the surviving vertex.
@@ -861,6 +881,9 @@ impl<'m> Decimator<'m> {
                     self.face_wedges[f][c] = s.groups[slot.group].representative;
                 }
             }
+        }
+        for &f in &s.ring_faces {
+            self.face_shape[f as usize] = self.current_shape(f);
         }
         let moved_faces = std::mem::take(&mut self.vertex_faces[rv]);
         self.vertex_faces[sv].extend(moved_faces);
