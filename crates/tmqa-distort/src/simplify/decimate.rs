@@ -147,8 +147,8 @@ struct Scratch {
 }
 
 /// What [`Decimator::ring_quality`] compares a face with after a collapse, kept per face
-/// because a face is compared far more often (about 10 million times for the shared
-/// smithsonian scan) than it changes.
+/// because faces are compared far more often than they change (several million comparisons
+/// for the 100k faces of the shared smithsonian scan).
 #[derive(Clone, Copy, Debug)]
 struct FaceShape {
     /// `None` for a face of zero area.
@@ -840,6 +840,7 @@ impl<'m> Decimator<'m> {
         Some(worst)
     }
 
+    /// The face's [`FaceShape`] from the current positions and UVs.
     fn current_shape(&self, face: u32) -> FaceShape {
         let [p0, p1, p2] = self.face_vertices[face as usize].map(|v| self.position[v as usize]);
         let [t0, t1, t2] = self.face_wedges[face as usize].map(|w| self.wedge_uv[w as usize]);
