@@ -186,21 +186,6 @@ impl Quadric5 {
     }
 }
 
-impl std::ops::Add for Quadric5 {
-    type Output = Self;
-    fn add(self, o: Self) -> Self {
-        Quadric5 {
-            a: self.a + o.a,
-            b_u: self.b_u + o.b_u,
-            b_v: self.b_v + o.b_v,
-            c_tt: self.c_tt + o.c_tt,
-            b_p: self.b_p + o.b_p,
-            b_t: self.b_t + o.b_t,
-            c: self.c + o.c,
-        }
-    }
-}
-
 /// In place and by reference: a Quadric5 is 25 floats, and the decimator adds them up for
 /// every collapse it evaluates (by value, each addition copied three of them).
 impl std::ops::AddAssign<&Quadric5> for Quadric5 {
@@ -245,12 +230,19 @@ mod tests {
         assert!((t - DVec2::new(0.2, 0.1)).length() < 1e-12);
     }
 
-    #[test]
-    fn best_uv_on_a_segment_is_the_minimum_of_sampled_points() {
+    /// The quadrics of `corners()` and of a tilted copy of it, weights 1 and 2, and a point
+    /// on neither, so that no (position, UV) has zero error.
+    fn two_triangles_and_a_point_off_them() -> (Quadric5, DVec3) {
         let [c0, c1, c2] = corners();
         let tilted = [(c0.0, c0.1), (c1.0 + DVec3::Z * 0.2, c1.1), (c2.0, c2.1 + DVec2::X * 0.1)];
-        let q = Quadric5::triangle(corners(), 1.0) + Quadric5::triangle(tilted, 2.0);
-        let p = DVec3::new(0.3, 0.1, 0.05);
+        let mut q = Quadric5::triangle(corners(), 1.0);
+        q += &Quadric5::triangle(tilted, 2.0);
+        (q, DVec3::new(0.3, 0.1, 0.05))
+    }
+
+    #[test]
+    fn best_uv_on_a_segment_is_the_minimum_of_sampled_points() {
+        let (q, p) = two_triangles_and_a_point_off_them();
         // A segment through the free optimum, one that stops short of it, one beside it.
         let optimum = q.optimal_uv(p, DVec2::ZERO);
         for (from, to) in [(optimum - DVec2::new(0.2, 0.1), optimum + DVec2::new(0.3, 0.15)), (DVec2::ZERO, optimum * 0.5), (DVec2::new(0.0, 0.4), DVec2::new(0.4, 0.4))] {
@@ -265,10 +257,7 @@ mod tests {
 
     #[test]
     fn eliminating_uv_gives_the_minimum_over_uv() {
-        let [c0, c1, c2] = corners();
-        let tilted = [(c0.0, c0.1), (c1.0 + DVec3::Z * 0.2, c1.1), (c2.0, c2.1 + DVec2::X * 0.1)];
-        let q = Quadric5::triangle(corners(), 1.0) + Quadric5::triangle(tilted, 2.0);
-        let p = DVec3::new(0.3, 0.1, 0.05);
+        let (q, p) = two_triangles_and_a_point_off_them();
         let t = q.optimal_uv(p, DVec2::ZERO);
         let reduced = q.eliminate_uv(DVec2::ZERO);
         assert!((reduced.eval(p) - q.eval(p, t)).abs() < 1e-12);
