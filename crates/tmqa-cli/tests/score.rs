@@ -14,7 +14,7 @@ fn vectors(name: &str) -> PathBuf {
 #[test]
 fn score_images_json_names_the_model_and_is_zero_for_identical() {
     let out = tmqa()
-        .args(["score", "--images", "--json", "--metrics", "--backend", "tract"])
+        .args(["score", "--images", "--json", "--metrics", "--backend", "tract", "--model", "lpips-alex"])
         .arg(vectors("blur_ref.png"))
         .arg(vectors("blur_dist.png"))
         .output()

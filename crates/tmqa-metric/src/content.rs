@@ -3,14 +3,13 @@
 //! model's sizes.
 
 use tmqa_mesh::Mesh;
-use tmqa_render::{Mode, Renderer};
+use tmqa_render::{Camera, Mode, Renderer, View};
 
 use crate::attention::visual_attention_complexity;
 use crate::contract::{RENDER_HEIGHT, RENDER_WIDTH};
 use crate::error::Result;
 use crate::patches::ObjectMask;
 use crate::spatial::{luma, spatial_information, spatial_information_without_silhouette};
-use crate::stimulus::cameras;
 
 /// The measures of one model.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -33,7 +32,7 @@ pub struct Characteristics {
 /// Renders `mesh` from its main view in the modes the measures need (full with its mask,
 /// shading, albedo) and computes them.
 pub fn characterize(renderer: &Renderer, mesh: &Mesh) -> Result<Characteristics> {
-    let camera = cameras(mesh, 1).remove(0);
+    let camera = Camera::from_reference(mesh, View::MAIN);
     let gpu = renderer.upload(mesh)?;
     let render = |mode| renderer.render(&gpu, &camera, mode, RENDER_WIDTH, RENDER_HEIGHT);
     let (full, mask) = renderer.render_with_mask(&gpu, &camera, RENDER_WIDTH, RENDER_HEIGHT)?;

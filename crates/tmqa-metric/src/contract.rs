@@ -8,7 +8,10 @@ pub const CONTRACT_JSON: &str = include_str!("../../../contract/tmqa_contract.js
 
 /// `contract_version` of the file the constants were checked against; models store it as the
 /// `tmqa.contract` metadata string.
-pub const CONTRACT_VERSION: u32 = 1;
+pub const CONTRACT_VERSION: u32 = 2;
+/// Contract versions this build reads: 2 adds the optional fusion graph and the model-level
+/// metadata of the head; a version 1 model is a version 2 model without them.
+pub const ACCEPTED_CONTRACTS: [u32; 2] = [1, 2];
 /// Snapshot size of the paper (SPEC section 2): width x height.
 pub const RENDER_WIDTH: u32 = 650;
 pub const RENDER_HEIGHT: u32 = 550;
@@ -18,6 +21,9 @@ pub const PATCH_SIZE: u32 = 64;
 pub const PATCH_STRIDE: u32 = 32;
 /// Default fraction of object pixels (in the reference's mask) a patch needs to be kept.
 pub const MIN_COVERAGE: f64 = 0.65;
+/// Lowest coverage of the silhouette patches, the band below `MIN_COVERAGE` whose distance
+/// is one of the whole-render measures (`measures::SILHOUETTE_PATCH_DISTANCE`).
+pub const SILHOUETTE_COVERAGE: f64 = 0.02;
 /// A mask pixel at or above this value is object.
 pub const MASK_THRESHOLD: u8 = 128;
 /// Each patch score is clipped at this value before averaging (the authors' test code).
@@ -36,12 +42,23 @@ pub const HEAD_REF_INPUTS: [&str; 5] = ["ref_f0", "ref_f1", "ref_f2", "ref_f3", 
 pub const HEAD_DIST_INPUTS: [&str; 5] = ["dist_f0", "dist_f1", "dist_f2", "dist_f3", "dist_f4"];
 pub const HEAD_OUTPUT: &str = "distance";
 
+/// Optional fusion graph: input `measures` [N, M] (the measures named, in order, by its
+/// `tmqa.fusion.inputs`), output `distance` [N].
+pub const FUSION_FILE: &str = "fusion.onnx";
+pub const FUSION_INPUT: &str = "measures";
+pub const FUSION_OUTPUT: &str = "distance";
+
 /// Metadata keys every exported model carries.
 pub const META_CONTRACT: &str = "tmqa.contract";
 pub const META_NAME: &str = "tmqa.name";
 pub const META_VERSION: &str = "tmqa.version";
 pub const META_DESCRIPTION: &str = "tmqa.description";
 pub const META_GRAPH: &str = "tmqa.graph";
+/// Optional model-level keys (contract 2, on the head graph).
+pub const META_TRUNK: &str = "tmqa.trunk";
+pub const META_MIN_COVERAGE: &str = "tmqa.min_coverage";
+pub const META_MOS_LOGISTIC: &str = "tmqa.mos_logistic";
+pub const META_FUSION_INPUTS: &str = "tmqa.fusion.inputs";
 
 #[cfg(test)]
 mod tests {
@@ -69,6 +86,8 @@ mod tests {
         assert_eq!(c["patches"]["size"].as_u64(), Some(PATCH_SIZE as u64));
         assert_eq!(c["patches"]["stride"].as_u64(), Some(PATCH_STRIDE as u64));
         assert_eq!(c["patches"]["min_coverage"].as_f64(), Some(MIN_COVERAGE));
+        assert_eq!(c["patches"]["silhouette_coverage"].as_f64(), Some(SILHOUETTE_COVERAGE));
+        assert_eq!(numbers(&c["accepted_contracts"]), ACCEPTED_CONTRACTS.map(|v| v as usize));
         assert!(c["patches"]["coverage"].as_str().unwrap().contains(&format!(">= {MASK_THRESHOLD}")));
         assert_eq!(c["score"]["patch_clip"].as_f64(), Some(PATCH_CLIP as f64));
 
@@ -90,8 +109,14 @@ mod tests {
         assert_eq!(inputs[5..], HEAD_DIST_INPUTS);
         assert_eq!(h["output"], HEAD_OUTPUT);
 
-        let keys: Vec<&String> = c["metadata_keys"].as_object().unwrap().keys().collect();
-        for key in [META_CONTRACT, META_NAME, META_VERSION, META_DESCRIPTION, META_GRAPH] {
+        let g = &c["fusion_graph"];
+        assert_eq!(g["file"], FUSION_FILE);
+        assert_eq!(strings(&g["inputs"]), [FUSION_INPUT]);
+        assert_eq!(g["output"], FUSION_OUTPUT);
+        assert_eq!(strings(&g["measures"]), crate::measures::MEASURE_NAMES);
+
+        let keys: Vec<&String> = c["metadata_keys"].as_object().unwrap().keys().chain(c["optional_metadata_keys"].as_object().unwrap().keys()).collect();
+        for key in [META_CONTRACT, META_NAME, META_VERSION, META_DESCRIPTION, META_GRAPH, META_TRUNK, META_MIN_COVERAGE, META_MOS_LOGISTIC, META_FUSION_INPUTS] {
             assert!(keys.iter().any(|k| k.as_str() == key), "{key} missing from the contract");
         }
     }

@@ -22,8 +22,10 @@ pub mod contract;
 pub mod content;
 mod error;
 pub mod features;
+mod fusion;
 pub mod heatmap;
 pub mod manifest;
+pub mod measures;
 pub mod model;
 pub mod patches;
 pub mod score;
@@ -32,4 +34,4 @@ pub mod stimulus;
 
 pub use backend::BackendChoice;
 pub use error::{MetricError, Result};
-pub use score::{Metric, ReferenceView, Timings, ViewScore};
+pub use score::{Metric, PatchRule, ReferenceView, Timings, ViewScore};

@@ -15,8 +15,20 @@ use tmqa_mesh::{atomic_write_bytes, load_mesh, LoadOptions, Mesh};
 use tmqa_render::Renderer;
 
 use crate::error::{MetricError, Result};
-use crate::score::{Metric, Timings};
-use crate::stimulus::PreparedReference;
+use crate::measures::MEASURE_NAMES;
+use crate::score::{Metric, PatchRule, Timings};
+use crate::stimulus::{cameras, PreparedReference, ViewSet};
+
+/// A kept render, written atomically with fast PNG compression (thousands are written).
+fn save_png(path: &Path, image: impl Into<image::DynamicImage>) -> Result<()> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let image: image::DynamicImage = image.into();
+    let mut bytes = Vec::new();
+    image
+        .write_with_encoder(PngEncoder::new_with_quality(&mut bytes, CompressionType::Fast, FilterType::Adaptive))
+        .map_err(|e| MetricError::Io { path: path.to_owned(), source: std::io::Error::other(e.to_string()) })?;
+    atomic_write_bytes(path, &bytes).map_err(|e| MetricError::Io { path: path.to_owned(), source: std::io::Error::other(e.to_string()) })
+}
 
 /// One stimulus of the manifest.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,14 +40,19 @@ pub struct Entry {
 }
 
 /// How to score.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Options {
-    pub views: u32,
-    pub min_coverage: f64,
-    pub with_baselines: bool,
+    pub views: ViewSet,
+    pub rule: PatchRule,
+    /// Also the baselines and whole-render measures of every view.
+    pub with_measures: bool,
     /// Off only to measure what caching saves: every stimulus re-renders its reference and
     /// recomputes its features.
     pub cache_references: bool,
+    /// Keep the renders here: `<model>_ref_v<k>.png` and `<model>_ref_v<k>_mask.png` per
+    /// reference view, `<stimulus>_v<k>.png` per stimulus view (the transfer training set
+    /// cuts its patches from them).
+    pub save_renders: Option<PathBuf>,
 }
 
 /// What a run did.
@@ -47,7 +64,13 @@ pub struct Summary {
     pub timings: Timings,
 }
 
-const RESULT_HEADER: &str = "stimulus,model,score,view_scores,patches,psnr,ssim,ms_ssim,metric";
+/// Columns of the results file: the distance, each view's distance and patch score, the
+/// predicted MOS (when the model maps to one), the baselines, each measure per view
+/// (`;`-separated), and the metric that made the row.
+fn result_header() -> String {
+    let measures: Vec<&str> = MEASURE_NAMES.to_vec();
+    format!("stimulus,model,score,view_scores,patches,mos,psnr,ssim,ms_ssim,{},metric", measures.join(","))
+}
 
 /// Where the results of `manifest` are written.
 pub fn results_path(manifest: &Path) -> PathBuf {
@@ -130,7 +153,7 @@ pub fn score_manifest(
     let timings = Mutex::new(Timings::default());
 
     let write = |rows: &HashMap<String, String>| -> Result<()> {
-        let mut text = format!("{RESULT_HEADER}\n");
+        let mut text = format!("{}\n", result_header());
         for entry in entries.iter().filter_map(|e| rows.get(&e.stimulus)) {
             text.push_str(entry);
             text.push('\n');
@@ -150,8 +173,17 @@ pub fn score_manifest(
             continue;
         }
         let reference = load_mesh(&reference_path(manifest, model), LoadOptions::default())?;
-        let prepare = |timings: &mut Timings| PreparedReference::new(metric, renderer, &reference, options.views, options.min_coverage, timings);
+        let prepare = |timings: &mut Timings| -> Result<PreparedReference> {
+            let cameras = cameras(renderer, &reference, options.views, timings)?;
+            PreparedReference::new(metric, renderer, &reference, cameras, options.rule, timings)
+        };
         let cached = if options.cache_references { Some(prepare(&mut timings.lock().unwrap())?) } else { None };
+        if let (Some(dir), Some(prepared)) = (&options.save_renders, &cached) {
+            for (k, (render, view)) in prepared.renders.iter().zip(&prepared.views).enumerate() {
+                save_png(&dir.join(format!("{model}_ref_v{k}.png")), render.clone())?;
+                save_png(&dir.join(format!("{model}_ref_v{k}_mask.png")), view.mask.to_gray())?;
+            }
+        }
         todo.par_iter().try_for_each(|entry| -> Result<()> {
             let mut local = Timings::default();
             let stimulus: Mesh = load_mesh(&entry.path, LoadOptions::default())?;
@@ -163,22 +195,35 @@ pub fn score_manifest(
                     &uncached
                 }
             };
-            let score = prepared.score(metric, renderer, &stimulus, options.with_baselines, &mut local)?;
-            let view_scores: Vec<String> = score.views.iter().map(|v| format!("{:.6}", v.score)).collect();
+            let score = prepared.score(metric, renderer, &stimulus, options.with_measures, &mut local)?;
+            if let Some(dir) = &options.save_renders {
+                for (k, render) in score.renders.iter().enumerate() {
+                    save_png(&dir.join(format!("{}_v{k}.png", entry.stimulus)), render.clone())?;
+                }
+            }
+            let view_scores: Vec<String> = score.distances.iter().map(|d| format!("{d:.6}")).collect();
             let patches: usize = score.views.iter().map(|v| v.patches.len()).sum();
             let mean = |pick: fn(&crate::baselines::Baselines) -> Option<f64>| {
                 score.baselines.as_ref().map(|b| b.iter().filter_map(pick).sum::<f64>() / b.len() as f64)
             };
+            let measures: Vec<String> = (0..MEASURE_NAMES.len())
+                .map(|i| match &score.measures {
+                    Some(views) => views.iter().map(|m| format!("{:.6}", m.values()[i])).collect::<Vec<_>>().join(";"),
+                    None => String::new(),
+                })
+                .collect();
             let line = format!(
-                "{},{},{:.6},{},{},{},{},{},{}",
+                "{},{},{:.6},{},{},{},{},{},{},{},{}",
                 entry.stimulus,
                 entry.model,
                 score.score,
                 view_scores.join(";"),
                 patches,
+                format_optional(metric.model.mos.map(|m| m.mos(score.score))),
                 format_optional(mean(|b| Some(b.psnr))),
                 format_optional(mean(|b| Some(b.ssim))),
                 format_optional(mean(|b| b.ms_ssim)),
+                measures.join(","),
                 metric_id
             );
             timings.lock().unwrap().add(&local);

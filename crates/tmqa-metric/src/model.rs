@@ -7,9 +7,11 @@ use tract_onnx::pb::{GraphProto, ModelProto};
 use tract_onnx::prelude::Framework;
 
 use crate::contract::{
-    FEATURES_FILE, FEATURES_INPUT, FEATURE_OUTPUTS, HEAD_DIST_INPUTS, HEAD_FILE, HEAD_OUTPUT, HEAD_REF_INPUTS,
-    META_CONTRACT, META_DESCRIPTION, META_GRAPH, META_NAME, META_VERSION,
+    ACCEPTED_CONTRACTS, FEATURES_FILE, FEATURES_INPUT, FEATURE_OUTPUTS, FUSION_FILE, FUSION_INPUT, FUSION_OUTPUT,
+    HEAD_DIST_INPUTS, HEAD_FILE, HEAD_OUTPUT, HEAD_REF_INPUTS, META_CONTRACT, META_DESCRIPTION, META_FUSION_INPUTS,
+    META_GRAPH, META_MIN_COVERAGE, META_MOS_LOGISTIC, META_NAME, META_TRUNK, META_VERSION,
 };
+use crate::measures::MEASURE_NAMES;
 use crate::error::{MetricError, Result};
 
 /// What the model says about itself (its `tmqa.*` metadata) and where it came from.
@@ -20,6 +22,45 @@ pub struct ModelInfo {
     pub description: String,
     /// `embedded` or the model directory.
     pub source: String,
+    /// The coverage threshold the model was trained with (`tmqa.min_coverage`), the CLI's
+    /// default for it; `None`: the contract's.
+    pub min_coverage: Option<f64>,
+    /// How the model's distance maps to a predicted MOS (`tmqa.mos_logistic`).
+    pub mos: Option<MosMapping>,
+}
+
+/// The 4-parameter logistic of VQEG, fitted on the model's training set, from a distance to
+/// the raw MOS on the 1..5 impairment scale: `(b1 - b2) / (1 + exp(-(d - b3) / |b4|)) + b2`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MosMapping {
+    pub b: [f64; 4],
+}
+
+impl MosMapping {
+    /// Predicted MOS of a distance, held to the scale's range [1, 5].
+    pub fn mos(&self, distance: f64) -> f64 {
+        let [b1, b2, b3, b4] = self.b;
+        ((b1 - b2) / (1.0 + (-(distance - b3) / b4.abs()).exp()) + b2).clamp(1.0, 5.0)
+    }
+
+    fn parse(text: &str) -> Option<Self> {
+        let values: Vec<f64> = text.split(',').map(|v| v.trim().parse().ok()).collect::<Option<_>>()?;
+        let b: [f64; 4] = values.try_into().ok()?;
+        // Decreasing in the distance (b1 < b2: far = low MOS) and finite, or it is not a mapping.
+        (b.iter().all(|v| v.is_finite()) && b[0] < b[1] && b[3] != 0.0).then_some(Self { b })
+    }
+}
+
+/// The ITU-R BT.500 impairment label of a raw MOS (5 imperceptible .. 1 very annoying), by
+/// the nearest grade.
+pub fn impairment_label(mos: f64) -> &'static str {
+    match mos.round() as i64 {
+        i64::MIN..=1 => "very annoying",
+        2 => "annoying",
+        3 => "slightly annoying",
+        4 => "perceptible but not annoying",
+        _ => "imperceptible",
+    }
 }
 
 /// One graph of a model: its bytes (what ONNX Runtime loads), its parsed protobuf (what tract
@@ -35,18 +76,54 @@ pub struct OnnxModel {
     pub info: ModelInfo,
     pub features: Graph,
     pub head: Graph,
+    /// The optional third graph: whole-render measures (the patch distance among them) to
+    /// the distance, and the names of its inputs in order.
+    pub fusion: Option<(Graph, Vec<String>)>,
 }
 
+/// A model shipped inside the executable: its `--model` name and its graphs. The AlexNet
+/// trunk (9.9 MB) is one file shared by every model trained on it (contract 2's `tmqa.trunk`).
+pub struct EmbeddedModel {
+    pub name: &'static str,
+    pub summary: &'static str,
+    features: &'static [u8],
+    head: &'static [u8],
+    fusion: Option<&'static [u8]>,
+}
+
+const ALEXNET_TRUNK: &[u8] = include_bytes!("../models/lpips-alex-v0.1/features.onnx");
+
+/// The embedded models, the default first.
+pub const EMBEDDED: &[EmbeddedModel] = &[EmbeddedModel {
+    name: "lpips-alex",
+    summary: "LPIPS-Alex v0.1 (Zhang et al. 2018) on rendered patches",
+    features: ALEXNET_TRUNK,
+    head: include_bytes!("../models/lpips-alex-v0.1/head.onnx"),
+    fusion: None,
+}];
+
 /// Name of the default model, shipped inside the executable.
-pub const DEFAULT_MODEL: &str = "lpips-alex-v0.1";
-const EMBEDDED_FEATURES: &[u8] = include_bytes!("../models/lpips-alex-v0.1/features.onnx");
-const EMBEDDED_HEAD: &[u8] = include_bytes!("../models/lpips-alex-v0.1/head.onnx");
+pub const DEFAULT_MODEL: &str = EMBEDDED[0].name;
 
 impl OnnxModel {
-    /// The default model: LPIPS (AlexNet, v0.1 linear heads) as exported by `python/train`.
-    pub fn embedded() -> Result<Self> {
-        let dir = PathBuf::from(format!("embedded:{DEFAULT_MODEL}"));
-        Self::from_bytes(dir.join(FEATURES_FILE), EMBEDDED_FEATURES.to_vec(), dir.join(HEAD_FILE), EMBEDDED_HEAD.to_vec(), "embedded")
+    /// An embedded model by name (`None`: the default), or else a model directory.
+    pub fn load(model: Option<&str>) -> Result<Self> {
+        match model {
+            None => Self::embedded(DEFAULT_MODEL),
+            Some(name) if EMBEDDED.iter().any(|m| m.name == name) => Self::embedded(name),
+            Some(path) => Self::from_path(Path::new(path)),
+        }
+    }
+
+    /// The embedded model `name`, which must be one of [`EMBEDDED`].
+    pub fn embedded(name: &str) -> Result<Self> {
+        let m = EMBEDDED.iter().find(|m| m.name == name).ok_or_else(|| MetricError::Model {
+            path: PathBuf::from(name),
+            message: format!("no embedded model of that name: {}", EMBEDDED.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")),
+        })?;
+        let dir = PathBuf::from(format!("embedded:{}", m.name));
+        let fusion = m.fusion.map(|bytes| (dir.join(FUSION_FILE), bytes.to_vec()));
+        Self::from_bytes(dir.join(FEATURES_FILE), m.features.to_vec(), dir.join(HEAD_FILE), m.head.to_vec(), fusion, "embedded")
     }
 
     /// A model directory holding `features.onnx` and `head.onnx`; a path to a file inside
@@ -62,25 +139,75 @@ impl OnnxModel {
         };
         let (features_path, features) = read(FEATURES_FILE)?;
         let (head_path, head) = read(HEAD_FILE)?;
-        Self::from_bytes(features_path, features, head_path, head, &dir.display().to_string())
+        let fusion = if dir.join(FUSION_FILE).exists() { Some(read(FUSION_FILE)?) } else { None };
+        Self::from_bytes(features_path, features, head_path, head, fusion, &dir.display().to_string())
     }
 
-    fn from_bytes(features_path: PathBuf, features: Vec<u8>, head_path: PathBuf, head: Vec<u8>, source: &str) -> Result<Self> {
+    fn from_bytes(
+        features_path: PathBuf,
+        features: Vec<u8>,
+        head_path: PathBuf,
+        head: Vec<u8>,
+        fusion: Option<(PathBuf, Vec<u8>)>,
+        source: &str,
+    ) -> Result<Self> {
         let features = Graph::parse(features_path, features)?;
         let head = Graph::parse(head_path, head)?;
         features.expect_io("features", &[FEATURES_INPUT], &FEATURE_OUTPUTS)?;
         let head_inputs: Vec<&str> = HEAD_REF_INPUTS.iter().chain(&HEAD_DIST_INPUTS).copied().collect();
         head.expect_io("head", &head_inputs, &[HEAD_OUTPUT])?;
-        let info = ModelInfo {
-            name: features.required_meta(META_NAME)?,
-            version: features.required_meta(META_VERSION)?,
-            description: features.required_meta(META_DESCRIPTION)?,
-            source: source.to_owned(),
+        // Contract 1: both graphs carry the model's name and version. Contract 2: the head
+        // carries the model's identity and names, in `tmqa.trunk`, the feature graph it was
+        // trained on, so that several models can share one trunk file.
+        let identity = if head.meta(META_CONTRACT) == Some("1") { &features } else { &head };
+        let min_coverage = match identity.meta(META_MIN_COVERAGE) {
+            None => None,
+            Some(text) => match text.trim().parse::<f64>() {
+                Ok(v) if (0.0..=1.0).contains(&v) => Some(v),
+                _ => return Err(identity.error(format!("metadata {META_MIN_COVERAGE} is {text:?}, not a fraction in [0, 1]"))),
+            },
         };
-        if head.required_meta(META_NAME)? != info.name || head.required_meta(META_VERSION)? != info.version {
-            return Err(head.error(format!("belongs to another model than {} ({} {})", features.path.display(), info.name, info.version)));
+        let mos = match identity.meta(META_MOS_LOGISTIC) {
+            None => None,
+            Some(text) => Some(MosMapping::parse(text).ok_or_else(|| {
+                identity.error(format!("metadata {META_MOS_LOGISTIC} is {text:?}, not four finite numbers b1 < b2, b4 != 0"))
+            })?),
+        };
+        let info = ModelInfo {
+            name: identity.required_meta(META_NAME)?,
+            version: identity.required_meta(META_VERSION)?,
+            description: identity.required_meta(META_DESCRIPTION)?,
+            source: source.to_owned(),
+            min_coverage,
+            mos,
+        };
+        let trunk = format!("{} {}", features.required_meta(META_NAME)?, features.required_meta(META_VERSION)?);
+        let head_trunk = if std::ptr::eq(identity, &features) {
+            format!("{} {}", head.required_meta(META_NAME)?, head.required_meta(META_VERSION)?)
+        } else {
+            head.required_meta(META_TRUNK)?
+        };
+        if head_trunk != trunk {
+            return Err(head.error(format!("belongs to another feature graph than {} ({trunk}): it names {head_trunk:?}", features.path.display())));
         }
-        Ok(Self { info, features, head })
+        let fusion = fusion.map(|(path, bytes)| Graph::parse(path, bytes)).transpose()?;
+        if let Some(graph) = &fusion {
+            if graph.required_meta(META_NAME)? != info.name || graph.required_meta(META_VERSION)? != info.version {
+                return Err(graph.error(format!("belongs to another model than {} ({} {})", head.path.display(), info.name, info.version)));
+            }
+        }
+        let fusion = match fusion {
+            None => None,
+            Some(graph) => {
+                graph.expect_io("fusion", &[FUSION_INPUT], &[FUSION_OUTPUT])?;
+                let inputs: Vec<String> = graph.required_meta(META_FUSION_INPUTS)?.split(',').map(|n| n.trim().to_owned()).collect();
+                if let Some(unknown) = inputs.iter().find(|n| !MEASURE_NAMES.contains(&n.as_str())) {
+                    return Err(graph.error(format!("fusion input {unknown:?} is not a measure tmqa computes ({MEASURE_NAMES:?})")));
+                }
+                Some((graph, inputs))
+            }
+        };
+        Ok(Self { info, features, head, fusion })
     }
 }
 
@@ -126,10 +253,9 @@ impl Graph {
             Some(graph) if graph == kind => {}
             other => return Err(self.error(format!("metadata {META_GRAPH} is {other:?}, expected {kind:?}"))),
         }
-        let contract = crate::contract::CONTRACT_VERSION.to_string();
         match self.meta(META_CONTRACT) {
-            Some(version) if version == contract => Ok(()),
-            other => Err(self.error(format!("metadata {META_CONTRACT} is {other:?}; this build follows contract {contract}"))),
+            Some(version) if ACCEPTED_CONTRACTS.iter().any(|v| v.to_string() == version) => Ok(()),
+            other => Err(self.error(format!("metadata {META_CONTRACT} is {other:?}; this build reads contracts {ACCEPTED_CONTRACTS:?}"))),
         }
     }
 }

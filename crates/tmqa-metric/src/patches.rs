@@ -42,6 +42,11 @@ impl ObjectMask {
         self.height
     }
 
+    /// The mask as an image: 255 object, 0 background.
+    pub fn to_gray(&self) -> GrayImage {
+        GrayImage::from_fn(self.width, self.height, |x, y| image::Luma([if self.is_object(x, y) { 255 } else { 0 }]))
+    }
+
     pub fn is_object(&self, x: u32, y: u32) -> bool {
         self.object[(y * self.width + x) as usize]
     }

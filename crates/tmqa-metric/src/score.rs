@@ -2,15 +2,16 @@
 //! each clipped at `PATCH_CLIP`, mean over the view's patches, then mean over views (the
 //! authors' test procedure, paper section 5.2).
 
-use std::path::Path;
 use std::time::Instant;
 
 use image::RgbImage;
 
 use crate::backend::{self, Backend, BackendChoice};
-use crate::contract::PATCH_CLIP;
+use crate::contract::{MIN_COVERAGE, PATCH_CLIP, SILHOUETTE_COVERAGE};
 use crate::error::{MetricError, Result};
 use crate::features::Features;
+use crate::fusion::Fusion;
+use crate::measures::Measures;
 use crate::model::{ModelInfo, OnnxModel};
 use crate::patches::{self, ObjectMask, Patch};
 
@@ -34,19 +35,37 @@ impl Timings {
 pub struct Metric {
     pub model: ModelInfo,
     backend: Box<dyn Backend>,
+    /// The model's fusion graph, when it has one: the view distance is then its output.
+    pub fusion: Option<Fusion>,
     /// Why `Auto` fell back to tract, for the user to see.
     pub backend_note: Option<String>,
 }
 
 impl Metric {
-    /// `model` is a model directory (or a file in one); `None` is the embedded default.
-    pub fn load(model: Option<&Path>, choice: BackendChoice) -> Result<Self> {
-        let model = match model {
-            Some(path) => OnnxModel::from_path(path)?,
-            None => OnnxModel::embedded()?,
-        };
+    /// `model` is the name of an embedded model ([`crate::model::EMBEDDED`]) or a model
+    /// directory (or a file in one); `None` is the embedded default.
+    pub fn load(model: Option<&str>, choice: BackendChoice) -> Result<Self> {
+        let model = OnnxModel::load(model)?;
         let (backend, backend_note) = backend::create(&model, choice)?;
-        Ok(Self { model: model.info, backend, backend_note })
+        let fusion = model.fusion.as_ref().map(|(graph, inputs)| Fusion::new(graph, inputs.clone())).transpose()?;
+        Ok(Self { model: model.info, backend, fusion, backend_note })
+    }
+
+    /// The patch rule this metric scores with: the model's coverage threshold unless the user
+    /// gave one, and the silhouette band when the fusion graph needs it or `measures` asks.
+    pub fn patch_rule(&self, min_coverage: Option<f64>, measures: bool) -> PatchRule {
+        let min_coverage = min_coverage.or(self.model.min_coverage).unwrap_or(MIN_COVERAGE);
+        let silhouette = measures || self.fusion.is_some();
+        PatchRule { min_coverage, silhouette_floor: silhouette.then_some(SILHOUETTE_COVERAGE) }
+    }
+
+    /// Each view's distance: its fused measures with a fusion graph, else its patch score.
+    pub fn view_distances(&self, views: &[ViewScore], measures: Option<&[Measures]>) -> Result<Vec<f64>> {
+        match (&self.fusion, measures) {
+            (Some(fusion), Some(measures)) => fusion.distances(measures),
+            (Some(_), None) => Err(MetricError::Input("this model fuses whole-render measures; score meshes or give --mask".into())),
+            (None, _) => Ok(views.iter().map(|v| v.score).collect()),
+        }
     }
 
     pub fn backend_name(&self) -> String {
@@ -74,15 +93,34 @@ impl Metric {
     }
 }
 
+/// Which patches of a view are scored: those the score counts (coverage >= `min_coverage`)
+/// and, when `silhouette_floor` is given, the silhouette band below them (coverage in
+/// [`silhouette_floor`, `min_coverage`)) whose mean distance is a whole-render measure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PatchRule {
+    pub min_coverage: f64,
+    pub silhouette_floor: Option<f64>,
+}
+
+impl PatchRule {
+    pub fn scored(min_coverage: f64) -> Self {
+        Self { min_coverage, silhouette_floor: None }
+    }
+}
+
 /// One view of a reference, ready to score any number of stimuli against: the kept patch
-/// positions (from the reference's mask) and their features.
+/// positions (from the reference's mask), the silhouette patches, their features, and the
+/// mask itself.
 pub struct ReferenceView {
     pub patches: Vec<Patch>,
+    silhouette: Vec<Patch>,
+    /// Features of `patches` followed by those of `silhouette`.
     features: Features,
+    pub mask: ObjectMask,
 }
 
 impl ReferenceView {
-    pub fn new(metric: &Metric, image: &RgbImage, mask: &ObjectMask, min_coverage: f64, timings: &mut Timings) -> Result<Self> {
+    pub fn new(metric: &Metric, image: &RgbImage, mask: &ObjectMask, rule: PatchRule, timings: &mut Timings) -> Result<Self> {
         if (image.width(), image.height()) != (mask.width(), mask.height()) {
             return Err(MetricError::Input(format!(
                 "the mask is {}x{} but the image is {}x{}",
@@ -93,28 +131,37 @@ impl ReferenceView {
             )));
         }
         let start = Instant::now();
-        let patches = patches::select(mask, min_coverage);
+        let floor = rule.silhouette_floor.map_or(rule.min_coverage, |f| f.min(rule.min_coverage));
+        let (patches, silhouette): (Vec<Patch>, Vec<Patch>) =
+            patches::select(mask, floor).into_iter().partition(|p| p.coverage >= rule.min_coverage);
         timings.patches_s += start.elapsed().as_secs_f64();
         if patches.is_empty() {
             return Err(MetricError::Input(format!(
                 "no 64x64 patch of the {}x{} reference is at least {:.0}% object: nothing to score",
                 image.width(),
                 image.height(),
-                min_coverage * 100.0
+                rule.min_coverage * 100.0
             )));
         }
-        let features = metric.features(image, &patches, timings)?;
-        Ok(Self { patches, features })
+        let all: Vec<Patch> = patches.iter().chain(&silhouette).copied().collect();
+        let features = metric.features(image, &all, timings)?;
+        Ok(Self { patches, silhouette, features, mask: mask.clone() })
     }
 
     /// Scores the stimulus render `distorted` (same camera, same size) against this view.
     pub fn score(&self, metric: &Metric, distorted: &RgbImage, timings: &mut Timings) -> Result<ViewScore> {
-        let features = metric.features(distorted, &self.patches, timings)?;
+        let all: Vec<Patch> = self.patches.iter().chain(&self.silhouette).copied().collect();
+        let features = metric.features(distorted, &all, timings)?;
         let raw = metric.distances(&self.features, &features, timings)?;
-        let patch_scores: Vec<f32> = raw.iter().map(|&d| d.min(PATCH_CLIP)).collect();
-        let score = patch_scores.iter().map(|&s| s as f64).sum::<f64>() / patch_scores.len() as f64;
-        Ok(ViewScore { score, patches: self.patches.clone(), patch_scores })
+        let clipped: Vec<f32> = raw.iter().map(|&d| d.min(PATCH_CLIP)).collect();
+        let (scored, silhouette) = clipped.split_at(self.patches.len());
+        let silhouette_score = (!self.silhouette.is_empty()).then(|| mean(silhouette));
+        Ok(ViewScore { score: mean(scored), patches: self.patches.clone(), patch_scores: scored.to_vec(), silhouette_score })
     }
+}
+
+fn mean(values: &[f32]) -> f64 {
+    values.iter().map(|&s| s as f64).sum::<f64>() / values.len() as f64
 }
 
 /// Scores of one view: per patch (clipped) and their mean.
@@ -123,9 +170,12 @@ pub struct ViewScore {
     pub score: f64,
     pub patches: Vec<Patch>,
     pub patch_scores: Vec<f32>,
+    /// Mean clipped distance of the silhouette patches, when they were scored and exist.
+    #[serde(skip)]
+    pub silhouette_score: Option<f64>,
 }
 
-/// The stimulus score: the mean of its views' scores.
-pub fn mean_over_views(views: &[ViewScore]) -> f64 {
-    views.iter().map(|v| v.score).sum::<f64>() / views.len() as f64
+/// The stimulus score: the mean of its views' distances.
+pub fn mean_over_views(distances: &[f64]) -> f64 {
+    distances.iter().sum::<f64>() / distances.len() as f64
 }

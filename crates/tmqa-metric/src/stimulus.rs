@@ -4,20 +4,60 @@
 
 use std::time::Instant;
 
-use image::RgbImage;
+use image::{GrayImage, RgbImage};
 use tmqa_mesh::Mesh;
-use tmqa_render::{Camera, GpuMesh, Mode, RenderError, Renderer, View};
+use tmqa_render::{Camera, GpuMesh, RenderError, Renderer, View};
 
 use crate::baselines::{self, Baselines};
-use crate::contract::{RENDER_HEIGHT, RENDER_WIDTH};
+use crate::contract::{MASK_THRESHOLD, RENDER_HEIGHT, RENDER_WIDTH};
 use crate::error::Result;
 use crate::patches::ObjectMask;
-use crate::score::{mean_over_views, Metric, ReferenceView, Timings, ViewScore};
+use crate::measures::Measures;
+use crate::score::{mean_over_views, Metric, PatchRule, ReferenceView, Timings, ViewScore};
 
-/// The paper's cameras for `reference`: the main view alone, or `views` cameras regularly
-/// placed around it starting at the main view (4 in the paper's view-independent variant).
-pub fn cameras(reference: &Mesh, views: u32) -> Vec<Camera> {
-    View::MAIN.around(views.max(1)).into_iter().map(|view| Camera::from_reference(reference, view)).collect()
+/// Which views of a reference are scored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ViewSet {
+    /// The main view (yaw 0, pitch 0), as the paper.
+    Main,
+    /// `n` cameras regularly placed around the vertical axis, starting at the main view (4 in
+    /// the paper's view-independent variant, section 5.4).
+    Around(u32),
+    /// The one of `candidates` views that shows the most of the reference (see [`auto_view`]).
+    Auto { candidates: u32 },
+}
+
+/// Pitches of the automatic view's candidates: level, and from above, for the flat objects
+/// (boards, plates) that a level camera sees edge-on.
+const AUTO_PITCHES: [f32; 2] = [0.0, 30.0];
+/// The candidates are compared on renders this many times smaller than the snapshot.
+const AUTO_DOWNSCALE: u32 = 4;
+
+/// The cameras of `views` for `reference`.
+pub fn cameras(renderer: &Renderer, reference: &Mesh, views: ViewSet, timings: &mut Timings) -> Result<Vec<Camera>> {
+    Ok(match views {
+        ViewSet::Main => vec![Camera::from_reference(reference, View::MAIN)],
+        ViewSet::Around(n) => View::MAIN.around(n.max(1)).into_iter().map(|view| Camera::from_reference(reference, view)).collect(),
+        ViewSet::Auto { candidates } => vec![Camera::from_reference(reference, auto_view(renderer, reference, candidates, timings)?)],
+    })
+}
+
+/// The view people would be shown (paper section 3.2 chose the main views by hand for the
+/// most colour, geometry and semantic information): of `candidates` yaws around the vertical
+/// axis at each of [`AUTO_PITCHES`], the one where the reference covers the most pixels.
+/// Deterministic: ties go to the earlier candidate, the main view first.
+pub fn auto_view(renderer: &Renderer, reference: &Mesh, candidates: u32, timings: &mut Timings) -> Result<View> {
+    let views: Vec<View> = AUTO_PITCHES
+        .iter()
+        .flat_map(|&pitch| View { yaw_degrees: 0.0, pitch_degrees: pitch }.around(candidates.max(1)))
+        .collect();
+    let cameras: Vec<Camera> = views.iter().map(|&view| Camera::from_reference(reference, view)).collect();
+    let (width, height) = (RENDER_WIDTH / AUTO_DOWNSCALE, RENDER_HEIGHT / AUTO_DOWNSCALE);
+    let areas = render_views(renderer, reference, &cameras, timings, |gpu, camera| {
+        renderer.render_with_mask(gpu, camera, width, height).map(|(_, mask)| mask.pixels().filter(|p| p.0[0] >= MASK_THRESHOLD).count())
+    })?;
+    let best = areas.iter().enumerate().fold(0, |best, (i, &area)| if area > areas[best] { i } else { best });
+    Ok(views[best])
 }
 
 /// One render per camera of `mesh`, uploaded once, by `draw`; the time goes to `render_s`.
@@ -45,17 +85,22 @@ pub struct PreparedReference {
 
 /// A stimulus's score with what produced it.
 pub struct StimulusScore {
+    /// The distance: the mean over views of [`Self::distances`].
     pub score: f64,
+    /// Each view's distance (the fused measures with a fusion model, else the patch score).
+    pub distances: Vec<f64>,
     pub views: Vec<ViewScore>,
-    /// Full renders, one per view.
+    /// Full renders, one per view, and their object masks.
     pub renders: Vec<RgbImage>,
+    pub masks: Vec<GrayImage>,
     /// Baselines per view, when asked for.
     pub baselines: Option<Vec<Baselines>>,
+    /// Whole-render measures per view, when asked for or the model fuses them.
+    pub measures: Option<Vec<Measures>>,
 }
 
 impl PreparedReference {
-    pub fn new(metric: &Metric, renderer: &Renderer, reference: &Mesh, views: u32, min_coverage: f64, timings: &mut Timings) -> Result<Self> {
-        let cameras = cameras(reference, views);
+    pub fn new(metric: &Metric, renderer: &Renderer, reference: &Mesh, cameras: Vec<Camera>, rule: PatchRule, timings: &mut Timings) -> Result<Self> {
         // The mask comes from the full render's coverage: one pass per view, not two.
         let renders_and_masks = render_views(renderer, reference, &cameras, timings, |gpu, camera| {
             renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT)
@@ -63,19 +108,30 @@ impl PreparedReference {
         let mut renders = Vec::with_capacity(cameras.len());
         let mut prepared = Vec::with_capacity(cameras.len());
         for (full, mask) in renders_and_masks {
-            prepared.push(ReferenceView::new(metric, &full, &ObjectMask::from_gray(&mask), min_coverage, timings)?);
+            prepared.push(ReferenceView::new(metric, &full, &ObjectMask::from_gray(&mask), rule, timings)?);
             renders.push(full);
         }
         Ok(Self { cameras, renders, views: prepared })
     }
 
-    /// Renders `stimulus` with this reference's cameras and scores it; with `with_baselines`
-    /// also PSNR, SSIM and MS-SSIM of each view's renders.
-    pub fn score(&self, metric: &Metric, renderer: &Renderer, stimulus: &Mesh, with_baselines: bool, timings: &mut Timings) -> Result<StimulusScore> {
-        let renders: Vec<RgbImage> =
-            render_views(renderer, stimulus, &self.cameras, timings, |gpu, camera| renderer.render(gpu, camera, Mode::Full, RENDER_WIDTH, RENDER_HEIGHT))?;
+    /// Renders `stimulus` with this reference's cameras and scores it; with `with_measures`
+    /// also the baselines and whole-render measures of each view (always computed when the
+    /// model fuses them).
+    pub fn score(&self, metric: &Metric, renderer: &Renderer, stimulus: &Mesh, with_measures: bool, timings: &mut Timings) -> Result<StimulusScore> {
+        let (renders, masks): (Vec<RgbImage>, Vec<GrayImage>) =
+            render_views(renderer, stimulus, &self.cameras, timings, |gpu, camera| renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT))?
+                .into_iter()
+                .unzip();
         let views = self.views.iter().zip(&renders).map(|(view, image)| view.score(metric, image, timings)).collect::<Result<Vec<_>>>()?;
-        let baselines = with_baselines.then(|| self.renders.iter().zip(&renders).map(|(r, d)| baselines::baselines(r, d)).collect());
-        Ok(StimulusScore { score: mean_over_views(&views), views, renders, baselines })
+        let need_measures = with_measures || metric.fusion.is_some();
+        let baselines: Option<Vec<Baselines>> =
+            need_measures.then(|| self.renders.iter().zip(&renders).map(|(r, d)| baselines::baselines(r, d)).collect());
+        let measures: Option<Vec<Measures>> = baselines.as_ref().map(|baselines| {
+            (0..views.len())
+                .map(|k| Measures::new(&views[k], &baselines[k], &self.views[k].mask, &ObjectMask::from_gray(&masks[k])))
+                .collect()
+        });
+        let distances = metric.view_distances(&views, measures.as_deref())?;
+        Ok(StimulusScore { score: mean_over_views(&distances), distances, views, renders, masks, baselines, measures })
     }
 }

@@ -91,7 +91,7 @@ fn ort_metric() -> Option<Metric> {
     match find_library() {
         Ok(path) => {
             println!("onnxruntime library: {}", path.display());
-            Some(Metric::load(None, BackendChoice::Ort).expect("ONNX Runtime found but not usable"))
+            Some(Metric::load(Some("lpips-alex"), BackendChoice::Ort).expect("ONNX Runtime found but not usable"))
         }
         Err(err) if std::env::var_os("TMQA_REQUIRE_ORT").is_none() => {
             println!("SKIPPED onnxruntime checks: {err}");
@@ -103,7 +103,7 @@ fn ort_metric() -> Option<Metric> {
 
 #[test]
 fn embedded_model_says_what_it_is() {
-    let metric = Metric::load(None, BackendChoice::Tract).unwrap();
+    let metric = Metric::load(Some("lpips-alex"), BackendChoice::Tract).unwrap();
     assert_eq!(metric.model.name, "lpips-alex-v0.1");
     assert_eq!(metric.model.source, "embedded");
     assert!(metric.model.description.contains("not the trained Graphics-LPIPS"), "{}", metric.model.description);
@@ -112,7 +112,7 @@ fn embedded_model_says_what_it_is() {
 
 #[test]
 fn tract_matches_torch_vectors() {
-    check_against_torch(&Metric::load(None, BackendChoice::Tract).unwrap(), &vectors());
+    check_against_torch(&Metric::load(Some("lpips-alex"), BackendChoice::Tract).unwrap(), &vectors());
 }
 
 #[test]
@@ -120,7 +120,7 @@ fn onnxruntime_matches_torch_vectors_and_tract() {
     let Some(ort) = ort_metric() else { return };
     let vectors = vectors();
     check_against_torch(&ort, &vectors);
-    let tract = Metric::load(None, BackendChoice::Tract).unwrap();
+    let tract = Metric::load(Some("lpips-alex"), BackendChoice::Tract).unwrap();
     let (fo, dio) = run(&ort, &vectors);
     let (ft, dit) = run(&tract, &vectors);
     let feature_diff = fo.max_abs_diff(&ft);
@@ -133,7 +133,7 @@ fn onnxruntime_matches_torch_vectors_and_tract() {
 #[test]
 fn lpips_reference_values() {
     let vectors = vectors();
-    let metric = Metric::load(None, BackendChoice::Tract).unwrap();
+    let metric = Metric::load(Some("lpips-alex"), BackendChoice::Tract).unwrap();
     let (_, distances) = run(&metric, &vectors);
     let pairs = vectors["pairs"].as_array().unwrap();
     let distance = |r: &str, d: &str| distances[pairs.iter().position(|p| p["ref"] == r && p["dist"] == d).unwrap()];
@@ -152,11 +152,11 @@ fn lpips_reference_values_from_shared_pngs() {
         return;
     };
     let load = |n: &str| image::open(shared.join(format!("data/lpips/{n}.png"))).unwrap().to_rgb8();
-    let metric = Metric::load(None, BackendChoice::Tract).unwrap();
+    let metric = Metric::load(Some("lpips-alex"), BackendChoice::Tract).unwrap();
     let reference = load("ex_ref");
     let mask = tmqa_metric::patches::ObjectMask::full(64, 64);
     let mut timings = Timings::default();
-    let view = tmqa_metric::ReferenceView::new(&metric, &reference, &mask, 0.65, &mut timings).unwrap();
+    let view = tmqa_metric::ReferenceView::new(&metric, &reference, &mask, tmqa_metric::PatchRule::scored(0.65), &mut timings).unwrap();
     let p0 = view.score(&metric, &load("ex_p0"), &mut timings).unwrap().score;
     let p1 = view.score(&metric, &load("ex_p1"), &mut timings).unwrap().score;
     println!("shared PNGs: d(ex_ref, ex_p0) = {p0:.4}, d(ex_ref, ex_p1) = {p1:.4}");

@@ -9,7 +9,7 @@ fn embedded_file(name: &str) -> PathBuf {
 }
 
 fn load_error(dir: &Path) -> MetricError {
-    match Metric::load(Some(dir), BackendChoice::Tract) {
+    match Metric::load(Some(dir.to_str().unwrap()), BackendChoice::Tract) {
         Ok(_) => panic!("{} loaded", dir.display()),
         Err(err) => err,
     }
@@ -18,8 +18,8 @@ fn load_error(dir: &Path) -> MetricError {
 #[test]
 fn model_directory_or_file_inside_it_loads() {
     let dir = embedded_file("features.onnx").parent().unwrap().to_path_buf();
-    let from_dir = Metric::load(Some(&dir), BackendChoice::Tract).unwrap();
-    let from_file = Metric::load(Some(&dir.join("head.onnx")), BackendChoice::Tract).unwrap();
+    let from_dir = Metric::load(Some(dir.to_str().unwrap()), BackendChoice::Tract).unwrap();
+    let from_file = Metric::load(Some(dir.join("head.onnx").to_str().unwrap()), BackendChoice::Tract).unwrap();
     assert_eq!(from_dir.model.name, "lpips-alex-v0.1");
     assert_eq!(from_file.model.source, dir.display().to_string());
 }

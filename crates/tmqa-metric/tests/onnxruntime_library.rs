@@ -11,11 +11,11 @@ fn wrong_library_is_an_error_and_auto_falls_back() {
     // Set before any ONNX Runtime use in this process; this binary has one test.
     std::env::set_var("ORT_DYLIB_PATH", &fake);
 
-    let err = Metric::load(None, BackendChoice::Ort).err().expect("a text file is not ONNX Runtime");
+    let err = Metric::load(Some("lpips-alex"), BackendChoice::Ort).err().expect("a text file is not ONNX Runtime");
     assert!(matches!(err, MetricError::Backend { .. }), "{err}");
     assert!(err.to_string().contains(&fake.display().to_string()), "names the file: {err}");
 
-    let metric = Metric::load(None, BackendChoice::Auto).unwrap();
+    let metric = Metric::load(Some("lpips-alex"), BackendChoice::Auto).unwrap();
     assert_eq!(metric.backend_name(), "tract");
     let note = metric.backend_note.expect("auto says why it fell back");
     assert!(note.contains("tract"), "{note}");

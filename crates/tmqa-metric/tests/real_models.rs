@@ -9,8 +9,8 @@ use std::sync::Arc;
 use tmqa_distort::stimulus::Stimulus;
 use tmqa_distort::{Distortion, JpegQuality, LevelOfDetail, QuantizationBits};
 use tmqa_mesh::{load_obj, LoadOptions, Mesh, Texture};
-use tmqa_metric::stimulus::PreparedReference;
-use tmqa_metric::{BackendChoice, Metric, Timings};
+use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
+use tmqa_metric::{BackendChoice, Metric, PatchRule, Timings};
 use tmqa_render::Renderer;
 
 /// Real models with enough faces (5856 and 10000) for L1..L10 to differ, small enough to
@@ -42,11 +42,12 @@ fn scores_rise_with_distortion_strength_on_real_models() {
         return;
     };
     let renderer = Renderer::new().expect("a graphics adapter (apt-get install mesa-vulkan-drivers)");
-    let metric = Metric::load(None, BackendChoice::Auto).unwrap();
+    let metric = Metric::load(Some("lpips-alex"), BackendChoice::Auto).unwrap();
     for model in MODELS {
         let source = load_obj(&shared.join("models").join(model), LoadOptions::default()).unwrap();
         let mut timings = Timings::default();
-        let reference = PreparedReference::new(&metric, &renderer, &source, 1, 0.65, &mut timings).unwrap();
+        let cameras = cameras(&renderer, &source, ViewSet::Main, &mut timings).unwrap();
+        let reference = PreparedReference::new(&metric, &renderer, &source, cameras, PatchRule::scored(0.65), &mut timings).unwrap();
         let score = |distortion: Distortion| {
             let stimulus = decoded(Stimulus::make(&source, "m", distortion).unwrap());
             reference.score(&metric, &renderer, &stimulus, false, &mut Timings::default()).unwrap().score

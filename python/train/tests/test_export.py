@@ -31,9 +31,9 @@ def check_contract(d, name, graph_kinds=("features", "head")):
         m = onnx.load(str(d / f"{kind}.onnx"))
         onnx.checker.check_model(m, full_check=True)
         props = {p.key: p.value for p in m.metadata_props}
-        assert set(props) == set(c["metadata_keys"])
-        assert props["tmqa.graph"] == kind and props["tmqa.name"] == name
-        assert props["tmqa.contract"] == str(c["contract_version"])
+        assert set(c["metadata_keys"]) <= set(props) <= set(c["metadata_keys"]) | set(c["optional_metadata_keys"])
+        assert props["tmqa.graph"] == kind and (props["tmqa.name"] == name or kind == "features")
+        assert props["tmqa.contract"] in {str(v) for v in c["accepted_contracts"]}
         assert all(o.version <= 17 for o in m.opset_import)
         assert {n.op_type for n in m.graph.node} <= ALLOWED_OPS
         g = c[f"{kind}_graph"]

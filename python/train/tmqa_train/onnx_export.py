@@ -43,6 +43,8 @@ def _finish(graph, meta: dict, graph_kind: str) -> onnx.ModelProto:
     props = {"tmqa.contract": str(contract()["contract_version"]), "tmqa.name": meta["name"],
              "tmqa.version": meta["version"], "tmqa.description": meta["description"],
              "tmqa.graph": graph_kind}
+    # contract 2's optional keys (tmqa.trunk, tmqa.min_coverage, tmqa.mos_logistic, ...)
+    props |= {k: str(v) for k, v in meta.items() if k.startswith("tmqa.")}
     helper.set_model_props(model, props)
     onnx.checker.check_model(model, full_check=True)
     return model
@@ -147,10 +149,15 @@ def check_parity(model: GraphicsLPIPS, feats: onnx.ModelProto, head: onnx.ModelP
     return float(max(diffs))
 
 
-def export(model: GraphicsLPIPS, out_dir, meta: dict, tol: float = PARITY_TOL) -> float:
-    """Write out_dir/features.onnx and out_dir/head.onnx after checking parity (raises if > tol)."""
+def export(model: GraphicsLPIPS, out_dir, meta: dict, tol: float = PARITY_TOL, trunk_meta: dict | None = None) -> float:
+    """Write out_dir/features.onnx and out_dir/head.onnx after checking parity (raises if > tol).
+
+    With `trunk_meta` (contract 2) the features graph carries the trunk's own identity and the
+    head names it in `tmqa.trunk`, so models trained on one frozen trunk share its file."""
     model = model.eval()
-    feats, head = features_graph(model, meta), head_graph(model, meta)
+    if trunk_meta is not None:
+        meta = meta | {"tmqa.trunk": f"{trunk_meta['name']} {trunk_meta['version']}"}
+    feats, head = features_graph(model, trunk_meta or meta), head_graph(model, meta)
     diff = check_parity(model, feats, head)
     if not diff <= tol:
         raise RuntimeError(f"ONNX/torch parity {diff:.3g} exceeds {tol:g}; nothing written")

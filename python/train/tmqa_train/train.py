@@ -66,14 +66,17 @@ def lr_at_epoch(cfg: TrainConfig, epoch: int) -> float:
     return cfg.lr * (1.0 - max(0, epoch - 1 - cfg.epochs) / max(cfg.epochs_decay, 1))
 
 
-def epoch_plan(cfg: TrainConfig, stimuli: list[Stimulus], epoch: int):
-    """Batches of (stimulus, patch ids) for one epoch: shuffled stimuli, resampled patches."""
+def epoch_plan(cfg: TrainConfig, stimuli: list[Stimulus], epoch: int, ids_of=None):
+    """Batches of (stimulus, patch ids) for one epoch: shuffled stimuli, resampled patches.
+    `ids_of(stimulus)` gives the patch ids a stimulus may draw from (default: every patch of
+    cfg's views)."""
+    ids_of = ids_of or (lambda s: [i for ids in s.patch_ids(cfg.views()) for i in ids])
     rng = np.random.default_rng([cfg.seed, epoch])
-    usable = [s for s in stimuli if any(s.vp[v] for v in cfg.views())]
+    usable = [s for s in stimuli if ids_of(s)]
     order = rng.permutation(len(usable))
     plan = []
     for s in (usable[i] for i in order):
-        ids = [i for ids in s.patch_ids(cfg.views()) for i in ids]
+        ids = ids_of(s)
         plan.append((s, [ids[j] for j in sample_patches(len(ids), cfg.n_patches, rng)]))
     return [plan[b:b + cfg.n_stimuli] for b in range(0, len(plan), cfg.n_stimuli)]
 

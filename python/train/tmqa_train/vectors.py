@@ -49,8 +49,8 @@ def make_vectors(model, meta: dict, path):
     rng = np.random.default_rng(7)
     doc = {
         "format": "tmqa-vectors-1",
-        "model": meta,
-        "contract_version": contract()["contract_version"],
+        "model": {k: meta[k] for k in ("name", "version", "description")},
+        "contract_version": int(meta.get("tmqa.contract", contract()["contract_version"])),
         "patch_encoding": "patches_u8[i] is HWC uint8 RGB, row-major (y, x, c); the model input is "
                           "float32 NCHW with value v / 127.5 - 1",
         "patch_names": names,

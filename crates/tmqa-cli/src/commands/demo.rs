@@ -11,8 +11,7 @@ use clap::Args as ClapArgs;
 use tmqa_distort::stimulus::Stimulus;
 use tmqa_distort::{Distortion, JpegQuality, LevelOfDetail, QuantizationBits};
 use tmqa_mesh::{procedural::textured_pebble, Mesh, Texture};
-use tmqa_metric::contract::MIN_COVERAGE;
-use tmqa_metric::stimulus::PreparedReference;
+use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_metric::{BackendChoice, Metric, Timings};
 use tmqa_render::Renderer;
 
@@ -59,7 +58,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let renderer = Renderer::new()?;
     let source = textured_pebble(160, 80, 1024);
     let mut timings = Timings::default();
-    let reference = PreparedReference::new(&metric, &renderer, &source, 1, MIN_COVERAGE, &mut timings)?;
+    let cameras = cameras(&renderer, &source, ViewSet::Main, &mut timings)?;
+    let reference = PreparedReference::new(&metric, &renderer, &source, cameras, metric.patch_rule(None, false), &mut timings)?;
     println!(
         "tmqa demo: a procedural textured pebble ({} faces, 1024x1024 texture), {} patches on the main view",
         source.triangles.len(),

@@ -8,9 +8,10 @@ use anyhow::{bail, Context};
 use clap::Args as ClapArgs;
 use serde_json::json;
 use tmqa_metric::baselines::{self, Baselines};
-use tmqa_metric::contract::MIN_COVERAGE;
+use tmqa_metric::measures::Measures;
+use tmqa_metric::model::{impairment_label, DEFAULT_MODEL, EMBEDDED};
 use tmqa_metric::patches::ObjectMask;
-use tmqa_metric::stimulus::PreparedReference;
+use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_metric::{heatmap, manifest, BackendChoice, Metric, ReferenceView, Timings, ViewScore};
 use tmqa_render::Renderer;
 
@@ -19,8 +20,10 @@ use crate::commands::progress;
 use crate::exit::BadInput;
 
 #[derive(ClapArgs)]
-#[command(after_help = "The default model is LPIPS (AlexNet, v0.1 heads) on rendered patches, not the authors' trained \
-Graphics-LPIPS; --model runs any model exported by python/train. Higher is worse: 0 = identical.")]
+#[command(after_help = "The score is a distance: 0 = identical, higher = worse. With a model that maps it (the \
+embedded ones do), MOS is the predicted mean opinion score on the 1..5 impairment scale (5 imperceptible .. 1 very \
+annoying). Embedded models (--model NAME; see the README's model cards): the default first. --model DIR runs any \
+model exported by python/train.")]
 pub struct Args {
     /// Reference and distorted mesh (OBJ or glTF; builtin:pebble for the demo model), or images with --images
     #[arg(num_args = 0..=2, value_names = ["REF", "DIST"])]
@@ -34,9 +37,12 @@ pub struct Args {
     /// Score every stimulus of a `tmqa dataset` manifest; results go beside it
     #[arg(long, conflicts_with_all = ["inputs", "images", "heatmap"])]
     manifest: Option<PathBuf>,
-    /// Number of views around the model, starting at the main view
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
-    views: u32,
+    /// Number of views around the model, starting at the main view (4: the paper's view-independent score)
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64), conflicts_with = "view")]
+    views: Option<u32>,
+    /// Which single view: main (yaw 0, pitch 0) or auto (of 8 yaws at pitch 0 and 30 degrees, the one where the reference covers the most pixels; chosen on the reference)
+    #[arg(long, value_enum, default_value_t = ViewChoice::Main)]
+    view: ViewChoice,
     /// Print JSON: score, model, per-view scores, patches, baselines, timings
     #[arg(long)]
     json: bool,
@@ -46,23 +52,55 @@ pub struct Args {
     /// Write the per-patch scores over the (main view's) stimulus render to this PNG
     #[arg(long, value_name = "OUT.png")]
     heatmap: Option<PathBuf>,
-    /// Model directory (features.onnx + head.onnx) or a file in it; default: embedded LPIPS
-    #[arg(long, value_name = "DIR")]
-    model: Option<PathBuf>,
+    /// Embedded model name or model directory (features.onnx + head.onnx [+ fusion.onnx])
+    #[arg(long, value_name = "NAME|DIR", default_value = DEFAULT_MODEL, value_parser = model_name)]
+    model: String,
     /// Inference backend: ort (ONNX Runtime, needs libonnxruntime.so), tract (built in) or auto
     #[arg(long, default_value = "auto")]
     backend: BackendChoice,
-    /// Fraction of a patch that must be object in the reference's mask for it to count
-    #[arg(long, default_value_t = MIN_COVERAGE)]
-    min_coverage: f64,
+    /// Fraction of a patch that must be object in the reference's mask for it to count (default: the model's, else 0.65)
+    #[arg(long)]
+    min_coverage: Option<f64>,
+    /// With --manifest: keep every render (and each reference's mask) in this folder
+    #[arg(long, value_name = "DIR", requires = "manifest")]
+    save_renders: Option<PathBuf>,
     /// Re-render each reference for every stimulus (to measure what caching saves)
     #[arg(long, hide = true, requires = "manifest")]
     no_reference_cache: bool,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ViewChoice {
+    Main,
+    Auto,
+}
+
+/// Candidate yaws of `--view auto` (at each of its two pitches).
+const AUTO_VIEW_CANDIDATES: u32 = 8;
+
+/// `--model`: an embedded name is taken as it is; anything else must be a path that exists.
+fn model_name(value: &str) -> Result<String, String> {
+    if EMBEDDED.iter().any(|m| m.name == value) || Path::new(value).exists() {
+        Ok(value.to_owned())
+    } else {
+        let names: Vec<&str> = EMBEDDED.iter().map(|m| m.name).collect();
+        Err(format!("no embedded model {value:?} ({}) and no such model directory", names.join(", ")))
+    }
+}
+
+impl Args {
+    fn view_set(&self) -> ViewSet {
+        match (self.views, self.view) {
+            (Some(n), _) => ViewSet::Around(n),
+            (None, ViewChoice::Main) => ViewSet::Main,
+            (None, ViewChoice::Auto) => ViewSet::Auto { candidates: AUTO_VIEW_CANDIDATES },
+        }
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if !(0.0..=1.0).contains(&args.min_coverage) {
-        return Err(anyhow::anyhow!("--min-coverage must be in [0, 1], got {}", args.min_coverage).context(BadInput));
+    if let Some(c) = args.min_coverage.filter(|c| !(0.0..=1.0).contains(c)) {
+        return Err(anyhow::anyhow!("--min-coverage must be in [0, 1], got {c}").context(BadInput));
     }
     let setup = Instant::now();
     match (&args.manifest, args.inputs.as_slice()) {
@@ -74,7 +112,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 fn load_metric(args: &Args) -> anyhow::Result<Metric> {
-    let metric = Metric::load(args.model.as_deref(), args.backend)?;
+    let metric = Metric::load(Some(&args.model), args.backend)?;
     if let Some(note) = &metric.backend_note {
         eprintln!("note: {note}");
     }
@@ -107,10 +145,17 @@ fn score_images(metric: &Metric, reference: &Path, distorted: &Path, args: &Args
     };
     let load_s = load.elapsed().as_secs_f64();
     let mut timings = Timings::default();
-    let view = ReferenceView::new(metric, &reference_image, &mask, args.min_coverage, &mut timings)?;
+    let rule = metric.patch_rule(args.min_coverage, args.metrics);
+    let view = ReferenceView::new(metric, &reference_image, &mask, rule, &mut timings)?;
     let scored = view.score(metric, &distorted_image, &mut timings)?;
-    let baselines = args.metrics.then(|| vec![baselines::baselines(&reference_image, &distorted_image)]);
-    report(metric, &[scored], &[distorted_image], baselines, args, json!({"setup_s": setup_s, "load_s": load_s}), timings)
+    let need_measures = args.metrics || metric.fusion.is_some();
+    let baselines = need_measures.then(|| vec![baselines::baselines(&reference_image, &distorted_image)]);
+    // Without meshes there is no stimulus mask: the reference's stands in, so the silhouette
+    // change is 0 and only the patches see the silhouette.
+    let measures = baselines.as_ref().map(|b| vec![Measures::new(&scored, &b[0], &mask, &mask)]);
+    let distances = metric.view_distances(std::slice::from_ref(&scored), measures.as_deref())?;
+    let scored = Scored { distances, views: vec![scored], baselines, measures };
+    report(metric, &scored, &[distorted_image], args, json!({"setup_s": setup_s, "load_s": load_s}), timings)
 }
 
 /// The two meshes load, each on its own thread, while the model and the graphics device
@@ -132,55 +177,79 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
     let (metric, renderer) = started?;
     let load_s = reference_s.max(distorted_s);
     let mut timings = Timings::default();
-    let prepared = PreparedReference::new(&metric, &renderer, &reference_mesh, args.views, args.min_coverage, &mut timings)?;
-    let scored = prepared.score(&metric, &renderer, &distorted_mesh, args.metrics, &mut timings)?;
-    report(&metric, &scored.views, &scored.renders, scored.baselines, args, json!({"setup_s": setup_s, "load_s": load_s}), timings)
+    let cameras = cameras(&renderer, &reference_mesh, args.view_set(), &mut timings)?;
+    let rule = metric.patch_rule(args.min_coverage, args.metrics);
+    let prepared = PreparedReference::new(&metric, &renderer, &reference_mesh, cameras, rule, &mut timings)?;
+    let s = prepared.score(&metric, &renderer, &distorted_mesh, args.metrics, &mut timings)?;
+    let views_json = json!(prepared.cameras.iter().map(|c| c.view).collect::<Vec<_>>());
+    let scored = Scored { distances: s.distances, views: s.views, baselines: s.baselines, measures: s.measures };
+    report(&metric, &scored, &s.renders, args, json!({"setup_s": setup_s, "load_s": load_s, "cameras": views_json}), timings)
 }
 
-fn report(
-    metric: &Metric,
-    views: &[ViewScore],
-    renders: &[image::RgbImage],
+/// What a scoring run produced, per view.
+struct Scored {
+    distances: Vec<f64>,
+    views: Vec<ViewScore>,
     baselines: Option<Vec<Baselines>>,
-    args: &Args,
-    mut times: serde_json::Value,
-    timings: Timings,
-) -> anyhow::Result<()> {
-    let score = tmqa_metric::score::mean_over_views(views);
+    measures: Option<Vec<Measures>>,
+}
+
+fn report(metric: &Metric, scored: &Scored, renders: &[image::RgbImage], args: &Args, mut times: serde_json::Value, timings: Timings) -> anyhow::Result<()> {
+    let score = tmqa_metric::score::mean_over_views(&scored.distances);
+    let views = &scored.views;
     if let Some(out) = &args.heatmap {
         write_png(out, &heatmap::draw(&renders[0], &views[0]))?;
     }
     let model = &metric.model;
+    let mos = model.mos.map(|m| m.mos(score));
+    let cameras = times.get_mut("cameras").map(serde_json::Value::take);
+    if let Some(map) = times.as_object_mut() {
+        map.remove("cameras");
+    }
     if args.json {
         times["render_s"] = json!(timings.render_s);
         times["patches_s"] = json!(timings.patches_s);
         times["inference_s"] = json!(timings.inference_s);
         let views_json: Vec<_> = views
             .iter()
-            .map(|v| {
+            .enumerate()
+            .map(|(k, v)| {
                 let patches: Vec<_> = v.patches.iter().zip(&v.patch_scores).map(|(p, s)| json!({"x": p.x, "y": p.y, "coverage": p.coverage, "score": s})).collect();
-                json!({"score": v.score, "patch_count": v.patches.len(), "patches": patches})
+                json!({
+                    "score": scored.distances[k],
+                    "patch_score": v.score,
+                    "camera": cameras.as_ref().and_then(|c| c.get(k)),
+                    "measures": scored.measures.as_ref().map(|m| m[k]),
+                    "patch_count": v.patches.len(),
+                    "patches": patches,
+                })
             })
             .collect();
         let out = json!({
             "score": score,
+            "mos": mos,
+            "mos_label": mos.map(impairment_label),
             "model": model,
             "backend": metric.backend_name(),
             "views": views_json,
             "patch_count": views.iter().map(|v| v.patches.len()).sum::<usize>(),
-            "baselines": baselines,
+            "baselines": scored.baselines,
             "timings": times,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
     println!("score {score:.4}");
+    match mos {
+        Some(mos) => println!("mos   {mos:.2} ({}; predicted on the 1..5 impairment scale)", impairment_label(mos)),
+        None => println!("mos   n/a (the model has no MOS mapping)"),
+    }
     println!("model {} {} ({}), backend {}", model.name, model.version, model.source, metric.backend_name());
     println!("      {}", model.description);
     for (k, v) in views.iter().enumerate() {
-        println!("view {k}: {:.4} over {} patches", v.score, v.patches.len());
+        println!("view {k}: {:.4} over {} patches", scored.distances[k], v.patches.len());
     }
-    for (k, b) in baselines.iter().flatten().enumerate() {
+    for (k, b) in scored.baselines.iter().flatten().enumerate() {
         let ms = b.ms_ssim.map_or("n/a".to_owned(), |v| format!("{v:.4}"));
         println!("view {k}: PSNR {:.2} dB, SSIM {:.4}, MS-SSIM {ms}", b.psnr, b.ssim);
     }
@@ -190,11 +259,15 @@ fn report(
 fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<()> {
     let renderer = Renderer::new()?;
     let bar = progress::bar(0, "scoring");
+    if let Some(dir) = &args.save_renders {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let options = manifest::Options {
-        views: args.views,
-        min_coverage: args.min_coverage,
-        with_baselines: args.metrics,
+        views: args.view_set(),
+        rule: metric.patch_rule(args.min_coverage, args.metrics),
+        with_measures: args.metrics,
         cache_references: !args.no_reference_cache,
+        save_renders: args.save_renders.clone(),
     };
     let start = Instant::now();
     let summary = manifest::score_manifest(metric, &renderer, path, options, &|done, total| {

@@ -1,0 +1,206 @@
+"""How well each candidate default model tracks the MOS: 5-fold leave-sources-out over the
+transfer training set (python -m tmqa_train transfer-data), results in
+bench/fidelity_results.md.
+
+    ~/.venvs/tmqa/bin/python bench/fidelity.py --data /work/transfer --out bench/fidelity_results.md
+
+Folds: the sources sorted by name, source i in fold i mod 5 (two sources per fold). For each
+held-out source, every candidate is trained on the other folds' stimuli and scored on the
+held-out source's; SROCC, KROCC and PLCC (after the VQEG logistic fitted on that source's
+rows) against the transferred MOS; the table gives their mean over the sources.
+
+Candidates (issue 10):
+  lpips-alex, psnr, ssim, ms-ssim      the CLI's numbers (tmqa score --metrics), no training
+  hrc-only                             ridge regression of the MOS on the one-hot HRC levels
+  (a) graphics-lpips                   the paper's heads (random init, frozen trunk), patches >= 0.65
+  (b) graphics-lpips-silhouette        the same with the silhouette patches (coverage >= 0.02)
+  (c) graphics-lpips-conv5             (b) with the trunk's conv5 fine-tuned as well
+  (d) fused-*                          monotone fusion of whole-render measures (tmqa_train.fusion)
+(a)-(c) are trained on a FeatureBank of the set's patches (16 positions per source) and
+scored as the mean over those positions; everything else uses the CLI's exact numbers.
+Per-fold results are kept in --work, so a rerun only computes what is missing.
+"""
+import argparse
+import csv
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "python" / "train"))
+
+from tmqa_train import metrics as M  # noqa: E402
+from tmqa_train.transfer import HRC_KEYS, MEASURES, read_patch_coverage  # noqa: E402
+
+N_FOLDS = 5
+HRC_LEVELS = {"lod": range(1, 11), "qp": (7, 8, 9, 10, 11), "qt": (6, 7, 8, 9, 10),
+              "ts": (2048, 1440, 1024, 712, 512), "tq": (90, 75, 50, 25, 10)}
+# Fusion candidates: which measures each combines.
+FUSIONS = {
+    "fused-all": list(MEASURES),
+    "fused-image": ["rmse", "one_minus_ssim", "one_minus_ms_ssim", "silhouette_change"],
+    "fused-lpips+ms-ssim+silhouette": ["patch_distance", "silhouette_patch_distance", "one_minus_ms_ssim",
+                                       "silhouette_change"],
+}
+
+
+def load(data):
+    rows = list(csv.DictReader(open(Path(data) / "measures.csv", newline="")))
+    sources = sorted({r["model"] for r in rows})
+    fold_of = {s: i % N_FOLDS for i, s in enumerate(sources)}
+    for r in rows:
+        r["fold"] = fold_of[r["model"]]
+    return rows, sources
+
+
+def per_source(rows, score):
+    """{source: {SROCC, KROCC, PLCC}} for a distance-like score (higher = worse)."""
+    out = {}
+    for src in sorted({r["model"] for r in rows}):
+        idx = [i for i, r in enumerate(rows) if r["model"] == src]
+        s, m = np.asarray(score)[idx], np.array([float(rows[i]["mos"]) for i in idx])
+        b = M.fit_logistic4(s, m)
+        out[src] = {"SROCC": M.srocc(s, m), "KROCC": M.krocc(s, m), "PLCC": M.pearson(M.logistic4(s, *b), m)}
+    return out
+
+
+def hrc_design(rows):
+    cols = [(k, v) for k, vs in HRC_LEVELS.items() for v in vs]
+    return np.array([[1.0] + [float(int(r[k]) == v) for k, v in cols] for r in rows])
+
+
+def hrc_only(train, test, ridge=1.0):
+    X, y = hrc_design(train), np.array([float(r["mos"]) for r in train])
+    w = np.linalg.solve(X.T @ X + ridge * np.eye(X.shape[1]), X.T @ y)
+    return hrc_design(test) @ w
+
+
+def measures_of(rows, names):
+    return np.array([[float(r[n]) for n in names] for r in rows])
+
+
+def cross_validate(rows, fit_predict, name, work):
+    """Held-out predictions of every row (each fold trained on the others), cached."""
+    cache = Path(work) / f"{name}.json"
+    if cache.exists():
+        return np.array(json.loads(cache.read_text()))
+    pred = np.full(len(rows), np.nan)
+    t = time.time()
+    for f in range(N_FOLDS):
+        train = [r for r in rows if r["fold"] != f]
+        idx = [i for i, r in enumerate(rows) if r["fold"] == f]
+        if not idx or not train:
+            continue
+        pred[idx] = fit_predict(train, [rows[i] for i in idx])
+    print(f"{name}: cross-validated in {time.time() - t:.0f} s", flush=True)
+    cache.write_text(json.dumps(pred.tolist()))
+    return pred
+
+
+def fusion_fit_predict(names):
+    from tmqa_train.fusion import predict, train_fusion
+
+    def run(train, test):
+        model = train_fusion(measures_of(train, names), [float(r["mos"]) for r in train], names)
+        return predict(model, measures_of(test, names))
+    return run
+
+
+def bank_fit_predict(data, bank_dir, min_coverage, finetune_conv5, epochs, epochs_decay):
+    """Candidates (a)-(c): Graphics-LPIPS trained on the feature bank of the set's patches."""
+    from tmqa_train.bank import FeatureBank
+    from tmqa_train.bank_train import score_on_bank, train_on_bank
+    from tmqa_train.data import PatchStore, read_split
+    from tmqa_train.model import build_graphics_lpips
+    from tmqa_train.train import TrainConfig
+
+    stimuli = {s.stimulus: s for s in read_split(Path(data) / "dataset.csv")}
+    coverage = read_patch_coverage(Path(data) / "patches.csv")
+    trunk = build_graphics_lpips("random", 0).features
+    bank = FeatureBank.build(bank_dir, PatchStore(data), list(stimuli.values()), trunk)
+
+    def ids_of(s):
+        return [i + 1 for i, c in enumerate(coverage[s.model]) if c >= min_coverage]
+
+    def run(train, test):
+        cfg = TrainConfig(out="", init="random", loss="mse", epochs=epochs, epochs_decay=epochs_decay,
+                          n_stimuli=4, n_patches=16, lr=1e-4, beta1=0.5, seed=0, progress=False)
+        model, _ = train_on_bank(cfg, bank, [stimuli[r["stimulus"]] for r in train], ids_of, finetune_conv5)
+        return score_on_bank(model, bank, [stimuli[r["stimulus"]] for r in test], ids_of, finetune_conv5)
+    return run
+
+
+def summary(table):
+    keys = ("SROCC", "PLCC", "KROCC")
+    return {k: float(np.mean([v[k] for v in table.values()])) for k in keys}
+
+
+def write_markdown(out, results, rows, sources, notes):
+    lines = ["# Fidelity of the candidate default models", "",
+             "5-fold leave-sources-out cross-validation over the transfer training set (issue 10): "
+             f"{len(rows)} stimuli of {len(sources)} sources, each labelled with the normalised MOS that "
+             "the TMQA raters gave the stimuli with the same distortion parameters (on other content). "
+             "Per held-out source: SROCC, PLCC after the VQEG logistic fitted on that source's rows, "
+             "KROCC; the table gives the means over the sources (higher is better). Reproduce with",
+             "", "    ~/.venvs/tmqa/bin/python -m tmqa_train transfer-data --out /work/transfer",
+             "    ~/.venvs/tmqa/bin/python bench/fidelity.py --data /work/transfer --out bench/fidelity_results.md",
+             "", "| candidate | mean SROCC | mean PLCC | mean KROCC | worst-source SROCC |", "|---|---|---|---|---|"]
+    order = sorted(results, key=lambda k: -summary(results[k])["SROCC"])
+    for name in order:
+        s = summary(results[name])
+        worst = min(v["SROCC"] for v in results[name].values())
+        lines.append(f"| {name} | {s['SROCC']:.3f} | {s['PLCC']:.3f} | {s['KROCC']:.3f} | {worst:.3f} |")
+    lines += ["", "Per-source SROCC:", "",
+              "| source | " + " | ".join(order) + " |", "|---" * (len(order) + 1) + "|"]
+    for src in sources:
+        lines.append(f"| {src} | " + " | ".join(f"{results[n][src]['SROCC']:.3f}" for n in order) + " |")
+    lines += [""] + notes
+    Path(out).write_text("\n".join(lines) + "\n")
+    print(f"wrote {out}")
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", required=True, help="the transfer set (transfer-data --out)")
+    p.add_argument("--out", default="bench/fidelity_results.md")
+    p.add_argument("--work", default=None, help="cache of per-candidate predictions (default DATA/fidelity)")
+    p.add_argument("--bank", default=None, help="feature bank folder (default DATA/bank)")
+    p.add_argument("--no-bank", action="store_true", help="skip candidates (a)-(c)")
+    p.add_argument("--epochs", type=int, default=3)
+    p.add_argument("--epochs-decay", type=int, default=2)
+    p.add_argument("--threads", type=int, default=0)
+    a = p.parse_args()
+    if a.threads:
+        import torch
+        torch.set_num_threads(a.threads)
+    work = Path(a.work or Path(a.data) / "fidelity")
+    work.mkdir(parents=True, exist_ok=True)
+    rows, sources = load(a.data)
+    neg = lambda key: np.array([-float(r[key]) for r in rows])
+    results = {
+        "lpips-alex (the old default)": per_source(rows, np.array([float(r["lpips_alex"]) for r in rows])),
+        "psnr": per_source(rows, neg("psnr")),
+        "ssim": per_source(rows, neg("ssim")),
+        "ms-ssim": per_source(rows, neg("ms_ssim")),
+        "hrc-only": per_source(rows, cross_validate(rows, hrc_only, "hrc-only", work)),
+    }
+    for name, names in FUSIONS.items():
+        results[f"(d) {name}"] = per_source(rows, cross_validate(rows, fusion_fit_predict(names), name, work))
+    if not a.no_bank:
+        bank_dir = a.bank or Path(a.data) / "bank"
+        for name, cov, ft in (("(a) graphics-lpips", 0.65, False), ("(b) graphics-lpips-silhouette", 0.02, False),
+                              ("(c) graphics-lpips-conv5", 0.02, True)):
+            fit = bank_fit_predict(a.data, bank_dir, cov, ft, a.epochs, a.epochs_decay)
+            results[name] = per_source(rows, cross_validate(rows, fit, name.split(" ")[1], work))
+    notes = [f"(a)-(c): {a.epochs} epochs at lr 1e-4 then {a.epochs_decay} with linear decay, batches of 4 "
+             "stimuli x 16 patches, Adam (0.5, 0.999), MSE, heads from PyTorch's default init; scored as the "
+             "mean of the clipped distances over the set's 16 patch positions per source that pass the "
+             "candidate's coverage threshold."]
+    write_markdown(a.out, results, rows, sources, notes)
+    (work / "summary.json").write_text(json.dumps({k: summary(v) | {"per_source": v} for k, v in results.items()}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
