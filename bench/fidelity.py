@@ -37,12 +37,16 @@ from tmqa_train.transfer import HRC_KEYS, MEASURES, read_patch_coverage  # noqa:
 N_FOLDS = 5
 HRC_LEVELS = {"lod": range(1, 11), "qp": (7, 8, 9, 10, 11), "qt": (6, 7, 8, 9, 10),
               "ts": (2048, 1440, 1024, 712, 512), "tq": (90, 75, 50, 25, 10)}
-# Fusion candidates: which measures each combines.
+# Fusion candidates: which measures each combines, and whether the loss is centred within
+# each source (tmqa_train.fusion.train_fusion).
 FUSIONS = {
-    "fused-all": list(MEASURES),
-    "fused-image": ["rmse", "one_minus_ssim", "one_minus_ms_ssim", "silhouette_change"],
-    "fused-lpips+ms-ssim+silhouette": ["patch_distance", "silhouette_patch_distance", "one_minus_ms_ssim",
-                                       "silhouette_change"],
+    "fused-all": (list(MEASURES), False),
+    "fused-all-within-source": (list(MEASURES), True),
+    "fused-image": (["rmse", "one_minus_ssim", "one_minus_ms_ssim", "silhouette_change"], False),
+    "fused-lpips+ms-ssim+silhouette": (["patch_distance", "silhouette_patch_distance", "one_minus_ms_ssim",
+                                        "silhouette_change"], False),
+    "fused-lpips+rmse+ssim-within-source": (["patch_distance", "silhouette_patch_distance", "rmse",
+                                             "one_minus_ssim"], True),
 }
 
 
@@ -99,11 +103,12 @@ def cross_validate(rows, fit_predict, name, work):
     return pred
 
 
-def fusion_fit_predict(names):
+def fusion_fit_predict(names, within_source):
     from tmqa_train.fusion import predict, train_fusion
 
     def run(train, test):
-        model = train_fusion(measures_of(train, names), [float(r["mos"]) for r in train], names)
+        sources = [r["model"] for r in train] if within_source else None
+        model = train_fusion(measures_of(train, names), [float(r["mos"]) for r in train], names, sources=sources)
         return predict(model, measures_of(test, names))
     return run
 
@@ -186,8 +191,8 @@ def main():
         "ms-ssim": per_source(rows, neg("ms_ssim")),
         "hrc-only": per_source(rows, cross_validate(rows, hrc_only, "hrc-only", work)),
     }
-    for name, names in FUSIONS.items():
-        results[f"(d) {name}"] = per_source(rows, cross_validate(rows, fusion_fit_predict(names), name, work))
+    for name, (names, within) in FUSIONS.items():
+        results[f"(d) {name}"] = per_source(rows, cross_validate(rows, fusion_fit_predict(names, within), name, work))
     if not a.no_bank:
         bank_dir = a.bank or Path(a.data) / "bank"
         for name, cov, ft in (("(a) graphics-lpips", 0.65, False), ("(b) graphics-lpips-silhouette", 0.02, False),

@@ -8,6 +8,8 @@
   train                  train Graphics-LPIPS (the paper's recipe)
   eval                   metrics over folds from score CSVs, or scoring with a checkpoint
   export                 a train checkpoint -> features.onnx + head.onnx (parity-checked)
+  fuse                   the fused model: whole-render measures of a transfer set -> fusion.onnx
+  train-bank             Graphics-LPIPS on a transfer set's feature bank -> an exported model
   convert                an authors' Graphics-LPIPS .pth -> features.onnx + head.onnx
 """
 import argparse
@@ -139,6 +141,68 @@ def cmd_eval(a):
     evaluate(csvs, a.mos, a.out, similarity=a.similarity, label=a.label)
 
 
+def _transfer_rows(data):
+    import csv
+    with open(Path(data) / "measures.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def cmd_fuse(a):
+    """Fusion head on every row of a transfer set's measures.csv, on top of LPIPS-Alex's
+    patch distance (the measures were computed with it), exported with the MOS mapping."""
+    import numpy as np
+    import torch
+    from .fusion import check_fusion_parity, fusion_graph, mos_mapping, predict, train_fusion
+    from .model import build_lpips_v01
+    from .onnx_export import export
+    torch.manual_seed(a.seed)
+    rows = _transfer_rows(a.data)
+    names = a.measures.split(",")
+    x = np.array([[float(r[n]) for n in names] for r in rows])
+    mos = np.array([float(r["mos"]) for r in rows])
+    model = train_fusion(x, mos, names, hidden=a.hidden, seed=a.seed)
+    b = mos_mapping(predict(model, x), mos)
+    meta = {"name": a.name, "version": a.version, "description": a.description,
+            "tmqa.min_coverage": str(a.min_coverage), "tmqa.mos_logistic": ",".join(f"{v:.9g}" for v in b)}
+    export(build_lpips_v01(), a.out, meta, trunk_meta=LPIPS_META)
+    graph = fusion_graph(model, meta)
+    diff = check_fusion_parity(model, graph)
+    if not diff <= 1e-5:
+        raise SystemExit(f"fusion graph parity {diff:.3g} > 1e-5; nothing written")
+    import onnx
+    onnx.save(graph, Path(a.out) / "fusion.onnx")
+    print(f"wrote {a.out}/fusion.onnx ({', '.join(names)}); parity {diff:.2e}; MOS mapping {b}")
+
+
+def cmd_train_bank(a):
+    """Graphics-LPIPS (the paper's heads) on a transfer set's feature bank, every source."""
+    import numpy as np
+    from .bank import FeatureBank
+    from .bank_train import score_on_bank, train_on_bank
+    from .data import PatchStore, read_split
+    from .fusion import mos_mapping
+    from .model import build_graphics_lpips
+    from .onnx_export import export
+    from .train import TrainConfig
+    from .transfer import read_patch_coverage
+    _threads(a.threads)
+    stimuli = read_split(Path(a.data) / "dataset.csv")
+    coverage = read_patch_coverage(Path(a.data) / "patches.csv")
+    bank = FeatureBank.build(a.bank or Path(a.data) / "bank", PatchStore(a.data), stimuli,
+                             build_graphics_lpips("random", 0).features)
+    ids_of = lambda s: [i + 1 for i, c in enumerate(coverage[s.model]) if c >= a.min_coverage]
+    cfg = TrainConfig(out=a.out, init="random", loss="mse", epochs=a.epochs, epochs_decay=a.epochs_decay,
+                      n_stimuli=4, n_patches=16, lr=1e-4, beta1=0.5, seed=a.seed, progress=not a.no_progress)
+    model, history = train_on_bank(cfg, bank, stimuli, ids_of)
+    scores = score_on_bank(model, bank, stimuli, ids_of)
+    b = mos_mapping(scores, np.array([s.mos for s in stimuli]))
+    meta = {"name": a.name, "version": a.version, "description": a.description,
+            "tmqa.min_coverage": str(a.min_coverage), "tmqa.mos_logistic": ",".join(f"{v:.9g}" for v in b)}
+    export(model, a.out, meta, trunk_meta=LPIPS_META)
+    print(f"trained {len(history)} steps; loss {np.mean([h[2] for h in history[:50]]):.4f} -> "
+          f"{np.mean([h[2] for h in history[-50:]]):.4f}; MOS mapping {b}")
+
+
 def _meta(a, default_name, default_desc):
     return {"name": a.name or default_name, "version": a.version, "description": a.description or default_desc}
 
@@ -241,6 +305,37 @@ def main(argv=None):
     s.add_argument("--similarity", action="store_true", help="higher score = better (PSNR, SSIM)")
     s.add_argument("--label", default="score")
     s.set_defaults(fn=cmd_eval)
+
+    s = sub.add_parser("fuse", help="the fused model from a transfer set's measures")
+    s.add_argument("--data", required=True, help="transfer set (transfer-data --out)")
+    s.add_argument("--out", required=True)
+    s.add_argument("--measures", default="patch_distance,silhouette_patch_distance,rmse,one_minus_ssim,"
+                                         "one_minus_ms_ssim,silhouette_change")
+    s.add_argument("--hidden", type=int, default=8)
+    s.add_argument("--min-coverage", type=float, default=0.65)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--name", default="tmqa-fused")
+    s.add_argument("--version", default="1")
+    s.add_argument("--description", default="LPIPS-Alex patch distance and whole-render measures fused by a "
+                                           "monotone head trained on the TMQA scores transferred to other sources")
+    s.set_defaults(fn=cmd_fuse)
+
+    s = sub.add_parser("train-bank", help="Graphics-LPIPS trained on a transfer set's feature bank")
+    s.add_argument("--data", required=True, help="transfer set (transfer-data --out)")
+    s.add_argument("--bank", default=None, help="feature bank folder (default DATA/bank)")
+    s.add_argument("--out", required=True)
+    s.add_argument("--min-coverage", type=float, default=0.65)
+    s.add_argument("--epochs", type=int, default=1)
+    s.add_argument("--epochs-decay", type=int, default=1)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--threads", type=int, default=0)
+    s.add_argument("--no-progress", action="store_true")
+    s.add_argument("--name", default="graphics-lpips")
+    s.add_argument("--version", default="1")
+    s.add_argument("--description", default="Graphics-LPIPS (Nehme et al. 2023): frozen ImageNet AlexNet, heads "
+                                           "trained with the paper's recipe on the TMQA scores transferred to other "
+                                           "sources; not the authors' checkpoint")
+    s.set_defaults(fn=cmd_train_bank)
 
     for name, fn, what in (("export", cmd_export, "checkpoint"), ("convert", cmd_convert, "pth")):
         s = sub.add_parser(name, help=f"{what} -> features.onnx + head.onnx")

@@ -36,7 +36,8 @@ class MonotoneFusion(torch.nn.Module):
 
     def forward(self, x):
         h = torch.tanh((x * self.inv_scale) @ self.w1 + self.b1)
-        return (h - torch.tanh(self.b1)) @ self.w2
+        # non-negative already in exact arithmetic; the clamp removes float rounding below 0
+        return torch.relu((h - torch.tanh(self.b1)) @ self.w2)
 
     @torch.no_grad()
     def clamp_(self):
@@ -44,16 +45,29 @@ class MonotoneFusion(torch.nn.Module):
         self.w2.clamp_(min=0)
 
 
-def train_fusion(x, mos, names, hidden=8, steps=3000, lr=0.01, seed=0) -> MonotoneFusion:
-    """x: [n, M] measures (numpy), mos: [n] normalised MOS. Scales: each measure's sd."""
+def train_fusion(x, mos, names, hidden=8, steps=3000, lr=0.01, seed=0, sources=None) -> MonotoneFusion:
+    """x: [n, M] measures (numpy), mos: [n] normalised MOS. Scales: each measure's sd.
+
+    With `sources` (one label per row) the loss is the MSE of the prediction and the MOS each
+    centred within its source: a measure's level differs from source to source (content) while
+    the transferred labels do not, and within a source the order is what people judged; the
+    plain MSE spends the head's capacity on the offsets between sources instead."""
     torch.manual_seed(seed)
     x = np.asarray(x, np.float64)
     scales = np.where(x.std(axis=0) > 0, x.std(axis=0), 1.0)
     model = MonotoneFusion(names, scales, hidden, seed)
     xt, yt = torch.tensor(x, dtype=torch.float32), torch.tensor(np.asarray(mos), dtype=torch.float32)
+    groups = None
+    if sources is not None:
+        sources = np.asarray(sources)
+        groups = [torch.tensor(np.flatnonzero(sources == s)) for s in sorted(set(sources.tolist()))]
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     for _ in range(steps):
-        loss = torch.mean((model(xt) - yt) ** 2)
+        pred = model(xt)
+        if groups is None:
+            loss = torch.mean((pred - yt) ** 2)
+        else:
+            loss = sum((((pred[g] - pred[g].mean()) - (yt[g] - yt[g].mean())) ** 2).sum() for g in groups) / len(yt)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -66,10 +80,20 @@ def predict(model: MonotoneFusion, x) -> np.ndarray:
         return model(torch.tensor(np.asarray(x), dtype=torch.float32)).numpy().astype(np.float64)
 
 
+ANCHOR_SHARE = 0.05
+
+
 def mos_mapping(distance, mos_norm) -> list[float]:
     """The shipped MOS mapping: VQEG's 4-parameter logistic from the distance to the raw MOS
-    (1..5; raw = 5 - 4 * normalised), fitted on the training set; decreasing (b1 < b2)."""
+    (1..5; raw = 5 - 4 * normalised), fitted on the training set; decreasing (b1 < b2).
+
+    The rated stimuli are all distorted, so alone they leave the mapping's top free; a stimulus
+    identical to its reference is imperceptible by definition (DSIS grade 5), so the fit also
+    sees distance 0 at MOS 5 as ANCHOR_SHARE of its points."""
+    distance = np.asarray(distance, np.float64)
     raw = 5.0 - 4.0 * np.asarray(mos_norm, np.float64)
+    n = max(1, int(round(ANCHOR_SHARE * len(distance))))
+    distance, raw = np.concatenate([distance, np.zeros(n)]), np.concatenate([raw, np.full(n, 5.0)])
     b = [float(v) for v in fit_logistic4(distance, raw)]
     if not b[0] < b[1]:
         raise ValueError(f"MOS mapping fit is not decreasing in the distance: {b}")
@@ -81,7 +105,7 @@ def mapped_mos(b, distance) -> np.ndarray:
 
 
 def fusion_graph(model: MonotoneFusion, meta: dict) -> onnx.ModelProto:
-    """fusion.onnx: measures [N, M] -> distance [N] (Mul, MatMul, Add, Tanh, Sub, ReduceSum)."""
+    """fusion.onnx: measures [N, M] -> distance [N] (Mul, MatMul, Add, Tanh, Sub, ReduceSum, Relu)."""
     from .onnx_export import _finish
     spec = contract()["fusion_graph"]
     t = lambda v: v.detach().cpu().numpy().astype(np.float32)
@@ -97,7 +121,8 @@ def fusion_graph(model: MonotoneFusion, meta: dict) -> onnx.ModelProto:
              helper.make_node("Tanh", ["pre"], ["h"]),
              helper.make_node("Sub", ["h", "tanh_b1"], ["h0"]),
              helper.make_node("Mul", ["h0", "w2"], ["terms"]),
-             helper.make_node("ReduceSum", ["terms", "hidden_axis"], [spec["output"]], keepdims=0)]
+             helper.make_node("ReduceSum", ["terms", "hidden_axis"], ["sum"], keepdims=0),
+             helper.make_node("Relu", ["sum"], [spec["output"]])]
     graph = helper.make_graph(
         nodes, "tmqa_fusion",
         [helper.make_tensor_value_info(spec["inputs"][0], TensorProto.FLOAT, ["N", len(model.names)])],

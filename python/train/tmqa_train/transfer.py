@@ -105,7 +105,9 @@ def make(out, sources, mos_csv, tmqa="tmqa", per_source=800, patches_per_source=
     root.mkdir(parents=True, exist_ok=True)
     renders.mkdir(parents=True, exist_ok=True)
     labels = rated_hrcs(mos_csv)
-    _run([tmqa, "dataset", *[f"{n}={p}" for n, p in sources], "-o", root])
+    # the sub-grid of the rated levels (the paper's whole grid for tmqa_mos.csv)
+    levels = [f"--{k}={','.join(str(v) for v in sorted({h[i] for h in labels}))}" for i, k in enumerate(HRC_KEYS)]
+    _run([tmqa, "dataset", *[f"{n}={p}" for n, p in sources], "-o", root, *levels])
 
     manifest = _read_csv(root / "manifest.csv")
     header = list(manifest[0])
