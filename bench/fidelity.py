@@ -35,6 +35,8 @@ from tmqa_train import metrics as M  # noqa: E402
 from tmqa_train.transfer import HRC_KEYS, MEASURES, read_patch_coverage  # noqa: E402
 
 N_FOLDS = 5
+# The fusion shipped as the default model (python -m tmqa_train fuse).
+DEFAULT_FUSION = "fused-all-within-source"
 HRC_LEVELS = {"lod": range(1, 11), "qp": (7, 8, 9, 10, 11), "qt": (6, 7, 8, 9, 10),
               "ts": (2048, 1440, 1024, 712, 512), "tq": (90, 75, 50, 25, 10)}
 # Fusion candidates: which measures each combines, and whether the loss is centred within
@@ -137,12 +139,53 @@ def bank_fit_predict(data, bank_dir, min_coverage, finetune_conv5, epochs, epoch
     return run
 
 
+def view_tables(data, rows, default_fusion, work):
+    """Main view against `--view auto` and 4 views on the subset scored both ways
+    (DATA/dataset/transfer_view_auto_scores.csv, transfer_views_4_scores.csv): the baselines
+    and the default fusion (trained per fold on the main view, applied to each view, views
+    averaged). Returns {view set: {candidate: per-source table}} on the rows all three have."""
+    from tmqa_train.fusion import predict, train_fusion
+    root = Path(data) / "dataset"
+    sets = {}
+    for label, name in (("auto", "transfer_view_auto_scores.csv"), ("4 views", "transfer_views_4_scores.csv")):
+        if (root / name).exists():
+            sets[label] = {r["stimulus"]: r for r in csv.DictReader(open(root / name, newline=""))}
+    if not sets:
+        return {}
+    names, within = FUSIONS[default_fusion]
+    by_name = {r["stimulus"]: i for i, r in enumerate(rows)}
+    common = sorted(set.intersection(*(set(t) for t in sets.values())))
+    sub = [rows[by_name[s]] for s in common]
+    per_view = lambda r, key: [float(v) for v in r[key].split(";")]
+    models = {}
+    for f in range(N_FOLDS):
+        train = [r for r in rows if r["fold"] != f]
+        models[f] = train_fusion(measures_of(train, names), [float(r["mos"]) for r in train], names,
+                                 sources=[r["model"] for r in train] if within else None)
+    out = {}
+    for label in ["main"] + list(sets):
+        table = {}
+        pick = (lambda r, key: [float(r[key])]) if label == "main" else \
+            (lambda r, key, t=sets[label]: per_view(t[r["stimulus"]], key))
+        for cand, key, sign in (("psnr", "psnr", -1), ("ssim", "ssim", -1), ("ms-ssim", "ms_ssim", -1)):
+            table[cand] = per_source(sub, np.array([sign * np.mean(pick(r, key)) for r in sub]))
+        lp = "lpips_alex" if label == "main" else "score"
+        table["lpips-alex"] = per_source(sub, np.array([np.mean(pick(r, lp)) for r in sub]))
+        fused = []
+        for r in sub:
+            views = np.array([pick(r, n) for n in names]).T  # [views, measures]
+            fused.append(float(predict(models[r["fold"]], views).mean()))
+        table[f"(d) {default_fusion}"] = per_source(sub, np.array(fused))
+        out[label] = table
+    return out
+
+
 def summary(table):
     keys = ("SROCC", "PLCC", "KROCC")
     return {k: float(np.mean([v[k] for v in table.values()])) for k in keys}
 
 
-def write_markdown(out, results, rows, sources, notes):
+def write_markdown(out, results, rows, sources, notes, views=None):
     lines = ["# Fidelity of the candidate default models", "",
              "5-fold leave-sources-out cross-validation over the transfer training set (issue 10): "
              f"{len(rows)} stimuli of {len(sources)} sources, each labelled with the normalised MOS that "
@@ -161,6 +204,15 @@ def write_markdown(out, results, rows, sources, notes):
               "| source | " + " | ".join(order) + " |", "|---" * (len(order) + 1) + "|"]
     for src in sources:
         lines.append(f"| {src} | " + " | ".join(f"{results[n][src]['SROCC']:.3f}" for n in order) + " |")
+    if views:
+        n = len(next(iter(next(iter(views.values())).values())))
+        cands = list(next(iter(views.values())))
+        lines += ["", f"Which view: mean per-source SROCC on the stimuli scored with every view set (100 HRCs per "
+                  f"source, {n} sources; `tmqa score --manifest` with the default `--view main`, with `--view auto`, "
+                  "and with `--views 4`):", "",
+                  "| view set | " + " | ".join(cands) + " |", "|---" * (len(cands) + 1) + "|"]
+        for label, table in views.items():
+            lines.append(f"| {label} | " + " | ".join(f"{summary(table[c])['SROCC']:.3f}" for c in cands) + " |")
     lines += [""] + notes
     Path(out).write_text("\n".join(lines) + "\n")
     print(f"wrote {out}")
@@ -203,7 +255,8 @@ def main():
              "stimuli x 16 patches, Adam (0.5, 0.999), MSE, heads from PyTorch's default init; scored as the "
              "mean of the clipped distances over the set's 16 patch positions per source that pass the "
              "candidate's coverage threshold."]
-    write_markdown(a.out, results, rows, sources, notes)
+    views = view_tables(a.data, rows, DEFAULT_FUSION, work)
+    write_markdown(a.out, results, rows, sources, notes, views)
     (work / "summary.json").write_text(json.dumps({k: summary(v) | {"per_source": v} for k, v in results.items()}, indent=1))
 
 

@@ -74,3 +74,79 @@ fn demo_table_rises_with_strength() {
         assert!(scores.windows(2).all(|w| w[1] >= w[0]) && scores[scores.len() - 1] > scores[0], "{kind}: {scores:?}");
     }
 }
+
+/// The three LPIPS example patches of the test vectors, as PNGs.
+fn lpips_example_pngs(dir: &std::path::Path) -> Vec<PathBuf> {
+    let vectors: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/vectors/lpips_alex_v0.1.json")).unwrap()).unwrap();
+    let names: Vec<&str> = vectors["patch_names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    ["ex_ref", "ex_p0", "ex_p1"]
+        .iter()
+        .map(|name| {
+            let i = names.iter().position(|n| n == name).unwrap();
+            let bytes: Vec<u8> = vectors["patches_u8"][i].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as u8).collect();
+            let path = dir.join(format!("{name}.png"));
+            image::RgbImage::from_raw(64, 64, bytes).unwrap().save(&path).unwrap();
+            path
+        })
+        .collect()
+}
+
+#[test]
+fn lpips_alex_keeps_the_published_lpips_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let [reference, p0, p1]: [PathBuf; 3] = lpips_example_pngs(dir.path()).try_into().unwrap();
+    for (distorted, published) in [(p0, 0.722), (p1, 0.137)] {
+        let out = tmqa().args(["score", "--images", "--json", "--model", "lpips-alex"]).arg(&reference).arg(&distorted).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(json["model"]["name"], "lpips-alex-v0.1");
+        let score = json["score"].as_f64().unwrap();
+        assert!((score - published).abs() < 1e-3, "{} scores {score}, LPIPS published {published}", distorted.display());
+    }
+}
+
+#[test]
+fn default_model_prints_distance_mos_and_label() {
+    let dir = tempfile::tempdir().unwrap();
+    let made = tmqa().args(["distort", "builtin:pebble", "--qp", "7", "--json", "-o"]).arg(dir.path()).output().unwrap();
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let stimulus = dir.path().join("builtin:pebble_qp7.obj");
+
+    let out = tmqa().args(["score", "builtin:pebble"]).arg(&stimulus).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[0].starts_with("score "), "{text}");
+    let mos_line = lines[1];
+    assert!(mos_line.starts_with("mos ") && mos_line.contains("on the 1..5 impairment scale"), "{text}");
+    assert!(["imperceptible", "perceptible but not annoying", "slightly annoying", "annoying", "very annoying"].iter().any(|l| mos_line.contains(l)), "{text}");
+
+    let out = tmqa().args(["score", "--json", "builtin:pebble"]).arg(&stimulus).output().unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let default = tmqa_metric::model::DEFAULT_MODEL;
+    assert_eq!(json["model"]["name"], default);
+    assert!(!json["model"]["version"].as_str().unwrap().is_empty());
+    let (score, mos) = (json["score"].as_f64().unwrap(), json["mos"].as_f64().unwrap());
+    assert!(score > 0.0 && (1.0..=5.0).contains(&mos), "{json}");
+    assert!(json["views"][0]["measures"]["rmse"].as_f64().unwrap() > 0.0, "the fused default computes the measures");
+
+    // identical: distance 0, and the mapping puts 0 at the top of the scale
+    let out = tmqa().args(["score", "--json", "builtin:pebble", "builtin:pebble"]).output().unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["score"].as_f64(), Some(0.0));
+    assert!(json["mos"].as_f64().unwrap() > mos);
+}
+
+#[test]
+fn auto_view_is_deterministic_and_reported() {
+    let camera = || {
+        let out = tmqa().args(["score", "--json", "--view", "auto", "--model", "lpips-alex", "builtin:pebble", "builtin:pebble"]).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        json["views"][0]["camera"].clone()
+    };
+    let first = camera();
+    assert!(first["yaw_degrees"].is_number() && first["pitch_degrees"].is_number(), "{first}");
+    assert_eq!(first, camera());
+}

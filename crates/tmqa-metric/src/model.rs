@@ -93,14 +93,23 @@ pub struct EmbeddedModel {
 
 const ALEXNET_TRUNK: &[u8] = include_bytes!("../models/lpips-alex-v0.1/features.onnx");
 
-/// The embedded models, the default first.
-pub const EMBEDDED: &[EmbeddedModel] = &[EmbeddedModel {
-    name: "lpips-alex",
-    summary: "LPIPS-Alex v0.1 (Zhang et al. 2018) on rendered patches",
-    features: ALEXNET_TRUNK,
-    head: include_bytes!("../models/lpips-alex-v0.1/head.onnx"),
-    fusion: None,
-}];
+/// The embedded models, the default first (model cards in the README).
+pub const EMBEDDED: &[EmbeddedModel] = &[
+    EmbeddedModel {
+        name: "tmqa-fused",
+        summary: "LPIPS-Alex patch distance and whole-render measures fused by a monotone head trained on the TMQA scores",
+        features: ALEXNET_TRUNK,
+        head: include_bytes!("../models/tmqa-fused/head.onnx"),
+        fusion: Some(include_bytes!("../models/tmqa-fused/fusion.onnx")),
+    },
+    EmbeddedModel {
+        name: "lpips-alex",
+        summary: "LPIPS-Alex v0.1 (Zhang et al. 2018) on rendered patches, the default before tmqa-fused",
+        features: ALEXNET_TRUNK,
+        head: include_bytes!("../models/lpips-alex-v0.1/head.onnx"),
+        fusion: None,
+    },
+];
 
 /// Name of the default model, shipped inside the executable.
 pub const DEFAULT_MODEL: &str = EMBEDDED[0].name;
@@ -156,10 +165,11 @@ impl OnnxModel {
         features.expect_io("features", &[FEATURES_INPUT], &FEATURE_OUTPUTS)?;
         let head_inputs: Vec<&str> = HEAD_REF_INPUTS.iter().chain(&HEAD_DIST_INPUTS).copied().collect();
         head.expect_io("head", &head_inputs, &[HEAD_OUTPUT])?;
-        // Contract 1: both graphs carry the model's name and version. Contract 2: the head
-        // carries the model's identity and names, in `tmqa.trunk`, the feature graph it was
-        // trained on, so that several models can share one trunk file.
-        let identity = if head.meta(META_CONTRACT) == Some("1") { &features } else { &head };
+        // Without `tmqa.trunk` (every contract 1 model) both graphs carry the model's name and
+        // version. With it (contract 2) the head carries the model's identity and names the
+        // feature graph it was trained on, so that several models can share one trunk file.
+        let head_trunk = head.meta(META_TRUNK).map(str::to_owned);
+        let identity = if head_trunk.is_some() { &head } else { &features };
         let min_coverage = match identity.meta(META_MIN_COVERAGE) {
             None => None,
             Some(text) => match text.trim().parse::<f64>() {
@@ -182,10 +192,9 @@ impl OnnxModel {
             mos,
         };
         let trunk = format!("{} {}", features.required_meta(META_NAME)?, features.required_meta(META_VERSION)?);
-        let head_trunk = if std::ptr::eq(identity, &features) {
-            format!("{} {}", head.required_meta(META_NAME)?, head.required_meta(META_VERSION)?)
-        } else {
-            head.required_meta(META_TRUNK)?
+        let head_trunk = match head_trunk {
+            Some(named) => named,
+            None => format!("{} {}", head.required_meta(META_NAME)?, head.required_meta(META_VERSION)?),
         };
         if head_trunk != trunk {
             return Err(head.error(format!("belongs to another feature graph than {} ({trunk}): it names {head_trunk:?}", features.path.display())));

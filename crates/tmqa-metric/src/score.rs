@@ -62,7 +62,11 @@ impl Metric {
     /// Each view's distance: its fused measures with a fusion graph, else its patch score.
     pub fn view_distances(&self, views: &[ViewScore], measures: Option<&[Measures]>) -> Result<Vec<f64>> {
         match (&self.fusion, measures) {
-            (Some(fusion), Some(measures)) => fusion.distances(measures),
+            (Some(fusion), Some(measures)) => {
+                let distances = fusion.distances(measures)?;
+                check_distances(&self.model, "fusion", distances.iter().copied())?;
+                Ok(distances)
+            }
             (Some(_), None) => Err(MetricError::Input("this model fuses whole-render measures; score meshes or give --mask".into())),
             (None, _) => Ok(views.iter().map(|v| v.score).collect()),
         }
@@ -89,8 +93,23 @@ impl Metric {
         let start = Instant::now();
         let distances = self.backend.distances(reference, distorted)?;
         timings.inference_s += start.elapsed().as_secs_f64();
+        check_distances(&self.model, "head", distances.iter().map(|&d| d as f64))?;
         Ok(distances)
     }
+}
+
+/// A distance is finite and non-negative by the contract; a model that breaks it would give a
+/// plausible-looking wrong score (NaN clipped to 1, a negative mean), so it is refused.
+fn check_distances(model: &ModelInfo, graph: &str, distances: impl Iterator<Item = f64>) -> Result<()> {
+    for (i, d) in distances.enumerate() {
+        if !d.is_finite() || d < 0.0 {
+            return Err(MetricError::Model {
+                path: std::path::PathBuf::from(format!("{}/{graph}.onnx", model.source)),
+                message: format!("model {} {} gave distance {d} for item {i}: the contract asks for finite values >= 0", model.name, model.version),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Which patches of a view are scored: those the score counts (coverage >= `min_coverage`)

@@ -160,7 +160,8 @@ def cmd_fuse(a):
     names = a.measures.split(",")
     x = np.array([[float(r[n]) for n in names] for r in rows])
     mos = np.array([float(r["mos"]) for r in rows])
-    model = train_fusion(x, mos, names, hidden=a.hidden, seed=a.seed)
+    sources = None if a.plain_mse else [r["model"] for r in rows]
+    model = train_fusion(x, mos, names, hidden=a.hidden, seed=a.seed, sources=sources)
     b = mos_mapping(predict(model, x), mos)
     meta = {"name": a.name, "version": a.version, "description": a.description,
             "tmqa.min_coverage": str(a.min_coverage), "tmqa.mos_logistic": ",".join(f"{v:.9g}" for v in b)}
@@ -312,6 +313,8 @@ def main(argv=None):
     s.add_argument("--measures", default="patch_distance,silhouette_patch_distance,rmse,one_minus_ssim,"
                                          "one_minus_ms_ssim,silhouette_change")
     s.add_argument("--hidden", type=int, default=8)
+    s.add_argument("--plain-mse", action="store_true",
+                   help="MSE on the MOS across sources (default: MSE of both centred within each source)")
     s.add_argument("--min-coverage", type=float, default=0.65)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--name", default="tmqa-fused")

@@ -83,8 +83,8 @@ fn model_name(value: &str) -> Result<String, String> {
     if EMBEDDED.iter().any(|m| m.name == value) || Path::new(value).exists() {
         Ok(value.to_owned())
     } else {
-        let names: Vec<&str> = EMBEDDED.iter().map(|m| m.name).collect();
-        Err(format!("no embedded model {value:?} ({}) and no such model directory", names.join(", ")))
+        let names: Vec<String> = EMBEDDED.iter().map(|m| format!("{} ({})", m.name, m.summary)).collect();
+        Err(format!("no embedded model {value:?} and no such model directory; embedded: {}", names.join("; ")))
     }
 }
 
