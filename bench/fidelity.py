@@ -35,6 +35,10 @@ from tmqa_train import metrics as M  # noqa: E402
 from tmqa_train.transfer import HRC_KEYS, MEASURES, read_patch_coverage  # noqa: E402
 
 N_FOLDS = 5
+# Candidates (a)-(c): name, coverage threshold, conv5 fine-tuned, epochs, decay epochs.
+BANK_CANDIDATES = [("(a) graphics-lpips", 0.65, False, 1, 1),
+                   ("(b) graphics-lpips-silhouette", 0.02, False, 1, 0),
+                   ("(c) graphics-lpips-conv5", 0.02, True, 1, 0)]
 # The fusion shipped as the default model (python -m tmqa_train fuse).
 DEFAULT_FUSION = "fused-all-within-source"
 HRC_LEVELS = {"lod": range(1, 11), "qp": (7, 8, 9, 10, 11), "qt": (6, 7, 8, 9, 10),
@@ -225,8 +229,6 @@ def main():
     p.add_argument("--work", default=None, help="cache of per-candidate predictions (default DATA/fidelity)")
     p.add_argument("--bank", default=None, help="feature bank folder (default DATA/bank)")
     p.add_argument("--no-bank", action="store_true", help="skip candidates (a)-(c)")
-    p.add_argument("--epochs", type=int, default=3)
-    p.add_argument("--epochs-decay", type=int, default=2)
     p.add_argument("--threads", type=int, default=0)
     a = p.parse_args()
     if a.threads:
@@ -245,16 +247,19 @@ def main():
     }
     for name, (names, within) in FUSIONS.items():
         results[f"(d) {name}"] = per_source(rows, cross_validate(rows, fusion_fit_predict(names, within), name, work))
+    notes = []
     if not a.no_bank:
         bank_dir = a.bank or Path(a.data) / "bank"
-        for name, cov, ft in (("(a) graphics-lpips", 0.65, False), ("(b) graphics-lpips-silhouette", 0.02, False),
-                              ("(c) graphics-lpips-conv5", 0.02, True)):
-            fit = bank_fit_predict(a.data, bank_dir, cov, ft, a.epochs, a.epochs_decay)
+        for name, cov, ft, epochs, decay in BANK_CANDIDATES:
+            fit = bank_fit_predict(a.data, bank_dir, cov, ft, epochs, decay)
             results[name] = per_source(rows, cross_validate(rows, fit, name.split(" ")[1], work))
-    notes = [f"(a)-(c): {a.epochs} epochs at lr 1e-4 then {a.epochs_decay} with linear decay, batches of 4 "
-             "stimuli x 16 patches, Adam (0.5, 0.999), MSE, heads from PyTorch's default init; scored as the "
-             "mean of the clipped distances over the set's 16 patch positions per source that pass the "
-             "candidate's coverage threshold."]
+            notes.append(f"{name}: coverage >= {cov}, {epochs} epoch(s) at lr 1e-4 then {decay} with linear decay"
+                         + ("; conv5 fine-tuned at lr 1e-5" if ft else "") + ".")
+        notes.append("(a)-(c): batches of 4 stimuli x 16 patch draws, Adam (0.5, 0.999), MSE, heads from PyTorch's "
+                     "default init, 1x1 weights clamped >= 0; scored as the mean of the clipped distances over the "
+                     "set's 16 patch positions per source that pass the candidate's coverage threshold. Epochs are "
+                     "fewer than the paper's 5 + 5 because the heads cost 31 MFLOP per patch pair and step on 2 CPU "
+                     "cores: one epoch of one fold (6400 stimuli x 16 patches) takes about 5 minutes.")
     views = view_tables(a.data, rows, DEFAULT_FUSION, work)
     write_markdown(a.out, results, rows, sources, notes, views)
     (work / "summary.json").write_text(json.dumps({k: summary(v) | {"per_source": v} for k, v in results.items()}, indent=1))

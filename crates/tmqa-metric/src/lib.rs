@@ -3,12 +3,16 @@
 //!
 //! Renders come from `tmqa-render`; this crate cuts them into patches ([`patches`]), runs a
 //! two-graph ONNX model on them ([`model`], [`backend`]) and aggregates per-patch distances
-//! into a score ([`score`]). [`stimulus`] renders a reference once and scores its stimuli
-//! against it, [`manifest`] does so for a whole `tmqa dataset` manifest, and [`content`]
-//! characterises meshes. It also holds the image baselines (PSNR, SSIM, MS-SSIM), the
-//! spatial information and visual attention complexity measures.
-//! The default model is LPIPS (AlexNet, v0.1 heads) applied to rendered patches, not the
-//! authors' trained Graphics-LPIPS weights, which cannot be had here.
+//! into a score ([`score`]); a model may add a third graph that fuses the patch distance with
+//! whole-render measures ([`measures`]) into the view's distance, and a mapping from the
+//! distance to a predicted MOS. [`stimulus`] renders a reference once (main view, `auto`
+//! view or several) and scores its stimuli against it, [`manifest`] does so for a whole
+//! `tmqa dataset` manifest, and [`content`] characterises meshes. It also holds the image
+//! baselines (PSNR, SSIM, MS-SSIM), the spatial information and visual attention complexity
+//! measures.
+//! The embedded models ([`model::EMBEDDED`]) were trained by `python/train` on the TMQA
+//! scores carried over to other sources; none is the authors' Graphics-LPIPS checkpoint,
+//! which cannot be had here.
 //!
 //! Inference runs on ONNX Runtime when its library can be found ([`backend::find_library`]:
 //! `ORT_DYLIB_PATH`, or the `onnxruntime` wheel of the active virtual environment) and on the

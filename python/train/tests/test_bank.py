@@ -5,7 +5,7 @@ import numpy as np
 import torch
 
 from synthetic import make_dataset
-from tmqa_train.bank import FeatureBank, f4_from_r4, heads_channels_last, trunk_with_r4
+from tmqa_train.bank import FeatureBank, f4_from_r4, heads_channels_last
 from tmqa_train.data import PatchStore, patchify, read_split
 from tmqa_train.model import build_graphics_lpips, build_lpips_v01
 
@@ -29,7 +29,7 @@ def test_relu4_through_conv5_is_the_last_tap():
     trunk = build_lpips_v01().features
     x = torch.rand(3, 3, 64, 64, generator=torch.Generator().manual_seed(3)) * 2 - 1
     with torch.no_grad():
-        taps, r4 = trunk_with_r4(trunk, x)
+        taps, r4 = trunk.taps_and_relu4(x)
         assert all(torch.equal(a, b) for a, b in zip(taps, trunk(x)))
         assert torch.allclose(f4_from_r4(trunk.conv5, r4), channels_last([taps[4]])[0], atol=1e-6)
 

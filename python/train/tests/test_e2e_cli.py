@@ -43,14 +43,8 @@ def expected_score(model, ref, dist, mask):
 @pytest.mark.parametrize("which", ["default", "graphics"])
 def test_cli_scores_exported_model(tmp_path, repo_root, lpips_model, which):
     exe = tmqa_binary(repo_root)
-    ref = source_image(5, 224)[:180]
-    dist = np.asarray(Image.fromarray(ref).filter(ImageFilter.GaussianBlur(1.5)))
-    mask = np.zeros(ref.shape[:2], np.uint8)
-    mask[20:170, 10:200] = 255
-    for name, a in (("ref", ref), ("dist", dist), ("mask", mask)):
-        Image.fromarray(a).save(tmp_path / f"{name}.png")
-    cmd = [exe, "score", "--images", str(tmp_path / "ref.png"), str(tmp_path / "dist.png"),
-           "--mask", str(tmp_path / "mask.png"), "--json"]
+    cmd = [exe, "score", "--images", *_images(tmp_path), "--json"]
+    ref, dist, mask = (np.asarray(Image.open(tmp_path / f"{n}.png")) for n in ("ref", "dist", "mask"))
     if which == "graphics":
         model = build_graphics_lpips("random", seed=9).eval()
         model.heads.clamp_()

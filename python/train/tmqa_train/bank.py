@@ -62,7 +62,7 @@ class FeatureBank:
             for b in tqdm(range(0, n, batch), desc="trunk features", disable=not progress):
                 part = jobs[b:b + batch]
                 x = torch.from_numpy(to_tensor_array(np.stack([load() for _, load in part])))
-                fs, raw4 = trunk_with_r4(features, x)
+                fs, raw4 = features.taps_and_relu4(x)
                 for k, f in enumerate(fs):
                     taps[k][b:b + len(part)] = f.flatten(2).transpose(1, 2).numpy().astype(np.float16)
                 r4[b:b + len(part)] = raw4.numpy().astype(np.float16)
@@ -82,21 +82,15 @@ class FeatureBank:
         r4 = torch.from_numpy(np.asarray(self.r4[sorted_idx], np.float32)[inv])
         return taps, r4
 
-    def pair(self, s, ids):
-        ref, ref_r4 = self.gather([f"ref/{s.model}/{i}" for i in ids])
-        dist, dist_r4 = self.gather([f"dist/{s.stimulus}/{i}" for i in ids])
+    def pairs(self, batch):
+        """Taps and r4 of every (stimulus, patch ids) of `batch`, concatenated in order: one
+        read of the memmaps per batch rather than one per stimulus."""
+        ref, ref_r4 = self.gather([f"ref/{s.model}/{i}" for s, ids in batch for i in ids])
+        dist, dist_r4 = self.gather([f"dist/{s.stimulus}/{i}" for s, ids in batch for i in ids])
         return (ref, ref_r4), (dist, dist_r4)
 
-
-def trunk_with_r4(features, x):
-    """Features.forward, also returning relu4 before normalisation (conv5's input)."""
-    x = (x - features.shift) / features.scale
-    r1 = F.relu(features.conv1(x))
-    r2 = F.relu(features.conv2(F.max_pool2d(r1, 3, 2)))
-    r3 = F.relu(features.conv3(F.max_pool2d(r2, 3, 2)))
-    r4 = F.relu(features.conv4(r3))
-    r5 = F.relu(features.conv5(r4))
-    return tuple(unit_normalise(r) for r in (r1, r2, r3, r4, r5)), r4
+    def pair(self, s, ids):
+        return self.pairs([(s, ids)])
 
 
 def f4_from_r4(conv5, r4):

@@ -18,12 +18,17 @@ from .model import GraphicsLPIPS, build_graphics_lpips
 from .train import TrainConfig, epoch_plan, lr_at_epoch, stimulus_loss
 
 
-def _distances(model: GraphicsLPIPS, bank, s, ids, finetune_conv5: bool, training: bool):
-    (ref, ref_r4), (dist, dist_r4) = bank.pair(s, ids)
+def _stimulus_distances(model: GraphicsLPIPS, bank, batch, finetune_conv5: bool, training: bool):
+    """Mean patch distance of each (stimulus, patch ids) of `batch` (clipped at 1 when not
+    training, as the CLI scores), computed as one batch of patches."""
+    (ref, ref_r4), (dist, dist_r4) = bank.pairs(batch)
     if finetune_conv5:
         ref[4] = f4_from_r4(model.features.conv5, ref_r4)
         dist[4] = f4_from_r4(model.features.conv5, dist_r4)
-    return heads_channels_last(model.heads, ref, dist, training)
+    d = heads_channels_last(model.heads, ref, dist, training)
+    if not training:
+        d = d.clamp(max=PATCH_CLIP)
+    return torch.stack([part.mean() for part in torch.split(d, [len(ids) for _, ids in batch])])
 
 
 def train_on_bank(cfg: TrainConfig, bank, train_set, ids_of, finetune_conv5=False) -> tuple[GraphicsLPIPS, list]:
@@ -42,7 +47,7 @@ def train_on_bank(cfg: TrainConfig, bank, train_set, ids_of, finetune_conv5=Fals
         batches = epoch_plan(cfg, train_set, epoch, ids_of)
         for batch in tqdm(batches, desc=f"epoch {epoch}", disable=not cfg.progress):
             target = torch.tensor([s.mos for s, _ in batch], dtype=torch.float32)
-            pred = torch.stack([_distances(model, bank, s, ids, finetune_conv5, True).mean() for s, ids in batch])
+            pred = _stimulus_distances(model, bank, batch, finetune_conv5, True)
             loss = stimulus_loss(pred, target, cfg.loss)
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -59,9 +64,9 @@ def train_on_bank(cfg: TrainConfig, bank, train_set, ids_of, finetune_conv5=Fals
 @torch.no_grad()
 def score_on_bank(model: GraphicsLPIPS, bank, stimuli, ids_of, finetune_conv5=False) -> np.ndarray:
     """The CLI's score over the bank's patches: each clipped at 1, then the mean."""
-    out = []
-    for s in stimuli:
-        ids = ids_of(s)
-        d = _distances(model, bank, s, ids, finetune_conv5, False).clamp(max=PATCH_CLIP) if ids else None
-        out.append(float(d.mean()) if d is not None else float("nan"))
-    return np.array(out)
+    out = np.full(len(stimuli), np.nan)
+    todo = [(k, (s, ids_of(s))) for k, s in enumerate(stimuli) if ids_of(s)]
+    for b in range(0, len(todo), 64):
+        chunk = todo[b:b + 64]
+        out[[k for k, _ in chunk]] = _stimulus_distances(model, bank, [p for _, p in chunk], finetune_conv5, False).numpy()
+    return out

@@ -39,13 +39,18 @@ class Features(nn.Module):
         self.conv5 = nn.Conv2d(256, 256, 3, padding=1)
 
     def forward(self, x):
+        return self.taps_and_relu4(x)[0]
+
+    def taps_and_relu4(self, x):
+        """(f0..f4, relu4 before normalisation): conv5's input is kept for fine-tuning conv5
+        from cached features (bank.py)."""
         x = (x - self.shift) / self.scale
         r1 = F.relu(self.conv1(x))
         r2 = F.relu(self.conv2(F.max_pool2d(r1, 3, 2)))
         r3 = F.relu(self.conv3(F.max_pool2d(r2, 3, 2)))
         r4 = F.relu(self.conv4(r3))
         r5 = F.relu(self.conv5(r4))
-        return tuple(unit_normalise(r) for r in (r1, r2, r3, r4, r5))
+        return tuple(unit_normalise(r) for r in (r1, r2, r3, r4, r5)), r4
 
 
 def unit_normalise(x):
