@@ -35,10 +35,11 @@ from tmqa_train import metrics as M  # noqa: E402
 from tmqa_train.transfer import HRC_KEYS, MEASURES, read_patch_coverage  # noqa: E402
 
 N_FOLDS = 5
-# Candidates (a)-(c): name, coverage threshold, conv5 fine-tuned, epochs, decay epochs.
-BANK_CANDIDATES = [("(a) graphics-lpips", 0.65, False, 1, 1),
-                   ("(b) graphics-lpips-silhouette", 0.02, False, 1, 0),
-                   ("(c) graphics-lpips-conv5", 0.02, True, 1, 0)]
+# Candidates (a)-(c): name, coverage threshold, conv5 fine-tuned, epochs, decay epochs, patch
+# draws per stimulus and step (the paper's N_p; the bank holds 16 positions per source).
+BANK_CANDIDATES = [("(a) graphics-lpips", 0.65, False, 1, 1, 16),
+                   ("(b) graphics-lpips-silhouette", 0.02, False, 1, 0, 8),
+                   ("(c) graphics-lpips-conv5", 0.02, True, 1, 0, 8)]
 # The fusion shipped as the default model (python -m tmqa_train fuse).
 DEFAULT_FUSION = "fused-all-within-source"
 HRC_LEVELS = {"lod": range(1, 11), "qp": (7, 8, 9, 10, 11), "qt": (6, 7, 8, 9, 10),
@@ -119,7 +120,7 @@ def fusion_fit_predict(names, within_source):
     return run
 
 
-def bank_fit_predict(data, bank_dir, min_coverage, finetune_conv5, epochs, epochs_decay):
+def bank_fit_predict(data, bank_dir, min_coverage, finetune_conv5, epochs, epochs_decay, n_patches):
     """Candidates (a)-(c): Graphics-LPIPS trained on the feature bank of the set's patches."""
     from tmqa_train.bank import FeatureBank
     from tmqa_train.bank_train import score_on_bank, train_on_bank
@@ -137,7 +138,7 @@ def bank_fit_predict(data, bank_dir, min_coverage, finetune_conv5, epochs, epoch
 
     def run(train, test):
         cfg = TrainConfig(out="", init="random", loss="mse", epochs=epochs, epochs_decay=epochs_decay,
-                          n_stimuli=4, n_patches=16, lr=1e-4, beta1=0.5, seed=0, progress=False)
+                          n_stimuli=4, n_patches=n_patches, lr=1e-4, beta1=0.5, seed=0, progress=False)
         model, _ = train_on_bank(cfg, bank, [stimuli[r["stimulus"]] for r in train], ids_of, finetune_conv5)
         return score_on_bank(model, bank, [stimuli[r["stimulus"]] for r in test], ids_of, finetune_conv5)
     return run
@@ -250,12 +251,12 @@ def main():
     notes = []
     if not a.no_bank:
         bank_dir = a.bank or Path(a.data) / "bank"
-        for name, cov, ft, epochs, decay in BANK_CANDIDATES:
-            fit = bank_fit_predict(a.data, bank_dir, cov, ft, epochs, decay)
+        for name, cov, ft, epochs, decay, n_p in BANK_CANDIDATES:
+            fit = bank_fit_predict(a.data, bank_dir, cov, ft, epochs, decay, n_p)
             results[name] = per_source(rows, cross_validate(rows, fit, name.split(" ")[1], work))
-            notes.append(f"{name}: coverage >= {cov}, {epochs} epoch(s) at lr 1e-4 then {decay} with linear decay"
-                         + ("; conv5 fine-tuned at lr 1e-5" if ft else "") + ".")
-        notes.append("(a)-(c): batches of 4 stimuli x 16 patch draws, Adam (0.5, 0.999), MSE, heads from PyTorch's "
+            notes.append(f"{name}: coverage >= {cov}, {epochs} epoch(s) at lr 1e-4 then {decay} with linear decay, "
+                         f"N_p = {n_p} patch draws per stimulus" + ("; conv5 fine-tuned at lr 1e-5" if ft else "") + ".")
+        notes.append("(a)-(c): batches of 4 stimuli, Adam (0.5, 0.999), MSE, heads from PyTorch's "
                      "default init, 1x1 weights clamped >= 0; scored as the mean of the clipped distances over the "
                      "set's 16 patch positions per source that pass the candidate's coverage threshold. Epochs are "
                      "fewer than the paper's 5 + 5 because the heads cost 31 MFLOP per patch pair and step on 2 CPU "

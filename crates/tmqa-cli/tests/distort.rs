@@ -98,3 +98,40 @@ fn dataset_writes_a_sub_grid_with_its_manifest_and_shards() {
     assert_eq!(part.lines().count(), 1 + 2);
     assert!(text(&shard.stderr).contains("0 meshes made"), "{}", text(&shard.stderr));
 }
+
+#[test]
+fn manifest_scores_carry_the_predicted_mos_and_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = write_source(tmp.path());
+    let spec = format!("rock={}", src.display());
+    let root = tmp.path().join("data");
+    let root_s = root.to_str().unwrap();
+    let made = tmqa(&["dataset", spec.as_str(), "-o", root_s, "--lod", "1", "--qp", "7,11", "--qt", "10", "--ts", "16", "--tq", "90"]);
+    assert!(made.status.success(), "{}", text(&made.stderr));
+    let manifest = root.join("manifest.csv");
+    let renders = tmp.path().join("renders");
+    let run = tmqa(&["score", "--manifest", manifest.to_str().unwrap(), "--save-renders", renders.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    let results = std::fs::read_to_string(root.join("manifest_scores.csv")).unwrap();
+    let mut lines = results.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no {name} in {header:?}"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2);
+    for row in &rows {
+        let mos: f64 = row[column("mos")].parse().unwrap();
+        assert!((1.0..=5.0).contains(&mos), "{row:?}");
+        assert!(row[column("metric")].starts_with(tmqa_metric::model::DEFAULT_MODEL), "{row:?}");
+        assert!(row[column("silhouette_change")].parse::<f64>().unwrap() >= 0.0);
+        assert!(renders.join(format!("{}_v0.png", row[0])).exists());
+    }
+    // coarser positions: the larger distance and the lower predicted MOS
+    let by_qp = |qp: &str| rows.iter().find(|r| r[0].contains(&format!("_qp{qp}_"))).unwrap();
+    let (coarse, fine) = (by_qp("7"), by_qp("11"));
+    assert!(coarse[column("score")].parse::<f64>().unwrap() > fine[column("score")].parse::<f64>().unwrap());
+    assert!(coarse[column("mos")].parse::<f64>().unwrap() < fine[column("mos")].parse::<f64>().unwrap());
+    assert!(renders.join("rock_ref_v0.png").exists() && renders.join("rock_ref_v0_mask.png").exists());
+
+    let again = tmqa(&["score", "--manifest", manifest.to_str().unwrap()]);
+    assert!(text(&again.stdout).contains("scored 0 stimuli (2 already done)"), "{}", text(&again.stdout));
+}

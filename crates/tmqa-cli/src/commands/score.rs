@@ -20,10 +20,12 @@ use crate::commands::progress;
 use crate::exit::BadInput;
 
 #[derive(ClapArgs)]
-#[command(after_help = "The score is a distance: 0 = identical, higher = worse. With a model that maps it (the \
-embedded ones do), MOS is the predicted mean opinion score on the 1..5 impairment scale (5 imperceptible .. 1 very \
-annoying). Embedded models (--model NAME; see the README's model cards): the default first. --model DIR runs any \
-model exported by python/train.")]
+#[command(after_help = "The score is a distance: 0 = identical, higher = worse. With a model that maps it \
+(tmqa-fused and graphics-lpips do), MOS is the predicted mean opinion score on the 1..5 impairment scale \
+(5 imperceptible .. 1 very annoying), printed with its ITU-R BT.500 label. Embedded models (--model NAME; model \
+cards in the README): tmqa-fused (the default: LPIPS-Alex and whole-render measures fused by a head trained on \
+the TMQA scores), graphics-lpips (the paper's network, trained here), lpips-alex (LPIPS v0.1, the old default). \
+--model DIR runs any model exported by python/train.")]
 pub struct Args {
     /// Reference and distorted mesh (OBJ or glTF; builtin:pebble for the demo model), or images with --images
     #[arg(num_args = 0..=2, value_names = ["REF", "DIST"])]
@@ -43,7 +45,7 @@ pub struct Args {
     /// Which single view: main (yaw 0, pitch 0) or auto (of 8 yaws at pitch 0 and 30 degrees, the one where the reference covers the most pixels; chosen on the reference)
     #[arg(long, value_enum, default_value_t = ViewChoice::Main)]
     view: ViewChoice,
-    /// Print JSON: score, model, per-view scores, patches, baselines, timings
+    /// Print JSON: score (the distance), mos, mos_label, model, per-view scores, measures and patches, baselines, timings
     #[arg(long)]
     json: bool,
     /// Also compute PSNR, SSIM and MS-SSIM on the same renders
