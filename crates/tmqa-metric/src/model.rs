@@ -26,6 +26,7 @@ pub struct ModelInfo {
     /// default for it; `None`: the contract's.
     pub min_coverage: Option<f64>,
     /// How the model's distance maps to a predicted MOS (`tmqa.mos_logistic`).
+    #[serde(rename = "mos_logistic")]
     pub mos: Option<MosMapping>,
 }
 
