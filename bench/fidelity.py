@@ -72,6 +72,9 @@ def per_source(rows, score):
     for src in sorted({r["model"] for r in rows}):
         idx = [i for i, r in enumerate(rows) if r["model"] == src]
         s, m = np.asarray(score)[idx], np.array([float(rows[i]["mos"]) for i in idx])
+        if not np.isfinite(s).all():  # a candidate with no patch to score on this source
+            out[src] = {"SROCC": float("nan"), "KROCC": float("nan"), "PLCC": float("nan")}
+            continue
         b = M.fit_logistic4(s, m)
         out[src] = {"SROCC": M.srocc(s, m), "KROCC": M.krocc(s, m), "PLCC": M.pearson(M.logistic4(s, *b), m)}
     return out
@@ -185,9 +188,14 @@ def view_tables(data, rows, default_fusion, work):
     return out
 
 
+def _cell(v):
+    return "n/a" if np.isnan(v) else f"{v:.3f}"
+
+
 def summary(table):
+    """Means over the sources a candidate could score (NaN: no patch of its kind there)."""
     keys = ("SROCC", "PLCC", "KROCC")
-    return {k: float(np.mean([v[k] for v in table.values()])) for k in keys}
+    return {k: float(np.nanmean([v[k] for v in table.values()])) for k in keys}
 
 
 def write_markdown(out, results, rows, sources, notes, views=None):
@@ -203,12 +211,12 @@ def write_markdown(out, results, rows, sources, notes, views=None):
     order = sorted(results, key=lambda k: -summary(results[k])["SROCC"])
     for name in order:
         s = summary(results[name])
-        worst = min(v["SROCC"] for v in results[name].values())
+        worst = np.nanmin([v["SROCC"] for v in results[name].values()])
         lines.append(f"| {name} | {s['SROCC']:.3f} | {s['PLCC']:.3f} | {s['KROCC']:.3f} | {worst:.3f} |")
     lines += ["", "Per-source SROCC:", "",
               "| source | " + " | ".join(order) + " |", "|---" * (len(order) + 1) + "|"]
     for src in sources:
-        lines.append(f"| {src} | " + " | ".join(f"{results[n][src]['SROCC']:.3f}" for n in order) + " |")
+        lines.append(f"| {src} | " + " | ".join(_cell(results[n][src]["SROCC"]) for n in order) + " |")
     if views:
         n = len(next(iter(next(iter(views.values())).values())))
         cands = list(next(iter(views.values())))
@@ -256,6 +264,9 @@ def main():
             results[name] = per_source(rows, cross_validate(rows, fit, name.split(" ")[1], work))
             notes.append(f"{name}: coverage >= {cov}, {epochs} epoch(s) at lr 1e-4 then {decay} with linear decay, "
                          f"N_p = {n_p} patch draws per stimulus" + ("; conv5 fine-tuned at lr 1e-5" if ft else "") + ".")
+        notes.append("n/a: the source has no patch position of the candidate's kind among its 16 (polyhaven_tea_set_01 "
+                     "has none with coverage >= 0.65: its thin cups and handles); the candidate's means are over the "
+                     "other sources.")
         notes.append("(a)-(c): batches of 4 stimuli, Adam (0.5, 0.999), MSE, heads from PyTorch's "
                      "default init, 1x1 weights clamped >= 0; scored as the mean of the clipped distances over the "
                      "set's 16 patch positions per source that pass the candidate's coverage threshold. Epochs are "

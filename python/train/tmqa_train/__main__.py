@@ -196,7 +196,8 @@ def cmd_train_bank(a):
                       n_stimuli=4, n_patches=16, lr=1e-4, beta1=0.5, seed=a.seed, progress=not a.no_progress)
     model, history = train_on_bank(cfg, bank, stimuli, ids_of)
     scores = score_on_bank(model, bank, stimuli, ids_of)
-    b = mos_mapping(scores, np.array([s.mos for s in stimuli]))
+    scored = np.isfinite(scores)  # a source without a patch of the model's kind in the bank has none
+    b = mos_mapping(scores[scored], np.array([s.mos for s in stimuli])[scored])
     meta = {"name": a.name, "version": a.version, "description": a.description,
             "tmqa.min_coverage": str(a.min_coverage), "tmqa.mos_logistic": ",".join(f"{v:.9g}" for v in b)}
     export(model, a.out, meta, trunk_meta=LPIPS_META)
