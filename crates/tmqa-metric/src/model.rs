@@ -104,6 +104,13 @@ pub const EMBEDDED: &[EmbeddedModel] = &[
         fusion: Some(include_bytes!("../models/tmqa-fused/fusion.onnx")),
     },
     EmbeddedModel {
+        name: "graphics-lpips",
+        summary: "the paper's Graphics-LPIPS network (frozen AlexNet, its heads and patch rule) trained on the TMQA scores",
+        features: ALEXNET_TRUNK,
+        head: include_bytes!("../models/graphics-lpips/head.onnx"),
+        fusion: None,
+    },
+    EmbeddedModel {
         name: "lpips-alex",
         summary: "LPIPS-Alex v0.1 (Zhang et al. 2018) on rendered patches, the default before tmqa-fused",
         features: ALEXNET_TRUNK,
