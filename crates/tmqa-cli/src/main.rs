@@ -38,6 +38,13 @@ fn main() -> std::process::ExitCode {
     if std::env::var_os("NODEVICE_SELECT").is_none() {
         std::env::set_var("NODEVICE_SELECT", "1");
     }
+    // Rust ignores SIGPIPE, so a closed stdout (`| head -1`) made every println! panic; the
+    // default action ends the process quietly, as a reader that stopped reading expects.
+    #[cfg(unix)]
+    // SAFETY: called before any thread exists; SIG_DFL is a valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => commands::render::run(args),

@@ -150,3 +150,20 @@ fn auto_view_is_deterministic_and_reported() {
     assert!(first["yaw_degrees"].is_number() && first["pitch_degrees"].is_number(), "{first}");
     assert_eq!(first, camera());
 }
+
+#[test]
+fn closed_stdout_ends_quietly() {
+    use std::process::Stdio;
+    let mut child = tmqa()
+        .args(["score", "--images", "--json", "--model", "lpips-alex", "--backend", "tract"])
+        .arg(vectors("blur_ref.png"))
+        .arg(vectors("blur_dist.png"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away before anything is printed
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
