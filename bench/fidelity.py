@@ -57,6 +57,22 @@ FUSIONS = {
 }
 
 
+CONCLUSION = """What ships: `tmqa-fused` (candidate (d) fused-all-within-source, retrained on all 10 sources by
+`python -m tmqa_train fuse`) is the embedded default, the best of the candidates (a)-(d), 0.10 above
+LPIPS-Alex; `graphics-lpips` (candidate (a), retrained on all sources by `python -m tmqa_train
+train-bank`) is the named model of the paper's network; the main view stays the default (it beats
+`--view auto` and 4 views for every measure above).
+
+Against the issue's target (mean per-source SROCC >= 0.60 and >= 0.02 above every image baseline) the
+default falls short: 0.594 against PSNR's 0.598. No fusion of these measures tried here did better
+than PSNR alone (plain MSE, MSE centred within each source, a within-source pairwise ranking loss and
+log-linear fusions all gave 0.57-0.60), and the paper's heads trained on these labels (a) do not beat
+the LPIPS v0.1 heads. The sources where every image measure fails are the detailed scans (the rabbit,
+the smithsonian coral, the helmet): their renders change most under simplification, which the
+transferred labels, made on 200k-face scans, say people barely notice (the labels keep each HRC's level
+of detail, not its face count)."""
+
+
 def load(data):
     rows = list(csv.DictReader(open(Path(data) / "measures.csv", newline="")))
     sources = sorted({r["model"] for r in rows})
@@ -205,7 +221,7 @@ def write_markdown(out, results, rows, sources, notes, views=None):
              "the TMQA raters gave the stimuli with the same distortion parameters (on other content). "
              "Per held-out source: SROCC, PLCC after the VQEG logistic fitted on that source's rows, "
              "KROCC; the table gives the means over the sources (higher is better). Reproduce with",
-             "", "    ~/.venvs/tmqa/bin/python -m tmqa_train transfer-data --out /work/transfer",
+             "", "    ~/.venvs/tmqa/bin/python -m tmqa_train transfer-data --out /work/transfer --view-subsets 100",
              "    ~/.venvs/tmqa/bin/python bench/fidelity.py --data /work/transfer --out bench/fidelity_results.md",
              "", "| candidate | mean SROCC | mean PLCC | mean KROCC | worst-source SROCC |", "|---|---|---|---|---|"]
     order = sorted(results, key=lambda k: -summary(results[k])["SROCC"])
@@ -226,7 +242,7 @@ def write_markdown(out, results, rows, sources, notes, views=None):
                   "| view set | " + " | ".join(cands) + " |", "|---" * (len(cands) + 1) + "|"]
         for label, table in views.items():
             lines.append(f"| {label} | " + " | ".join(f"{summary(table[c])['SROCC']:.3f}" for c in cands) + " |")
-    lines += [""] + notes
+    lines += [""] + notes + ["", CONCLUSION]
     Path(out).write_text("\n".join(lines) + "\n")
     print(f"wrote {out}")
 

@@ -94,6 +94,9 @@ def cmd_transfer_data(a):
     sources = find_sources(models)
     print(f"{len(sources)} sources: {', '.join(n for n, _ in sources)}")
     make(a.out, sources, mos, tmqa=a.tmqa, per_source=a.per_source, patches_per_source=a.patches, seed=a.seed)
+    if a.view_subsets:
+        from .transfer import score_view_subsets
+        score_view_subsets(a.out, tmqa=a.tmqa, per_source=a.view_subsets)
     print(f"wrote {a.out}/dataset.csv, patches.csv, measures.csv")
 
 
@@ -263,6 +266,8 @@ def main(argv=None):
     s.add_argument("--tmqa", default="tmqa", help="the tmqa executable")
     s.add_argument("--per-source", type=int, default=800, help="rated HRCs per source, stratified by (qp, qt)")
     s.add_argument("--patches", type=int, default=16, help="patch positions kept per source (coverage >= 0.02)")
+    s.add_argument("--view-subsets", type=int, default=0, metavar="N",
+                   help="also score N stimuli per source with --view auto and --views 4 (bench/fidelity.py's view table)")
     s.add_argument("--seed", type=int, default=0)
     s.set_defaults(fn=cmd_transfer_data)
 

@@ -176,3 +176,25 @@ def read_patch_coverage(path) -> dict[str, list[float]]:
     for r in _read_csv(path):
         out[r["model"]].append(float(r["coverage"]))
     return dict(out)
+
+
+def score_view_subsets(out, tmqa="tmqa", per_source=100, seed=3):
+    """The view comparison of bench/fidelity.py: `per_source` sampled stimuli of each source
+    scored again with `--view auto` and with `--views 4` (results beside the two manifests,
+    DATA/dataset/transfer_view_auto_scores.csv and transfer_views_4_scores.csv)."""
+    import random
+    root = Path(out) / "dataset"
+    rows = _read_csv(root / "transfer_manifest.csv")
+    by_model = defaultdict(list)
+    for r in rows:
+        by_model[r["model"]].append(r)
+    rng = random.Random(seed)
+    pick = []
+    for model in sorted(by_model):
+        pick += sorted(rng.sample(by_model[model], per_source), key=lambda r: r["stimulus"])
+    for name, view in (("transfer_view_auto.csv", ["--view", "auto"]), ("transfer_views_4.csv", ["--views", "4"])):
+        with open(root / name, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
+            w.writeheader()
+            w.writerows(pick)
+        _run([tmqa, "score", "--manifest", root / name, "--metrics", "--model", "lpips-alex", *view])
