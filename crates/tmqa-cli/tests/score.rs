@@ -62,8 +62,10 @@ fn demo_table_rises_with_strength() {
     for line in stdout.lines() {
         for kind in ["position quantization", "texture JPEG", "simplification"] {
             if let Some(rest) = line.strip_prefix(kind) {
-                // "<kind> <level...> <score> <PSNR>": the score is the second field from the end.
-                let score: f64 = rest.split_whitespace().rev().nth(1).unwrap().parse().unwrap();
+                // "<kind> <level...> <score> <MOS> <PSNR>": the score is the third field from the end.
+                let fields: Vec<&str> = rest.split_whitespace().rev().collect();
+                let (score, mos): (f64, f64) = (fields[2].parse().unwrap(), fields[1].parse().unwrap());
+                assert!((1.0..=5.0).contains(&mos), "{line}");
                 by_kind.entry(kind.into()).or_default().push(score);
             }
         }

@@ -67,14 +67,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     println!("model {} {} on {} ({})", metric.model.name, metric.model.version, metric.backend_name(), metric.model.description);
     println!();
-    println!("{:<24} {:<8} {:>7} {:>8}  (score: 0 = identical, higher = worse)", "distortion", "level", "score", "PSNR dB");
+    // The predicted MOS (1..5, 5 = imperceptible) when the model maps its distance to one.
+    let mos = |score: f64| metric.model.mos.map_or("n/a".to_owned(), |m| format!("{:.2}", m.mos(score)));
+    println!("{:<24} {:<8} {:>7} {:>5} {:>8}  (score: 0 = identical, higher = worse; MOS 5 = imperceptible .. 1)", "distortion", "level", "score", "MOS", "PSNR dB");
     let identical = reference.score(&metric, &renderer, &source, true, &mut timings)?;
-    println!("{:<24} {:<8} {:>7.4} {:>8}", "none", "-", identical.score, "inf");
+    println!("{:<24} {:<8} {:>7.4} {:>5} {:>8}", "none", "-", identical.score, mos(identical.score), "inf");
     for (kind, level, distortion) in series()? {
         let stimulus = as_mesh(Stimulus::make(&source, "pebble", distortion)?)?;
         let scored = reference.score(&metric, &renderer, &stimulus, true, &mut timings)?;
         let psnr = scored.baselines.as_ref().map_or(f64::NAN, |b| b[0].psnr);
-        println!("{kind:<24} {level:<8} {:>7.4} {psnr:>8.2}", scored.score);
+        println!("{kind:<24} {level:<8} {:>7.4} {:>5} {psnr:>8.2}", scored.score, mos(scored.score));
     }
     println!();
     println!("done in {:.1} s (render {:.1} s, inference {:.1} s)", start.elapsed().as_secs_f64(), timings.render_s, timings.inference_s);
