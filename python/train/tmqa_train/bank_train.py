@@ -65,7 +65,7 @@ def train_on_bank(cfg: TrainConfig, bank, train_set, ids_of, finetune_conv5=Fals
 def score_on_bank(model: GraphicsLPIPS, bank, stimuli, ids_of, finetune_conv5=False) -> np.ndarray:
     """The CLI's score over the bank's patches: each clipped at 1, then the mean."""
     out = np.full(len(stimuli), np.nan)
-    todo = [(k, (s, ids_of(s))) for k, s in enumerate(stimuli) if ids_of(s)]
+    todo = [(k, (s, ids)) for k, s in enumerate(stimuli) if (ids := ids_of(s))]
     for b in range(0, len(todo), 64):
         chunk = todo[b:b + 64]
         out[[k for k, _ in chunk]] = _stimulus_distances(model, bank, [p for _, p in chunk], finetune_conv5, False).numpy()
