@@ -6,6 +6,19 @@
 
 use std::process::ExitCode;
 
+/// Marks an error as bad usage: an option value out of range, an output that would
+/// overwrite an input (exit code 2, as clap's own usage errors).
+#[derive(Debug)]
+pub struct Usage;
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("bad usage")
+    }
+}
+
+impl std::error::Error for Usage {}
+
 /// Marks an error as caused by the user's input data (exit code 3).
 #[derive(Debug)]
 pub struct BadInput;
@@ -30,11 +43,17 @@ pub fn report(result: anyhow::Result<()>) -> ExitCode {
 
 fn code_for(err: &anyhow::Error) -> u8 {
     // `.context(BadInput)` is found by downcasting the error itself, not its chain.
+    if err.downcast_ref::<Usage>().is_some() {
+        return 2;
+    }
     if err.downcast_ref::<BadInput>().is_some() {
         return 3;
     }
     for cause in err.chain() {
-        if cause.is::<tmqa_mesh::MeshError>() || cause.is::<BadInput>() {
+        if cause.is::<Usage>() {
+            return 2;
+        }
+        if cause.downcast_ref::<tmqa_mesh::MeshError>().is_some_and(tmqa_mesh::MeshError::is_bad_input) || cause.is::<BadInput>() {
             return 3;
         }
         if cause.downcast_ref::<tmqa_metric::MetricError>().is_some_and(tmqa_metric::MetricError::is_bad_input) {

@@ -240,9 +240,8 @@ pub fn stimuli_in_shard(models: usize, levels: &GridLevels, shard: Shard) -> usi
 
 fn check_names(sources: &[Source]) -> Result<(), DistortError> {
     for (i, s) in sources.iter().enumerate() {
-        let bad = s.name.is_empty() || s.name.starts_with('.') || s.name.contains(['/', '\\', ',', '"', '\n']);
-        if bad {
-            return Err(DistortError::InvalidParameter { name: "model name", value: format!("'{}'", s.name), allowed: "must be a plain file name without commas or quotes" });
+        if let Err(allowed) = crate::params::check_model_name(&s.name) {
+            return Err(DistortError::InvalidParameter { name: "model name", value: format!("'{}'", s.name), allowed });
         }
         if sources[..i].iter().any(|o| o.name == s.name) {
             return Err(DistortError::InvalidParameter { name: "model name", value: format!("'{}'", s.name), allowed: "is given twice: name the sources apart (NAME=PATH)" });

@@ -18,7 +18,7 @@ pub mod texture;
 
 mod params;
 
-pub use params::{Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+pub use params::{check_model_name, Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
 
 /// What can go wrong while distorting. [`DistortError::InvalidParameter`] and
 /// [`DistortError::Mesh`] are the caller's input; the rest are failures while working.
@@ -30,6 +30,9 @@ pub enum DistortError {
     Mesh(#[from] tmqa_mesh::MeshError),
     #[error("the mesh has no faces")]
     EmptyMesh,
+    /// Positions that Draco's quantization cannot take (a span beyond f32's range).
+    #[error("cannot quantize: {0}")]
+    Unquantizable(String),
     #[error("{0}")]
     Codec(String),
     #[error(transparent)]
@@ -41,7 +44,11 @@ pub enum DistortError {
 impl DistortError {
     /// Whether the error is caused by the caller's input (a bad parameter or source file).
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, DistortError::InvalidParameter { .. } | DistortError::Mesh(_) | DistortError::EmptyMesh)
+        match self {
+            DistortError::Mesh(mesh) => mesh.is_bad_input(),
+            DistortError::InvalidParameter { .. } | DistortError::EmptyMesh | DistortError::Unquantizable(_) => true,
+            _ => false,
+        }
     }
 
     pub(crate) fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {

@@ -72,6 +72,17 @@ pub struct Distortion {
     pub tq: Option<JpegQuality>,
 }
 
+/// A model name becomes a file name and a manifest field: it must be a plain file name (not
+/// empty, not hidden, no path separator) without the CSV's commas or quotes.
+pub fn check_model_name(name: &str) -> Result<(), &'static str> {
+    let bad = name.is_empty() || name.starts_with('.') || name.contains(['/', '\\', ',', '"', '\n', '\r', '\0']);
+    if bad {
+        Err("must be a plain file name (not empty, not starting with '.', no '/') without commas or quotes")
+    } else {
+        Ok(())
+    }
+}
+
 impl Distortion {
     /// The mesh part of the authors' names: `<model>_simpL<k>_qp<qp>_qt<qt>`, without the
     /// parts that are left out.

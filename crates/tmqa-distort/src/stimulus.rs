@@ -66,9 +66,31 @@ pub fn distort_mesh(simplified: &Mesh, qp: Option<QuantizationBits>, qt: Option<
     Ok(DistortedMesh { mesh, draco_bytes })
 }
 
+/// Draco quantizes positions in 32-bit floats: the span of the bounding box, and the
+/// quantization's scale (2^bits - 1) / span, must both be finite normal numbers, which fails
+/// for a model near f32's limits (3e38, 1e-44) that renders fine. Refused with the reason
+/// instead of an encoder crash or garbage positions.
+fn check_quantizable(mesh: &Mesh, bits: QuantizationBits) -> Result<(), DistortError> {
+    let b = mesh.bounds();
+    let span = (b.max - b.min).max_element();
+    let scale = ((1u32 << bits.get()) - 1) as f32 / span;
+    if span.is_normal() && scale.is_normal() {
+        return Ok(());
+    }
+    Err(DistortError::Unquantizable(format!(
+        "the positions span {span:e} (from {:e} to {:e}): Draco's {}-bit position quantization works in 32-bit floats and cannot represent that; rescale the model to a size between 1e-30 and 1e30",
+        b.min.min_element(),
+        b.max.max_element(),
+        bits.get()
+    )))
+}
+
 /// The size in bytes of `mesh` (connectivity, positions, texture coordinates) encoded by
 /// Draco at `qp`/`qt` and compression level 7.
 pub fn draco_size(mesh: &Mesh, qp: Option<QuantizationBits>, qt: Option<QuantizationBits>) -> Result<usize, DistortError> {
+    if let Some(bits) = qp {
+        check_quantizable(mesh, bits)?;
+    }
     let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
     let uvs: Vec<[f32; 2]> = mesh.uvs.iter().map(|t| t.to_array()).collect();
     let position_corners: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.position).collect();
@@ -194,9 +216,20 @@ impl Stimulus {
         std::fs::create_dir_all(dir).map_err(|e| DistortError::io(dir, e))?;
         let names = texture_names(&self.name, &extensions(&self.textures));
         write_textures(dir, &self.textures, &names)?;
-        let obj = dir.join(format!("{}.obj", self.name));
+        let obj = self.obj_path(dir);
         tmqa_mesh::write_obj(&self.mesh.mesh, &obj, &names, false)?;
         Ok(obj)
+    }
+
+    fn obj_path(&self, dir: &Path) -> PathBuf {
+        dir.join(format!("{}.obj", self.name))
+    }
+
+    /// Every file [`Stimulus::write`] writes into `dir`: the OBJ, its MTL, the textures.
+    pub fn files(&self, dir: &Path) -> Vec<PathBuf> {
+        let obj = self.obj_path(dir);
+        let textures = texture_names(&self.name, &extensions(&self.textures)).into_iter().flatten().map(|n| dir.join(n));
+        [obj.with_extension("mtl"), obj].into_iter().chain(textures).collect()
     }
 }
 
@@ -232,5 +265,6 @@ pub fn compact(mesh: &Mesh) -> Mesh {
             })
             .collect(),
         materials: mesh.materials.clone(),
+        source_files: mesh.source_files.clone(),
     }
 }

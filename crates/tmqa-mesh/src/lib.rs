@@ -9,11 +9,13 @@
 mod atomic;
 mod error;
 mod gltf;
+mod image_file;
 mod model;
 mod obj;
 pub mod procedural;
 
 pub use atomic::{atomic_write, atomic_write_bytes};
+pub use image_file::{decode_image, read_image, MAX_TEXTURE_PIXELS};
 pub use error::MeshError;
 pub use model::{Bounds, Material, Mesh, Texture, Triangle};
 pub use gltf::load_gltf;

@@ -48,6 +48,10 @@ pub struct Mesh {
     pub normals: Vec<Vec3>,
     pub triangles: Vec<Triangle>,
     pub materials: Vec<Material>,
+    /// The files the mesh was read from (the mesh file, its material libraries or buffers,
+    /// its textures), so that a command can refuse to write over one of its inputs; empty
+    /// for a mesh made in memory.
+    pub source_files: Vec<std::path::PathBuf>,
 }
 
 /// Axis-aligned bounds and the bounding sphere about the box centre, used to normalise
@@ -91,6 +95,34 @@ impl Mesh {
         Bounds { min, max, center, radius }
     }
 
+    /// The power of two that brings the coordinates into a comfortable range for 32-bit
+    /// arithmetic: 0 for any model between 2^-64 and 2^64 in size (every real one), else the
+    /// binary exponent of its largest coordinate. A model at 3e38 overflows f32 as soon as two
+    /// coordinates are added; one at 1e-44 underflows when squared. Renderers scale such a
+    /// model by 2^-exponent (exact: only the exponent bits change) before doing arithmetic.
+    pub fn position_exponent(&self) -> i32 {
+        let largest = self.positions.iter().map(|p| p.abs().max_element()).fold(0.0f32, f32::max);
+        let comfortable = 2f32.powi(-64)..=2f32.powi(64);
+        if largest == 0.0 || comfortable.contains(&largest) {
+            0
+        } else {
+            // frexp: largest = m * 2^e with m in [0.5, 1).
+            (f64::from(largest)).log2().floor() as i32 + 1
+        }
+    }
+
+    /// A copy with every position multiplied by 2^`exponent` (computed in f64, so that
+    /// factors beyond f32's range work and the result is exact where it is representable).
+    pub fn with_positions_scaled(&self, exponent: i32) -> Mesh {
+        let factor = 2f64.powi(exponent);
+        let scale = |c: f32| (f64::from(c) * factor) as f32;
+        let mut scaled = self.clone();
+        for p in &mut scaled.positions {
+            *p = Vec3::new(scale(p.x), scale(p.y), scale(p.z));
+        }
+        scaled
+    }
+
     /// Smooth, area-weighted vertex normals, one per position.
     ///
     /// Distorted stimuli carry no normals, so the renderer shades reference and stimulus with
@@ -121,6 +153,20 @@ impl Mesh {
     }
 
     /// Checks the invariants; `Err` holds a sentence saying what is wrong.
+    /// Fails when every triangle has zero area (all its vertices on one point or one line):
+    /// such a mesh shows nothing and cannot be normalised, simplified or quantized.
+    pub fn check_has_area(&self) -> Result<(), String> {
+        let has_area = self.triangles.iter().any(|t| {
+            let [a, b, c] = t.position.map(|i| self.positions[i as usize].as_dvec3());
+            (b - a).cross(c - a).length_squared() > 0.0
+        });
+        if has_area {
+            Ok(())
+        } else {
+            Err(format!("all {} triangles have zero area", self.triangles.len()))
+        }
+    }
+
     pub fn validate(&self) -> Result<(), String> {
         if self.triangles.is_empty() {
             return Err("no triangles".into());

@@ -34,33 +34,50 @@ const DEFAULT_DIFFUSE: [f32; 3] = [0.8, 0.8, 0.8];
 /// vertices, which simplification and quantization need), and UVs kept as they are, including
 /// outside [0, 1]. Normals are taken from the file when every face has them, else computed.
 pub fn load_obj(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
-    let text = std::fs::read_to_string(path).map_err(|e| MeshError::io(path, e))?;
+    let text = read_text(path, "an OBJ file")?;
+    let usemtl = scan_lines(path, &text)?;
     let load = tobj::LoadOptions {
-        triangulate: true,
+        // Polygons are triangulated in `assemble`, not by tobj's fan (see `polygon_triangles`).
+        triangulate: false,
         single_index: false,
         ignore_points: true,
         ignore_lines: true,
         ..Default::default()
     };
     let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
-    let mtl_files: std::cell::RefCell<Vec<PathBuf>> = Default::default();
-    let (models, materials) = tobj::load_obj_buf(&mut text.as_bytes(), &load, |mtl_name| {
+    // Each library's path and how many materials it added, in the order tobj merges them,
+    // so that each material's texture is found beside its own library.
+    let libraries: std::cell::RefCell<Vec<(PathBuf, usize)>> = Default::default();
+    let library_error: std::cell::RefCell<Option<MeshError>> = Default::default();
+    let loaded = tobj::load_obj_buf(&mut text.as_bytes(), &load, |mtl_name| {
         let mtl_path = dir.join(mtl_name);
-        mtl_files.borrow_mut().push(mtl_path.clone());
-        tobj::load_mtl(&mtl_path)
-    })
-    .map_err(|e| obj_error(path, &text, e))?;
-    let mtl_files = mtl_files.into_inner();
-    let materials = match materials {
-        Ok(m) => m,
-        Err(e) => {
-            let mtl = mtl_files.last().cloned().unwrap_or_else(|| path.to_path_buf());
-            return Err(MeshError::Parse { path: mtl, line: None, message: format!("cannot load the material library: {e}") });
+        let library = read_mtl_text(&mtl_path).and_then(|text| {
+            tobj::load_mtl_buf(&mut text.as_bytes()).map_err(|e| MeshError::Parse {
+                path: mtl_path.clone(),
+                line: None,
+                message: format!("cannot read the material library: {e}"),
+            })
+        });
+        match library {
+            Ok(library) => {
+                libraries.borrow_mut().push((mtl_path, library.0.len()));
+                Ok(library)
+            }
+            Err(e) => {
+                library_error.borrow_mut().get_or_insert(e);
+                Err(tobj::LoadError::OpenFileFailed)
+            }
         }
-    };
-    let mtl_path = mtl_files.last().cloned().unwrap_or_else(|| path.with_extension("mtl"));
+    });
+    if let Some(e) = library_error.into_inner() {
+        return Err(e);
+    }
+    let (models, materials) = loaded.map_err(|e| obj_error(path, &text, e))?;
+    let materials = materials.unwrap_or_default();
+    let libraries = libraries.into_inner();
     let mut mesh = assemble(path, &models)?;
-    mesh.materials = load_materials(&mtl_path, &materials, options)?;
+    mesh.materials = load_materials(&libraries, &materials, options)?;
+    check_materials_in_use(path, &libraries, &materials, &models, &usemtl)?;
     let default_material = mesh.materials.len() as u32;
     let mut needs_default = false;
     for t in &mut mesh.triangles {
@@ -81,7 +98,146 @@ pub fn load_obj(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
         return Err(MeshError::Parse { path: path.into(), line, message: "texture coordinate is not a finite number".into() });
     }
     mesh.validate().map_err(|message| MeshError::Parse { path: path.into(), line: None, message })?;
+    mesh.check_has_area().map_err(|message| MeshError::Empty { path: path.into(), message })?;
+    mesh.source_files = std::iter::once(path.to_path_buf())
+        .chain(libraries.into_iter().map(|(library, _)| library))
+        .chain(mesh.materials.iter().filter_map(|m| m.texture.as_ref().map(|t| t.path.clone())))
+        .collect();
     Ok(mesh)
+}
+
+/// The file as text: UTF-8 (OBJ and MTL are ASCII in practice; UTF-8 names are kept), a
+/// leading byte-order mark dropped.
+fn read_text(path: &Path, what: &str) -> Result<String, MeshError> {
+    let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
+    let mut text = String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..offset].iter().filter(|&&b| b == b'\n').count() + 1;
+        MeshError::Parse { path: path.into(), line: Some(line), message: format!("not {what}: not UTF-8 text (byte {offset})") }
+    })?;
+    if text.starts_with('\u{feff}') {
+        text.drain(..'\u{feff}'.len_utf8());
+    }
+    Ok(text)
+}
+
+/// A material library's text, read as [`read_text`] reads an OBJ. A file with no `newmtl` is
+/// not a material library (an `mtllib` pointing at the wrong file): it would leave every face
+/// grey without a word.
+fn read_mtl_text(path: &Path) -> Result<String, MeshError> {
+    let text = read_text(path, "a material library")?;
+    if !text.lines().any(|l| l.split_whitespace().next() == Some("newmtl")) {
+        return Err(MeshError::Parse { path: path.into(), line: None, message: "not a material library: it defines no material (no newmtl line)".into() });
+    }
+    let mut out = String::with_capacity(text.len());
+    for (n, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let keyword = words.next().unwrap_or("");
+        let values: Vec<&str> = words.collect();
+        // A colour statement is `K? r g b`, or `K? r` meaning grey (the MTL format); tobj
+        // panics on two values, so they are checked here.
+        let colour = matches!(keyword, "Ka" | "Kd" | "Ks" | "Ke") && values.iter().all(|v| v.parse::<f32>().is_ok());
+        match values.len() {
+            1 if colour => out += &format!("{keyword} {0} {0} {0}", values[0]),
+            0 | 2 if colour => {
+                let message = format!("{keyword} has {} values; a colour has 3 (or 1 for grey)", values.len());
+                return Err(MeshError::Parse { path: path.into(), line: Some(n + 1), message });
+            }
+            _ => out += line,
+        }
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+/// Checks what tobj lets through, in one pass over the lines: every face line has at least
+/// three vertices, all of one form (`v`, `v/vt`, `v//vn` or `v/vt/vn`), so that a file cut off
+/// in the middle of a face, or a mangled one, is an error instead of a face silently dropped.
+/// Returns each `usemtl`'s material name and line.
+fn scan_lines(path: &Path, text: &str) -> Result<Vec<(String, usize)>, MeshError> {
+    let mut usemtl = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let bad = |message: String| MeshError::Parse { path: path.into(), line: Some(n + 1), message };
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("f") => {
+                let corners: Vec<&str> = words.collect();
+                if corners.len() < 3 {
+                    return Err(bad(format!("bad face line: a face needs at least 3 vertices, this one has {}", corners.len())));
+                }
+                let form = |corner: &str| -> Option<[bool; 3]> {
+                    let mut parts = corner.split('/');
+                    let mut present = [false; 3];
+                    for (slot, part) in parts.by_ref().take(3).enumerate() {
+                        if slot == 0 || !part.is_empty() {
+                            part.parse::<i64>().ok()?;
+                            present[slot] = true;
+                        }
+                    }
+                    let slashes = corner.matches('/').count();
+                    // `v/` and `v/vt/` are cut-off corners, not forms.
+                    let complete = match slashes {
+                        0 => true,
+                        1 => present[1],
+                        2 => present[2],
+                        _ => false,
+                    };
+                    (parts.next().is_none() && complete).then_some(present)
+                };
+                let first = form(corners[0]);
+                for corner in &corners {
+                    let this = form(corner).ok_or_else(|| bad(format!("bad face line: vertex '{corner}' is not of the form v, v/vt, v//vn or v/vt/vn")))?;
+                    if Some(this) != first {
+                        return Err(bad(format!("bad face line: vertices '{}' and '{corner}' are of different forms", corners[0])));
+                    }
+                }
+            }
+            Some("usemtl") => usemtl.push((line.trim_start()["usemtl".len()..].trim().to_string(), n + 1)),
+            _ => {}
+        }
+    }
+    Ok(usemtl)
+}
+
+/// Fails on material use that would render wrongly without a word: a `usemtl` naming a
+/// material no library defines (its faces would be grey), and faces of a textured material
+/// that have no texture coordinates (they would show one texel's colour).
+fn check_materials_in_use(
+    path: &Path,
+    libraries: &[(PathBuf, usize)],
+    materials: &[tobj::Material],
+    models: &[tobj::Model],
+    usemtl: &[(String, usize)],
+) -> Result<(), MeshError> {
+    for (name, line) in usemtl {
+        if materials.iter().any(|m| &m.name == name) {
+            continue;
+        }
+        if libraries.is_empty() {
+            // No library at all: there is nothing to look the name up in, and the faces get
+            // the default colour, as every viewer does.
+            eprintln!("warning: {}:{line}: usemtl '{name}' but the file has no mtllib; using the default grey", path.display());
+            continue;
+        }
+        let searched: Vec<String> = libraries.iter().map(|(l, _)| l.display().to_string()).collect();
+        return Err(MeshError::Parse {
+            path: path.into(),
+            line: Some(*line),
+            message: format!("usemtl '{name}': no such material in {}", searched.join(", ")),
+        });
+    }
+    for model in models {
+        let Some(material) = model.mesh.material_id.and_then(|id| materials.get(id)) else { continue };
+        let textured = material.diffuse_texture.as_deref().is_some_and(|t| !texture_file_name(t).is_empty());
+        if textured && model.mesh.texcoord_indices.is_empty() && !model.mesh.indices.is_empty() {
+            return Err(MeshError::Parse {
+                path: path.into(),
+                line: None,
+                message: format!("faces of material '{}' have no texture coordinates (vt), but the material has a texture", material.name),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Merges tobj's per-object meshes into one mesh with welded positions and UVs.
@@ -119,22 +275,30 @@ fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
             mesh.normals.extend(m.normals.chunks_exact(3).map(|n| Vec3::new(n[0], n[1], n[2]).normalize_or(Vec3::Z)));
         }
         let material = m.material_id.map_or(u32::MAX, |id| id as u32);
-        for (k, corners) in m.indices.chunks_exact(3).enumerate() {
-            let corner = |stream: &[u32], c: usize| stream[3 * k + c] as usize;
-            let mut t = Triangle { position: [0; 3], uv: [0; 3], normal: [0; 3], material };
-            for c in 0..3 {
-                t.position[c] = positions[corners[c] as usize];
-                if !m.texcoord_indices.is_empty() {
-                    t.uv[c] = uvs[corner(&m.texcoord_indices, c)];
+        // tobj leaves `face_arities` empty when every face is a triangle.
+        let faces = if m.face_arities.is_empty() { m.indices.len() / 3 } else { m.face_arities.len() };
+        let mut first_corner = 0usize;
+        for f in 0..faces {
+            let arity = m.face_arities.get(f).map_or(3, |&a| a as usize);
+            let face = first_corner;
+            first_corner += arity;
+            for corners in polygon_triangles(arity) {
+                let corner = |stream: &[u32], c: usize| stream[face + corners[c]] as usize;
+                let mut t = Triangle { position: [0; 3], uv: [0; 3], normal: [0; 3], material };
+                for c in 0..3 {
+                    t.position[c] = positions[corner(&m.indices, c)];
+                    if !m.texcoord_indices.is_empty() {
+                        t.uv[c] = uvs[corner(&m.texcoord_indices, c)];
+                    }
+                    if every_face_has_normals {
+                        t.normal[c] = normal_base + corner(&m.normal_indices, c) as u32;
+                    }
                 }
-                if every_face_has_normals {
-                    t.normal[c] = normal_base + corner(&m.normal_indices, c) as u32;
+                if m.texcoord_indices.is_empty() {
+                    t.uv = [uv_origin(&mut mesh, &mut uv_ids); 3];
                 }
+                mesh.triangles.push(t);
             }
-            if m.texcoord_indices.is_empty() {
-                t.uv = [uv_origin(&mut mesh, &mut uv_ids); 3];
-            }
-            mesh.triangles.push(t);
         }
     }
     if mesh.triangles.is_empty() {
@@ -149,6 +313,32 @@ fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
     Ok(mesh)
 }
 
+/// The triangles of a polygon of `n` corners, as corner numbers. Small polygons are fanned
+/// from their first corner, as tobj and most tools do (quads become (0 1 2) (0 2 3)). A large
+/// one is cut as a zig-zag strip instead: a fan would give its first corner a valence of `n`,
+/// and the simplifier, which revisits every face around a vertex it collapses, would take
+/// quadratic time on it.
+fn polygon_triangles(n: usize) -> Vec<[usize; 3]> {
+    const LARGEST_FAN: usize = 32;
+    if n <= LARGEST_FAN {
+        return (1..n.saturating_sub(1)).map(|k| [0, k, k + 1]).collect();
+    }
+    let (mut low, mut high) = (0usize, n - 1);
+    let mut triangles = Vec::with_capacity(n - 2);
+    let mut from_low = true;
+    while high - low > 1 {
+        if from_low {
+            triangles.push([low, low + 1, high]);
+            low += 1;
+        } else {
+            triangles.push([low, high - 1, high]);
+            high -= 1;
+        }
+        from_low = !from_low;
+    }
+    triangles
+}
+
 fn uv_origin(mesh: &mut Mesh, uv_ids: &mut HashMap<[u32; 2], u32>) -> u32 {
     *uv_ids.entry([0, 0]).or_insert_with(|| {
         mesh.uvs.push(Vec2::ZERO);
@@ -156,11 +346,13 @@ fn uv_origin(mesh: &mut Mesh, uv_ids: &mut HashMap<[u32; 2], u32>) -> u32 {
     })
 }
 
-fn load_materials(mtl: &Path, materials: &[tobj::Material], options: LoadOptions) -> Result<Vec<Material>, MeshError> {
-    let dir = mtl.parent().unwrap_or(Path::new(""));
+fn load_materials(libraries: &[(PathBuf, usize)], materials: &[tobj::Material], options: LoadOptions) -> Result<Vec<Material>, MeshError> {
+    let library_of = libraries.iter().flat_map(|(path, count)| std::iter::repeat_n(path.as_path(), *count));
     materials
         .iter()
-        .map(|m| {
+        .zip(library_of)
+        .map(|(m, mtl)| {
+            let dir = mtl.parent().unwrap_or(Path::new(""));
             let mut material = Material::flat(m.name.clone(), m.diffuse.unwrap_or(DEFAULT_DIFFUSE));
             if let Some(name) = m.diffuse_texture.as_deref().map(texture_file_name).filter(|n| !n.is_empty()) {
                 let texture_path = dir.join(name);
@@ -184,22 +376,47 @@ fn load_materials(mtl: &Path, materials: &[tobj::Material], options: LoadOptions
         .collect()
 }
 
-/// `map_Kd` may carry options before the file name (`-s 1 1 1 -bm 0.5 tex.png`); the file
-/// name is what follows the last option. Names with spaces without options are kept whole.
+/// The file name of a texture statement: `map_Kd` may carry options before it (the MTL
+/// format's texture map options, e.g. `-s 1 1 1 -bm 0.5 tex.png`), each with a known number of
+/// values; what follows the options is the name, spaces included.
 fn texture_file_name(spec: &str) -> &str {
-    let spec = spec.trim();
-    if !spec.starts_with('-') {
-        return spec;
+    let mut rest = spec.trim();
+    while rest.starts_with('-') {
+        let (option, after) = split_word(rest);
+        // (values always present, values that may follow when numeric)
+        let (required, optional) = match option {
+            "-blendu" | "-blendv" | "-bm" | "-boost" | "-cc" | "-clamp" | "-imfchan" | "-texres" | "-type" => (1, 0),
+            "-mm" => (2, 0),
+            "-o" | "-s" | "-t" => (1, 2),
+            _ => (0, 0),
+        };
+        rest = after;
+        for _ in 0..required {
+            rest = split_word(rest).1;
+        }
+        for _ in 0..optional {
+            let (value, after) = split_word(rest);
+            if value.parse::<f32>().is_err() || after.is_empty() {
+                break;
+            }
+            rest = after;
+        }
     }
-    spec.rsplit(char::is_whitespace).next().unwrap_or(spec)
+    rest
+}
+
+/// The first whitespace-separated word of `text` and what follows it, trimmed.
+fn split_word(text: &str) -> (&str, &str) {
+    match text.split_once(char::is_whitespace) {
+        Some((word, rest)) => (word, rest.trim_start()),
+        None => (text, ""),
+    }
 }
 
 /// Decodes a texture file into 8-bit RGBA. The format is taken from the file's content, so
 /// a PNG named `.jpg` still loads; an unsupported or corrupt file is an error.
 pub(crate) fn load_texture(path: &Path) -> Result<Texture, String> {
-    let reader = image::ImageReader::open(path).map_err(|e| e.to_string())?;
-    let reader = reader.with_guessed_format().map_err(|e| e.to_string())?;
-    let image = reader.decode().map_err(|e| e.to_string())?;
+    let image = crate::read_image(path, crate::MAX_TEXTURE_PIXELS)?;
     Ok(Texture { path: path.into(), image: Arc::new(image.into_rgba8()) })
 }
 

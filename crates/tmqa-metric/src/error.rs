@@ -24,7 +24,11 @@ impl MetricError {
     /// True when the error comes from what the user gave (a model, images, a manifest)
     /// rather than from the machine: the CLI maps these to its bad-input exit code.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, Self::Model { .. } | Self::Input(_) | Self::Mesh(_))
+        match self {
+            Self::Mesh(mesh) => mesh.is_bad_input(),
+            Self::Model { .. } | Self::Input(_) => true,
+            _ => false,
+        }
     }
 }
 

@@ -7,7 +7,7 @@ use tract_onnx::pb::{GraphProto, ModelProto};
 use tract_onnx::prelude::Framework;
 
 use crate::contract::{
-    ACCEPTED_CONTRACTS, FEATURES_FILE, FEATURES_INPUT, FEATURE_OUTPUTS, FUSION_FILE, FUSION_INPUT, FUSION_OUTPUT,
+    ACCEPTED_CONTRACTS, FEATURE_CHANNELS, FEATURE_SPATIAL, PATCH_SIZE, FEATURES_FILE, FEATURES_INPUT, FEATURE_OUTPUTS, FUSION_FILE, FUSION_INPUT, FUSION_OUTPUT,
     HEAD_DIST_INPUTS, HEAD_FILE, HEAD_OUTPUT, HEAD_REF_INPUTS, META_CONTRACT, META_DESCRIPTION, META_FUSION_INPUTS,
     META_GRAPH, META_MIN_COVERAGE, META_MOS_LOGISTIC, META_NAME, META_TRUNK, META_VERSION,
 };
@@ -171,8 +171,11 @@ impl OnnxModel {
         let features = Graph::parse(features_path, features)?;
         let head = Graph::parse(head_path, head)?;
         features.expect_io("features", &[FEATURES_INPUT], &FEATURE_OUTPUTS)?;
+        features.expect_input_shapes(&[[3, PATCH_SIZE as usize, PATCH_SIZE as usize]])?;
         let head_inputs: Vec<&str> = HEAD_REF_INPUTS.iter().chain(&HEAD_DIST_INPUTS).copied().collect();
         head.expect_io("head", &head_inputs, &[HEAD_OUTPUT])?;
+        let layer_shapes: Vec<[usize; 3]> = FEATURE_CHANNELS.iter().zip(FEATURE_SPATIAL).map(|(&c, s)| [c, s, s]).collect();
+        head.expect_input_shapes(&[layer_shapes.as_slice(), layer_shapes.as_slice()].concat())?;
         // Without `tmqa.trunk` (every contract 1 model) both graphs carry the model's name and
         // version. With it (contract 2) the head carries the model's identity and names the
         // feature graph it was trained on, so that several models can share one trunk file.
@@ -250,6 +253,35 @@ impl Graph {
 
     fn required_meta(&self, key: &str) -> Result<String> {
         self.meta(key).map(str::to_owned).ok_or_else(|| self.error(format!("metadata key {key} is missing (not exported by python/train?)")))
+    }
+
+    /// Each true input, where the graph declares its shape, must be `[batch, c, h, w]` with the
+    /// contract's `c, h, w` (`shapes`, in input order): a graph with the right names but other
+    /// shapes would otherwise fail only at the first inference, as a backend error.
+    fn expect_input_shapes(&self, shapes: &[[usize; 3]]) -> Result<()> {
+        use tract_onnx::pb::tensor_shape_proto::dimension::Value as Dim;
+        use tract_onnx::pb::type_proto::Value as Type;
+        let graph = self.graph()?;
+        let initializers: Vec<&str> = graph.initializer.iter().map(|t| t.name.as_str()).collect();
+        let inputs = graph.input.iter().filter(|v| !initializers.contains(&v.name.as_str()));
+        for (input, expected) in inputs.zip(shapes) {
+            let Some(Type::TensorType(tensor)) = input.r#type.as_ref().and_then(|t| t.value.as_ref()) else { continue };
+            let Some(shape) = &tensor.shape else { continue };
+            let dims: Vec<Option<i64>> = shape.dim.iter().map(|d| match d.value { Some(Dim::DimValue(v)) => Some(v), _ => None }).collect();
+            let matches = dims.len() == 4 && dims[1..].iter().zip(expected).all(|(d, &e)| d.is_none_or(|d| d == e as i64));
+            if !matches {
+                let shown: Vec<String> = dims.iter().map(|d| d.map_or("?".into(), |v| v.to_string())).collect();
+                return Err(self.error(format!(
+                    "input {} has shape [{}]; the contract asks for [N, {}, {}, {}]",
+                    input.name,
+                    shown.join(", "),
+                    expected[0],
+                    expected[1],
+                    expected[2]
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// The graph's true inputs (initializers listed as inputs by old exporters excluded) and

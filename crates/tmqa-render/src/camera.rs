@@ -8,21 +8,37 @@ use crate::CONDITIONS;
 /// its bounding sphere to radius 1. Stimuli are rendered with their reference's
 /// normalisation, never their own, so that a distortion that changes the bounds (a scaled
 /// copy, a simplification that trims a tip) shows as the change it is.
+///
+/// `center` and `radius` are in units of 2^`exponent` ([`Mesh::position_exponent`]: 0 for
+/// every real model; a model at 3e38 or 1e-44 is measured after an exact power-of-two
+/// rescale, since its own bounds overflow or underflow f32).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Normalization {
     pub center: [f32; 3],
     pub radius: f32,
+    pub exponent: i32,
 }
 
 impl Normalization {
     pub fn of(mesh: &Mesh) -> Self {
-        let b = mesh.bounds();
+        let exponent = mesh.position_exponent();
+        let b = if exponent == 0 { mesh.bounds() } else { mesh.with_positions_scaled(-exponent).bounds() };
         let radius = if b.radius > 0.0 && b.radius.is_finite() { b.radius } else { 1.0 };
-        Normalization { center: b.center.to_array(), radius }
+        Normalization { center: b.center.to_array(), radius, exponent }
+    }
+
+    /// Object space to the normalised space, for positions given in units of
+    /// 2^`positions_exponent` (the rescale the renderer applied to the mesh it draws).
+    pub fn matrix_for(&self, positions_exponent: i32) -> Mat4 {
+        let normalize = Mat4::from_scale(Vec3::splat(1.0 / self.radius)) * Mat4::from_translation(-Vec3::from(self.center));
+        match positions_exponent - self.exponent {
+            0 => normalize,
+            shift => normalize * Mat4::from_scale(Vec3::splat(2f32.powi(shift))),
+        }
     }
 
     pub fn matrix(&self) -> Mat4 {
-        Mat4::from_scale(Vec3::splat(1.0 / self.radius)) * Mat4::from_translation(-Vec3::from(self.center))
+        self.matrix_for(0)
     }
 }
 
@@ -81,7 +97,12 @@ impl Camera {
 
     /// Object space to camera space (the normalisation, then the look-at).
     pub fn view_from_object(&self) -> Mat4 {
-        glam::camera::rh::view::look_at_mat4(self.eye(), Vec3::ZERO, Vec3::Y) * self.normalization.matrix()
+        self.view_from_scaled_object(0)
+    }
+
+    /// [`Camera::view_from_object`] for positions in units of 2^`positions_exponent`.
+    pub(crate) fn view_from_scaled_object(&self, positions_exponent: i32) -> Mat4 {
+        glam::camera::rh::view::look_at_mat4(self.eye(), Vec3::ZERO, Vec3::Y) * self.normalization.matrix_for(positions_exponent)
     }
 
     /// Where the object-space point `p` lands in a `width` x `height` image, in pixels from

@@ -42,6 +42,9 @@ pub struct GpuMesh {
     pub(crate) index_buffer: wgpu::Buffer,
     pub(crate) draws: Vec<DrawRange>,
     pub triangle_count: usize,
+    /// The vertices are the mesh's positions times 2^-`position_exponent`
+    /// ([`Mesh::position_exponent`]; 0 for every real model).
+    pub(crate) position_exponent: i32,
 }
 
 impl Renderer {
@@ -49,6 +52,16 @@ impl Renderer {
     /// and each distinct texture once, with its mip chain.
     pub fn upload(&self, mesh: &Mesh) -> Result<GpuMesh, RenderError> {
         mesh.validate().map_err(RenderError::Request)?;
+        // A model at the edge of f32's range is drawn rescaled by a power of two, so that its
+        // normals and its normalisation do not overflow or underflow.
+        let position_exponent = mesh.position_exponent();
+        let rescaled;
+        let mesh = if position_exponent == 0 {
+            mesh
+        } else {
+            rescaled = mesh.with_positions_scaled(-position_exponent);
+            &rescaled
+        };
         let normals = mesh.smooth_normals();
         let mut order: Vec<usize> = (0..mesh.triangles.len()).collect();
         order.sort_by_key(|&i| mesh.triangles[i].material);
@@ -75,7 +88,7 @@ impl Renderer {
             let view = match &m.texture {
                 Some(texture) => views
                     .entry(Arc::as_ptr(&texture.image))
-                    .or_insert_with(|| texture_view(&self.device, &self.queue, &texture.image))
+                    .or_insert_with(|| texture_view(&self.device, &self.queue, &fit_device(texture, self.device.limits().max_texture_dimension_2d)))
                     .clone(),
                 None => self.white_texture.clone(),
             };
@@ -100,7 +113,7 @@ impl Renderer {
             draws.push(DrawRange { indices: (start as u32 * 3)..(end as u32 * 3), bind_group });
             start = end;
         }
-        Ok(GpuMesh { vertex_buffer, index_buffer, draws, triangle_count: mesh.triangles.len() })
+        Ok(GpuMesh { vertex_buffer, index_buffer, draws, triangle_count: mesh.triangles.len(), position_exponent })
     }
 }
 
@@ -141,6 +154,24 @@ fn corner_vertices(mesh: &Mesh, order: &[usize], normals: &[glam::Vec3]) -> (Vec
         }
     }
     (vertices, indices)
+}
+
+/// The texture as the device can hold it: one with a side over the device's limit is
+/// downscaled (Lanczos, aspect kept) with a warning, since rendering it at all beats refusing
+/// a valid mesh; it would be minified by the mipmaps anyway at the paper's image sizes.
+fn fit_device(texture: &tmqa_mesh::Texture, max_side: u32) -> std::borrow::Cow<'_, image::RgbaImage> {
+    let (width, height) = texture.image.dimensions();
+    if width <= max_side && height <= max_side {
+        return std::borrow::Cow::Borrowed(&texture.image);
+    }
+    let scale = f64::from(max_side) / f64::from(width.max(height));
+    let fit = |side: u32| ((f64::from(side) * scale).round() as u32).clamp(1, max_side);
+    let (new_width, new_height) = (fit(width), fit(height));
+    eprintln!(
+        "warning: {}: texture of {width} x {height} is over the graphics device's limit of {max_side}; downscaled to {new_width} x {new_height}",
+        texture.path.display()
+    );
+    std::borrow::Cow::Owned(image::imageops::resize(&*texture.image, new_width, new_height, image::imageops::FilterType::Lanczos3))
 }
 
 /// Uploads an sRGB texture with its full mip chain.

@@ -243,7 +243,7 @@ impl Renderer {
         }
         let targets = guard.as_ref().expect("targets were just created");
 
-        let view_from_object = camera.view_from_object();
+        let view_from_object = camera.view_from_scaled_object(mesh.position_exponent);
         let clip_from_object = camera.clip_from_view(width as f32 / height as f32) * view_from_object;
         let [lx, ly, lz] = CONDITIONS.light_direction_view;
         let frame = FrameUniform {

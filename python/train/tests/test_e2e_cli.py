@@ -122,3 +122,23 @@ def test_cli_refuses_a_model_with_negative_distances(tmp_path, repo_root):
                        capture_output=True, text=True)
     assert r.returncode == 3, (r.returncode, r.stdout, r.stderr)
     assert "broken" in r.stderr and "head.onnx" in r.stderr and ">= 0" in r.stderr, r.stderr
+
+
+def test_cli_refuses_a_model_whose_inputs_have_other_shapes(tmp_path, repo_root):
+    """Right names, wrong shapes: refused when the model loads (exit 3), naming the input,
+    not a backend failure at the first inference."""
+    from tmqa_train.onnx_export import features_graph, head_graph
+    import onnx
+    exe = tmqa_binary(repo_root)
+    model = build_graphics_lpips("random", seed=9).eval()
+    meta = {"name": "reshaped", "version": "1", "description": "head input of 32 channels"}
+    head = head_graph(model, meta)
+    head.graph.input[0].type.tensor_type.shape.dim[1].dim_value = 32
+    (tmp_path / "model").mkdir()
+    onnx.save(features_graph(model, meta), tmp_path / "model" / "features.onnx")
+    onnx.save(head, tmp_path / "model" / "head.onnx")
+    for backend in ("tract", "auto"):
+        r = subprocess.run([exe, "score", "--images", *_images(tmp_path), "--model", str(tmp_path / "model"),
+                            "--backend", backend], capture_output=True, text=True)
+        assert r.returncode == 3, (backend, r.returncode, r.stderr)
+        assert "head.onnx" in r.stderr and "shape" in r.stderr and "64" in r.stderr, r.stderr

@@ -11,6 +11,8 @@ use serde::Serialize;
 use tmqa_render::{Camera, Conditions, Mode, Normalization, Renderer, View};
 
 use super::common::{load_mesh, with_suffix, write_png};
+use super::outputs::Inputs;
+use crate::exit::Usage;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum ModeArg {
@@ -56,14 +58,16 @@ pub struct Args {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10000))]
     pub turntable: Option<u32>,
     /// Camera yaw around the vertical axis, degrees (0 = front, camera on +z)
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = finite_degrees)]
     pub yaw: f32,
     /// Camera pitch, degrees (positive looks down from above), within -89..89
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = pitch_degrees)]
     pub pitch: f32,
-    #[arg(long, default_value_t = 650)]
+    /// Image width in pixels (1..16384)
+    #[arg(long, default_value_t = 650, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE))]
     pub width: u32,
-    #[arg(long, default_value_t = 550)]
+    /// Image height in pixels (1..16384)
+    #[arg(long, default_value_t = 550, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE))]
     pub height: u32,
     /// MSAA samples per pixel: 4 (default, anti-aliased) or 1 (about 3x faster on a CPU)
     #[arg(long, default_value_t = 4, value_parser = clap::builder::PossibleValuesParser::new(["1", "4"]).map(|s| s.parse::<u32>().unwrap()))]
@@ -74,6 +78,28 @@ pub struct Args {
     /// Render materials whose texture file is missing with their Kd colour instead of failing
     #[arg(long)]
     pub missing_texture_kd: bool,
+}
+
+/// The largest render side: the renderer asks for the device's own 2D texture limit, which is
+/// 16384 on Lavapipe and on most GPUs.
+const MAX_IMAGE_SIDE: i64 = 16384;
+
+fn finite_degrees(value: &str) -> Result<f32, String> {
+    let degrees: f32 = value.parse().map_err(|e| format!("{e}"))?;
+    if degrees.is_finite() {
+        Ok(degrees)
+    } else {
+        Err(format!("{value} is not a finite angle"))
+    }
+}
+
+fn pitch_degrees(value: &str) -> Result<f32, String> {
+    let degrees = finite_degrees(value)?;
+    if (-89.0..=89.0).contains(&degrees) {
+        Ok(degrees)
+    } else {
+        Err(format!("{value} is outside -89..89 degrees (at +-90 the camera's up vector is undefined)"))
+    }
 }
 
 #[derive(Serialize)]
@@ -112,18 +138,22 @@ struct Frame {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if !(-89.0..=89.0).contains(&args.pitch) || !args.yaw.is_finite() {
-        bail!("--pitch must be within -89..89 degrees and --yaw finite");
-    }
     let mut timings = Timings::default();
     let clock = Instant::now();
     let mesh = load_mesh(&args.mesh, args.missing_texture_kd)?;
+    let mut inputs = Inputs::new([args.mesh.as_path()]);
+    inputs.add_mesh(&mesh);
     let reference_path = args.reference.clone().unwrap_or_else(|| args.mesh.clone());
     let normalization = match &args.reference {
-        Some(path) => Normalization::of(&load_mesh(path, true)?),
+        Some(path) => {
+            let reference = load_mesh(path, true)?;
+            inputs.add_mesh(&reference);
+            Normalization::of(&reference)
+        }
         None => Normalization::of(&mesh),
     };
     timings.load_s = clock.elapsed().as_secs_f64();
+    let sidecar_path = with_suffix(&args.output, "", "json");
     let clock = Instant::now();
     let renderer = Renderer::with_samples(args.msaa)?;
     timings.device_s = clock.elapsed().as_secs_f64();
@@ -136,6 +166,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (None, 1) => (vec![start], vec![args.output.clone()]),
         (None, n) => start.around(n).into_iter().enumerate().map(|(k, v)| (v, with_suffix(&args.output, &format!("_v{k}"), "png"))).unzip(),
     };
+    inputs.check_all(names.iter().map(PathBuf::as_path).chain([sidecar_path.as_path()]))?;
+    if args.turntable.is_some() {
+        inputs.check(&with_suffix(&args.output, "", "mp4"))?;
+    }
+    check_sidecar_is_ours(&sidecar_path)?;
     if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
@@ -176,11 +211,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         timings,
     };
     let json = serde_json::to_string_pretty(&sidecar)?;
-    tmqa_mesh::atomic_write_bytes(&with_suffix(&args.output, "", "json"), json.as_bytes())?;
+    tmqa_mesh::atomic_write_bytes(&sidecar_path, json.as_bytes())?;
     if args.json {
         println!("{json}");
     }
     Ok(())
+}
+
+/// The sidecar's name is derived, not given: a `.json` already there that is not an earlier
+/// render's sidecar is someone's file, and is not replaced.
+fn check_sidecar_is_ours(path: &Path) -> anyhow::Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+    let ours = serde_json::from_str::<serde_json::Value>(&text).is_ok_and(|v| v.get("tmqa_version").is_some() && v.get("frames").is_some());
+    if ours {
+        Ok(())
+    } else {
+        Err(anyhow::anyhow!("{}: exists and is not a tmqa render sidecar; not replacing it (choose another -o)", path.display()).context(Usage))
+    }
 }
 
 /// Encodes the turntable frames as the paper's videos (H.264, 30 fps, 5 Mbps) when ffmpeg is

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::Args as ClapArgs;
 use serde_json::json;
 use tmqa_metric::baselines::{self, Baselines};
@@ -16,8 +16,9 @@ use tmqa_metric::{heatmap, manifest, BackendChoice, Metric, ReferenceView, Timin
 use tmqa_render::Renderer;
 
 use crate::commands::common::{load_mesh, write_png};
+use crate::commands::outputs::Inputs;
 use crate::commands::progress;
-use crate::exit::BadInput;
+use crate::exit::{BadInput, Usage};
 
 #[derive(ClapArgs)]
 #[command(after_help = "The score is a distance: 0 = identical, higher = worse. With a model that maps it \
@@ -61,7 +62,7 @@ pub struct Args {
     #[arg(long, default_value = "auto")]
     backend: BackendChoice,
     /// Fraction of a patch that must be object in the reference's mask for it to count (default: the model's, else 0.65)
-    #[arg(long)]
+    #[arg(long, value_parser = fraction, allow_negative_numbers = true)]
     min_coverage: Option<f64>,
     /// With --manifest: keep every render (and each reference's mask) in this folder
     #[arg(long, value_name = "DIR", requires = "manifest")]
@@ -79,6 +80,19 @@ enum ViewChoice {
 
 /// Candidate yaws of `--view auto` (at each of its two pitches).
 const AUTO_VIEW_CANDIDATES: u32 = 8;
+
+fn fraction(value: &str) -> Result<f64, String> {
+    let x: f64 = value.parse().map_err(|e| format!("{e}"))?;
+    if (0.0..=1.0).contains(&x) {
+        Ok(x)
+    } else {
+        Err(format!("{value} is not a fraction in [0, 1]"))
+    }
+}
+
+/// The largest image `--images` scores: 4096 x 4096, six times a 1920 x 1080 render. The
+/// patch features of a larger pair would take gigabytes.
+const MAX_SCORED_IMAGE_PIXELS: u64 = 4096 * 4096;
 
 /// `--model`: an embedded name is taken as it is; anything else must be a path that exists.
 fn model_name(value: &str) -> Result<String, String> {
@@ -101,15 +115,19 @@ impl Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if let Some(c) = args.min_coverage.filter(|c| !(0.0..=1.0).contains(c)) {
-        return Err(anyhow::anyhow!("--min-coverage must be in [0, 1], got {c}").context(BadInput));
-    }
     let setup = Instant::now();
     match (&args.manifest, args.inputs.as_slice()) {
         (Some(path), _) => score_manifest(&load_metric(&args)?, path, &args),
-        (None, [reference, distorted]) if args.images => score_images(&load_metric(&args)?, reference, distorted, &args, setup),
+        (None, [reference, distorted]) if args.images => {
+            let inputs = Inputs::new([reference, distorted].into_iter().chain(&args.mask).map(PathBuf::as_path));
+            inputs.check_all(args.heatmap.as_deref())?;
+            score_images(&load_metric(&args)?, reference, distorted, &args, setup)
+        }
         (None, [reference, distorted]) => score_meshes(reference, distorted, &args),
-        _ => bail!("give REF and DIST, or --manifest MANIFEST.csv (see tmqa score --help)"),
+        (None, given) => {
+            let what = if given.is_empty() { "no inputs" } else { "only REF: the distorted mesh or image (DIST) is missing" };
+            Err(anyhow::anyhow!("{what}; give REF and DIST, or --manifest MANIFEST.csv (see tmqa score --help)").context(Usage))
+        }
     }
 }
 
@@ -121,14 +139,25 @@ fn load_metric(args: &Args) -> anyhow::Result<Metric> {
     Ok(metric)
 }
 
-fn load_image(path: &Path) -> anyhow::Result<image::RgbImage> {
-    Ok(image::open(path).with_context(|| format!("cannot read image {}", path.display())).context(BadInput)?.to_rgb8())
+fn load_image(path: &Path) -> anyhow::Result<image::DynamicImage> {
+    tmqa_mesh::read_image(path, MAX_SCORED_IMAGE_PIXELS).map_err(|e| anyhow::anyhow!("cannot read image {}: {e}", path.display()).context(BadInput))
+}
+
+/// A mask image as object coverage: its alpha channel when it has one (as the Python side
+/// reads masks, `contract/CONTRACT.md`), else its luminance.
+fn mask_gray(mask: &image::DynamicImage) -> image::GrayImage {
+    if mask.color().has_alpha() {
+        let rgba = mask.to_rgba8();
+        image::GrayImage::from_fn(rgba.width(), rgba.height(), |x, y| image::Luma([rgba.get_pixel(x, y)[3]]))
+    } else {
+        mask.to_luma8()
+    }
 }
 
 fn score_images(metric: &Metric, reference: &Path, distorted: &Path, args: &Args, setup: Instant) -> anyhow::Result<()> {
     let setup_s = setup.elapsed().as_secs_f64();
     let load = Instant::now();
-    let (reference_image, distorted_image) = (load_image(reference)?, load_image(distorted)?);
+    let (reference_image, distorted_image) = (load_image(reference)?.to_rgb8(), load_image(distorted)?.to_rgb8());
     if reference_image.dimensions() != distorted_image.dimensions() {
         return Err(anyhow::anyhow!(
             "{} is {:?} but {} is {:?}: images must have one size",
@@ -140,9 +169,19 @@ fn score_images(metric: &Metric, reference: &Path, distorted: &Path, args: &Args
         .context(BadInput));
     }
     let mask = match &args.mask {
-        Some(path) => ObjectMask::from_gray(
-            &image::open(path).with_context(|| format!("cannot read mask {}", path.display())).context(BadInput)?.to_luma8(),
-        ),
+        Some(path) => {
+            let gray = mask_gray(&load_image(path)?);
+            if gray.dimensions() != reference_image.dimensions() {
+                return Err(anyhow::anyhow!(
+                    "mask {} is {:?} but the images are {:?}: the mask must have their size",
+                    path.display(),
+                    gray.dimensions(),
+                    reference_image.dimensions()
+                )
+                .context(BadInput));
+            }
+            ObjectMask::from_gray(&gray)
+        }
         None => ObjectMask::full(reference_image.width(), reference_image.height()),
     };
     let load_s = load.elapsed().as_secs_f64();
@@ -176,6 +215,10 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
         (setup_s, started, loads.map(|load| load.join().expect("mesh loading does not panic")))
     });
     let ((reference_mesh, reference_s), (distorted_mesh, distorted_s)) = (reference_load?, distorted_load?);
+    let mut inputs = Inputs::new([reference, distorted]);
+    inputs.add_mesh(&reference_mesh);
+    inputs.add_mesh(&distorted_mesh);
+    inputs.check_all(args.heatmap.as_deref())?;
     let (metric, renderer) = started?;
     let load_s = reference_s.max(distorted_s);
     let mut timings = Timings::default();
@@ -259,6 +302,9 @@ fn report(metric: &Metric, scored: &Scored, renders: &[image::RgbImage], args: &
 }
 
 fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<()> {
+    if !path.is_file() {
+        return Err(anyhow::anyhow!("{}: no such manifest file", path.display()).context(BadInput));
+    }
     let renderer = Renderer::new()?;
     let bar = progress::bar(0, "scoring");
     if let Some(dir) = &args.save_renders {

@@ -18,14 +18,26 @@ use glam::{Mat4, Vec2, Vec3};
 
 use crate::{LoadOptions, Material, Mesh, MeshError, MissingTexture, Texture, Triangle};
 
+mod validate;
+use validate::Layout;
+
 const DRACO_EXTENSION: &str = "KHR_draco_mesh_compression";
 
 /// Loads a `.gltf` or `.glb` file; `options` says what an unreadable texture does.
 pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
     let parse = |message: String| MeshError::Parse { path: path.into(), line: None, message };
-    // Without validation: the crate's validator rejects the Draco extension it does not know.
+    if bytes.is_empty() {
+        return Err(parse("the file is empty".into()));
+    }
+    let is_glb = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    if is_glb && !bytes.starts_with(b"glTF") {
+        return Err(parse("not a binary glTF: the file does not start with the magic bytes 'glTF'".into()));
+    }
+    // Parsed without the crate's validation, which rejects the Draco extension it does not
+    // know; `validate` runs the same rules and skips only that one.
     let gltf = ::gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| parse(format!("not a valid glTF file: {e}")))?;
+    validate::check_document(&gltf, DRACO_EXTENSION).map_err(parse)?;
     for required in gltf.extensions_required() {
         if required != DRACO_EXTENSION && required != "KHR_materials_pbrSpecularGlossiness" {
             return Err(parse(format!("requires the unsupported extension {required}")));
@@ -33,6 +45,21 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     }
     let dir = path.parent().unwrap_or(Path::new(""));
     let buffers = load_buffers(path, dir, &gltf)?;
+    let buffer_names: Vec<String> = gltf
+        .buffers()
+        .map(|b| match b.source() {
+            ::gltf::buffer::Source::Bin => "the GLB's binary chunk".to_string(),
+            ::gltf::buffer::Source::Uri(uri) => dir.join(percent_decode(uri)).display().to_string(),
+        })
+        .collect();
+    validate::check_buffers(&gltf, &buffers, &buffer_names).map_err(parse)?;
+    let buffer_files: Vec<PathBuf> = gltf
+        .buffers()
+        .filter_map(|b| match b.source() {
+            ::gltf::buffer::Source::Uri(uri) => Some(dir.join(percent_decode(uri))),
+            ::gltf::buffer::Source::Bin => None,
+        })
+        .collect();
     let mut builder = Builder::default();
     let scene = gltf.default_scene().or_else(|| gltf.scenes().next()).ok_or_else(|| parse("has no scene".into()))?;
     let mut stack: Vec<(::gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
@@ -53,6 +80,11 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     }
     mesh.compute_smooth_normals();
     mesh.validate().map_err(parse)?;
+    mesh.check_has_area().map_err(|message| MeshError::Empty { path: path.into(), message })?;
+    mesh.source_files = std::iter::once(path.to_path_buf())
+        .chain(buffer_files)
+        .chain(mesh.materials.iter().filter_map(|m| m.texture.as_ref().map(|t| t.path.clone())))
+        .collect();
     Ok(mesh)
 }
 
@@ -70,13 +102,37 @@ fn load_buffers(path: &Path, dir: &Path, gltf: &::gltf::Gltf) -> Result<Vec<Vec<
         .collect()
 }
 
-/// Reads a file a glTF refers to (relative to the glTF, percent-escapes decoded).
+/// Reads a file a glTF refers to (relative to the glTF, percent-escapes decoded). Only files
+/// in the glTF's folder tree are read: an absolute path, another scheme or a `..` that
+/// climbs out of the folder is refused, so that a file handed to tmqa cannot make it read
+/// (and score as geometry) files elsewhere on the machine.
 fn read_uri(path: &Path, dir: &Path, uri: &str) -> Result<Vec<u8>, MeshError> {
+    let refuse = |message: String| MeshError::Parse { path: path.into(), line: None, message };
     if uri.starts_with("data:") {
-        return Err(MeshError::Parse { path: path.into(), line: None, message: "embedded data URIs are not supported; use a .glb".into() });
+        return Err(refuse("embedded data URIs are not supported; use a .glb".into()));
     }
-    let file = dir.join(percent_decode(uri));
+    let relative = percent_decode(uri);
+    if uri.contains("://") || Path::new(&relative).is_absolute() || climbs_out(Path::new(&relative)) {
+        return Err(refuse(format!("the uri '{uri}' points outside the glTF's folder; only files beside it or below it are read")));
+    }
+    let file = dir.join(relative);
     std::fs::read(&file).map_err(|e| MeshError::io(file, e))
+}
+
+/// Whether a relative path's `..` components climb above its starting folder.
+fn climbs_out(relative: &Path) -> bool {
+    let mut depth = 0i32;
+    for component in relative.components() {
+        match component {
+            std::path::Component::ParentDir => depth -= 1,
+            std::path::Component::Normal(_) => depth += 1,
+            _ => {}
+        }
+        if depth < 0 {
+            return true;
+        }
+    }
+    false
 }
 
 fn percent_decode(uri: &str) -> String {
@@ -115,6 +171,18 @@ fn read_primitive(gltf: &::gltf::Gltf, primitive: &::gltf::Primitive, buffers: &
     if let Some(draco) = primitive.extension_value(DRACO_EXTENSION) {
         return read_draco_primitive(gltf, draco, buffers);
     }
+    use ::gltf::accessor::{DataType as D, Dimensions as N};
+    const POSITION: Layout = Layout { what: "POSITION", types: &[(D::F32, N::Vec3)] };
+    const TEXCOORD: Layout = Layout { what: "TEXCOORD_0", types: &[(D::F32, N::Vec2), (D::U8, N::Vec2), (D::U16, N::Vec2)] };
+    const INDICES: Layout = Layout { what: "indices", types: &[(D::U8, N::Scalar), (D::U16, N::Scalar), (D::U32, N::Scalar)] };
+    let position = primitive.get(&::gltf::Semantic::Positions).ok_or("a primitive has no POSITION attribute")?;
+    validate::check_accessor(&position, &POSITION)?;
+    if let Some(uv) = primitive.get(&::gltf::Semantic::TexCoords(0)) {
+        validate::check_accessor(&uv, &TEXCOORD)?;
+    }
+    if let Some(indices) = primitive.indices() {
+        validate::check_accessor(&indices, &INDICES)?;
+    }
     let reader = primitive.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
     let positions: Vec<[f32; 3]> = reader.read_positions().ok_or("a primitive has no positions")?.collect();
     let uvs = reader.read_tex_coords(0).map(|t| t.into_f32().collect::<Vec<_>>());
@@ -122,8 +190,11 @@ fn read_primitive(gltf: &::gltf::Gltf, primitive: &::gltf::Primitive, buffers: &
         Some(i) => i.into_u32().collect(),
         None => (0..positions.len() as u32).collect(),
     };
-    if indices.iter().any(|&i| i as usize >= positions.len()) || uvs.as_ref().is_some_and(|u| u.len() != positions.len()) {
-        return Err("a primitive's indices or texture coordinates do not match its vertices".into());
+    if let Some(&i) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+        return Err(format!("a primitive's index {i} refers to a vertex that does not exist (it has {})", positions.len()));
+    }
+    if uvs.as_ref().is_some_and(|u| u.len() != positions.len()) {
+        return Err("a primitive's texture coordinates do not match its vertices in number".into());
     }
     Ok(Corners { positions, uvs, triangles: indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() })
 }
@@ -256,6 +327,6 @@ fn load_image(path: &Path, dir: &Path, image: &::gltf::Image, buffers: &[Vec<u8>
             .to_vec(),
         ::gltf::image::Source::Uri { uri, .. } => read_uri(path, dir, uri).map_err(|e| e.to_string())?,
     };
-    let decoded = image::load_from_memory(&bytes).map_err(|e| e.to_string())?;
+    let decoded = crate::decode_image(&bytes, crate::MAX_TEXTURE_PIXELS)?;
     Ok(Texture { path: image_path(path, dir, image), image: Arc::new(decoded.into_rgba8()) })
 }
