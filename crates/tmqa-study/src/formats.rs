@@ -184,6 +184,74 @@ impl PlaylistFile {
     }
 }
 
+impl FormatError {
+    /// True when the input itself is wrong (a malformed or missing file), not the machine.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            FormatError::Invalid { .. } => true,
+            FormatError::Io { source, .. } => source.kind() == std::io::ErrorKind::NotFound,
+        }
+    }
+}
+
+/// Validates a playlist file and writes it as pretty JSON, atomically.
+pub fn write_playlist_file(path: &Path, file: &PlaylistFile) -> Result<(), FormatError> {
+    let shown = path.display().to_string();
+    file.validate().map_err(|message| FormatError::Invalid { path: shown.clone(), message })?;
+    let text = serde_json::to_string_pretty(file).expect("a playlist file serialises");
+    write_atomically(path, text.as_bytes())
+}
+
+/// Writes `bytes` through a temporary sibling and a rename: no half-written output.
+pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FormatError> {
+    tmqa_mesh::atomic_write_bytes(path, bytes)
+        .map_err(|e| FormatError::Io { path: path.display().to_string(), source: std::io::Error::other(e.to_string()) })
+}
+
+/// Reads a ratings CSV (columns found by name, see [`RATINGS_COLUMNS`]); scores must be
+/// 1..5 and kinds known.
+pub fn read_ratings(path: &Path) -> Result<Vec<Rating>, FormatError> {
+    let table = crate::table::Table::read(path)?;
+    let [participant, playlist, trial, stimulus, kind, score, time] = RATINGS_COLUMNS.map(|name| table.column(name));
+    let (participant, playlist, trial, stimulus, kind, score, time) = (participant?, playlist?, trial?, stimulus?, kind?, score?, time?);
+    table
+        .rows
+        .iter()
+        .enumerate()
+        .map(|(i, row)| {
+            let kind_text = row[kind].trim();
+            let parsed_kind = TrialKind::parse(kind_text)
+                .ok_or_else(|| table.invalid(format!("line {}: kind {kind_text:?} is not stimulus, gu_poor, gu_high or gu_repeat", i + 2)))?;
+            let score_text = row[score].trim();
+            let parsed_score = score_text
+                .parse::<u8>()
+                .ok()
+                .filter(|s| (1..=5).contains(s))
+                .ok_or_else(|| table.invalid(format!("line {}: score {score_text:?} is not an integer 1..5", i + 2)))?;
+            Ok(Rating {
+                participant: row[participant].clone(),
+                playlist: row[playlist].clone(),
+                trial: row[trial].clone(),
+                stimulus: row[stimulus].clone(),
+                kind: parsed_kind,
+                score: parsed_score,
+                time: row[time].clone(),
+            })
+        })
+        .collect()
+}
+
+/// Writes a ratings CSV with the [`RATINGS_COLUMNS`], atomically.
+pub fn write_ratings(path: &Path, ratings: &[Rating]) -> Result<(), FormatError> {
+    let mut text = RATINGS_COLUMNS.join(",") + "\n";
+    for r in ratings {
+        let score = r.score.to_string();
+        text += &crate::table::line([&r.participant, &r.playlist, &r.trial, &r.stimulus, r.kind.as_str(), &score, &r.time]);
+        text.push('\n');
+    }
+    write_atomically(path, text.as_bytes())
+}
+
 /// Reads and validates a playlist file.
 pub fn read_playlist_file(path: &Path) -> Result<PlaylistFile, FormatError> {
     let shown = path.display().to_string();
@@ -253,6 +321,27 @@ mod tests {
         assert!(once.validate().unwrap_err().contains("shown 1 times"));
         let twice = file(vec![trial("t00", TrialKind::GuRepeat), trial("t01", TrialKind::GuRepeat)]);
         twice.validate().unwrap();
+    }
+
+    #[test]
+    fn ratings_round_trip_through_csv_and_bad_scores_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ratings.csv");
+        let rating = Rating {
+            participant: "p, 1".into(),
+            playlist: "p000".into(),
+            trial: "t03".into(),
+            stimulus: "s".into(),
+            kind: TrialKind::GuHigh,
+            score: 4,
+            time: "2026-01-01T00:00:00Z".into(),
+        };
+        write_ratings(&path, std::slice::from_ref(&rating)).unwrap();
+        assert_eq!(read_ratings(&path).unwrap(), [rating]);
+        std::fs::write(&path, "participant,playlist,trial,stimulus,kind,score,time\na,p,t,s,stimulus,6,x\n").unwrap();
+        let err = read_ratings(&path).unwrap_err();
+        assert!(err.to_string().ends_with("ratings.csv: line 2: score \"6\" is not an integer 1..5"), "{err}");
+        assert!(err.is_bad_input());
     }
 
     #[test]

@@ -1,11 +1,19 @@
-//! The subjective study of textured meshes (paper section 4): the files that pass between
-//! its steps. A selection of stimuli becomes a playlist file ([`PlaylistFile`]), which the
-//! study platform plays to participants; the platform's ratings ([`Rating`]) become MOS.
-//! The formats are documented in `docs/study-formats.md`.
+//! The subjective study of textured meshes (paper section 4): choosing the stimuli people
+//! rate ([`select`]), splitting them into playlists with golden units ([`playlists`]), and
+//! turning the ratings into MOS after screening the participants ([`screening`], [`mos`],
+//! [`mle`]), with the study's figures ([`plot`]). The files that pass between the steps are
+//! in [`formats`] and documented in `docs/study-formats.md`: a selection becomes a playlist
+//! file ([`PlaylistFile`]), which the study platform plays to participants; the platform's
+//! ratings ([`Rating`]) become MOS.
 
 mod formats;
+pub mod mle;
+pub mod mos;
+pub mod rng;
+pub mod screening;
+pub mod table;
 
 pub use formats::{
-    read_playlist_file, FormatError, Playlist, PlaylistFile, Rating, TrainingPair, Trial, TrialKind, VideoSpec,
-    PLAYLIST_FORMAT, PLAYLIST_FORMAT_VERSION, RATINGS_COLUMNS,
+    read_playlist_file, read_ratings, write_playlist_file, write_ratings, FormatError, Playlist, PlaylistFile, Rating,
+    TrainingPair, Trial, TrialKind, VideoSpec, PLAYLIST_FORMAT, PLAYLIST_FORMAT_VERSION, RATINGS_COLUMNS,
 };

@@ -1,0 +1,146 @@
+//! The MOS table (paper section 4.4): per stimulus the mean of the kept participants'
+//! scores, its sample standard deviation, the number of participants, the 95% confidence
+//! interval 1.96 sd / sqrt(n) and the normalised MOS (5 - MOS) / 4 used for training, in the
+//! format of the paper's `TMQ_MOS_raw.csv`.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::formats::{write_atomically, FormatError};
+use crate::screening::{moments, Participant};
+use crate::table::Table;
+
+/// One row of the MOS table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MosRow {
+    pub stimulus: String,
+    pub mos: f64,
+    pub sd: f64,
+    /// Participants whose score counts (after screening).
+    pub n: usize,
+    pub ci: f64,
+}
+
+impl MosRow {
+    /// (5 - MOS) / 4: 0 for imperceptible, 1 for very annoying.
+    pub fn normalised(&self) -> f64 {
+        (5.0 - self.mos) / 4.0
+    }
+}
+
+/// The half-width of the 95% confidence interval of a mean: 1.96 sd / sqrt(n), as in the
+/// paper's table (a Student t does not match it).
+pub fn ci95(sd: f64, n: usize) -> f64 {
+    1.96 * sd / (n as f64).sqrt()
+}
+
+/// The MOS table of some participants, sorted by stimulus.
+pub fn mos_table<'a>(participants: impl IntoIterator<Item = &'a Participant>) -> Vec<MosRow> {
+    let mut by_stimulus: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+    for p in participants {
+        for (stimulus, &score) in &p.scores {
+            by_stimulus.entry(stimulus).or_default().push(score);
+        }
+    }
+    by_stimulus
+        .into_iter()
+        .map(|(stimulus, scores)| {
+            let (mos, sd, _) = moments(&scores);
+            MosRow { stimulus: stimulus.to_owned(), mos, sd, n: scores.len(), ci: ci95(sd, scores.len()) }
+        })
+        .collect()
+}
+
+/// The columns of the MOS table: the paper's five, then the normalised MOS.
+pub const MOS_COLUMNS: [&str; 6] = ["stimulus", "MOS", "sd", "freq", "CI", "MOS_norm"];
+
+/// Writes the table as R's `write.csv` wrote the paper's: quoted header and names, numbers
+/// with 15 significant digits.
+pub fn write_mos_table(path: &Path, rows: &[MosRow]) -> Result<(), FormatError> {
+    let mut text = MOS_COLUMNS.iter().map(|c| format!("\"{c}\"")).collect::<Vec<_>>().join(",");
+    text.push('\n');
+    for row in rows {
+        text += &format!(
+            "\"{}\",{},{},{},{},{}\n",
+            row.stimulus.replace('"', "\"\""),
+            significant15(row.mos),
+            significant15(row.sd),
+            row.n,
+            significant15(row.ci),
+            significant15(row.normalised())
+        );
+    }
+    write_atomically(path, text.as_bytes())
+}
+
+/// Reads a MOS table (the paper's or one `tmqa mos` wrote): columns stimulus, MOS, sd, freq, CI.
+pub fn read_mos_table(path: &Path) -> Result<Vec<MosRow>, FormatError> {
+    let table = Table::read(path)?;
+    let [stimulus, mos, sd, n, ci] = ["stimulus", "MOS", "sd", "freq", "CI"].map(|c| table.column(c));
+    let (stimulus, mos, sd, n, ci) = (stimulus?, mos?, sd?, n?, ci?);
+    (0..table.rows.len())
+        .map(|i| {
+            let count = table.number(i, n)?;
+            if count < 1.0 || count.fract() != 0.0 {
+                return Err(table.invalid(format!("line {}: freq {count} is not a positive integer", i + 2)));
+            }
+            Ok(MosRow {
+                stimulus: table.rows[i][stimulus].clone(),
+                mos: table.number(i, mos)?,
+                sd: table.number(i, sd)?,
+                n: count as usize,
+                ci: table.number(i, ci)?,
+            })
+        })
+        .collect()
+}
+
+/// A number with 15 significant digits and no trailing zeros (R's default output).
+pub fn significant15(value: f64) -> String {
+    if value == 0.0 || !value.is_finite() {
+        return format!("{value}");
+    }
+    let exponent = value.abs().log10().floor() as i32;
+    if !(-5..15).contains(&exponent) {
+        return format!("{value:.14e}");
+    }
+    let text = format!("{:.*}", (14 - exponent).max(0) as usize, value);
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        text
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fifteen_significant_digits_as_r_prints_them() {
+        assert_eq!(significant15(3.227272727272727), "3.22727272727273");
+        assert_eq!(significant15(0.261689391626398), "0.261689391626398");
+        assert_eq!(significant15(4.0), "4");
+        assert_eq!(significant15(0.05), "0.05");
+    }
+
+    #[test]
+    fn the_table_of_two_participants_has_their_mean_sd_and_ci() {
+        let participant = |id: &str, score: f64| Participant {
+            id: id.into(),
+            playlist: "p000".into(),
+            scores: [("s".to_owned(), score)].into(),
+            gu_poor: None,
+            gu_high: None,
+            gu_repeat: vec![],
+        };
+        let rows = mos_table(&[participant("a", 2.0), participant("b", 4.0)]);
+        assert_eq!(rows.len(), 1);
+        assert_eq!((rows[0].mos, rows[0].n), (3.0, 2));
+        assert!((rows[0].sd - 2f64.sqrt()).abs() < 1e-15);
+        assert!((rows[0].ci - 1.96 * 2f64.sqrt() / 2f64.sqrt()).abs() < 1e-15);
+        assert_eq!(rows[0].normalised(), 0.5);
+    }
+}

@@ -1,0 +1,128 @@
+//! The CSV files of the study (manifests, score files, selections, ratings, MOS tables):
+//! RFC 4180 fields (quotes, doubled quotes inside), a header, columns found by name.
+
+use std::path::{Path, PathBuf};
+
+use crate::formats::FormatError;
+
+/// A CSV file read whole: its header and its rows, every row as long as the header.
+#[derive(Debug, Clone)]
+pub struct Table {
+    pub path: PathBuf,
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    pub fn read(path: &Path) -> Result<Table, FormatError> {
+        let text = std::fs::read_to_string(path).map_err(|source| FormatError::Io { path: path.display().to_string(), source })?;
+        Table::parse(path, &text)
+    }
+
+    pub fn parse(path: &Path, text: &str) -> Result<Table, FormatError> {
+        let invalid = |message: String| FormatError::Invalid { path: path.display().to_string(), message };
+        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let (_, header_line) = lines.next().ok_or_else(|| invalid("empty file, expected a header line".into()))?;
+        let header: Vec<String> = split_fields(header_line).map_err(|m| invalid(format!("line 1: {m}")))?.into_iter().map(|h| h.trim().to_owned()).collect();
+        let mut rows = Vec::new();
+        for (index, line) in lines {
+            let fields = split_fields(line).map_err(|m| invalid(format!("line {}: {m}", index + 1)))?;
+            if fields.len() != header.len() {
+                return Err(invalid(format!("line {} has {} fields, the header {}", index + 1, fields.len(), header.len())));
+            }
+            rows.push(fields);
+        }
+        Ok(Table { path: path.to_owned(), header, rows })
+    }
+
+    pub fn invalid(&self, message: impl std::fmt::Display) -> FormatError {
+        FormatError::Invalid { path: self.path.display().to_string(), message: message.to_string() }
+    }
+
+    /// The index of a column that must exist.
+    pub fn column(&self, name: &str) -> Result<usize, FormatError> {
+        self.find(name).ok_or_else(|| self.invalid(format!("no `{name}` column (columns: {})", self.header.join(", "))))
+    }
+
+    pub fn find(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+
+    /// A number in row `row` (0-based, below the header), column `column`.
+    pub fn number(&self, row: usize, column: usize) -> Result<f64, FormatError> {
+        let text = self.rows[row][column].trim();
+        text.parse::<f64>().ok().filter(|v| !v.is_nan()).ok_or_else(|| {
+            self.invalid(format!("line {}: `{}` is {:?}, not a number", row + 2, self.header[column], text))
+        })
+    }
+}
+
+fn split_fields(line: &str) -> Result<Vec<String>, String> {
+    let mut fields = Vec::new();
+    let mut field = String::new();
+    let mut chars = line.chars().peekable();
+    let mut quoted = false;
+    let mut was_quoted = false;
+    while let Some(c) = chars.next() {
+        match (quoted, c) {
+            (true, '"') if chars.peek() == Some(&'"') => {
+                chars.next();
+                field.push('"');
+            }
+            (true, '"') => quoted = false,
+            (true, c) => field.push(c),
+            (false, '"') if field.is_empty() && !was_quoted => {
+                quoted = true;
+                was_quoted = true;
+            }
+            (false, ',') => {
+                fields.push(std::mem::take(&mut field));
+                was_quoted = false;
+            }
+            (false, '\r') if chars.peek().is_none() => {}
+            (false, c) => field.push(c),
+        }
+    }
+    if quoted {
+        return Err("a quoted field is not closed".into());
+    }
+    fields.push(field);
+    Ok(fields)
+}
+
+/// A field as CSV writes it: quoted when it holds a comma, a quote or a line break.
+pub fn field(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_owned()
+    }
+}
+
+/// One CSV line from its fields (without the line break).
+pub fn line<S: AsRef<str>>(fields: impl IntoIterator<Item = S>) -> String {
+    fields.into_iter().map(|f| field(f.as_ref())).collect::<Vec<_>>().join(",")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quoted_fields_and_doubled_quotes_are_read() {
+        let table = Table::parse(Path::new("t.csv"), "\"a\",b\n\"x, y\",\"say \"\"hi\"\"\"\n1,2\r\n").unwrap();
+        assert_eq!(table.header, ["a", "b"]);
+        assert_eq!(table.rows, [vec!["x, y".to_owned(), "say \"hi\"".to_owned()], vec!["1".to_owned(), "2".to_owned()]]);
+        assert_eq!(line(["x, y", "say \"hi\""]), "\"x, y\",\"say \"\"hi\"\"\"");
+    }
+
+    #[test]
+    fn short_rows_and_missing_columns_name_the_file_and_line() {
+        let err = Table::parse(Path::new("r.csv"), "a,b\n1\n").unwrap_err().to_string();
+        assert_eq!(err, "r.csv: line 2 has 1 fields, the header 2");
+        let table = Table::parse(Path::new("r.csv"), "a,b\n1,x\n").unwrap();
+        assert!(table.column("c").unwrap_err().to_string().contains("no `c` column"));
+        assert!(table.number(0, 1).unwrap_err().to_string().contains("line 2: `b` is \"x\", not a number"));
+        assert_eq!(table.number(0, 0).unwrap(), 1.0);
+    }
+}
