@@ -40,6 +40,9 @@ fn code_for(err: &anyhow::Error) -> u8 {
         if cause.downcast_ref::<tmqa_metric::MetricError>().is_some_and(tmqa_metric::MetricError::is_bad_input) {
             return 3;
         }
+        if cause.downcast_ref::<tmqa_study::FormatError>().is_some_and(tmqa_study::FormatError::is_bad_input) {
+            return 3;
+        }
         if let Some(render) = cause.downcast_ref::<tmqa_render::RenderError>() {
             return if render.is_no_device() { 4 } else { 1 };
         }

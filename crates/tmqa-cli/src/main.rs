@@ -29,6 +29,14 @@ enum Command {
     Characterize(commands::characterize::Args),
     /// Distort a built-in model at increasing strengths and score it: no input needed
     Demo(commands::demo::Args),
+    /// Choose the stimuli of a subjective study from a scored dataset (pseudo-MOS plane sampling)
+    Select(commands::select::Args),
+    /// Split a selection into playlists with golden units and training pairs
+    Playlists(commands::playlists::Args),
+    /// Render the turntable videos a playlist file needs
+    Videos(commands::videos::Args),
+    /// Screen participants and compute the MOS table from a study's ratings
+    Mos(commands::mos::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -53,6 +61,10 @@ fn main() -> std::process::ExitCode {
         Command::Score(args) => commands::score::run(args),
         Command::Characterize(args) => commands::characterize::run(args),
         Command::Demo(args) => commands::demo::run(args),
+        Command::Select(args) => commands::select::run(args),
+        Command::Playlists(args) => commands::playlists::run(args),
+        Command::Videos(args) => commands::videos::run(args),
+        Command::Mos(args) => commands::mos::run(args),
     };
     exit::report(result)
 }

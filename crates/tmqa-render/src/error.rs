@@ -12,6 +12,10 @@ pub enum RenderError {
     Render(String),
     #[error("invalid render request: {0}")]
     Request(String),
+    #[error("ffmpeg is not installed (apt-get install ffmpeg): it encodes the MP4 videos")]
+    NoFfmpeg,
+    #[error("video encoding failed: {0}")]
+    Video(String),
 }
 
 impl RenderError {

@@ -13,9 +13,11 @@ mod error;
 mod gpu_mesh;
 mod mipmap;
 mod renderer;
+pub mod video;
 
 pub use camera::{Camera, Normalization, View};
 pub use conditions::{Conditions, Mode, CONDITIONS};
 pub use error::RenderError;
 pub use gpu_mesh::GpuMesh;
 pub use renderer::{AdapterInfo, Renderer};
+pub use video::{render_turntable, VideoEncoder};

@@ -7,10 +7,14 @@
 //! ratings ([`Rating`]) become MOS.
 
 mod formats;
+pub mod logistic;
 pub mod mle;
 pub mod mos;
+pub mod playlists;
+pub mod plot;
 pub mod rng;
 pub mod screening;
+pub mod select;
 pub mod table;
 
 pub use formats::{

@@ -9,6 +9,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::formats::{write_atomically, FormatError};
+use crate::plot::{BoxStats, Chart, BLUE};
 use crate::screening::{moments, Participant};
 use crate::table::Table;
 
@@ -95,6 +96,50 @@ pub fn read_mos_table(path: &Path) -> Result<Vec<MosRow>, FormatError> {
             })
         })
         .collect()
+}
+
+/// The paper's figure 5: histograms of the raw scores (1..5) and of the MOS (bins of 0.25).
+pub fn plot_histograms(raw_path: &Path, mos_path: &Path, participants: &[&Participant], rows: &[MosRow]) -> Result<(), FormatError> {
+    let mut raw = [0usize; 5];
+    for p in participants {
+        for &score in p.scores.values() {
+            raw[(score.round() as usize).clamp(1, 5) - 1] += 1;
+        }
+    }
+    let top = *raw.iter().max().unwrap_or(&1) as f64 * 1.1;
+    let mut chart = Chart::new(640, 480, (0.5, 5.5), (0.0, top.max(1.0)), "raw score", "ratings", "distribution of raw scores", true);
+    for (k, &count) in raw.iter().enumerate() {
+        chart.bar(k as f64 + 0.6, k as f64 + 1.4, count as f64, BLUE);
+    }
+    chart.save(raw_path)?;
+    let mut bins = [0usize; 16];
+    for row in rows {
+        bins[(((row.mos - 1.0) / 0.25) as usize).min(15)] += 1;
+    }
+    let top = *bins.iter().max().unwrap_or(&1) as f64 * 1.1;
+    let mut chart = Chart::new(640, 480, (1.0, 5.0), (0.0, top.max(1.0)), "MOS", "stimuli", "distribution of MOS", true);
+    for (k, &count) in bins.iter().enumerate() {
+        chart.bar(1.0 + 0.25 * k as f64, 1.25 + 0.25 * k as f64, count as f64, BLUE);
+    }
+    chart.save(mos_path)
+}
+
+/// The paper's figure 6: box plots of the stimuli's CIs per source (mean as a circle).
+/// `source_of` names a stimulus' source.
+pub fn plot_ci_boxes(path: &Path, rows: &[MosRow], source_of: impl Fn(&str) -> String) -> Result<(), FormatError> {
+    let mut by_source: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for row in rows {
+        by_source.entry(source_of(&row.stimulus)).or_default().push(row.ci);
+    }
+    let top = rows.iter().map(|r| r.ci).fold(0.0, f64::max).max(0.05) * 1.1;
+    let names: Vec<String> = by_source.keys().cloned().collect();
+    let width = (120 + 90 * names.len()).clamp(480, 2400) as u32;
+    let mut chart = Chart::new(width, 480, (-0.5, names.len() as f64 - 0.5), (0.0, top), "source", "CI", "95% confidence intervals of the MOS per source", false);
+    chart.category_labels(&names);
+    for (k, cis) in by_source.values().enumerate() {
+        chart.box_plot(k as f64, 0.3, &BoxStats::of(cis), BLUE);
+    }
+    chart.save(path)
 }
 
 /// A number with 15 significant digits and no trailing zeros (R's default output).

@@ -1,14 +1,13 @@
 //! `tmqa render`: one mesh to PNG (one view, several views, or a turntable sequence).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::builder::TypedValueParser;
 use clap::ValueEnum;
 use serde::Serialize;
-use tmqa_render::{Camera, Conditions, Mode, Normalization, Renderer, View};
+use tmqa_render::{render_turntable, Camera, Conditions, Mode, Normalization, Renderer, VideoEncoder, View};
 
 use super::common::{load_mesh, with_suffix, write_png};
 
@@ -141,25 +140,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let mode = Mode::from(args.mode);
     let progress = (views.len() > 8).then(|| super::progress::bar(views.len() as u64, "rendering"));
+    let mut encoder = match args.turntable {
+        Some(_) => start_video(&with_suffix(&args.output, "", "mp4"), args.width, args.height)?,
+        None => None,
+    };
     let mut frames = Vec::with_capacity(views.len());
-    for (view, name) in views.into_iter().zip(names) {
-        let camera = Camera::new(normalization, view);
-        let clock = Instant::now();
-        let image = renderer.render(&gpu_mesh, &camera, mode, args.width, args.height)?;
+    let mut clock = Instant::now();
+    render_turntable(&renderer, &gpu_mesh, normalization, &views, mode, (args.width, args.height), |k, camera, image| {
         let render_s = clock.elapsed().as_secs_f64();
-        write_png(&name, &image)?;
-        frames.push(Frame { image: name, eye: camera.eye().to_array(), camera, render_s });
+        if let Some(video) = encoder.as_mut() {
+            video.push(&image)?;
+        }
+        write_png(&names[k], &image).map_err(|e| tmqa_render::RenderError::Render(format!("{e:#}")))?;
+        frames.push(Frame { image: names[k].clone(), eye: camera.eye().to_array(), camera, render_s });
         if let Some(p) = &progress {
             p.inc(1);
         }
-    }
+        clock = Instant::now();
+        Ok(())
+    })?;
     if let Some(p) = progress {
         p.finish_and_clear();
     }
-    let video = match args.turntable {
-        Some(_) => encode_video(&args.output)?,
-        None => None,
-    };
+    let video = encoder.map(VideoEncoder::finish).transpose()?;
     let sidecar = Sidecar {
         tmqa_version: env!("CARGO_PKG_VERSION"),
         mesh: &args.mesh,
@@ -183,28 +186,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Encodes the turntable frames as the paper's videos (H.264, 30 fps, 5 Mbps) when ffmpeg is
+/// The turntable's MP4 (H.264, 30 fps, 5 Mbps, the paper's videos) when ffmpeg is
 /// installed; without ffmpeg the PNG sequence is the result and a note says so.
-fn encode_video(output: &Path) -> anyhow::Result<Option<PathBuf>> {
-    let video = with_suffix(output, "", "mp4");
-    let pattern = with_suffix(output, "_%04d", "png");
-    let tmp = with_suffix(output, ".partial", "mp4");
-    let status = Command::new("ffmpeg")
-        .args(["-y", "-loglevel", "error", "-framerate", "30", "-i"])
-        .arg(&pattern)
-        .args(["-c:v", "libx264", "-b:v", "5M", "-pix_fmt", "yuv420p", "-f", "mp4"])
-        .arg(&tmp)
-        .status();
-    match status {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+fn start_video(path: &Path, width: u32, height: u32) -> anyhow::Result<Option<VideoEncoder>> {
+    match VideoEncoder::start(path, width, height, 30, 5000) {
+        Err(tmqa_render::RenderError::NoFfmpeg) => {
             eprintln!("note: ffmpeg is not installed; wrote the PNG sequence only (apt-get install ffmpeg for the MP4)");
             Ok(None)
         }
-        Err(e) => Err(e).context("running ffmpeg"),
-        Ok(s) if !s.success() => bail!("ffmpeg failed ({s}) encoding {}", video.display()),
-        Ok(_) => {
-            std::fs::rename(&tmp, &video).with_context(|| format!("writing {}", video.display()))?;
-            Ok(Some(video))
-        }
+        other => Ok(Some(other?)),
     }
 }
