@@ -163,32 +163,39 @@ pub fn build(rows: &[SelectionRow], options: &PlaylistOptions) -> Result<(Playli
 
 /// Swaps stimuli between playlists until no playlist holds a source more than `limit`
 /// times, each with a stimulus of the same pseudo-MOS stratum when one fits, else of the
-/// nearest stratum that does.
+/// nearest inner stratum that does (the end strata only swap among themselves).
 fn repair_source_limit(selection: &[&SelectionRow], members: &mut [Vec<usize>], stratum_of: &[usize], limit: usize) -> Result<(), String> {
     let count_in = |members: &[Vec<usize>], p: usize, source: &str| members[p].iter().filter(|&&j| selection[j].model == source).count();
     for _ in 0..10 * selection.len() {
         let over = (0..members.len()).find_map(|p| {
-            members[p].iter().position(|&i| count_in(members, p, &selection[i].model) > limit).map(|k| (p, k))
+            members[p].iter().find(|&&i| count_in(members, p, &selection[i].model) > limit).map(|&i| (p, selection[i].model.as_str()))
         });
-        let Some((p, k)) = over else { return Ok(()) };
-        let x = members[p][k];
-        // The same stratum first, then the nearest ones: the distributions move the least.
+        let Some((p, source)) = over else { return Ok(()) };
         let strata = stratum_of.iter().max().map_or(0, |m| m + 1);
+        // The lowest and highest strata stay whole, so every playlist spans the range.
+        let inner = |stratum: usize| stratum != 0 && stratum + 1 != strata;
+        // Any of the playlist's stimuli of that source may go; the same stratum first, then
+        // the nearest ones: the distributions move the least.
         let swap = (0..strata).find_map(|reach| {
-            (0..members.len()).filter(|&q| q != p).find_map(|q| {
-                members[q]
-                    .iter()
-                    .position(|&y| {
-                        stratum_of[y].abs_diff(stratum_of[x]) == reach
-                            && count_in(members, q, &selection[x].model) < limit
-                            && count_in(members, p, &selection[y].model) < limit
-                    })
-                    .map(|l| (q, l))
+            (0..members[p].len()).filter(|&k| selection[members[p][k]].model == source).find_map(|k| {
+                let x = members[p][k];
+                (0..members.len()).filter(|&q| q != p).find_map(|q| {
+                    members[q]
+                        .iter()
+                        .position(|&y| {
+                            stratum_of[y].abs_diff(stratum_of[x]) == reach
+                                && (reach == 0 || (inner(stratum_of[x]) && inner(stratum_of[y])))
+                                && count_in(members, q, source) < limit
+                                && count_in(members, p, &selection[y].model) < limit
+                        })
+                        .map(|l| (k, q, l))
+                })
             })
         });
-        let Some((q, l)) = swap else {
-            return Err(format!("cannot keep each source at most {limit} times per playlist (source {})", selection[x].model));
+        let Some((k, q, l)) = swap else {
+            return Err(format!("cannot keep each source at most {limit} times per playlist (source {source})"));
         };
+        let x = members[p][k];
         let y = members[q][l];
         members[p][k] = y;
         members[q][l] = x;
@@ -258,6 +265,69 @@ fn training_pairs(pool: &[&SelectionRow], source: Option<&str>) -> Result<(Strin
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::select::{select, tests::synthetic_plane, SelectOptions};
+
+    #[test]
+    fn playlists_meet_every_constraint_of_the_paper() {
+        let plane = synthetic_plane();
+        let chosen = select(&plane, SelectOptions { n: 90, seed: 2, neighbours: 24 }).unwrap();
+        let rows: Vec<SelectionRow> = plane
+            .candidates
+            .iter()
+            .enumerate()
+            .map(|(i, c)| SelectionRow {
+                stimulus: c.stimulus.clone(),
+                model: c.model.clone(),
+                pseudo_mos: c.pseudo_mos,
+                pseudo_mos_other: c.pseudo_mos_other,
+                selected: chosen.contains(&i),
+            })
+            .collect();
+        let options = PlaylistOptions { size: 30, seed: 4, video: PAPER_VIDEO, training_source: None };
+        let (file, report) = build(&rows, &options).unwrap();
+        file.validate().unwrap();
+        let selected: std::collections::HashSet<&str> = rows.iter().filter(|r| r.selected).map(|r| r.stimulus.as_str()).collect();
+        let mut sorted: Vec<f64> = rows.iter().filter(|r| r.selected).map(|r| r.pseudo_mos).collect();
+        sorted.sort_by(f64::total_cmp);
+        let all_pseudo = sorted.clone();
+        // With 3 playlists the lowest 3 and the highest 3 stimuli are the end strata.
+        let (lowest_stratum_top, highest_stratum_bottom) = (sorted[2], sorted[sorted.len() - 3]);
+        assert_eq!(file.playlists.len(), 3);
+        let mut seen = std::collections::HashSet::new();
+        for playlist in &file.playlists {
+            let rated: Vec<&Trial> = playlist.trials.iter().filter(|t| matches!(t.kind, TrialKind::Stimulus | TrialKind::GuRepeat)).collect();
+            let distinct: std::collections::HashSet<&str> = rated.iter().map(|t| t.stimulus.as_str()).collect();
+            assert_eq!((rated.len(), distinct.len()), (31, 30), "30 selected stimuli, one of them shown twice");
+            assert_eq!(playlist.trials.len(), 33, "30 stimuli and 3 golden units");
+            for s in &distinct {
+                assert!(selected.contains(s));
+                assert!(seen.insert(s.to_string()), "{s} is in two playlists");
+            }
+            let mut per_source: BTreeMap<&str, usize> = BTreeMap::new();
+            for s in &distinct {
+                *per_source.entry(rows.iter().find(|r| r.stimulus == *s).unwrap().model.as_str()).or_default() += 1;
+            }
+            assert!(per_source.values().all(|&c| c <= report.source_limit), "{per_source:?}");
+            assert_eq!(report.source_limit, 5, "6 sources fill 30 places with at most 5 each");
+            let once: BTreeMap<&str, f64> = rated.iter().map(|t| (t.stimulus.as_str(), t.pseudo_mos)).collect();
+            let pseudo: Vec<f64> = once.into_values().collect();
+            assert!(pseudo.iter().any(|&p| p <= lowest_stratum_top) && pseudo.iter().any(|&p| p >= highest_stratum_bottom), "spans the range");
+            assert!(ks_distance(&pseudo, &all_pseudo) <= report.largest_ks + 1e-12);
+            let poor = playlist.trials.iter().find(|t| t.kind == TrialKind::GuPoor).unwrap();
+            let high = playlist.trials.iter().find(|t| t.kind == TrialKind::GuHigh).unwrap();
+            assert!(!selected.contains(poor.stimulus.as_str()) && !selected.contains(high.stimulus.as_str()));
+            assert!(poor.pseudo_mos < 2.0 && high.pseudo_mos > 4.5, "poor {} high {}", poor.pseudo_mos, high.pseudo_mos);
+            let repeats: Vec<usize> = (0..33).filter(|&k| playlist.trials[k].kind == TrialKind::GuRepeat).collect();
+            assert_eq!(repeats.len(), 2);
+            assert!(repeats[1] - repeats[0] > 1, "never back to back");
+        }
+        assert_eq!(seen.len(), 90, "every selected stimulus is in a playlist");
+        println!("largest KS distance {:.4}", report.largest_ks);
+        assert!(report.largest_ks < 0.1);
+        let levels: Vec<u8> = file.training.iter().map(|t| t.expected).collect();
+        assert_eq!(levels, [5, 4, 3, 2, 1]);
+        assert!(file.training.iter().all(|t| !selected.contains(t.stimulus.as_str()) && t.stimulus.starts_with(&report.training_source)));
+    }
 
     #[test]
     fn identical_samples_are_at_ks_distance_0_and_disjoint_ones_at_1() {
