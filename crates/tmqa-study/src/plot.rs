@@ -61,8 +61,9 @@ impl Chart {
     /// A chart of `width` x `height` pixels showing x in `x` and y in `y`; `x_ticks` false
     /// leaves the x axis to [`Chart::category_labels`].
     pub fn new(width: u32, height: u32, x: (f64, f64), y: (f64, f64), x_label: &str, y_label: &str, title: &str, x_ticks: bool) -> Chart {
-        let mut chart = Chart { image: RgbImage::from_pixel(width, height, WHITE), left: 70, top: 34, right: width as i64 - 20, bottom: height as i64 - 56, x, y };
-        chart.text(chart.left, 10, title, DARK);
+        let mut chart = Chart { image: RgbImage::from_pixel(width, height, WHITE), left: 70, top: 56, right: width as i64 - 20, bottom: height as i64 - 56, x, y };
+        let centre = (chart.left + chart.right) / 2;
+        chart.text(centre - CHAR_WIDTH * title.len() as i64 / 2, 10, title, DARK);
         chart.line(chart.left, chart.bottom, chart.right, chart.bottom, DARK);
         chart.line(chart.left, chart.top, chart.left, chart.bottom, DARK);
         if x_ticks {
@@ -79,9 +80,8 @@ impl Chart {
             let label = tick_label(value);
             chart.text(chart.left - 10 - CHAR_WIDTH * label.len() as i64, py - 5, &label, DARK);
         }
-        let centre = (chart.left + chart.right) / 2;
         chart.text(centre - CHAR_WIDTH * x_label.len() as i64 / 2, chart.bottom + 34, x_label, DARK);
-        chart.text(4, chart.top - 22, y_label, DARK);
+        chart.text(8, chart.top - 24, y_label, DARK);
         chart
     }
 

@@ -314,13 +314,18 @@ pub fn write_selection(path: &Path, plane: &Plane, selected: &[usize]) -> Result
 }
 
 /// The paper's figure of the selection: all stimuli as small dark dots in the plane of the
-/// two pseudo-MOS, the selected ones highlighted.
+/// two pseudo-MOS, the selected ones highlighted; the axes cover the pseudo-MOS present,
+/// rounded out to half points.
 pub fn plot_plane(path: &Path, plane: &Plane, selected: &[usize]) -> Result<(), FormatError> {
+    let range = |value: fn(&Candidate) -> f64| {
+        let (lo, hi) = plane.candidates.iter().map(value).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        ((lo * 2.0).floor() / 2.0, ((hi * 2.0).ceil() / 2.0).max((lo * 2.0).floor() / 2.0 + 0.5))
+    };
     let mut chart = crate::plot::Chart::new(
         760,
         700,
-        (1.0, 5.0),
-        (1.0, 5.0),
+        range(|c| c.pseudo_mos),
+        range(|c| c.pseudo_mos_other),
         &format!("pseudo-MOS of {} (pivot)", plane.pivot_measure),
         &format!("pseudo-MOS of {}", plane.other_measure),
         &format!("{} of {} stimuli selected", selected.len(), plane.candidates.len()),
