@@ -211,34 +211,27 @@ pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FormatEr
 /// Reads a ratings CSV (columns found by name, see [`RATINGS_COLUMNS`]); scores must be
 /// 1..5 and kinds known.
 pub fn read_ratings(path: &Path) -> Result<Vec<Rating>, FormatError> {
-    let table = crate::table::Table::read(path)?;
-    let [participant, playlist, trial, stimulus, kind, score, time] = RATINGS_COLUMNS.map(|name| table.column(name));
-    let (participant, playlist, trial, stimulus, kind, score, time) = (participant?, playlist?, trial?, stimulus?, kind?, score?, time?);
-    table
-        .rows
-        .iter()
-        .enumerate()
-        .map(|(i, row)| {
-            let kind_text = row[kind].trim();
-            let parsed_kind = TrialKind::parse(kind_text)
-                .ok_or_else(|| table.invalid(format!("line {}: kind {kind_text:?} is not stimulus, gu_poor, gu_high or gu_repeat", i + 2)))?;
-            let score_text = row[score].trim();
-            let parsed_score = score_text
-                .parse::<u8>()
-                .ok()
-                .filter(|s| (1..=5).contains(s))
-                .ok_or_else(|| table.invalid(format!("line {}: score {score_text:?} is not an integer 1..5", i + 2)))?;
-            Ok(Rating {
-                participant: row[participant].clone(),
-                playlist: row[playlist].clone(),
-                trial: row[trial].clone(),
-                stimulus: row[stimulus].clone(),
-                kind: parsed_kind,
-                score: parsed_score,
-                time: row[time].clone(),
-            })
+    crate::table::Table::read_rows(path, RATINGS_COLUMNS, |table, i, [participant, playlist, trial, stimulus, kind, score, time]| {
+        let row = &table.rows[i];
+        let kind_text = row[kind].trim();
+        let parsed_kind = TrialKind::parse(kind_text)
+            .ok_or_else(|| table.invalid(format!("line {}: kind {kind_text:?} is not stimulus, gu_poor, gu_high or gu_repeat", i + 2)))?;
+        let score_text = row[score].trim();
+        let parsed_score = score_text
+            .parse::<u8>()
+            .ok()
+            .filter(|s| (1..=5).contains(s))
+            .ok_or_else(|| table.invalid(format!("line {}: score {score_text:?} is not an integer 1..5", i + 2)))?;
+        Ok(Rating {
+            participant: row[participant].clone(),
+            playlist: row[playlist].clone(),
+            trial: row[trial].clone(),
+            stimulus: row[stimulus].clone(),
+            kind: parsed_kind,
+            score: parsed_score,
+            time: row[time].clone(),
         })
-        .collect()
+    })
 }
 
 /// Writes a ratings CSV with the [`RATINGS_COLUMNS`], atomically.

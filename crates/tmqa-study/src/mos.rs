@@ -78,24 +78,19 @@ pub fn write_mos_table(path: &Path, rows: &[MosRow]) -> Result<(), FormatError> 
 
 /// Reads a MOS table (the paper's or one `tmqa mos` wrote): columns stimulus, MOS, sd, freq, CI.
 pub fn read_mos_table(path: &Path) -> Result<Vec<MosRow>, FormatError> {
-    let table = Table::read(path)?;
-    let [stimulus, mos, sd, n, ci] = ["stimulus", "MOS", "sd", "freq", "CI"].map(|c| table.column(c));
-    let (stimulus, mos, sd, n, ci) = (stimulus?, mos?, sd?, n?, ci?);
-    (0..table.rows.len())
-        .map(|i| {
-            let count = table.number(i, n)?;
-            if count < 1.0 || count.fract() != 0.0 {
-                return Err(table.invalid(format!("line {}: freq {count} is not a positive integer", i + 2)));
-            }
-            Ok(MosRow {
-                stimulus: table.rows[i][stimulus].clone(),
-                mos: table.number(i, mos)?,
-                sd: table.number(i, sd)?,
-                n: count as usize,
-                ci: table.number(i, ci)?,
-            })
+    Table::read_rows(path, ["stimulus", "MOS", "sd", "freq", "CI"], |table, i, [stimulus, mos, sd, n, ci]| {
+        let count = table.number(i, n)?;
+        if count < 1.0 || count.fract() != 0.0 {
+            return Err(table.invalid(format!("line {}: freq {count} is not a positive integer", i + 2)));
+        }
+        Ok(MosRow {
+            stimulus: table.rows[i][stimulus].clone(),
+            mos: table.number(i, mos)?,
+            sd: table.number(i, sd)?,
+            n: count as usize,
+            ci: table.number(i, ci)?,
         })
-        .collect()
+    })
 }
 
 /// The paper's figure 5: histograms of the raw scores (1..5) and of the MOS (bins of 0.25).

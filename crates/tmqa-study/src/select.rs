@@ -352,29 +352,25 @@ pub struct SelectionRow {
 }
 
 pub fn read_selection(path: &Path) -> Result<Vec<SelectionRow>, FormatError> {
-    let table = Table::read(path)?;
-    let [stimulus, model, pm, pmo, selected] = ["stimulus", "model", "pseudo_mos", "pseudo_mos_other", "selected"].map(|c| table.column(c));
-    let (stimulus, model, pm, pmo, selected) = (stimulus?, model?, pm?, pmo?, selected?);
-    (0..table.rows.len())
-        .map(|i| {
-            let pseudo_mos = table.number(i, pm)?;
-            if !(1.0..=5.0).contains(&pseudo_mos) {
-                return Err(table.invalid(format!("line {}: pseudo_mos {pseudo_mos} is outside 1..5", i + 2)));
-            }
-            let flag = match table.rows[i][selected].trim() {
-                "1" => true,
-                "0" => false,
-                other => return Err(table.invalid(format!("line {}: selected is {other:?}, expected 0 or 1", i + 2))),
-            };
-            Ok(SelectionRow {
-                stimulus: table.rows[i][stimulus].clone(),
-                model: table.rows[i][model].clone(),
-                pseudo_mos,
-                pseudo_mos_other: table.number(i, pmo)?,
-                selected: flag,
-            })
+    let columns = ["stimulus", "model", "pseudo_mos", "pseudo_mos_other", "selected"];
+    Table::read_rows(path, columns, |table, i, [stimulus, model, pm, pmo, selected]| {
+        let pseudo_mos = table.number(i, pm)?;
+        if !(1.0..=5.0).contains(&pseudo_mos) {
+            return Err(table.invalid(format!("line {}: pseudo_mos {pseudo_mos} is outside 1..5", i + 2)));
+        }
+        let flag = match table.rows[i][selected].trim() {
+            "1" => true,
+            "0" => false,
+            other => return Err(table.invalid(format!("line {}: selected is {other:?}, expected 0 or 1", i + 2))),
+        };
+        Ok(SelectionRow {
+            stimulus: table.rows[i][stimulus].clone(),
+            model: table.rows[i][model].clone(),
+            pseudo_mos,
+            pseudo_mos_other: table.number(i, pmo)?,
+            selected: flag,
         })
-        .collect()
+    })
 }
 
 #[cfg(test)]

@@ -44,6 +44,27 @@ impl Table {
         self.find(name).ok_or_else(|| self.invalid(format!("no `{name}` column (columns: {})", self.header.join(", "))))
     }
 
+    /// The indices of several columns that must exist.
+    pub fn columns<const N: usize>(&self, names: [&str; N]) -> Result<[usize; N], FormatError> {
+        let mut found = [0; N];
+        for (slot, name) in found.iter_mut().zip(names) {
+            *slot = self.column(name)?;
+        }
+        Ok(found)
+    }
+
+    /// Reads a CSV and makes one value of each row, given the row's index and the indices of
+    /// the named columns.
+    pub fn read_rows<T, const N: usize>(
+        path: &Path,
+        names: [&str; N],
+        row: impl Fn(&Table, usize, [usize; N]) -> Result<T, FormatError>,
+    ) -> Result<Vec<T>, FormatError> {
+        let table = Table::read(path)?;
+        let columns = table.columns(names)?;
+        (0..table.rows.len()).map(|i| row(&table, i, columns)).collect()
+    }
+
     pub fn find(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
     }
