@@ -9,7 +9,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::formats::{write_atomically, FormatError};
-use crate::plot::{BoxStats, Chart, BLUE};
+use crate::plot::{Axes, BoxStats, Chart, BLUE};
 use crate::screening::{moments, Participant};
 use crate::table::Table;
 
@@ -102,7 +102,8 @@ pub fn plot_histograms(raw_path: &Path, mos_path: &Path, participants: &[&Partic
         }
     }
     let top = *raw.iter().max().unwrap_or(&1) as f64 * 1.1;
-    let mut chart = Chart::new(640, 480, (0.5, 5.5), (0.0, top.max(1.0)), "raw score", "ratings", "distribution of raw scores", true);
+    let axes = Axes { x: (0.5, 5.5), y: (0.0, top.max(1.0)), x_label: "raw score", y_label: "ratings", title: "distribution of raw scores", x_ticks: true };
+    let mut chart = Chart::new(640, 480, axes);
     for (k, &count) in raw.iter().enumerate() {
         chart.bar(k as f64 + 0.6, k as f64 + 1.4, count as f64, BLUE);
     }
@@ -112,7 +113,8 @@ pub fn plot_histograms(raw_path: &Path, mos_path: &Path, participants: &[&Partic
         bins[(((row.mos - 1.0) / 0.25) as usize).min(15)] += 1;
     }
     let top = *bins.iter().max().unwrap_or(&1) as f64 * 1.1;
-    let mut chart = Chart::new(640, 480, (1.0, 5.0), (0.0, top.max(1.0)), "MOS", "stimuli", "distribution of MOS", true);
+    let axes = Axes { x: (1.0, 5.0), y: (0.0, top.max(1.0)), x_label: "MOS", y_label: "stimuli", title: "distribution of MOS", x_ticks: true };
+    let mut chart = Chart::new(640, 480, axes);
     for (k, &count) in bins.iter().enumerate() {
         chart.bar(1.0 + 0.25 * k as f64, 1.25 + 0.25 * k as f64, count as f64, BLUE);
     }
@@ -129,7 +131,15 @@ pub fn plot_ci_boxes(path: &Path, rows: &[MosRow], source_of: impl Fn(&str) -> S
     let top = rows.iter().map(|r| r.ci).fold(0.0, f64::max).max(0.05) * 1.1;
     let names: Vec<String> = by_source.keys().cloned().collect();
     let width = (120 + 90 * names.len()).clamp(480, 2400) as u32;
-    let mut chart = Chart::new(width, 480, (-0.5, names.len() as f64 - 0.5), (0.0, top), "source", "CI", "95% confidence intervals of the MOS per source", false);
+    let axes = Axes {
+        x: (-0.5, names.len() as f64 - 0.5),
+        y: (0.0, top),
+        x_label: "source",
+        y_label: "CI",
+        title: "95% confidence intervals of the MOS per source",
+        x_ticks: false,
+    };
+    let mut chart = Chart::new(width, 480, axes);
     chart.category_labels(&names);
     for (k, cis) in by_source.values().enumerate() {
         chart.box_plot(k as f64, 0.3, &BoxStats::of(cis), BLUE);

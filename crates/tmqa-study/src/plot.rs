@@ -46,6 +46,17 @@ const SCALE: i64 = 2;
 /// The width of one character with its spacing, in image pixels.
 pub const CHAR_WIDTH: i64 = 4 * SCALE;
 
+/// What a chart shows: the data ranges, the axis labels and the title.
+pub struct Axes<'a> {
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub title: &'a str,
+    /// False leaves the x axis to [`Chart::category_labels`].
+    pub x_ticks: bool,
+}
+
 /// A chart: a white image, a plotting area with data ranges, axes with ticks and labels.
 pub struct Chart {
     image: RgbImage,
@@ -58,9 +69,9 @@ pub struct Chart {
 }
 
 impl Chart {
-    /// A chart of `width` x `height` pixels showing x in `x` and y in `y`; `x_ticks` false
-    /// leaves the x axis to [`Chart::category_labels`].
-    pub fn new(width: u32, height: u32, x: (f64, f64), y: (f64, f64), x_label: &str, y_label: &str, title: &str, x_ticks: bool) -> Chart {
+    /// A chart of `width` x `height` pixels.
+    pub fn new(width: u32, height: u32, axes: Axes) -> Chart {
+        let Axes { x, y, x_label, y_label, title, x_ticks } = axes;
         let mut chart = Chart { image: RgbImage::from_pixel(width, height, WHITE), left: 70, top: 56, right: width as i64 - 20, bottom: height as i64 - 56, x, y };
         let centre = (chart.left + chart.right) / 2;
         chart.text(centre - CHAR_WIDTH * title.len() as i64 / 2, 10, title, DARK);
@@ -239,7 +250,8 @@ mod tests {
     fn quartiles_interpolate_and_text_sets_pixels() {
         let stats = BoxStats::of(&[4.0, 1.0, 3.0, 2.0, 5.0]);
         assert_eq!((stats.q1, stats.median, stats.q3, stats.mean), (2.0, 3.0, 4.0, 3.0));
-        let mut chart = Chart::new(200, 150, (0.0, 1.0), (0.0, 1.0), "x", "y", "", true);
+        let axes = Axes { x: (0.0, 1.0), y: (0.0, 1.0), x_label: "x", y_label: "y", title: "", x_ticks: true };
+        let mut chart = Chart::new(200, 150, axes);
         let before = chart.image.pixels().filter(|p| **p == BLUE).count();
         chart.text(80, 60, "MOS", BLUE);
         // M has 12 pixels set, O 8, S 7; each is 2 x 2 image pixels.

@@ -321,16 +321,17 @@ pub fn plot_plane(path: &Path, plane: &Plane, selected: &[usize]) -> Result<(), 
         let (lo, hi) = plane.candidates.iter().map(value).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
         ((lo * 2.0).floor() / 2.0, ((hi * 2.0).ceil() / 2.0).max((lo * 2.0).floor() / 2.0 + 0.5))
     };
-    let mut chart = crate::plot::Chart::new(
-        760,
-        700,
-        range(|c| c.pseudo_mos),
-        range(|c| c.pseudo_mos_other),
-        &format!("pseudo-MOS of {} (pivot)", plane.pivot_measure),
-        &format!("pseudo-MOS of {}", plane.other_measure),
-        &format!("{} of {} stimuli selected", selected.len(), plane.candidates.len()),
-        true,
-    );
+    let (x_label, y_label) = (format!("pseudo-MOS of {} (pivot)", plane.pivot_measure), format!("pseudo-MOS of {}", plane.other_measure));
+    let title = format!("{} of {} stimuli selected", selected.len(), plane.candidates.len());
+    let axes = crate::plot::Axes {
+        x: range(|c| c.pseudo_mos),
+        y: range(|c| c.pseudo_mos_other),
+        x_label: &x_label,
+        y_label: &y_label,
+        title: &title,
+        x_ticks: true,
+    };
+    let mut chart = crate::plot::Chart::new(760, 700, axes);
     for c in &plane.candidates {
         chart.dot(c.pseudo_mos, c.pseudo_mos_other, 0, crate::plot::DARK);
     }
