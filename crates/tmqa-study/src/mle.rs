@@ -3,8 +3,14 @@
 //! x_es = q_e + b_s + v_s X with X ~ N(0, 1): a true quality q_e, a bias b_s and an
 //! inconsistency v_s. Solved by coordinate ascent of the likelihood, each step the exact
 //! maximiser of one set of parameters given the others, in SUREAL's order (biases,
-//! inconsistencies, qualities) from its starting point (the MOS, no bias); the biases are then shifted to mean 0,
-//! as SUREAL does, which fixes the one free offset between q and b.
+//! inconsistencies, qualities) from its starting point (the MOS, no bias).
+//!
+//! The likelihood does not change when a constant moves from the biases to the qualities of
+//! a group of participants and the stimuli they rated, so the biases of each connected group
+//! (participants linked by the stimuli they share) are shifted to mean 0. With one group (every
+//! participant rated everything) that is SUREAL's own zero-mean bias; in the paper's design
+//! each participant rates one playlist, every playlist is a group, and SUREAL shifts only
+//! the overall mean, leaving each playlist's split to its iteration path.
 
 use std::collections::BTreeMap;
 
@@ -96,7 +102,14 @@ pub fn solve(participants: &[&Participant]) -> MleResult {
             break;
         }
     }
-    let mean_bias = bias.iter().sum::<f64>() / n_s.max(1) as f64;
+    let group = groups(&observations, n_e, n_s);
+    let mut bias_sum: BTreeMap<usize, (f64, usize)> = BTreeMap::new();
+    for s in 0..n_s {
+        let entry = bias_sum.entry(group[n_e + s]).or_insert((0.0, 0));
+        entry.0 += bias[s];
+        entry.1 += 1;
+    }
+    let shift = |node: usize| bias_sum.get(&group[node]).map_or(0.0, |&(sum, n)| sum / n as f64);
     let mut weight = vec![0.0; n_e];
     for &(e, s, _) in &observations {
         weight[e] += 1.0 / (inconsistency[s] * inconsistency[s]);
@@ -106,7 +119,7 @@ pub fn solve(participants: &[&Participant]) -> MleResult {
             .iter()
             .map(|(&stimulus, &e)| MleStimulus {
                 stimulus: stimulus.to_owned(),
-                quality: quality[e] + mean_bias,
+                quality: quality[e] + shift(e),
                 std_error: 1.0 / weight[e].sqrt(),
                 n: count_e[e],
             })
@@ -114,10 +127,28 @@ pub fn solve(participants: &[&Participant]) -> MleResult {
         participants: participants
             .iter()
             .enumerate()
-            .map(|(s, p)| MleParticipant { participant: p.id.clone(), bias: bias[s] - mean_bias, inconsistency: inconsistency[s] })
+            .map(|(s, p)| MleParticipant { participant: p.id.clone(), bias: bias[s] - shift(n_e + s), inconsistency: inconsistency[s] })
             .collect(),
         iterations,
     }
+}
+
+/// The connected group of every node (stimuli 0..n_e, then participants), linked by the
+/// observations: a union-find's root.
+fn groups(observations: &[(usize, usize, f64)], n_e: usize, n_s: usize) -> Vec<usize> {
+    let mut parent: Vec<usize> = (0..n_e + n_s).collect();
+    fn root(parent: &mut [usize], mut node: usize) -> usize {
+        while parent[node] != node {
+            parent[node] = parent[parent[node]];
+            node = parent[node];
+        }
+        node
+    }
+    for &(e, s, _) in observations {
+        let (a, b) = (root(&mut parent, e), root(&mut parent, n_e + s));
+        parent[a] = b;
+    }
+    (0..n_e + n_s).map(|node| root(&mut parent, node)).collect()
 }
 
 /// Each participant's residual spread sqrt(mean (x - q_e - b_s)^2): the inconsistency that
@@ -167,5 +198,33 @@ mod tests {
         }
         let mean_bias = result.participants.iter().map(|p| p.bias).sum::<f64>() / 24.0;
         assert!(mean_bias.abs() < 1e-12);
+    }
+
+    #[test]
+    fn each_group_of_participants_that_share_no_stimulus_gets_biases_of_mean_0() {
+        // Two playlists, each rated by its own 3 participants: one lenient group (+1), one
+        // strict (-1). Their biases cannot be told from their stimuli's quality.
+        let participant = |id: &str, offset: f64, stimuli: &[(&str, f64)]| Participant {
+            id: id.into(),
+            playlist: "p".into(),
+            scores: stimuli.iter().map(|(s, q)| (s.to_string(), q + offset)).collect(),
+            gu_poor: None,
+            gu_high: None,
+            gu_repeat: vec![],
+        };
+        let (a, b) = ([("a1", 2.0), ("a2", 3.0), ("a3", 4.0)], [("b1", 2.0), ("b2", 3.0), ("b3", 4.5)]);
+        let people = [
+            participant("x", 1.2, &a), participant("y", 1.0, &a), participant("z", 0.8, &a),
+            participant("u", -0.8, &b), participant("v", -1.0, &b), participant("w", -1.2, &b),
+        ];
+        let result = solve(&people.iter().collect::<Vec<_>>());
+        let biases: Vec<f64> = result.participants.iter().map(|p| p.bias).collect();
+        for (got, want) in biases.iter().zip([0.2, 0.0, -0.2, 0.2, 0.0, -0.2]) {
+            assert!((got - want).abs() < 1e-6, "{biases:?}");
+        }
+        let quality: Vec<f64> = result.stimuli.iter().map(|s| s.quality).collect();
+        for (got, want) in quality.iter().zip([3.0, 4.0, 5.0, 1.0, 2.0, 3.5]) {
+            assert!((got - want).abs() < 1e-6, "{quality:?}");
+        }
     }
 }
