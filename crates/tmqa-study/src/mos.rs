@@ -93,7 +93,7 @@ pub fn read_mos_table(path: &Path) -> Result<Vec<MosRow>, FormatError> {
     })
 }
 
-/// The paper's figure 5: histograms of the raw scores (1..5) and of the MOS (bins of 0.25).
+/// As the paper's figure of section 4.4: histograms of the raw scores (1..5) and of the MOS (bins of 0.25).
 pub fn plot_histograms(raw_path: &Path, mos_path: &Path, participants: &[&Participant], rows: &[MosRow]) -> Result<(), FormatError> {
     let mut raw = [0usize; 5];
     for p in participants {
@@ -121,7 +121,7 @@ pub fn plot_histograms(raw_path: &Path, mos_path: &Path, participants: &[&Partic
     chart.save(mos_path)
 }
 
-/// The paper's figure 6: box plots of the stimuli's CIs per source (mean as a circle).
+/// As the paper's figure of section 4.4: box plots of the stimuli's CIs per source (mean as a circle).
 /// `source_of` names a stimulus' source.
 pub fn plot_ci_boxes(path: &Path, rows: &[MosRow], source_of: impl Fn(&str) -> String) -> Result<(), FormatError> {
     let mut by_source: BTreeMap<String, Vec<f64>> = BTreeMap::new();
