@@ -196,6 +196,7 @@ pub fn select(plane: &Plane, options: SelectOptions) -> Result<Vec<usize>, Strin
     let golden = (5f64.sqrt() - 1.0) / 2.0;
     let band = (hi - lo) / 10.0;
     let mut chosen = Vec::with_capacity(n);
+    let mut targets = Vec::with_capacity(n);
     for &k in &order {
         // The pivot regularly over its range; the other measure regularly (a low-discrepancy
         // sequence) over the range it takes among stimuli of that pivot quality.
@@ -234,6 +235,64 @@ pub fn select(plane: &Plane, options: SelectOptions) -> Result<Vec<usize>, Strin
             per_level[p][level_of[best][p]] += 1;
         }
         chosen.push(best);
+        targets.push((target_pivot, target_other));
+    }
+    // The greedy pass balances the levels only as well as each point's neighbours allow in
+    // the order the points came; swapping a choice for another of the same source among its
+    // point's neighbours, when that evens the levels out, corrects the early choices.
+    // A swap may move a choice at most twice as far from its point, and along the pivot no
+    // farther than it was or one point spacing, so the pivot's coverage stays as it was.
+    let fair: Vec<f64> = levels.iter().map(|l| n as f64 / l.len() as f64).collect();
+    let spacing = (hi - lo) / n as f64;
+    let mut of_source: Vec<Vec<usize>> = vec![Vec::new(); sources.len()];
+    for (i, &source) in source_of.iter().enumerate() {
+        of_source[source].push(i);
+    }
+    let distance = |i: usize, (tp, to): (f64, f64)| (PIVOT_WEIGHT * (candidates[i].pseudo_mos - tp)).hypot(candidates[i].pseudo_mos_other - to);
+    for _ in 0..4 {
+        let mut improved = false;
+        for (slot, &target) in targets.iter().enumerate() {
+            let current = chosen[slot];
+            let reach = (2.0 * distance(current, target)).max(PIVOT_WEIGHT * spacing);
+            let pivot_reach = (candidates[current].pseudo_mos - target.0).abs().max(spacing);
+            let mut near: Vec<(f64, usize)> = of_source[source_of[current]]
+                .iter()
+                .copied()
+                .filter(|&i| !taken[i] && (candidates[i].pseudo_mos - target.0).abs() <= pivot_reach)
+                .map(|i| (distance(i, target), i))
+                .filter(|&(d, _)| d <= reach)
+                .collect();
+            if near.is_empty() {
+                continue;
+            }
+            let m = options.neighbours.clamp(1, near.len());
+            near.select_nth_unstable_by(m - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            near.truncate(m);
+            // The change in sum over levels of (count - fair)^2 / fair if `current` gave way to `i`.
+            let gain = |i: usize| -> f64 {
+                (0..levels.len())
+                    .filter(|&p| level_of[i][p] != level_of[current][p])
+                    .map(|p| {
+                        let (out, inn) = (per_level[p][level_of[current][p]] as f64, per_level[p][level_of[i][p]] as f64);
+                        ((out - 1.0 - fair[p]).powi(2) - (out - fair[p]).powi(2) + (inn + 1.0 - fair[p]).powi(2) - (inn - fair[p]).powi(2)) / fair[p]
+                    })
+                    .sum()
+            };
+            let Some(&(_, better)) = near.iter().filter(|c| gain(c.1) < -1e-9).min_by(|a, b| gain(a.1).total_cmp(&gain(b.1)).then(a.1.cmp(&b.1))) else {
+                continue;
+            };
+            taken[current] = false;
+            taken[better] = true;
+            for p in 0..levels.len() {
+                per_level[p][level_of[current][p]] -= 1;
+                per_level[p][level_of[better][p]] += 1;
+            }
+            chosen[slot] = better;
+            improved = true;
+        }
+        if !improved {
+            break;
+        }
     }
     Ok(chosen)
 }
