@@ -201,10 +201,14 @@ pub fn select(plane: &Plane, options: SelectOptions) -> Result<Vec<usize>, Strin
         // The pivot regularly over its range; the other measure regularly (a low-discrepancy
         // sequence) over the range it takes among stimuli of that pivot quality.
         let target_pivot = lo + (k as f64 + 0.5) / n as f64 * (hi - lo);
-        let (other_lo, other_hi) = candidates
-            .iter()
-            .filter(|c| (c.pseudo_mos - target_pivot).abs() <= band)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| (a.min(c.pseudo_mos_other), b.max(c.pseudo_mos_other)));
+        let other_range = |within: f64| {
+            candidates
+                .iter()
+                .filter(|c| (c.pseudo_mos - target_pivot).abs() <= within)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| (a.min(c.pseudo_mos_other), b.max(c.pseudo_mos_other)))
+        };
+        // A gap in the pivot's values leaves the band empty: then the other's whole range.
+        let (other_lo, other_hi) = Some(other_range(band)).filter(|r| r.0 <= r.1).unwrap_or_else(|| other_range(f64::INFINITY));
         let target_other = other_lo + (k as f64 * golden).fract() * (other_hi - other_lo);
         let full_sources = per_source.iter().filter(|&&c| c > base).count();
         let eligible = |i: usize| {
@@ -492,6 +496,31 @@ pub(crate) mod tests {
         rng.shuffle(&mut all);
         let random = balance(&plane, &all[..90]);
         assert!(b.disagreeing > random.disagreeing, "selected {} vs random {}", b.disagreeing, random.disagreeing);
+    }
+
+    #[test]
+    fn calibration_maps_both_measures_through_fitted_logistics() {
+        let truth = Logistic { b: [1.0, 5.0, 0.2, 0.05] };
+        let (mut manifest, mut scores, mut rated) =
+            ("stimulus,model,lod,path\n".to_owned(), "stimulus,score,ms_ssim\n".to_owned(), "score,ms_ssim,mos\n".to_owned());
+        for k in 0..40 {
+            let distance = k as f64 / 100.0;
+            manifest += &format!("s{k},m{},{},x\n", k % 2, k % 4);
+            scores += &format!("s{k},{distance},{}\n", 1.0 - distance);
+            rated += &format!("{distance},{},{}\n", 1.0 - distance, truth.eval(distance));
+        }
+        let table = |text: &str| Table::parse(Path::new("t.csv"), text).unwrap();
+        let plane = load_plane(&table(&manifest), &table(&scores), "score", "ms_ssim", Some(&table(&rated))).unwrap();
+        assert_eq!(plane.candidates.len(), 40);
+        assert_eq!(plane.parameters, ["lod"]);
+        assert!(matches!(plane.pivot_mapping, Mapping::Logistic { rated: 40, .. }));
+        for c in &plane.candidates {
+            // ms_ssim = 1 - score here, so both pseudo-MOS are the same function of the score.
+            assert!((c.pseudo_mos - truth.eval(c.pivot)).abs() < 1e-3, "{c:?}");
+            assert!((c.pseudo_mos_other - truth.eval(c.pivot)).abs() < 1e-3, "{c:?}");
+        }
+        let without = load_plane(&table(&manifest), &table(&scores), "score", "ms_ssim", None).unwrap_err();
+        assert!(without.to_string().contains("give --calibrate"), "{without}");
     }
 
     #[test]
