@@ -161,36 +161,106 @@ pub struct SelectOptions {
     pub neighbours: usize,
 }
 
+/// The candidates' sources and parameter levels as indices, and the counts of those taken.
+struct Tally {
+    source_of: Vec<usize>,
+    /// The candidates of each source.
+    of_source: Vec<Vec<usize>>,
+    level_of: Vec<Vec<usize>>,
+    /// How many levels each parameter has.
+    level_counts: Vec<usize>,
+    per_source: Vec<usize>,
+    per_level: Vec<Vec<usize>>,
+    taken: Vec<bool>,
+}
+
+/// Sorted unique values and each item's index among them.
+fn index_of<'a>(values: impl Iterator<Item = &'a str> + Clone) -> (usize, Vec<usize>) {
+    let mut unique: Vec<&str> = values.clone().collect();
+    unique.sort_unstable();
+    unique.dedup();
+    (unique.len(), values.map(|v| unique.binary_search(&v).expect("listed")).collect())
+}
+
+impl Tally {
+    fn new(plane: &Plane) -> Tally {
+        let candidates = &plane.candidates;
+        let (sources, source_of) = index_of(candidates.iter().map(|c| c.model.as_str()));
+        let mut of_source = vec![Vec::new(); sources];
+        for (i, &source) in source_of.iter().enumerate() {
+            of_source[source].push(i);
+        }
+        let per_parameter: Vec<(usize, Vec<usize>)> =
+            (0..plane.parameters.len()).map(|k| index_of(candidates.iter().map(move |c| c.levels[k].as_str()))).collect();
+        let level_of = (0..candidates.len()).map(|i| per_parameter.iter().map(|(_, of)| of[i]).collect()).collect();
+        let level_counts: Vec<usize> = per_parameter.iter().map(|(count, _)| *count).collect();
+        Tally {
+            source_of,
+            of_source,
+            level_of,
+            per_level: level_counts.iter().map(|&l| vec![0; l]).collect(),
+            level_counts,
+            per_source: vec![0; sources],
+            taken: vec![false; candidates.len()],
+        }
+    }
+
+    fn take(&mut self, i: usize) {
+        self.taken[i] = true;
+        self.per_source[self.source_of[i]] += 1;
+        for (p, &level) in self.level_of[i].iter().enumerate() {
+            self.per_level[p][level] += 1;
+        }
+    }
+
+    fn release(&mut self, i: usize) {
+        self.taken[i] = false;
+        self.per_source[self.source_of[i]] -= 1;
+        for (p, &level) in self.level_of[i].iter().enumerate() {
+            self.per_level[p][level] -= 1;
+        }
+    }
+}
+
+/// A sample point of the plane: (pivot, other) pseudo-MOS.
+type Point = (f64, f64);
+
+/// The distance of a candidate to a sample point in the plane.
+fn distance(c: &Candidate, (pivot, other): Point) -> f64 {
+    (PIVOT_WEIGHT * (c.pseudo_mos - pivot)).hypot(c.pseudo_mos_other - other)
+}
+
+/// The `m` nearest of some candidates to a sample point, as (distance, index).
+fn nearest(candidates: &[Candidate], of: impl Iterator<Item = usize>, target: Point, reach: f64, m: usize) -> Vec<(f64, usize)> {
+    let mut near: Vec<(f64, usize)> = of.map(|i| (distance(&candidates[i], target), i)).filter(|&(d, _)| d <= reach).collect();
+    if near.len() > m.max(1) {
+        near.select_nth_unstable_by(m.max(1) - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        near.truncate(m.max(1));
+    }
+    near
+}
+
 /// The indices (into `plane.candidates`) of the selected stimuli, in selection order.
 pub fn select(plane: &Plane, options: SelectOptions) -> Result<Vec<usize>, String> {
-    let candidates = &plane.candidates;
     let n = options.n;
-    if n == 0 || n > candidates.len() {
-        return Err(format!("cannot select {n} of {} candidates", candidates.len()));
+    if n == 0 || n > plane.candidates.len() {
+        return Err(format!("cannot select {n} of {} candidates", plane.candidates.len()));
     }
-    let sources: Vec<&str> = {
-        let mut s: Vec<&str> = candidates.iter().map(|c| c.model.as_str()).collect();
-        s.sort_unstable();
-        s.dedup();
-        s
-    };
-    let source_of: Vec<usize> = candidates.iter().map(|c| sources.binary_search(&c.model.as_str()).expect("listed")).collect();
-    let levels: Vec<Vec<&str>> = (0..plane.parameters.len())
-        .map(|k| {
-            let mut l: Vec<&str> = candidates.iter().map(|c| c.levels[k].as_str()).collect();
-            l.sort_unstable();
-            l.dedup();
-            l
-        })
-        .collect();
-    let level_of: Vec<Vec<usize>> =
-        candidates.iter().map(|c| (0..levels.len()).map(|k| levels[k].binary_search(&c.levels[k].as_str()).expect("listed")).collect()).collect();
+    let mut tally = Tally::new(plane);
+    let (mut chosen, targets) = sample_plane(plane, &mut tally, options)?;
+    even_levels(plane, &mut tally, &mut chosen, &targets, options.neighbours);
+    Ok(chosen)
+}
+
+/// The greedy pass: each sample point, in a seeded order, takes of its nearest candidates
+/// that keep the sources equal the one whose levels are the least taken. Returns the choices
+/// and their sample points.
+fn sample_plane(plane: &Plane, tally: &mut Tally, options: SelectOptions) -> Result<(Vec<usize>, Vec<Point>), String> {
+    let (candidates, n) = (&plane.candidates, options.n);
     let (lo, hi) = pivot_range(candidates);
     // Each source gets n / S stimuli, the first n % S to get there one more: counts equal within 1.
-    let (base, extra) = (n / sources.len(), n % sources.len());
-    let mut per_source = vec![0usize; sources.len()];
-    let mut per_level: Vec<Vec<usize>> = levels.iter().map(|l| vec![0; l.len()]).collect();
-    let mut taken = vec![false; candidates.len()];
+    let sources = tally.per_source.len();
+    let (base, extra) = (n / sources, n % sources);
     let mut order: Vec<usize> = (0..n).collect();
     Rng::new(options.seed).shuffle(&mut order);
     let golden = (5f64.sqrt() - 1.0) / 2.0;
@@ -209,75 +279,55 @@ pub fn select(plane: &Plane, options: SelectOptions) -> Result<Vec<usize>, Strin
         };
         // A gap in the pivot's values leaves the band empty: then the other's whole range.
         let (other_lo, other_hi) = Some(other_range(band)).filter(|r| r.0 <= r.1).unwrap_or_else(|| other_range(f64::INFINITY));
-        let target_other = other_lo + (k as f64 * golden).fract() * (other_hi - other_lo);
-        let full_sources = per_source.iter().filter(|&&c| c > base).count();
-        let eligible = |i: usize| {
-            let count = per_source[source_of[i]];
-            !taken[i] && (count < base || (count == base && full_sources < extra))
-        };
-        let mut near: Vec<(f64, usize)> = (0..candidates.len())
-            .filter(|&i| eligible(i))
-            .map(|i| ((PIVOT_WEIGHT * (candidates[i].pseudo_mos - target_pivot)).hypot(candidates[i].pseudo_mos_other - target_other), i))
-            .collect();
-        if near.is_empty() {
-            return Err(format!("no candidate left that keeps the sources balanced after {} of {n} stimuli", chosen.len()));
-        }
-        let m = options.neighbours.clamp(1, near.len());
-        near.select_nth_unstable_by(m - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        near.truncate(m);
+        let target = (target_pivot, other_lo + (k as f64 * golden).fract() * (other_hi - other_lo));
+        let full_sources = tally.per_source.iter().filter(|&&c| c > base).count();
+        let eligible = (0..candidates.len()).filter(|&i| {
+            let count = tally.per_source[tally.source_of[i]];
+            !tally.taken[i] && (count < base || (count == base && full_sources < extra))
+        });
+        let near = nearest(candidates, eligible, target, f64::INFINITY, options.neighbours);
         // Balance: the share of its level's fair count each parameter level already has.
         let balance = |i: usize| -> f64 {
-            (0..levels.len()).map(|p| per_level[p][level_of[i][p]] as f64 * levels[p].len() as f64 / n as f64).sum()
+            tally.level_of[i].iter().enumerate().map(|(p, &level)| tally.per_level[p][level] as f64 * tally.level_counts[p] as f64 / n as f64).sum()
         };
         let &(_, best) = near
             .iter()
             .min_by(|a, b| balance(a.1).total_cmp(&balance(b.1)).then(a.0.total_cmp(&b.0)).then(a.1.cmp(&b.1)))
-            .expect("not empty");
-        taken[best] = true;
-        per_source[source_of[best]] += 1;
-        for p in 0..levels.len() {
-            per_level[p][level_of[best][p]] += 1;
-        }
+            .ok_or_else(|| format!("no candidate left that keeps the sources balanced after {} of {n} stimuli", chosen.len()))?;
+        tally.take(best);
         chosen.push(best);
-        targets.push((target_pivot, target_other));
+        targets.push(target);
     }
-    // The greedy pass balances the levels only as well as each point's neighbours allow in
-    // the order the points came; swapping a choice for another of the same source among its
-    // point's neighbours, when that evens the levels out, corrects the early choices.
-    // A swap may move a choice at most twice as far from its point, and along the pivot no
-    // farther than it was or one point spacing, so the pivot's coverage stays as it was.
-    let fair: Vec<f64> = levels.iter().map(|l| n as f64 / l.len() as f64).collect();
+    Ok((chosen, targets))
+}
+
+/// The greedy pass balances the levels only as well as each point's neighbours allow in the
+/// order the points came; swapping a choice for another of the same source among its point's
+/// neighbours, when that evens the levels out, corrects the early choices. A swap may move a
+/// choice at most twice as far from its point, and along the pivot no farther than it was or
+/// one point spacing, so the pivot's coverage stays as it was.
+fn even_levels(plane: &Plane, tally: &mut Tally, chosen: &mut [usize], targets: &[Point], neighbours: usize) {
+    let (candidates, n) = (&plane.candidates, chosen.len());
+    let (lo, hi) = pivot_range(candidates);
     let spacing = (hi - lo) / n as f64;
-    let mut of_source: Vec<Vec<usize>> = vec![Vec::new(); sources.len()];
-    for (i, &source) in source_of.iter().enumerate() {
-        of_source[source].push(i);
-    }
-    let distance = |i: usize, (tp, to): (f64, f64)| (PIVOT_WEIGHT * (candidates[i].pseudo_mos - tp)).hypot(candidates[i].pseudo_mos_other - to);
+    let fair: Vec<f64> = tally.level_counts.iter().map(|&l| n as f64 / l as f64).collect();
     for _ in 0..4 {
         let mut improved = false;
         for (slot, &target) in targets.iter().enumerate() {
             let current = chosen[slot];
-            let reach = (2.0 * distance(current, target)).max(PIVOT_WEIGHT * spacing);
+            let reach = (2.0 * distance(&candidates[current], target)).max(PIVOT_WEIGHT * spacing);
             let pivot_reach = (candidates[current].pseudo_mos - target.0).abs().max(spacing);
-            let mut near: Vec<(f64, usize)> = of_source[source_of[current]]
+            let same_source = tally.of_source[tally.source_of[current]]
                 .iter()
                 .copied()
-                .filter(|&i| !taken[i] && (candidates[i].pseudo_mos - target.0).abs() <= pivot_reach)
-                .map(|i| (distance(i, target), i))
-                .filter(|&(d, _)| d <= reach)
-                .collect();
-            if near.is_empty() {
-                continue;
-            }
-            let m = options.neighbours.clamp(1, near.len());
-            near.select_nth_unstable_by(m - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            near.truncate(m);
+                .filter(|&i| !tally.taken[i] && (candidates[i].pseudo_mos - target.0).abs() <= pivot_reach);
+            let near = nearest(candidates, same_source, target, reach, neighbours);
             // The change in sum over levels of (count - fair)^2 / fair if `current` gave way to `i`.
             let gain = |i: usize| -> f64 {
-                (0..levels.len())
-                    .filter(|&p| level_of[i][p] != level_of[current][p])
+                (0..fair.len())
+                    .filter(|&p| tally.level_of[i][p] != tally.level_of[current][p])
                     .map(|p| {
-                        let (out, inn) = (per_level[p][level_of[current][p]] as f64, per_level[p][level_of[i][p]] as f64);
+                        let (out, inn) = (tally.per_level[p][tally.level_of[current][p]] as f64, tally.per_level[p][tally.level_of[i][p]] as f64);
                         ((out - 1.0 - fair[p]).powi(2) - (out - fair[p]).powi(2) + (inn + 1.0 - fair[p]).powi(2) - (inn - fair[p]).powi(2)) / fair[p]
                     })
                     .sum()
@@ -285,12 +335,8 @@ pub fn select(plane: &Plane, options: SelectOptions) -> Result<Vec<usize>, Strin
             let Some(&(_, better)) = near.iter().filter(|c| gain(c.1) < -1e-9).min_by(|a, b| gain(a.1).total_cmp(&gain(b.1)).then(a.1.cmp(&b.1))) else {
                 continue;
             };
-            taken[current] = false;
-            taken[better] = true;
-            for p in 0..levels.len() {
-                per_level[p][level_of[current][p]] -= 1;
-                per_level[p][level_of[better][p]] += 1;
-            }
+            tally.release(current);
+            tally.take(better);
             chosen[slot] = better;
             improved = true;
         }
@@ -298,7 +344,6 @@ pub fn select(plane: &Plane, options: SelectOptions) -> Result<Vec<usize>, Strin
             break;
         }
     }
-    Ok(chosen)
 }
 
 fn pivot_range(candidates: &[Candidate]) -> (f64, f64) {
