@@ -29,6 +29,8 @@ enum Command {
     Characterize(commands::characterize::Args),
     /// Distort a built-in model at increasing strengths and score it: no input needed
     Demo(commands::demo::Args),
+    /// The subjective study: serve the DSIS rating platform, export its ratings
+    Study(commands::study::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -53,6 +55,7 @@ fn main() -> std::process::ExitCode {
         Command::Score(args) => commands::score::run(args),
         Command::Characterize(args) => commands::characterize::run(args),
         Command::Demo(args) => commands::demo::run(args),
+        Command::Study(args) => commands::study::run(args),
     };
     exit::report(result)
 }

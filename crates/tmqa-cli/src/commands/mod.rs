@@ -6,3 +6,4 @@ pub mod distort;
 pub mod progress;
 pub mod render;
 pub mod score;
+pub mod study;

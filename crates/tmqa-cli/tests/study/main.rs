@@ -1,0 +1,316 @@
+//! `tmqa study serve` and `tmqa study export` end to end: the security refusals, a load test
+//! of 200 simulated participants, a crash test (kill -9 mid-load, restart on the same
+//! database) and the export read back. The playlist file is built here, with tiny videos
+//! made by ffmpeg. The real-browser test is in `browser.rs`.
+
+mod browser;
+mod fixture;
+
+use std::collections::{HashMap, HashSet};
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+use fixture::{Fixture, Server};
+
+#[test]
+fn every_forbidden_request_is_refused_and_logged() {
+    let fixture = Fixture::new(1, "[timings]\nplay_seconds = 0.3\n");
+    let server = Server::start(&fixture);
+    let client = server.client();
+
+    // Arrival: a participant id the server would not store, no consent, a second session.
+    assert_eq!(client.post("/api/session", None, &json!({"participant": "a b/../c", "consent": true})).0, 422);
+    assert_eq!(client.post("/api/session", None, &json!({"participant": "alice", "consent": false})).0, 422);
+    let alice = client.new_session("alice");
+    assert_eq!(client.post("/api/session", None, &json!({"participant": "alice", "consent": true})).0, 409);
+    let bob = client.new_session("bob");
+
+    // A participant only reads their own session, and only with its token.
+    assert_eq!(client.get("/api/state", None).0, 401);
+    assert_eq!(client.get("/api/state", Some("0123456789abcdef0123456789abcdef")).0, 401);
+    assert_eq!(client.get("/api/state", Some(&bob)).1["participant"], "bob");
+
+    // A failing device gets its reasons and no playlist.
+    let (status, small) = client.post(
+        "/api/checks",
+        Some(&alice),
+        &json!({"screen_width": 1366, "screen_height": 768, "device_pixel_ratio": 1.25, "fullscreen": false}),
+    );
+    assert_eq!(status, 200);
+    assert_eq!(small["passed"], false);
+    let reasons: Vec<&str> = small["reasons"].as_array().unwrap().iter().map(|r| r.as_str().unwrap()).collect();
+    assert_eq!(reasons.len(), 3, "{reasons:?}");
+    assert!(reasons[0].contains("1366 x 768") && reasons[1].contains("125%") && reasons[2].contains("full screen"));
+    assert_eq!(client.get("/api/state", Some(&alice)).1["stage"], "checks");
+
+    // Rating before the checks and training are done.
+    let first_trial = fixture.file.playlists[0].trials[0].trial.clone();
+    let (status, refused) = client.post("/api/trial/start", Some(&alice), &json!({"trial": first_trial}));
+    assert_eq!((status, refused["error"].as_str().unwrap()), (409, "the checks and training are not finished"));
+
+    let state = client.pass_checks_and_training(&alice, fixture.file.training.len());
+    let order: Vec<String> = state["trials"].as_array().unwrap().iter().map(|t| t["trial"].as_str().unwrap().to_string()).collect();
+    let rate = |trial: &str, score: i64| {
+        client.post(
+            "/api/rating",
+            Some(&alice),
+            &json!({"trial": trial, "score": score, "reference_played_ms": 300, "stimulus_played_ms": 300}),
+        )
+    };
+    let error = |response: (u16, Value)| (response.0, response.1["error"].as_str().unwrap_or("").to_string());
+
+    // A pair that is not in the playlist, one out of order, one never started.
+    assert_eq!(error(rate("t99", 3)), (403, "trial \"t99\" is not in your playlist".into()));
+    assert_eq!(client.post("/api/trial/start", Some(&alice), &json!({"trial": order[1]})).0, 409);
+    assert!(error(rate(&order[0], 3)).1.contains("never started"));
+    // Too early: the videos cannot have ended yet.
+    assert_eq!(client.post("/api/trial/start", Some(&alice), &json!({"trial": order[0]})).0, 200);
+    let early = error(rate(&order[0], 3));
+    assert_eq!(early.0, 409);
+    assert!(early.1.starts_with("rating sent before both videos ended"), "{}", early.1);
+    std::thread::sleep(Duration::from_millis(350));
+    // The browser saying the videos played only briefly is refused too.
+    let short = client.post("/api/rating", Some(&alice), &json!({"trial": order[0], "score": 3, "reference_played_ms": 300, "stimulus_played_ms": 100}));
+    assert!(error(short).1.starts_with("rating sent before both videos ended"));
+    // Scores outside 1..5.
+    assert_eq!(error(rate(&order[0], 0)), (422, "score 0 is outside 1..5".into()));
+    assert_eq!(error(rate(&order[0], 6)), (422, "score 6 is outside 1..5".into()));
+    // Now a valid rating, then a second one of the same pair.
+    assert_eq!(rate(&order[0], 4).0, 200);
+    assert_eq!(error(rate(&order[0], 2)), (409, format!("trial {} is already rated", order[0])));
+    // Bob cannot rate for Alice: his session has no playlist yet, and tokens are per session.
+    assert_eq!(client.post("/api/rating", Some(&bob), &json!({"trial": order[1], "score": 3, "reference_played_ms": 300, "stimulus_played_ms": 300})).0, 409);
+
+    // Malformed and oversized bodies.
+    assert_eq!(client.post_text("/api/rating", Some(&alice), "{\"trial\": ").0, 400);
+    assert_eq!(client.post_text("/api/rating", Some(&alice), &format!("{{\"trial\": \"{}\"}}", "x".repeat(20_000))).0, 413);
+
+    // Videos: listed ones only, nothing else in or outside the folder.
+    let listed = &fixture.file.videos[0];
+    assert_eq!(client.get(&format!("/videos/{listed}"), None).0, 200);
+    assert_eq!(client.get("/videos/secret.txt", None).0, 404);
+    assert_eq!(client.get("/videos/m/..%2F..%2Fplaylists.json", None).0, 404);
+
+    // Admin: only with the token; its page lists every refusal above.
+    assert_eq!(client.get("/api/admin/progress", None).0, 401);
+    assert_eq!(client.get_admin("/api/admin/progress", "wrong").0, 401);
+    let (status, admin) = client.get_admin("/api/admin/progress", &server.admin_token);
+    assert_eq!(status, 200);
+    let logged: Vec<&str> = admin["refusals"].as_array().unwrap().iter().map(|r| r["reason"].as_str().unwrap()).collect();
+    for expected in [
+        "participant id must be",
+        "consent not given",
+        "already has a session",
+        "no session token",
+        "unknown session token",
+        "is not in your playlist",
+        "never started",
+        "rating sent before both videos ended",
+        "score 6 is outside 1..5",
+        "is already rated",
+        "malformed request body",
+        "request body over 16384 bytes",
+        "is not one of the study's",
+        "admin endpoint without the admin token",
+    ] {
+        assert!(logged.iter().any(|r| r.contains(expected)), "{expected:?} not logged: {logged:?}");
+    }
+    assert_eq!(admin["rejections"][0]["count"], 1);
+    assert_eq!(admin["playlists"][0]["in_progress"], 1);
+    assert!(server.stderr().contains("refused: 127.0.0.1 /api/rating alice: score 0 is outside 1..5"));
+}
+
+#[test]
+fn request_rates_are_bounded_per_session_and_per_address() {
+    let fixture = Fixture::new(1, "[limits]\nrequests_per_minute_per_session = 10\nrequests_per_minute_per_address = 15\n");
+    let server = Server::start(&fixture);
+    let client = server.client();
+    let token = client.new_session("carol");
+    let statuses: Vec<u16> = (0..12).map(|_| client.get("/api/state", Some(&token)).0).collect();
+    assert_eq!(statuses.iter().filter(|&&s| s == 200).count(), 10, "{statuses:?}");
+    assert_eq!(&statuses[10..], &[429, 429]);
+    // Requests without a session count against the address: the session creation above and 14 more pass.
+    let statuses: Vec<u16> = (0..16).map(|_| client.get("/api/state", None).0).collect();
+    assert_eq!(statuses.iter().filter(|&&s| s == 401).count(), 14, "{statuses:?}");
+    assert!(statuses[14..].iter().all(|&s| s == 429));
+    assert!(server.stderr().contains("over 10 requests a minute from session"));
+}
+
+/// One simulated participant's acknowledged ratings: trial id to score.
+type Acknowledged = HashMap<String, i64>;
+
+#[test]
+fn two_hundred_participants_at_once_lose_no_rating() {
+    const PARTICIPANTS: usize = 200;
+    let fixture = Fixture::new(4, LOAD_CONFIG);
+    let server = Server::start(&fixture);
+    let results: Vec<(String, Acknowledged, Vec<Duration>)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..PARTICIPANTS)
+            .map(|i| {
+                let client = server.client();
+                let training = fixture.file.training.len();
+                scope.spawn(move || {
+                    let participant = format!("load{i:03}");
+                    let token = client.new_session(&participant);
+                    let mut acknowledged = Acknowledged::new();
+                    let mut latencies = Vec::new();
+                    let done = client.run_participant(&participant, &token, training, &mut acknowledged, &mut latencies);
+                    assert_eq!(done, Ok(()), "{participant}");
+                    (participant, acknowledged, latencies)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let mut latencies: Vec<Duration> = results.iter().flat_map(|r| r.2.iter().copied()).collect();
+    latencies.sort();
+    let percentile = |p: f64| latencies[((latencies.len() as f64 * p).ceil() as usize).min(latencies.len()) - 1];
+    println!(
+        "load test: {PARTICIPANTS} participants, {} ratings; rating request latency p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms",
+        latencies.len(),
+        percentile(0.5).as_secs_f64() * 1e3,
+        percentile(0.99).as_secs_f64() * 1e3,
+        latencies.last().unwrap().as_secs_f64() * 1e3
+    );
+
+    // Balanced to within one completion: 200 participants over 4 playlists of 50.
+    let (_, admin) = server.client().get_admin("/api/admin/progress", &server.admin_token);
+    let completed: Vec<u64> = admin["playlists"].as_array().unwrap().iter().map(|p| p["completed"].as_u64().unwrap()).collect();
+    assert_eq!(completed.iter().sum::<u64>(), PARTICIPANTS as u64);
+    assert!(completed.iter().max().unwrap() - completed.iter().min().unwrap() <= 1, "{completed:?}");
+    assert_eq!(admin["completions"].as_array().unwrap().len(), PARTICIPANTS);
+
+    // The export holds exactly the acknowledged ratings: none lost, none twice.
+    let exported = fixture.export();
+    assert_eq!(exported.len(), PARTICIPANTS * 33);
+    let mut seen = HashSet::new();
+    let by_participant: HashMap<&str, &Acknowledged> = results.iter().map(|r| (r.0.as_str(), &r.1)).collect();
+    for row in &exported {
+        assert!(seen.insert((row["participant"].clone(), row["trial"].clone())), "duplicate {row:?}");
+        let score: i64 = row["score"].parse().unwrap();
+        assert_eq!(by_participant[row["participant"].as_str()].get(&row["trial"]), Some(&score), "{row:?}");
+    }
+}
+
+const LOAD_CONFIG: &str = "completions_per_playlist = 50\n[timings]\nplay_seconds = 0.2\ntraining_scale_seconds = 0\n[limits]\nrequests_per_minute_per_address = 100000\n";
+
+#[test]
+fn a_killed_server_keeps_every_acknowledged_rating_and_participants_resume() {
+    const PARTICIPANTS: usize = 60;
+    let fixture = Fixture::new(2, LOAD_CONFIG);
+    let mut server = Server::start(&fixture);
+    let training = fixture.file.training.len();
+    let participants: Vec<(String, String)> = (0..PARTICIPANTS)
+        .map(|i| {
+            let participant = format!("crash{i:02}");
+            let token = server.client().new_session(&participant);
+            (participant, token)
+        })
+        .collect();
+    // Everyone rates until the server dies under them.
+    let killed_at = Instant::now() + Duration::from_millis(2500);
+    let acknowledged: Vec<Acknowledged> = std::thread::scope(|scope| {
+        let handles: Vec<_> = participants
+            .iter()
+            .map(|(participant, token)| {
+                let client = server.client();
+                scope.spawn(move || {
+                    let mut acknowledged = Acknowledged::new();
+                    let outcome = client.run_participant(participant, token, training, &mut acknowledged, &mut Vec::new());
+                    assert!(outcome.is_err(), "{participant} finished before the kill");
+                    acknowledged
+                })
+            })
+            .collect();
+        std::thread::sleep(killed_at - Instant::now());
+        server.kill_9();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let before: usize = acknowledged.iter().map(HashMap::len).sum();
+    assert!(before > PARTICIPANTS, "only {before} ratings before the kill");
+
+    // Restarted on the same database: every acknowledged rating is there, each participant
+    // resumes at their next pair (a rating in flight at the kill may have been stored unacknowledged).
+    let server = Server::start(&fixture);
+    let client = server.client();
+    let mut resumed = Vec::new();
+    for ((participant, token), acked) in participants.iter().zip(&acknowledged) {
+        let (status, state) = client.get("/api/state", Some(token));
+        assert_eq!(status, 200, "{participant}");
+        let rated = state["rated"].as_u64().unwrap() as usize;
+        assert!(rated == acked.len() || rated == acked.len() + 1, "{participant}: {rated} stored, {} acknowledged", acked.len());
+        resumed.push(rated);
+    }
+    let after_restart: HashMap<(String, String), i64> =
+        fixture.export_all().into_iter().map(|r| ((r["participant"].clone(), r["trial"].clone()), r["score"].parse().unwrap())).collect();
+    for ((participant, _), acked) in participants.iter().zip(&acknowledged) {
+        for (trial, score) in acked {
+            assert_eq!(after_restart.get(&(participant.clone(), trial.clone())), Some(score), "{participant} {trial} lost");
+        }
+    }
+    println!("crash test: {before} ratings acknowledged before kill -9, all present after the restart");
+
+    // And they finish their playlists.
+    std::thread::scope(|scope| {
+        for ((participant, token), acked) in participants.iter().zip(&acknowledged) {
+            let client = server.client();
+            let mut acked = acked.clone();
+            scope.spawn(move || assert_eq!(client.run_participant(participant, token, training, &mut acked, &mut Vec::new()), Ok(())));
+        }
+    });
+    let exported = fixture.export();
+    assert_eq!(exported.len(), PARTICIPANTS * 33);
+    let unique: HashSet<(&str, &str)> = exported.iter().map(|r| (r["participant"].as_str(), r["trial"].as_str())).collect();
+    assert_eq!(unique.len(), exported.len());
+}
+
+#[test]
+fn export_writes_the_ratings_csv_of_completed_participants() {
+    let fixture = Fixture::new(1, "[timings]\nplay_seconds = 0.05\n");
+    let server = Server::start(&fixture);
+    let client = server.client();
+    let finished = client.new_session("finished");
+    let mut acknowledged = Acknowledged::new();
+    assert_eq!(client.run_participant("finished", &finished, fixture.file.training.len(), &mut acknowledged, &mut Vec::new()), Ok(()));
+    let partial = client.new_session("partial");
+    client.pass_checks_and_training(&partial, fixture.file.training.len());
+
+    let rows = fixture.export();
+    assert_eq!(rows.len(), 33);
+    let playlist = &fixture.file.playlists[0];
+    for row in &rows {
+        let trial = playlist.trials.iter().find(|t| t.trial == row["trial"]).unwrap();
+        assert_eq!((row["participant"].as_str(), row["playlist"].as_str()), ("finished", playlist.id.as_str()));
+        assert_eq!((row["stimulus"].as_str(), row["kind"].as_str()), (trial.stimulus.as_str(), trial.kind.as_str()));
+        assert_eq!(row["score"].parse::<i64>().unwrap(), acknowledged[&row["trial"]]);
+        assert!(row["time"].ends_with('Z') && row["time"].len() == 24, "{}", row["time"]);
+    }
+    // The rows follow the participant's showing order, which is the seeded shuffle.
+    let shown: Vec<&str> = rows.iter().map(|r| r["trial"].as_str()).collect();
+    let expected: Vec<&str> =
+        tmqa_study_server::trial_order(&playlist.trials, "finished").into_iter().map(|i| playlist.trials[i].trial.as_str()).collect();
+    assert_eq!(shown, expected);
+
+    // A database that is not there, or not a study's, is bad input (exit code 3).
+    let missing = fixture.run_export(&["--db", fixture.dir.path().join("none.sqlite").to_str().unwrap()]);
+    assert_eq!(missing.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("none.sqlite: no such database"));
+}
+
+#[test]
+fn serve_refuses_a_missing_video_and_a_foreign_database() {
+    let fixture = Fixture::new(1, "");
+    std::fs::remove_file(fixture.videos().join(&fixture.file.videos[1])).unwrap();
+    let output = fixture.run_serve(&[]);
+    assert_eq!(output.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("is listed but missing"), "{}", String::from_utf8_lossy(&output.stderr));
+
+    let fixture = Fixture::new(1, "");
+    drop(Server::start(&fixture));
+    let mut other = fixture.file.clone();
+    other.playlists[0].id = "another".into();
+    std::fs::write(fixture.dir.path().join("playlists.json"), serde_json::to_string(&other).unwrap()).unwrap();
+    let output = fixture.run_serve(&[]);
+    assert_eq!(output.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("belongs to a study with another playlist file"));
+}

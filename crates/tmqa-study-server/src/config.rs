@@ -1,0 +1,169 @@
+//! The study's settings, read from a TOML file; every value left out takes the paper's
+//! default (paper sections 4.3 and 4.4).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::ServerError;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StudyConfig {
+    /// Valid completions each playlist collects before it is no longer assigned. The paper
+    /// kept the ratings of 45 participants per playlist after screening (section 4.4).
+    pub completions_per_playlist: u32,
+    /// A session without a request for this long no longer counts as "in progress" when
+    /// playlists are balanced; its participant can still come back and resume.
+    pub idle_minutes: u32,
+    pub timings: Timings,
+    pub scale: Scale,
+    pub checks: Checks,
+    pub limits: Limits,
+}
+
+/// How long each part of a pair is shown (paper section 4.3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Timings {
+    /// The videos' length: a rating arriving sooner after its trial started is refused.
+    pub play_seconds: f64,
+    /// How long a training pair's scale stays up with the expected answer highlighted.
+    pub training_scale_seconds: f64,
+}
+
+/// The 5-level DSIS impairment scale (ITU-R BT.500), best first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scale {
+    /// The labels of scores 5, 4, 3, 2, 1.
+    pub labels: [String; 5],
+}
+
+/// The device checks every participant passes before a playlist is assigned (paper
+/// section 4.3: a screen of at least 1920 x 1080 at 100% zoom, in full screen).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Checks {
+    pub min_screen_width: u32,
+    pub min_screen_height: u32,
+    /// The page must be shown at 100% zoom (window.devicePixelRatio 1), so the 650 x 550
+    /// videos are displayed pixel for pixel.
+    pub require_zoom_100: bool,
+    /// Full screen must be entered, and leaving it pauses the test until it is restored.
+    pub require_fullscreen: bool,
+}
+
+/// Bounds on what a client may send.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Limits {
+    /// Largest accepted request body.
+    pub max_body_bytes: usize,
+    /// Requests one participant session may make per minute; a participant's whole study
+    /// takes about 80.
+    pub requests_per_minute_per_session: u32,
+    /// Requests per minute from one address that carry no valid session (arrivals, admin,
+    /// videos, bad tokens).
+    pub requests_per_minute_per_address: u32,
+}
+
+impl Default for StudyConfig {
+    fn default() -> Self {
+        StudyConfig {
+            completions_per_playlist: 45,
+            idle_minutes: 60,
+            timings: Timings::default(),
+            scale: Scale::default(),
+            checks: Checks::default(),
+            limits: Limits::default(),
+        }
+    }
+}
+
+impl Default for Timings {
+    fn default() -> Self {
+        // Paper section 4.3: 8 s turntable videos; the training scale shown for 5 s.
+        Timings { play_seconds: 8.0, training_scale_seconds: 5.0 }
+    }
+}
+
+impl Default for Scale {
+    fn default() -> Self {
+        Scale {
+            labels: ["Imperceptible", "Perceptible but not annoying", "Slightly annoying", "Annoying", "Very annoying"]
+                .map(String::from),
+        }
+    }
+}
+
+impl Default for Checks {
+    fn default() -> Self {
+        Checks { min_screen_width: 1920, min_screen_height: 1080, require_zoom_100: true, require_fullscreen: true }
+    }
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { max_body_bytes: 16 * 1024, requests_per_minute_per_session: 240, requests_per_minute_per_address: 600 }
+    }
+}
+
+impl StudyConfig {
+    /// Reads a TOML config file; keys left out keep their defaults, unknown keys are errors.
+    pub fn read(path: &Path) -> Result<StudyConfig, ServerError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ServerError::Input(format!("{shown}: {e}")))?;
+        let config: StudyConfig = toml::from_str(&text).map_err(|e| ServerError::Input(format!("{shown}: {e}")))?;
+        config.validate().map_err(|message| ServerError::Input(format!("{shown}: {message}")))?;
+        Ok(config)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if self.completions_per_playlist == 0 {
+            return Err("completions_per_playlist must be at least 1".into());
+        }
+        let Timings { play_seconds, training_scale_seconds } = self.timings;
+        if !(play_seconds > 0.0 && play_seconds.is_finite() && training_scale_seconds >= 0.0 && training_scale_seconds.is_finite()) {
+            return Err("timings must be finite, play_seconds above 0 and training_scale_seconds at least 0".into());
+        }
+        if self.limits.max_body_bytes < 256 || self.limits.requests_per_minute_per_session == 0 || self.limits.requests_per_minute_per_address == 0 {
+            return Err("limits: max_body_bytes must be at least 256 and the request rates at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_empty_file_gives_the_papers_values() {
+        let config: StudyConfig = toml::from_str("").unwrap();
+        assert_eq!(config.completions_per_playlist, 45);
+        assert_eq!(config.timings.play_seconds, 8.0);
+        assert_eq!(config.timings.training_scale_seconds, 5.0);
+        assert_eq!((config.checks.min_screen_width, config.checks.min_screen_height), (1920, 1080));
+        assert_eq!(config.scale.labels[0], "Imperceptible");
+        assert_eq!(config.scale.labels[4], "Very annoying");
+    }
+
+    #[test]
+    fn keys_left_out_keep_their_defaults_and_unknown_keys_are_refused() {
+        let config: StudyConfig = toml::from_str("completions_per_playlist = 3\n[timings]\nplay_seconds = 1.5\n").unwrap();
+        assert_eq!(config.completions_per_playlist, 3);
+        assert_eq!(config.timings.play_seconds, 1.5);
+        assert_eq!(config.timings.training_scale_seconds, 5.0);
+        assert!(toml::from_str::<StudyConfig>("[timings]\nplay_secs = 1\n").is_err());
+    }
+
+    #[test]
+    fn impossible_values_are_refused() {
+        let mut config = StudyConfig::default();
+        config.timings.play_seconds = 0.0;
+        assert!(config.validate().unwrap_err().contains("play_seconds"));
+        let config = StudyConfig { completions_per_playlist: 0, ..StudyConfig::default() };
+        assert!(config.validate().unwrap_err().contains("completions_per_playlist"));
+    }
+}
