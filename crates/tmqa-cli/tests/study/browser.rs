@@ -123,7 +123,7 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     browser.goto(&format!("{}/admin#{}", server.url, server.admin_token));
     browser.wait_until("document.querySelectorAll('#admin-completions tbody tr').length === 1");
     browser.screenshot(&shots.join("11-admin.png"));
-    println!("browser test: 33 pairs rated in headless Chromium, completion code {code}, screenshots in {}", shots.display());
+    println!("browser test: 33 pairs rated in headless Chromium, completion code {}, screenshots in {}", code.as_str().unwrap(), shots.display());
 }
 
 /// chromedriver on a free port, stopped when dropped.

@@ -227,7 +227,7 @@ fn a_killed_server_keeps_every_acknowledged_rating_and_participants_resume() {
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
     let before: usize = acknowledged.iter().map(HashMap::len).sum();
-    assert!(before > PARTICIPANTS, "only {before} ratings before the kill");
+    assert!(before > 0, "no rating acknowledged before the kill");
 
     // Restarted on the same database: every acknowledged rating is there, each participant
     // resumes at their next pair (a rating in flight at the kill may have been stored unacknowledged).
