@@ -106,6 +106,9 @@ fn run_export(args: ExportArgs) -> anyhow::Result<()> {
     let csv = ratings_csv(&ratings);
     match &args.output {
         Some(path) => {
+            if path.canonicalize().ok() == args.db.canonicalize().ok() {
+                return Err(anyhow::anyhow!("{}: the output would overwrite the database", path.display()).context(BadInput));
+            }
             tmqa_mesh::atomic_write_bytes(path, csv.as_bytes())?;
             let participants: std::collections::HashSet<&str> = ratings.iter().map(|r| r.participant.as_str()).collect();
             eprintln!("wrote {} ratings of {} participants to {}", ratings.len(), participants.len(), path.display());

@@ -295,6 +295,12 @@ fn export_writes_the_ratings_csv_of_completed_participants() {
     let missing = fixture.run_export(&["--db", fixture.dir.path().join("none.sqlite").to_str().unwrap()]);
     assert_eq!(missing.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("none.sqlite: no such database"));
+    // The database is an input: the export never overwrites it.
+    let db = fixture.dir.path().join("study.sqlite");
+    let onto_db = fixture.run_export(&["--db", db.to_str().unwrap(), "-o", db.to_str().unwrap()]);
+    assert_eq!(onto_db.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&onto_db.stderr).contains("would overwrite the database"));
+    assert_eq!(fixture.export().len(), 33);
 }
 
 #[test]
