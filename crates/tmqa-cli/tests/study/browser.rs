@@ -57,6 +57,7 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     browser.wait_visible("#start");
     assert_eq!(browser.script("return document.getElementById('preload').value"), json!(1));
     browser.screenshot(&shots.join("3-instructions-preloaded.png"));
+    browser.watch_scale();
     browser.click_when_visible("#start");
 
     // Training: the pair plays, then the scale with the expected answer highlighted.
@@ -66,18 +67,18 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     assert_eq!(browser.script("return document.querySelector('#scale-buttons .expected').dataset.score"), json!("5"));
     browser.screenshot(&shots.join("6-training-scale.png"));
 
-    // The test: rate pairs; the scale only appears once both videos ended, without them.
+    // The test: rate pairs; the scale only appears once both videos ended, without them
+    // (`watch_scale` records any showing of the scale while a video has not ended).
+    assert_eq!(browser.script("return document.querySelectorAll('video[controls]').length"), json!(0), "no replay controls");
     let mut rated = 0;
     let rate_next = |rated: &mut usize, shoot: bool| {
         let caption = format!("Pair {} of 33", *rated + 1);
-        browser.wait_until(&format!("document.getElementById('player-caption').textContent === '{caption}' && !document.getElementById('player').hidden"));
         if shoot {
+            browser.wait_until(&format!("document.getElementById('player-caption').textContent === '{caption}' && !document.getElementById('player').hidden"));
             browser.screenshot(&shots.join("7-test-pair.png"));
         }
-        let ended = "document.getElementById('video-reference').ended && document.getElementById('video-stimulus').ended";
-        assert_eq!(browser.script(&format!("return {ended}")), json!(false), "{caption}: the scale is not up while the videos play");
         browser.wait_until(&format!("!document.getElementById('scale').hidden && document.querySelector('#scale-buttons button:not([disabled])') !== null && document.getElementById('scale-caption').textContent === '{caption}'"));
-        assert_eq!(browser.script(&format!("return {ended} && document.getElementById('player').hidden")), json!(true));
+        assert_eq!(browser.script("return document.getElementById('player').hidden"), json!(true));
         if shoot {
             browser.screenshot(&shots.join("8-test-scale.png"));
         }
@@ -90,8 +91,10 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     }
 
     // Leaving full screen pauses the pair until full screen is back.
-    browser.wait_until("!document.getElementById('player').hidden && document.getElementById('video-reference').currentTime > 0");
-    browser.script("document.exitFullscreen(); return null");
+    browser.wait_then(
+        "!document.getElementById('player').hidden && document.getElementById('video-reference').currentTime > 0",
+        "document.exitFullscreen()",
+    );
     browser.wait_visible("#paused");
     assert_eq!(browser.script("return document.getElementById('video-reference').paused"), json!(true));
     browser.screenshot(&shots.join("9-paused-out-of-full-screen.png"));
@@ -100,13 +103,16 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     rate_next(&mut rated, false);
 
     // A reload resumes at the next pair, after preloading again.
+    assert_eq!(browser.scale_shown_too_early(), json!([]));
     browser.script("location.reload(); return null");
     browser.wait_visible("#start");
+    browser.watch_scale();
     browser.click_when_visible("#start");
     while rated < 33 {
         rate_next(&mut rated, false);
     }
     browser.wait_visible("#done");
+    assert_eq!(browser.scale_shown_too_early(), json!([]));
     let code = browser.script("return document.getElementById('completion-code').textContent");
     browser.screenshot(&shots.join("10-completion-code.png"));
 
@@ -163,6 +169,7 @@ impl ChromeDriver {
         ];
         let capabilities = json!({"capabilities": {"alwaysMatch": {
             "browserName": "chrome",
+            "timeouts": {"script": 90000},
             "goog:chromeOptions": {"binary": "/usr/bin/chromium", "args": args}
         }}});
         let response = request(&self.agent, "POST", &format!("{}/session", self.url), Some(&capabilities));
@@ -213,15 +220,39 @@ impl Browser<'_> {
         self.command("POST", "/execute/sync", Some(&json!({"script": script, "args": []})))
     }
 
-    fn wait_until(&self, condition: &str) {
-        let started = Instant::now();
-        while self.script(&format!("return Boolean({condition})")) != json!(true) {
-            if started.elapsed() > Duration::from_secs(60) {
-                let page = self.script("return document.querySelector('main > section:not([hidden])')?.id + ': ' + document.body.innerText");
-                panic!("timed out waiting for {condition}; page shows {page}");
-            }
-            std::thread::sleep(Duration::from_millis(50));
+    /// Waits, inside the page (no round trips, so a one-second video cannot slip by), for
+    /// `condition`, then runs `action` there at once.
+    fn wait_then(&self, condition: &str, action: &str) {
+        let script = format!(
+            "const done = arguments[arguments.length - 1]; const started = performance.now();
+             const check = () => {{ if ({condition}) {{ {action}; done(true); }} else if (performance.now() - started > 60000) done(false); else setTimeout(check, 5); }};
+             check();"
+        );
+        if self.command("POST", "/execute/async", Some(&json!({"script": script, "args": []}))) != json!(true) {
+            let page = self.script("return document.querySelector('main > section:not([hidden])')?.id + ': ' + document.body.innerText");
+            panic!("timed out waiting for {condition}; page shows {page}");
         }
+    }
+
+    fn wait_until(&self, condition: &str) {
+        self.wait_then(condition, "");
+    }
+
+    /// Records, in the page, each time the scale appears while a video has not ended.
+    fn watch_scale(&self) {
+        self.script(
+            "window.scaleTooEarly = [];
+             const scale = document.getElementById('scale');
+             new MutationObserver(() => {
+               const ended = [...document.querySelectorAll('video')].every((v) => v.ended);
+               if (!scale.hidden && !ended) window.scaleTooEarly.push(document.getElementById('scale-caption').textContent);
+             }).observe(scale, { attributes: true, attributeFilter: ['hidden'] });
+             return null;",
+        );
+    }
+
+    fn scale_shown_too_early(&self) -> Value {
+        self.script("return window.scaleTooEarly")
     }
 
     fn wait_visible(&self, css: &str) {
