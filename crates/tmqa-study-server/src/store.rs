@@ -420,3 +420,26 @@ pub fn export_ratings(path: &Path, scope: ExportScope) -> Result<Vec<Rating>, Se
         .and_then(Iterator::collect);
     rows.map_err(database)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_database_commits_durably_and_belongs_to_one_playlist_file() {
+        let dir = std::env::temp_dir().join(format!("tmqa-store-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("study.sqlite");
+        let store = Store::open(&path, "fingerprint-a").unwrap();
+        let journal: String = store.connection.query_row("PRAGMA journal_mode", [], |row| row.get(0)).unwrap();
+        let synchronous: i64 = store.connection.query_row("PRAGMA synchronous", [], |row| row.get(0)).unwrap();
+        assert_eq!((journal.as_str(), synchronous), ("wal", 2), "WAL with synchronous = FULL (2)");
+        assert!(store.create_session("p1", "token1", 0).unwrap().is_some());
+        assert!(store.create_session("p1", "token2", 0).unwrap().is_none(), "one session per participant id");
+        drop(store);
+        assert!(Store::open(&path, "fingerprint-a").unwrap().session("token1").unwrap().is_some());
+        let foreign = Store::open(&path, "fingerprint-b").err().unwrap();
+        assert!(foreign.to_string().contains("another playlist file"), "{foreign}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -270,15 +270,15 @@ impl Client {
     }
 
     /// Takes a participant from wherever their session is to the completion code, recording
-    /// each acknowledged rating and each rating request's latency; stops at the first failed
-    /// request (the server gone) with its error.
+    /// each acknowledged rating and telling `on_rating` each rating request's latency; stops
+    /// at the first failed request (the server gone) with its error.
     pub fn run_participant(
         &self,
         participant: &str,
         token: &str,
         training: usize,
         acknowledged: &mut HashMap<String, i64>,
-        latencies: &mut Vec<Duration>,
+        on_rating: &mut dyn FnMut(Duration),
     ) -> Result<(), String> {
         let ok = |result: Result<(u16, Value), String>| match result {
             Ok((200, body)) => Ok(body),
@@ -304,8 +304,8 @@ impl Client {
             let body = json!({"trial": id, "score": score, "reference_played_ms": played_ms, "stimulus_played_ms": played_ms});
             let sent = std::time::Instant::now();
             let answer = ok(self.try_post("/api/rating", Some(token), &body.to_string()))?;
-            latencies.push(sent.elapsed());
             acknowledged.insert(id.to_string(), score);
+            on_rating(sent.elapsed());
             if answer["completion_code"].is_string() {
                 return Ok(());
             }

@@ -7,7 +7,8 @@ mod browser;
 mod fixture;
 
 use std::collections::{HashMap, HashSet};
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
 
 use serde_json::{json, Value};
 use fixture::{Fixture, Server};
@@ -154,7 +155,7 @@ fn two_hundred_participants_at_once_lose_no_rating() {
                     let token = client.new_session(&participant);
                     let mut acknowledged = Acknowledged::new();
                     let mut latencies = Vec::new();
-                    let done = client.run_participant(&participant, &token, training, &mut acknowledged, &mut latencies);
+                    let done = client.run_participant(&participant, &token, training, &mut acknowledged, &mut |l| latencies.push(l));
                     assert_eq!(done, Ok(()), "{participant}");
                     (participant, acknowledged, latencies)
                 })
@@ -196,8 +197,9 @@ const LOAD_CONFIG: &str = "completions_per_playlist = 50\n[timings]\nplay_second
 
 #[test]
 fn a_killed_server_keeps_every_acknowledged_rating_and_participants_resume() {
-    const PARTICIPANTS: usize = 60;
-    let fixture = Fixture::new(2, LOAD_CONFIG);
+    // The load test's 200 participants, killed under them.
+    const PARTICIPANTS: usize = 200;
+    let fixture = Fixture::new(4, LOAD_CONFIG);
     let mut server = Server::start(&fixture);
     let training = fixture.file.training.len();
     let participants: Vec<(String, String)> = (0..PARTICIPANTS)
@@ -207,27 +209,34 @@ fn a_killed_server_keeps_every_acknowledged_rating_and_participants_resume() {
             (participant, token)
         })
         .collect();
-    // Everyone rates until the server dies under them.
-    let killed_at = Instant::now() + Duration::from_millis(2500);
+    // Everyone rates until the server dies under them, once 1000 ratings (of 6600) are in.
+    const KILL_AFTER: usize = 1000;
+    let ratings = AtomicUsize::new(0);
     let acknowledged: Vec<Acknowledged> = std::thread::scope(|scope| {
         let handles: Vec<_> = participants
             .iter()
             .map(|(participant, token)| {
                 let client = server.client();
+                let ratings = &ratings;
                 scope.spawn(move || {
                     let mut acknowledged = Acknowledged::new();
-                    let outcome = client.run_participant(participant, token, training, &mut acknowledged, &mut Vec::new());
+                    let mut count = |_| {
+                        ratings.fetch_add(1, Ordering::SeqCst);
+                    };
+                    let outcome = client.run_participant(participant, token, training, &mut acknowledged, &mut count);
                     assert!(outcome.is_err(), "{participant} finished before the kill");
                     acknowledged
                 })
             })
             .collect();
-        std::thread::sleep(killed_at - Instant::now());
+        while ratings.load(Ordering::SeqCst) < KILL_AFTER && !handles.iter().all(|h| h.is_finished()) {
+            std::thread::sleep(Duration::from_millis(5));
+        }
         server.kill_9();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
     let before: usize = acknowledged.iter().map(HashMap::len).sum();
-    assert!(before > 0, "no rating acknowledged before the kill");
+    assert!(before >= KILL_AFTER, "{before} ratings acknowledged before the kill");
 
     // Restarted on the same database: every acknowledged rating is there, each participant
     // resumes at their next pair (a rating in flight at the kill may have been stored unacknowledged).
@@ -248,20 +257,27 @@ fn a_killed_server_keeps_every_acknowledged_rating_and_participants_resume() {
             assert_eq!(after_restart.get(&(participant.clone(), trial.clone())), Some(score), "{participant} {trial} lost");
         }
     }
-    println!("crash test: {before} ratings acknowledged before kill -9, all present after the restart");
+    let unacknowledged = resumed.iter().zip(&acknowledged).filter(|(rated, acked)| **rated > acked.len()).count();
 
     // And they finish their playlists.
     std::thread::scope(|scope| {
         for ((participant, token), acked) in participants.iter().zip(&acknowledged) {
             let client = server.client();
             let mut acked = acked.clone();
-            scope.spawn(move || assert_eq!(client.run_participant(participant, token, training, &mut acked, &mut Vec::new()), Ok(())));
+            scope.spawn(move || assert_eq!(client.run_participant(participant, token, training, &mut acked, &mut |_| ()), Ok(())));
         }
     });
     let exported = fixture.export();
     assert_eq!(exported.len(), PARTICIPANTS * 33);
     let unique: HashSet<(&str, &str)> = exported.iter().map(|r| (r["participant"].as_str(), r["trial"].as_str())).collect();
     assert_eq!(unique.len(), exported.len());
+    let (_, admin) = server.client().get_admin("/api/admin/progress", &server.admin_token);
+    let completed: Vec<u64> = admin["playlists"].as_array().unwrap().iter().map(|p| p["completed"].as_u64().unwrap()).collect();
+    assert!(completed.iter().max().unwrap() - completed.iter().min().unwrap() <= 1, "{completed:?}");
+    println!(
+        "crash test: {PARTICIPANTS} participants, {before} ratings acknowledged before kill -9, all present after the restart \
+         ({unacknowledged} more stored whose answer the kill cut off); every participant resumed and finished"
+    );
 }
 
 #[test]
@@ -271,7 +287,7 @@ fn export_writes_the_ratings_csv_of_completed_participants() {
     let client = server.client();
     let finished = client.new_session("finished");
     let mut acknowledged = Acknowledged::new();
-    assert_eq!(client.run_participant("finished", &finished, fixture.file.training.len(), &mut acknowledged, &mut Vec::new()), Ok(()));
+    assert_eq!(client.run_participant("finished", &finished, fixture.file.training.len(), &mut acknowledged, &mut |_| ()), Ok(()));
     let partial = client.new_session("partial");
     client.pass_checks_and_training(&partial, fixture.file.training.len());
 
