@@ -24,8 +24,9 @@ fn repeats_adjacent(trials: &[Trial], order: &[usize]) -> bool {
     order.windows(2).any(|pair| pair.iter().all(|&i| trials[i].kind == TrialKind::GuRepeat))
 }
 
-/// FNV-1a, 64-bit: a stable hash (unlike std's, fixed across Rust versions) for the seed.
-fn fnv1a(bytes: &[u8]) -> u64 {
+/// FNV-1a, 64-bit: a stable hash (unlike std's, fixed across Rust versions) for seeds and
+/// fingerprints.
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |hash, &b| (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 

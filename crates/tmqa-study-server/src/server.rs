@@ -23,7 +23,7 @@ use tmqa_study::{PlaylistFile, Trial};
 
 use crate::clock::now_ms;
 use crate::config::StudyConfig;
-use crate::order::trial_order;
+use crate::order::{fnv1a, trial_order};
 use crate::store::{NewRating, Session, Store};
 use crate::ServerError;
 
@@ -58,17 +58,21 @@ impl Study {
                 return Err(ServerError::Input(format!("{}: video {video} is listed but missing", videos_dir.display())));
             }
         }
-        let fingerprint = format!("{:016x}", fnv1a_text(&serde_json::to_string(&file).expect("a playlist file serialises")));
+        // A rating sooner than play_seconds after its start is refused, so with videos
+        // shorter than that no rating could ever be accepted.
+        if config.timings.play_seconds > file.video.seconds {
+            return Err(ServerError::Input(format!(
+                "the config's play_seconds {} is longer than the videos ({} s in the playlist file)",
+                config.timings.play_seconds, file.video.seconds
+            )));
+        }
+        let fingerprint = format!("{:016x}", fnv1a(serde_json::to_string(&file).expect("a playlist file serialises").as_bytes()));
         Ok(Study { videos: file.videos.iter().cloned().collect(), file, config, videos_dir: videos_dir.to_path_buf(), fingerprint })
     }
 
     fn playlist(&self, id: &str) -> Option<&[Trial]> {
         self.file.playlists.iter().find(|p| p.id == id).map(|p| p.trials.as_slice())
     }
-}
-
-fn fnv1a_text(text: &str) -> u64 {
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |hash, b| (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 /// Where the server listens and the admin token it made, for the caller to print.

@@ -123,7 +123,7 @@ fn every_forbidden_request_is_refused_and_logged() {
 
 #[test]
 fn request_rates_are_bounded_per_session_and_per_address() {
-    let fixture = Fixture::new(1, "[limits]\nrequests_per_minute_per_session = 10\nrequests_per_minute_per_address = 15\n");
+    let fixture = Fixture::new(1, "[timings]\nplay_seconds = 1.0\n[limits]\nrequests_per_minute_per_session = 10\nrequests_per_minute_per_address = 15\n");
     let server = Server::start(&fixture);
     let client = server.client();
     let token = client.new_session("carol");
@@ -320,14 +320,20 @@ fn export_writes_the_ratings_csv_of_completed_participants() {
 }
 
 #[test]
-fn serve_refuses_a_missing_video_and_a_foreign_database() {
+fn serve_refuses_a_missing_video_impossible_timings_and_a_foreign_database() {
+    // The fixture's videos last 1 s; the paper's default play_seconds is 8.
     let fixture = Fixture::new(1, "");
+    let output = fixture.run_serve(&[]);
+    assert_eq!(output.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("play_seconds 8 is longer than the videos (1 s in the playlist file)"));
+
+    let fixture = Fixture::new(1, "[timings]\nplay_seconds = 1.0\n");
     std::fs::remove_file(fixture.videos().join(&fixture.file.videos[1])).unwrap();
     let output = fixture.run_serve(&[]);
     assert_eq!(output.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&output.stderr).contains("is listed but missing"), "{}", String::from_utf8_lossy(&output.stderr));
 
-    let fixture = Fixture::new(1, "");
+    let fixture = Fixture::new(1, "[timings]\nplay_seconds = 1.0\n");
     drop(Server::start(&fixture));
     let mut other = fixture.file.clone();
     other.playlists[0].id = "another".into();
