@@ -60,8 +60,9 @@ pub struct Checks {
 pub struct Limits {
     /// Largest accepted request body.
     pub max_body_bytes: usize,
-    /// Requests one participant session may make per minute; a participant's whole study
-    /// takes about 80.
+    /// Requests one participant session may make per minute. A whole study takes about 150
+    /// (80 API calls, the rest the preloaded videos), most of them in its first minute, and
+    /// a reload preloads again.
     pub requests_per_minute_per_session: u32,
     /// Requests per minute from one address that carry no valid session (arrivals, admin,
     /// videos, bad tokens).
@@ -105,7 +106,7 @@ impl Default for Checks {
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { max_body_bytes: 16 * 1024, requests_per_minute_per_session: 240, requests_per_minute_per_address: 600 }
+        Limits { max_body_bytes: 16 * 1024, requests_per_minute_per_session: 600, requests_per_minute_per_address: 600 }
     }
 }
 

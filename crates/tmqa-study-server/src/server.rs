@@ -219,8 +219,21 @@ async fn video(State(app): State<Arc<App>>, ConnectInfo(peer): ConnectInfo<Socke
             .await
             .unwrap_or_else(|_| StatusCode::INTERNAL_SERVER_ERROR.into_response());
     }
-    match tokio::fs::read(app.study.videos_dir.join(&path)).await {
-        Ok(bytes) => ([(header::CONTENT_TYPE, "video/mp4"), (header::CACHE_CONTROL, "private, max-age=3600")], bytes).into_response(),
+    let opened = async {
+        let file = tokio::fs::File::open(app.study.videos_dir.join(&path)).await?;
+        let length = file.metadata().await?.len();
+        Ok::<_, std::io::Error>((file, length))
+    };
+    match opened.await {
+        Ok((file, length)) => (
+            [
+                (header::CONTENT_TYPE, "video/mp4".to_string()),
+                (header::CONTENT_LENGTH, length.to_string()),
+                (header::CACHE_CONTROL, "private, max-age=3600".to_string()),
+            ],
+            Body::from_stream(tokio_util::io::ReaderStream::new(file)),
+        )
+            .into_response(),
         Err(e) => {
             eprintln!("error: video {path}: {e}");
             StatusCode::INTERNAL_SERVER_ERROR.into_response()
