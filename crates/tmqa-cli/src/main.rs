@@ -37,6 +37,8 @@ enum Command {
     Videos(commands::videos::Args),
     /// Screen participants and compute the MOS table from a study's ratings
     Mos(commands::mos::Args),
+    /// The subjective study: serve the DSIS rating platform, export its ratings
+    Study(commands::study::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -65,6 +67,7 @@ fn main() -> std::process::ExitCode {
         Command::Playlists(args) => commands::playlists::run(args),
         Command::Videos(args) => commands::videos::run(args),
         Command::Mos(args) => commands::mos::run(args),
+        Command::Study(args) => commands::study::run(args),
     };
     exit::report(result)
 }

@@ -11,3 +11,4 @@ pub mod render;
 pub mod score;
 pub mod select;
 pub mod videos;
+pub mod study;

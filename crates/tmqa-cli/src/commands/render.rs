@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::builder::TypedValueParser;
 use clap::ValueEnum;
 use serde::Serialize;
