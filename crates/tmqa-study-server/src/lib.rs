@@ -7,13 +7,11 @@
 mod clock;
 mod config;
 mod order;
-mod ratings_csv;
 mod server;
 mod store;
 
 pub use config::{Checks, Limits, Scale, StudyConfig, Timings};
 pub use order::trial_order;
-pub use ratings_csv::ratings_csv;
 pub use server::{serve, Listening, Study};
 pub use store::{export_ratings, ExportScope};
 

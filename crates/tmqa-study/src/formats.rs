@@ -234,15 +234,21 @@ pub fn read_ratings(path: &Path) -> Result<Vec<Rating>, FormatError> {
     })
 }
 
-/// Writes a ratings CSV with the [`RATINGS_COLUMNS`], atomically.
-pub fn write_ratings(path: &Path, ratings: &[Rating]) -> Result<(), FormatError> {
+/// The ratings CSV's text: a header of the [`RATINGS_COLUMNS`], one row per rating (fields
+/// quoted as RFC 4180 asks where they hold a comma, quote or line break).
+pub fn ratings_text(ratings: &[Rating]) -> String {
     let mut text = RATINGS_COLUMNS.join(",") + "\n";
     for r in ratings {
         let score = r.score.to_string();
         text += &crate::table::line([&r.participant, &r.playlist, &r.trial, &r.stimulus, r.kind.as_str(), &score, &r.time]);
         text.push('\n');
     }
-    write_atomically(path, text.as_bytes())
+    text
+}
+
+/// Writes a ratings CSV with the [`RATINGS_COLUMNS`], atomically.
+pub fn write_ratings(path: &Path, ratings: &[Rating]) -> Result<(), FormatError> {
+    write_atomically(path, ratings_text(ratings).as_bytes())
 }
 
 /// Reads and validates a playlist file.

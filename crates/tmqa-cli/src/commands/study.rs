@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Args as ClapArgs, Subcommand};
-use tmqa_study_server::{export_ratings, ratings_csv, serve, ExportScope, ServerError, Study, StudyConfig};
+use tmqa_study_server::{export_ratings, serve, ExportScope, ServerError, Study, StudyConfig};
 
 use crate::exit::BadInput;
 
@@ -103,12 +103,10 @@ fn run_serve(args: ServeArgs) -> anyhow::Result<()> {
 fn run_export(args: ExportArgs) -> anyhow::Result<()> {
     let scope = if args.all { ExportScope::All } else { ExportScope::Completed };
     let ratings = export_ratings(&args.db, scope).map_err(server_error)?;
-    let csv = ratings_csv(&ratings);
+    let csv = tmqa_study::ratings_text(&ratings);
     match &args.output {
         Some(path) => {
-            if path.canonicalize().ok() == args.db.canonicalize().ok() {
-                return Err(anyhow::anyhow!("{}: the output would overwrite the database", path.display()).context(BadInput));
-            }
+            super::outputs::Inputs::new([args.db.as_path()]).check(path)?;
             tmqa_mesh::atomic_write_bytes(path, csv.as_bytes())?;
             let participants: std::collections::HashSet<&str> = ratings.iter().map(|r| r.participant.as_str()).collect();
             eprintln!("wrote {} ratings of {} participants to {}", ratings.len(), participants.len(), path.display());

@@ -314,9 +314,22 @@ fn export_writes_the_ratings_csv_of_completed_participants() {
     // The database is an input: the export never overwrites it.
     let db = fixture.dir.path().join("study.sqlite");
     let onto_db = fixture.run_export(&["--db", db.to_str().unwrap(), "-o", db.to_str().unwrap()]);
-    assert_eq!(onto_db.status.code(), Some(3));
-    assert!(String::from_utf8_lossy(&onto_db.stderr).contains("would overwrite the database"));
+    assert_eq!(onto_db.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&onto_db.stderr).contains("is an input of this command"));
     assert_eq!(fixture.export().len(), 33);
+
+    // What `export` writes is what `tmqa mos` reads: one MOS row per rated stimulus.
+    let ratings = fixture.dir.path().join("ratings.csv");
+    let exported = fixture.run_export(&["--db", db.to_str().unwrap(), "-o", ratings.to_str().unwrap()]);
+    assert_eq!(exported.status.code(), Some(0), "{}", String::from_utf8_lossy(&exported.stderr));
+    let mos = fixture.dir.path().join("mos.csv");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_tmqa")).args(["mos", ratings.to_str().unwrap(), "-o", mos.to_str().unwrap()]).output().unwrap();
+    assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
+    let table = std::fs::read_to_string(&mos).unwrap();
+    for row in rows.iter().filter(|r| r["kind"] == "stimulus") {
+        assert!(table.contains(&format!("\"{}\"", row["stimulus"])) || table.contains(&row["stimulus"]), "{} not in {table}", row["stimulus"]);
+    }
+    assert!(table.lines().next().unwrap().contains("MOS"), "{table}");
 }
 
 #[test]
