@@ -496,6 +496,7 @@ fn overwrite_cases() -> Vec<Case> {
         render_out("g.mtl"),
         case("render sidecar onto an unrelated .json", vec![("notes.json".into(), b"{\"mine\": true}".to_vec())], with(&["render", "g.obj", "-o", "notes.png"]), &["notes.json", "not"]),
         case("render -o a folder", vec![("dir/keep".into(), b"x".to_vec())], with(&["render", "g.obj", "-o", "dir"]), &["dir", "not a regular file"]),
+        case("render -o a device", vec![], with(&["render", "g.obj", "-o", "/dev/full"]), &["/dev/full", "not a regular file"]),
         case(
             "score --heatmap onto an input image",
             vec![("a.png".into(), texture_png(64, 48)), ("b.png".into(), texture_png(64, 48))],
@@ -522,6 +523,15 @@ fn option_cases() -> Vec<Case> {
         a.extend(args(extra));
         Case { class: "options", name: format!("score {}", extra.join(" ")), files: vec![], args: a, code: 2, message: strings(message), outputs: vec![] }
     };
+    let other = |all: &[&str], message: &[&str]| Case {
+        class: "options",
+        name: all.join(" "),
+        files: vec![],
+        args: args(all),
+        code: 2,
+        message: strings(message),
+        outputs: vec![],
+    };
     vec![
         render(&["--width", "0"], &["--width"]),
         render(&["--height", "0"], &["--height"]),
@@ -535,6 +545,11 @@ fn option_cases() -> Vec<Case> {
         score(&["missing.obj", "missing2.obj", "--min-coverage", "-0.5"], &["--min-coverage"]),
         score(&["missing.obj", "missing2.obj", "--min-coverage", "nan"], &["--min-coverage"]),
         score(&["missing.obj", "missing2.obj", "--views", "0"], &["--views"]),
+        other(&["distort", "missing.obj", "-o", "out", "--qp", "99"], &["--qp"]),
+        other(&["distort", "missing.obj", "-o", "out", "--tq", "101"], &["--tq"]),
+        other(&["dataset", "missing.obj", "-o", "out", "--lod", "0,3"], &["--lod"]),
+        other(&["dataset", "missing.obj", "-o", "out", "--ts", "0"], &["--ts"]),
+        other(&["characterize"], &["MESH"]),
     ]
 }
 
