@@ -99,40 +99,10 @@ fn grid_files(stem: &str) -> Vec<(String, Vec<u8>)> {
     ]
 }
 
-/// A textured quad as glTF JSON and its binary buffer.
+/// A textured quad as glTF JSON (to edit) and its binary buffer.
 fn quad_gltf() -> (Value, Vec<u8>) {
-    let mut bin = Vec::new();
-    for p in [[-1.0f32, -1.0, 0.0], [1.0, -1.0, 0.1], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.1]] {
-        p.iter().for_each(|c| bin.extend(c.to_le_bytes()));
-    }
-    for t in [[0.0f32, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]] {
-        t.iter().for_each(|c| bin.extend(c.to_le_bytes()));
-    }
-    for i in [0u16, 1, 2, 0, 2, 3] {
-        bin.extend(i.to_le_bytes());
-    }
-    let gltf = json!({
-        "asset": {"version": "2.0"},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
-        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
-        "textures": [{"source": 0}],
-        "images": [{"uri": "tex.png"}],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 0.1]},
-            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
-            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
-        ],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
-            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
-            {"buffer": 0, "byteOffset": 80, "byteLength": 12}
-        ],
-        "buffers": [{"uri": "quad.bin", "byteLength": 92}]
-    });
-    (gltf, bin)
+    let (json, bin) = tmqa_mesh::procedural::quad_gltf("quad.bin", "tex.png");
+    (serde_json::from_str(&json).unwrap(), bin)
 }
 
 fn gltf_files(gltf: &Value, bin: &[u8]) -> Vec<(String, Vec<u8>)> {

@@ -125,3 +125,44 @@ pub fn textured_pebble(segments: u32, rings: u32, texture_size: u32) -> Mesh {
         1.0 + 0.12 * (3.0 * d.x).sin() * (2.0 * d.y).cos() + 0.05 * (7.0 * d.z + 2.0 * d.x).sin()
     })
 }
+
+/// A textured quad as a glTF file: its JSON (buffer `buffer_uri`, base colour texture
+/// `image_uri`) and its 92-byte binary buffer (float positions and UVs, 16-bit indices). The
+/// seed of the glTF tests, which edit the JSON to make every kind of broken file.
+pub fn quad_gltf(buffer_uri: &str, image_uri: &str) -> (String, Vec<u8>) {
+    let mut bin = Vec::with_capacity(92);
+    for c in [-1.0f32, -1.0, 0.0, 1.0, -1.0, 0.1, 1.0, 1.0, 0.0, -1.0, 1.0, 0.1] {
+        bin.extend(c.to_le_bytes());
+    }
+    for c in [0.0f32, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0] {
+        bin.extend(c.to_le_bytes());
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        bin.extend(i.to_le_bytes());
+    }
+    let json = format!(
+        r#"{{
+  "asset": {{"version": "2.0"}},
+  "scene": 0,
+  "scenes": [{{"nodes": [0]}}],
+  "nodes": [{{"mesh": 0}}],
+  "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "indices": 2, "material": 0}}]}}],
+  "materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}}}}}],
+  "textures": [{{"source": 0}}],
+  "images": [{{"uri": "{image_uri}"}}],
+  "accessors": [
+    {{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 0.1]}},
+    {{"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"}},
+    {{"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}}
+  ],
+  "bufferViews": [
+    {{"buffer": 0, "byteOffset": 0, "byteLength": 48}},
+    {{"buffer": 0, "byteOffset": 48, "byteLength": 32}},
+    {{"buffer": 0, "byteOffset": 80, "byteLength": 12}}
+  ],
+  "buffers": [{{"uri": "{buffer_uri}", "byteLength": 92}}]
+}}
+"#
+    );
+    (json, bin)
+}

@@ -28,35 +28,6 @@ fn png() -> Vec<u8> {
     bytes
 }
 
-fn quad_gltf() -> (Vec<u8>, Vec<u8>) {
-    let mut bin = Vec::new();
-    for c in [-1.0f32, -1.0, 0.0, 1.0, -1.0, 0.0, 1.0, 1.0, 0.0, -1.0, 1.0, 0.2, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0] {
-        bin.extend(c.to_le_bytes());
-    }
-    for i in [0u16, 1, 2, 0, 2, 3] {
-        bin.extend(i.to_le_bytes());
-    }
-    let json = serde_json::json!({
-        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
-        "nodes": [{"children": [1]}, {"mesh": 0, "translation": [0.5, 0.0, 0.0]}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
-        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "baseColorFactor": [1.0, 0.9, 0.8, 1.0]}}],
-        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 0.2]},
-            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
-            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
-        ],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
-            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
-            {"buffer": 0, "byteOffset": 80, "byteLength": 12}
-        ],
-        "buffers": [{"uri": "q.bin", "byteLength": 92}]
-    });
-    (serde_json::to_vec_pretty(&json).unwrap(), bin)
-}
-
 /// One change to a file's bytes.
 #[derive(Clone, Debug)]
 enum Mutation {
@@ -208,6 +179,6 @@ fn mutated_mtl_files_and_textures_load_or_fail_cleanly() {
 
 #[test]
 fn mutated_gltf_files_load_or_fail_cleanly() {
-    let (json, bin) = quad_gltf();
-    fuzz("glTF", &[("q.gltf", json), ("q.bin", bin), ("tex.png", png())], "q.gltf", &["q.gltf", "q.bin"]);
+    let (json, bin) = tmqa_mesh::procedural::quad_gltf("q.bin", "tex.png");
+    fuzz("glTF", &[("q.gltf", json.into_bytes()), ("q.bin", bin), ("tex.png", png())], "q.gltf", &["q.gltf", "q.bin"]);
 }
