@@ -25,6 +25,8 @@ enum Command {
     Dataset(commands::dataset::Args),
     /// Perceptual score of a distorted mesh or image against its reference, or of a whole manifest
     Score(commands::score::Args),
+    /// Merge the shards of an array job (dataset --shard, score --shard) into one manifest and one score file
+    Merge(commands::merge::Args),
     /// Content characterisation of source models: SI_geo, SI_col, VAC and sizes
     Characterize(commands::characterize::Args),
     /// Distort a built-in model at increasing strengths and score it: no input needed
@@ -51,6 +53,7 @@ fn main() -> std::process::ExitCode {
         Command::Distort(args) => commands::distort::run(args),
         Command::Dataset(args) => commands::dataset::run(args),
         Command::Score(args) => commands::score::run(args),
+        Command::Merge(args) => commands::merge::run(args),
         Command::Characterize(args) => commands::characterize::run(args),
         Command::Demo(args) => commands::demo::run(args),
     };

@@ -16,18 +16,30 @@
 //!
 //! Every file is written through a temporary file and a rename, and a mesh's record (face
 //! and vertex counts, Draco size) under `<root>/<model>/.tmqa/` is written after all of its
-//! files, so a rerun after a kill skips exactly the complete work and redoes the rest.
-//! `--shard i/n` splits the (model, LoD, qp, qt) units into `n` contiguous blocks, so a
-//! shard touches few levels of detail, and writes `manifest_shard<i>of<n>.csv`.
+//! files, so a rerun after a kill skips exactly the complete work and redoes the rest; the
+//! temporary files of a killed run are removed by the next one. Each model's folder
+//! records the content hash of the source it was made from (`.tmqa/source.json`), so
+//! another source under the same name is refused rather than mixed with the old outputs.
+//!
+//! Several runs may write into one root at once (the tasks of an array job, or two users):
+//! what they share, the source records and the manifest, is read and rewritten under the
+//! root's lock (`<root>/.tmqa/lock`). `manifest.csv` lists every stimulus made into the
+//! root: a run adds its rows to those already there. `--shard i/n` splits the (model, LoD,
+//! qp, qt) units into `n` contiguous blocks balanced by cost (the source's faces times the
+//! unit's stimuli; see [`crate::shard`]), so a shard touches few levels of detail; it
+//! writes `manifest_shard<i>of<n>.csv` and records the split in `<root>/.tmqa/shards.json`,
+//! from which [`merge_manifests`] checks that the shards hold every stimulus exactly once.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tmqa_mesh::Mesh;
 
+pub use crate::shard::Shard;
+use crate::shard::{merge_rows, shard_files, Table};
 use crate::stimulus::{distort_mesh, distort_textures, extensions, simplify_levels, texture_names, write_textures};
 use crate::{Distortion, DistortError, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
 
@@ -35,36 +47,6 @@ use crate::{Distortion, DistortError, GridLevels, JpegQuality, LevelOfDetail, Qu
 pub struct Source {
     pub name: String,
     pub mesh: Mesh,
-}
-
-/// Which part of the grid this run makes: block `index` (0-based) of `count`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Shard {
-    pub index: usize,
-    pub count: usize,
-}
-
-impl Shard {
-    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
-
-    /// The half-open range of the `len` units that belong to this shard.
-    fn range(self, len: usize) -> std::ops::Range<usize> {
-        (self.index * len / self.count)..((self.index + 1) * len / self.count)
-    }
-}
-
-impl FromStr for Shard {
-    type Err = DistortError;
-    /// Parses `i/n` with `0 <= i < n`.
-    fn from_str(s: &str) -> Result<Self, DistortError> {
-        let invalid = || DistortError::InvalidParameter { name: "shard", value: format!("'{s}'"), allowed: "must be i/n with 0 <= i < n" };
-        let (i, n) = s.split_once('/').ok_or_else(invalid)?;
-        let (index, count) = (i.trim().parse::<usize>().map_err(|_| invalid())?, n.trim().parse::<usize>().map_err(|_| invalid())?);
-        if count == 0 || index >= count {
-            return Err(invalid());
-        }
-        Ok(Shard { index, count })
-    }
 }
 
 /// One manifest row (SPEC section 1's columns); also what `tmqa distort --json` prints.
@@ -161,18 +143,36 @@ impl ModelLayout {
     }
 }
 
+/// Where the root keeps what its runs share: the lock, the split record.
+const STATE_DIR: &str = ".tmqa";
+
 /// Makes the grid `levels` of every source under `root` (see the module doc), calling
 /// `progress(n)` as `n` more stimuli are complete.
 pub fn generate(sources: &[Source], root: &Path, levels: &GridLevels, shard: Shard, progress: &(dyn Fn(usize) + Sync)) -> Result<Summary, DistortError> {
     check_names(sources)?;
+    let levels = &levels.without_repeats();
     if levels.is_empty() {
         return Err(DistortError::InvalidParameter { name: "grid", value: "(empty)".into(), allowed: "every parameter needs at least one level" });
     }
     let layouts: Vec<ModelLayout> = sources.iter().map(|s| ModelLayout { name: s.name.clone(), root: root.join(&s.name) }).collect();
     let all_units = units(sources.len(), levels);
-    let units = &all_units[shard.range(all_units.len())];
+    let units = &all_units[shard.range_by_cost(&unit_costs(&faces(sources), levels))];
     let textures_per_mesh = levels.sizes.len() * levels.qualities.len();
     let models: Vec<usize> = dedup_sorted(units.iter().map(|u| u.model));
+
+    // Source identity and the split are shared with concurrent runs: checked under the lock.
+    let identities: Vec<SourceRecord> = sources.par_iter().map(SourceRecord::of).collect();
+    create_dir(&root.join(STATE_DIR))?;
+    {
+        let _lock = lock_root(root)?;
+        for &m in &models {
+            check_source(&layouts[m], &identities[m])?;
+        }
+        if shard != Shard::WHOLE {
+            record_split(root, &SplitRecord::new(shard.count, &identities, levels))?;
+        }
+    }
+    remove_strays(root, &models.iter().map(|&m| &layouts[m]).collect::<Vec<_>>(), levels)?;
 
     // Sources and textures first: every mesh file refers to its folder's texture.
     let textures_made: usize = models
@@ -232,10 +232,231 @@ fn units(models: usize, levels: &GridLevels) -> Vec<Unit> {
         .collect()
 }
 
-/// How many stimuli `shard` of the grid `levels` of `models` sources holds.
-pub fn stimuli_in_shard(models: usize, levels: &GridLevels, shard: Shard) -> usize {
-    let units = models * levels.lods.len() * levels.qps.len() * levels.qts.len();
-    shard.range(units).len() * levels.sizes.len() * levels.qualities.len()
+fn faces(sources: &[Source]) -> Vec<usize> {
+    sources.iter().map(|s| s.mesh.triangles.len()).collect()
+}
+
+/// The cost of each unit of [`units`], for balancing shards: its source's faces (what
+/// simplification, quantization and Draco work through) times its stimuli.
+fn unit_costs(faces: &[usize], levels: &GridLevels) -> Vec<u64> {
+    let per_model = levels.lods.len() * levels.qps.len() * levels.qts.len();
+    let stimuli = (levels.sizes.len() * levels.qualities.len()) as u64;
+    faces.iter().flat_map(|&f| std::iter::repeat_n(f.max(1) as u64 * stimuli, per_model)).collect()
+}
+
+/// How many stimuli `shard` of the grid `levels` of `sources` holds.
+pub fn stimuli_in_shard(sources: &[Source], levels: &GridLevels, shard: Shard) -> usize {
+    let levels = levels.without_repeats();
+    shard.range_by_cost(&unit_costs(&faces(sources), &levels)).len() * levels.sizes.len() * levels.qualities.len()
+}
+
+fn lock_root(root: &Path) -> Result<tmqa_mesh::FileLock, DistortError> {
+    Ok(tmqa_mesh::FileLock::acquire(&root.join(STATE_DIR).join("lock"))?)
+}
+
+/// What a model's outputs were made from: its name, size and content hash.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+struct SourceRecord {
+    name: String,
+    faces: usize,
+    hash: String,
+}
+
+impl SourceRecord {
+    fn of(source: &Source) -> SourceRecord {
+        SourceRecord { name: source.name.clone(), faces: source.mesh.triangles.len(), hash: content_hash(&source.mesh) }
+    }
+}
+
+/// A 64-bit FNV-1a hash of everything of a mesh that its stimuli are made from (geometry,
+/// texture coordinates, faces, materials and texture pixels), in hex: equal for the same
+/// model read twice, different for another model or an edited one.
+fn content_hash(mesh: &Mesh) -> String {
+    struct Fnv(u64);
+    impl Fnv {
+        fn bytes(&mut self, bytes: &[u8]) {
+            for &b in bytes {
+                self.0 = (self.0 ^ b as u64).wrapping_mul(0x100_0000_01b3);
+            }
+        }
+        fn floats(&mut self, values: impl IntoIterator<Item = f32>) {
+            values.into_iter().for_each(|v| self.bytes(&v.to_bits().to_le_bytes()));
+        }
+        fn words(&mut self, values: impl IntoIterator<Item = u32>) {
+            values.into_iter().for_each(|v| self.bytes(&v.to_le_bytes()));
+        }
+    }
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    h.words([mesh.positions.len() as u32, mesh.uvs.len() as u32, mesh.triangles.len() as u32, mesh.materials.len() as u32]);
+    h.floats(mesh.positions.iter().flat_map(|p| p.to_array()));
+    h.floats(mesh.uvs.iter().flat_map(|t| t.to_array()));
+    h.words(mesh.triangles.iter().flat_map(|t| t.position.into_iter().chain(t.uv).chain([t.material])));
+    for material in &mesh.materials {
+        h.bytes(material.name.as_bytes());
+        h.floats(material.diffuse);
+        if let Some(texture) = &material.texture {
+            h.words([texture.image.width(), texture.image.height()]);
+            h.bytes(texture.image.as_raw());
+        }
+    }
+    format!("{:016x}", h.0)
+}
+
+/// Refuses a model folder made from another source; records the source in a new one
+/// (before anything else is written there, so even a killed run's folder carries it).
+fn check_source(layout: &ModelLayout, source: &SourceRecord) -> Result<(), DistortError> {
+    let path = layout.root.join(STATE_DIR).join("source.json");
+    if let Ok(bytes) = std::fs::read(&path) {
+        let recorded: SourceRecord = serde_json::from_slice(&bytes).map_err(|e| DistortError::Conflict(format!("{}: not a source record ({e}); remove it", path.display())))?;
+        if recorded.hash != source.hash {
+            return Err(DistortError::Conflict(format!(
+                "{} was made from another source (content hash {}, {} faces; this one {}, {} faces): name this source apart (NAME=PATH), use another root, or remove {}",
+                layout.root.display(),
+                recorded.hash,
+                recorded.faces,
+                source.hash,
+                source.faces,
+                layout.root.display()
+            )));
+        }
+        return Ok(());
+    }
+    create_dir(path.parent().expect("in a folder"))?;
+    tmqa_mesh::atomic_write_bytes(&path, &serde_json::to_vec_pretty(source).expect("a record serialises"))?;
+    Ok(())
+}
+
+/// The split of a sharded grid: how many shards, of which sources and levels. Every shard
+/// of one split writes the same record; [`merge_manifests`] lists the grid from it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+struct SplitRecord {
+    shards: usize,
+    sources: Vec<SourceRecord>,
+    lods: Vec<u8>,
+    qps: Vec<u32>,
+    qts: Vec<u32>,
+    sizes: Vec<u32>,
+    qualities: Vec<u8>,
+}
+
+impl SplitRecord {
+    fn new(shards: usize, sources: &[SourceRecord], levels: &GridLevels) -> SplitRecord {
+        SplitRecord {
+            shards,
+            sources: sources.to_vec(),
+            lods: levels.lods.iter().map(|l| l.get()).collect(),
+            qps: levels.qps.iter().map(|l| l.get()).collect(),
+            qts: levels.qts.iter().map(|l| l.get()).collect(),
+            sizes: levels.sizes.iter().map(|l| l.get()).collect(),
+            qualities: levels.qualities.iter().map(|l| l.get()).collect(),
+        }
+    }
+
+    fn levels(&self) -> Result<GridLevels, DistortError> {
+        Ok(GridLevels {
+            lods: self.lods.iter().map(|&v| LevelOfDetail::new(v)).collect::<Result<_, _>>()?,
+            qps: self.qps.iter().map(|&v| QuantizationBits::new(v)).collect::<Result<_, _>>()?,
+            qts: self.qts.iter().map(|&v| QuantizationBits::new(v)).collect::<Result<_, _>>()?,
+            sizes: self.sizes.iter().map(|&v| TextureSize::new(v)).collect::<Result<_, _>>()?,
+            qualities: self.qualities.iter().map(|&v| JpegQuality::new(v)).collect::<Result<_, _>>()?,
+        })
+    }
+
+    /// Every stimulus of the grid with its shard, in grid order.
+    fn stimuli(&self) -> Result<Vec<(String, Shard)>, DistortError> {
+        let levels = self.levels()?;
+        let all = units(self.sources.len(), &levels);
+        let costs = unit_costs(&self.sources.iter().map(|s| s.faces).collect::<Vec<_>>(), &levels);
+        let mut stimuli = Vec::new();
+        for index in 0..self.shards {
+            let shard = Shard { index, count: self.shards };
+            for unit in &all[shard.range_by_cost(&costs)] {
+                for &ts in &levels.sizes {
+                    for &tq in &levels.qualities {
+                        stimuli.push((unit.distortion(Some(ts), Some(tq)).stimulus_name(&self.sources[unit.model].name), shard));
+                    }
+                }
+            }
+        }
+        Ok(stimuli)
+    }
+
+    fn path(root: &Path) -> PathBuf {
+        root.join(STATE_DIR).join("shards.json")
+    }
+
+    fn read(root: &Path) -> Result<Option<SplitRecord>, DistortError> {
+        let path = SplitRecord::path(root);
+        match std::fs::read(&path) {
+            Ok(bytes) => serde_json::from_slice(&bytes).map(Some).map_err(|e| DistortError::Conflict(format!("{}: not a split record ({e})", path.display()))),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(DistortError::io(path, e)),
+        }
+    }
+}
+
+/// Records this run's split, or checks it is the one the root's shards were made with.
+fn record_split(root: &Path, split: &SplitRecord) -> Result<(), DistortError> {
+    match SplitRecord::read(root)? {
+        Some(recorded) if &recorded == split => Ok(()),
+        Some(recorded) => Err(DistortError::Conflict(format!(
+            "{} holds the shards of another split ({} shards of {}): merge them (tmqa merge) and remove its manifest_shard*.csv and {}, or use another root",
+            root.display(),
+            recorded.shards,
+            recorded.sources.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "),
+            SplitRecord::path(root).display()
+        ))),
+        None => Ok(tmqa_mesh::atomic_write_bytes(&SplitRecord::path(root), &serde_json::to_vec_pretty(split).expect("a record serialises"))?),
+    }
+}
+
+/// Removes what killed runs left in the folders this run writes to.
+fn remove_strays(root: &Path, layouts: &[&ModelLayout], levels: &GridLevels) -> Result<(), DistortError> {
+    let mut dirs = vec![root.to_owned(), root.join(STATE_DIR)];
+    for layout in layouts {
+        dirs.extend([layout.root.clone(), layout.source_dir(), layout.root.join(STATE_DIR)]);
+        dirs.extend(texture_dirs(layout, levels));
+    }
+    for dir in dirs {
+        tmqa_mesh::remove_stray_temporaries(&dir)?;
+    }
+    Ok(())
+}
+
+/// What [`merge_manifests`] did.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct MergeSummary {
+    pub shards: usize,
+    /// Rows of the merged file.
+    pub stimuli: usize,
+    pub merged: PathBuf,
+}
+
+/// Merges the shard manifests of `root` (`manifest_shard<i>of<n>.csv`) into its
+/// `manifest.csv`, checking against the split record that every stimulus of the grid is in
+/// exactly one shard, its own. `None` when the root has no shard manifests.
+pub fn merge_manifests(root: &Path) -> Result<Option<MergeSummary>, DistortError> {
+    let files = shard_files(root, "manifest", ".csv")?;
+    let Some(count) = files.first().map(|f| f.shard.count) else { return Ok(None) };
+    let _lock = lock_root(root)?;
+    tmqa_mesh::remove_stray_temporaries(root)?;
+    let expected = match SplitRecord::read(root)? {
+        Some(split) if split.shards == count => split.stimuli()?,
+        Some(split) => {
+            return Err(DistortError::Conflict(format!(
+                "{} records a split into {} shards, but the shard manifests are of {count}: remove the stale ones",
+                SplitRecord::path(root).display(),
+                split.shards
+            )))
+        }
+        None => Vec::new(),
+    };
+    let home: HashMap<&str, Shard> = expected.iter().map(|(s, shard)| (s.as_str(), *shard)).collect();
+    let path = root.join("manifest.csv");
+    let existing = if path.is_file() { Some(Table::read(&path)?) } else { None };
+    let merged = merge_rows(&files, existing, expected.iter().map(|(s, _)| s.as_str()), |s| home.get(s).copied(), !expected.is_empty())?;
+    tmqa_mesh::atomic_write_bytes(&path, merged.to_csv().as_bytes())?;
+    Ok(Some(MergeSummary { shards: count, stimuli: merged.rows.len(), merged: path }))
 }
 
 fn check_names(sources: &[Source]) -> Result<(), DistortError> {
@@ -333,8 +554,10 @@ fn make_unit(unit: &Unit, simplified: &Mesh, source: &Mesh, layout: &ModelLayout
 /// Makes `to` a hard link to `from` (a copy where the file system has no hard links),
 /// replacing whatever was there in one rename.
 fn link_or_copy(from: &Path, to: &Path) -> Result<(), DistortError> {
-    let dir = to.parent().expect("in a folder");
-    let tmp = dir.join(format!(".tmqa-link-{}-{}", std::process::id(), to.file_name().expect("a file").to_string_lossy()));
+    if from == to {
+        return Ok(());
+    }
+    let tmp = tmqa_mesh::temporary_sibling(to);
     let _ = std::fs::remove_file(&tmp);
     if std::fs::hard_link(from, &tmp).is_err() {
         std::fs::copy(from, &tmp).map_err(|e| DistortError::io(to, e))?;
@@ -346,9 +569,10 @@ fn create_dir(dir: &Path) -> Result<(), DistortError> {
     std::fs::create_dir_all(dir).map_err(|e| DistortError::io(dir, e))
 }
 
-/// Writes the manifest of this shard's stimuli, in grid order.
+/// Writes the manifest of this shard's stimuli, in grid order; a whole run adds its rows to
+/// the root's `manifest.csv` under the lock, keeping those of other runs.
 fn write_manifest(root: &Path, shard: Shard, units: &[Unit], records: &[Option<MeshRecord>], sources: &[Source], layouts: &[ModelLayout], levels: &GridLevels) -> Result<PathBuf, DistortError> {
-    let name = if shard == Shard::WHOLE { "manifest.csv".to_string() } else { format!("manifest_shard{}of{}.csv", shard.index, shard.count) };
+    let name = format!("manifest{}.csv", shard.file_tag());
     let path = root.join(name);
     let mut rows = Vec::new();
     for (unit, record) in units.iter().zip(records) {
@@ -366,7 +590,20 @@ fn write_manifest(root: &Path, shard: Shard, units: &[Unit], records: &[Option<M
             }
         }
     }
-    tmqa_mesh::atomic_write(&path, |w| write_csv(w, &rows))?;
+    let mut csv = Vec::new();
+    write_csv(&mut csv, &rows).expect("writing to memory");
+    let ours = Table::parse(&String::from_utf8(csv).expect("UTF-8 rows"));
+    if shard == Shard::WHOLE {
+        let _lock = lock_root(root)?;
+        let mut table = if path.is_file() { Table::read(&path)? } else { Table { header: ours.header.clone(), rows: Vec::new() } };
+        if table.header != ours.header {
+            return Err(DistortError::Conflict(format!("{}: its header is not a tmqa manifest's; move it away", path.display())));
+        }
+        table.upsert(ours.rows);
+        tmqa_mesh::atomic_write_bytes(&path, table.to_csv().as_bytes())?;
+    } else {
+        tmqa_mesh::atomic_write_bytes(&path, ours.to_csv().as_bytes())?;
+    }
     Ok(path)
 }
 

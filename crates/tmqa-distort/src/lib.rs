@@ -8,10 +8,12 @@
 //! - [`quantize`]: Draco's quantization, bit-exact with its decoder;
 //! - [`texture`]: Pillow-exact Lanczos resampling and libjpeg-turbo JPEG;
 //! - [`stimulus`]: one stimulus from a source and a [`Distortion`], and its files;
-//! - [`dataset`]: the grid (or a sub-grid) with each intermediate computed once.
+//! - [`dataset`]: the grid (or a sub-grid) with each intermediate computed once;
+//! - [`shard`]: a batch job split into cost-balanced shards, and their outputs merged.
 
 pub mod dataset;
 pub mod quantize;
+pub mod shard;
 pub mod simplify;
 pub mod stimulus;
 pub mod texture;
@@ -34,6 +36,10 @@ pub enum DistortError {
     Codec(String),
     #[error(transparent)]
     Draco(#[from] tmqa_draco::DracoError),
+    /// Outputs that do not fit together: another source under a model's name, shards of
+    /// another split, a stimulus missing from or duplicated in the shards.
+    #[error("{0}")]
+    Conflict(String),
     #[error("{path}: {source}")]
     Io { path: std::path::PathBuf, source: std::io::Error },
 }
@@ -41,7 +47,7 @@ pub enum DistortError {
 impl DistortError {
     /// Whether the error is caused by the caller's input (a bad parameter or source file).
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, DistortError::InvalidParameter { .. } | DistortError::Mesh(_) | DistortError::EmptyMesh)
+        matches!(self, DistortError::InvalidParameter { .. } | DistortError::Mesh(_) | DistortError::EmptyMesh | DistortError::Conflict(_))
     }
 
     pub(crate) fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {

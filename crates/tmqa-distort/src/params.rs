@@ -136,4 +136,25 @@ impl GridLevels {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+
+    /// The same grid with each level given once (`--lod 1,1` is `--lod 1`), in the order
+    /// first given: a repeated level would name the same stimulus twice.
+    pub fn without_repeats(&self) -> GridLevels {
+        fn first_of_each<T: PartialEq + Copy>(levels: &[T]) -> Vec<T> {
+            let mut kept = Vec::new();
+            for &level in levels {
+                if !kept.contains(&level) {
+                    kept.push(level);
+                }
+            }
+            kept
+        }
+        GridLevels {
+            lods: first_of_each(&self.lods),
+            qps: first_of_each(&self.qps),
+            qts: first_of_each(&self.qts),
+            sizes: first_of_each(&self.sizes),
+            qualities: first_of_each(&self.qualities),
+        }
+    }
 }

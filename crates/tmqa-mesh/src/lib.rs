@@ -13,7 +13,7 @@ mod model;
 mod obj;
 pub mod procedural;
 
-pub use atomic::{atomic_write, atomic_write_bytes};
+pub use atomic::{atomic_write, atomic_write_bytes, remove_stray_temporaries, temporary_sibling, FileLock};
 pub use error::MeshError;
 pub use model::{Bounds, Material, Mesh, Texture, Triangle};
 pub use gltf::load_gltf;

@@ -18,13 +18,16 @@ pub enum MetricError {
     Mesh(#[from] tmqa_mesh::MeshError),
     #[error("rendering")]
     Render(#[from] tmqa_render::RenderError),
+    /// Shard outputs that do not merge (a stimulus missing or duplicated, another split).
+    #[error(transparent)]
+    Shards(#[from] tmqa_distort::DistortError),
 }
 
 impl MetricError {
     /// True when the error comes from what the user gave (a model, images, a manifest)
     /// rather than from the machine: the CLI maps these to its bad-input exit code.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, Self::Model { .. } | Self::Input(_) | Self::Mesh(_))
+        matches!(self, Self::Model { .. } | Self::Input(_) | Self::Mesh(_)) || matches!(self, Self::Shards(e) if e.is_bad_input())
     }
 }
 

@@ -2,16 +2,23 @@
 //! pseudo-MOS annotation of every stimulus (section 4.1).
 //!
 //! Each reference (`<root>/<model>/source/<model>.obj`, root being the manifest's folder) is
-//! rendered and its patch features computed once; its stimuli are then scored in parallel.
-//! Results go to `<manifest stem>_scores.csv` beside the manifest, rewritten atomically as
-//! they come in, so a killed run loses nothing and a rerun scores only what is missing.
+//! rendered and its patch features computed once (per shard); its stimuli are then scored
+//! in parallel. Results go to `<manifest stem>_scores.csv` beside the manifest (shard `i/n`:
+//! `<stem>_shard<i>of<n>_scores.csv`), rewritten atomically every few seconds and at the
+//! end, so a killed run loses only its last seconds and a rerun scores only what is
+//! missing. The results file is written under its lock (`.tmqa/<results>.lock` beside the
+//! manifest): a second run on it waits, then finds the work done. Rows of stimuli that are
+//! no longer in the manifest are kept, after the manifest's. A manifest that names a
+//! stimulus twice is refused. [`merge_scores`] combines the shards' results.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
-use tmqa_mesh::{atomic_write_bytes, load_mesh, LoadOptions, Mesh};
+use tmqa_distort::shard::{merge_rows, row_stimulus, shard_files, Shard, Table};
+use tmqa_mesh::{atomic_write_bytes, load_mesh, FileLock, LoadOptions, Mesh};
 use tmqa_render::Renderer;
 
 use crate::error::{MetricError, Result};
@@ -27,7 +34,7 @@ fn save_png(path: &Path, image: impl Into<image::DynamicImage>) -> Result<()> {
     image
         .write_with_encoder(PngEncoder::new_with_quality(&mut bytes, CompressionType::Fast, FilterType::Adaptive))
         .map_err(|e| MetricError::Io { path: path.to_owned(), source: std::io::Error::other(e.to_string()) })?;
-    atomic_write_bytes(path, &bytes).map_err(|e| MetricError::Io { path: path.to_owned(), source: std::io::Error::other(e.to_string()) })
+    atomic_write_bytes(path, &bytes).map_err(file_error(path))
 }
 
 /// One stimulus of the manifest.
@@ -37,6 +44,20 @@ pub struct Entry {
     pub model: String,
     /// The stimulus mesh, resolved against the manifest's folder.
     pub path: PathBuf,
+    /// Its faces, when the manifest says (it weighs the stimulus in a shard's cost).
+    pub faces: Option<u64>,
+}
+
+/// What scoring a stimulus costs beyond its faces, in faces: inference on its patches
+/// costs about what loading and rendering this many faces does, so shards of the grid's
+/// 2k..100k-face stimuli balance on time rather than on faces alone.
+const STIMULUS_COST_IN_FACES: u64 = 50_000;
+
+/// The entries of `shard`: contiguous blocks of the manifest (so a shard meets few
+/// references) balanced by cost, the stimulus's faces plus a fixed part.
+pub fn shard_entries(entries: &[Entry], shard: Shard) -> &[Entry] {
+    let costs: Vec<u64> = entries.iter().map(|e| e.faces.unwrap_or(0) + STIMULUS_COST_IN_FACES).collect();
+    &entries[shard.range_by_cost(&costs)]
 }
 
 /// How to score.
@@ -53,6 +74,8 @@ pub struct Options {
     /// reference view, `<stimulus>_v<k>.png` per stimulus view (the transfer training set
     /// cuts its patches from them).
     pub save_renders: Option<PathBuf>,
+    /// Which block of the manifest to score.
+    pub shard: Shard,
 }
 
 /// What a run did.
@@ -72,10 +95,52 @@ fn result_header() -> String {
     format!("stimulus,model,score,view_scores,patches,mos,psnr,ssim,ms_ssim,{},metric", measures.join(","))
 }
 
-/// Where the results of `manifest` are written.
-pub fn results_path(manifest: &Path) -> PathBuf {
+/// Where the results of `shard` of `manifest` are written.
+pub fn results_path(manifest: &Path, shard: Shard) -> PathBuf {
     let stem = manifest.file_stem().and_then(|s| s.to_str()).unwrap_or("manifest");
-    manifest.with_file_name(format!("{stem}_scores.csv"))
+    manifest.with_file_name(format!("{stem}{}_scores.csv", shard.file_tag()))
+}
+
+/// Holds the lock of a results file, `.tmqa/<results>.lock` beside it.
+fn lock_results(results: &Path) -> Result<FileLock> {
+    let dir = folder_of(results).join(".tmqa");
+    std::fs::create_dir_all(&dir).map_err(|source| MetricError::Io { path: dir.clone(), source })?;
+    let name = results.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let lock = dir.join(format!("{name}.lock"));
+    FileLock::acquire(&lock).map_err(file_error(&lock))
+}
+
+/// What marks a folder as tmqa's renders folder, so later runs may write into it again.
+const RENDERS_MARK: &str = ".tmqa/renders";
+
+/// Makes `dir` ready for `--save-renders`: a new or empty folder gets the mark; a folder
+/// that holds anything but tmqa's renders is refused, since renders would overwrite
+/// whatever there has their names.
+pub fn prepare_renders_folder(dir: &Path) -> Result<()> {
+    let io = |source| MetricError::Io { path: dir.to_owned(), source };
+    if dir.join(RENDERS_MARK).is_file() {
+        return Ok(());
+    }
+    if dir.exists() && std::fs::read_dir(dir).map_err(io)?.next().is_some() {
+        return Err(MetricError::Input(format!(
+            "{}: not empty and not a tmqa renders folder (no {RENDERS_MARK}); renders would overwrite its files: give a new or empty folder",
+            dir.display()
+        )));
+    }
+    let mark = dir.join(RENDERS_MARK);
+    std::fs::create_dir_all(mark.parent().expect("in a folder")).map_err(io)?;
+    atomic_write_bytes(&mark, b"renders of tmqa score --manifest\n").map_err(file_error(&mark))
+}
+
+/// A file error of `path` (writing, locking, cleaning a folder): the machine's, not the
+/// input's.
+fn file_error(path: &Path) -> impl FnOnce(tmqa_mesh::MeshError) -> MetricError + '_ {
+    move |e| MetricError::Io { path: path.to_owned(), source: std::io::Error::other(e.to_string()) }
+}
+
+/// The folder a file is in (`.` for a bare file name).
+fn folder_of(path: &Path) -> &Path {
+    path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))
 }
 
 fn bad(path: &Path, message: impl std::fmt::Display) -> MetricError {
@@ -94,7 +159,9 @@ pub fn read_manifest(manifest: &Path) -> Result<Vec<Entry>> {
     let header: Vec<&str> = lines.next().ok_or_else(|| bad(manifest, "empty manifest"))?.split(',').map(str::trim).collect();
     let column = |name: &str| header.iter().position(|h| *h == name).ok_or_else(|| bad(manifest, format!("no `{name}` column in the header")));
     let (stimulus, model, path) = (column("stimulus")?, column("model")?, column("path")?);
+    let faces = header.iter().position(|h| *h == "faces");
     let root = manifest.parent().unwrap_or(Path::new("."));
+    let mut lines_of: HashMap<String, usize> = HashMap::new();
     lines
         .enumerate()
         .map(|(i, line)| {
@@ -102,7 +169,11 @@ pub fn read_manifest(manifest: &Path) -> Result<Vec<Entry>> {
             if fields.len() != header.len() {
                 return Err(bad(manifest, format!("line {} has {} fields, the header {}", i + 2, fields.len(), header.len())));
             }
-            Ok(Entry { stimulus: fields[stimulus].to_owned(), model: fields[model].to_owned(), path: root.join(fields[path]) })
+            if let Some(first) = lines_of.insert(fields[stimulus].to_owned(), i + 2) {
+                return Err(bad(manifest, format!("stimulus {} is listed twice (lines {first} and {}); a stimulus is scored once: remove one", fields[stimulus], i + 2)));
+            }
+            let faces = faces.and_then(|f| fields[f].parse().ok());
+            Ok(Entry { stimulus: fields[stimulus].to_owned(), model: fields[model].to_owned(), path: root.join(fields[path]), faces })
         })
         .collect()
 }
@@ -112,22 +183,41 @@ pub fn reference_path(manifest: &Path, model: &str) -> PathBuf {
     manifest.parent().unwrap_or(Path::new(".")).join(model).join("source").join(format!("{model}.obj"))
 }
 
-/// Result lines already written by an earlier run, by stimulus; they must come from the same
-/// metric, or mixing them would make the annotation inconsistent.
-fn done_rows(results: &Path, metric_id: &str) -> Result<HashMap<String, String>> {
+/// Result lines already written by an earlier run, in file order; they must come from the
+/// same metric, or mixing them would make the annotation inconsistent.
+fn done_rows(results: &Path, metric_id: &str) -> Result<Vec<String>> {
     if !results.is_file() {
-        return Ok(HashMap::new());
+        return Ok(Vec::new());
     }
     let text = read(results)?;
-    let mut rows = HashMap::new();
-    for line in text.lines().skip(1).filter(|l| !l.is_empty()) {
-        let stimulus = line.split(',').next().unwrap_or_default();
-        if !line.ends_with(&format!(",{metric_id}")) {
-            return Err(bad(results, format!("holds scores of another metric than {metric_id}; move it away to rescore")));
-        }
-        rows.insert(stimulus.to_owned(), line.to_owned());
+    let rows: Vec<String> = text.lines().skip(1).filter(|l| !l.is_empty()).map(str::to_owned).collect();
+    if rows.iter().any(|line| !line.ends_with(&format!(",{metric_id}"))) {
+        return Err(bad(results, format!("holds scores of another metric than {metric_id}; move it away to rescore")));
     }
     Ok(rows)
+}
+
+/// The results table: the rows of `entries` in manifest order, then the kept rows of
+/// stimuli not among them, in their earlier order.
+fn results_text(entries: &[Entry], rows: &HashMap<String, String>, kept: &[String]) -> String {
+    let ours: HashSet<&str> = entries.iter().map(|e| e.stimulus.as_str()).collect();
+    let mut text = format!("{}\n", result_header());
+    let others = kept.iter().filter(|row| !ours.contains(row_stimulus(row)));
+    for row in entries.iter().filter_map(|e| rows.get(&e.stimulus)).chain(others) {
+        text.push_str(row);
+        text.push('\n');
+    }
+    text
+}
+
+/// How often the results file is rewritten while scoring: rewriting it after every
+/// stimulus made a large shard's run quadratic in its size.
+const SAVE_INTERVAL: Duration = Duration::from_secs(2);
+
+/// What the scoring threads share.
+struct Done {
+    rows: HashMap<String, String>,
+    saved: Instant,
 }
 
 /// Empty when not computed; PSNR of identical renders is `inf`.
@@ -144,30 +234,38 @@ pub fn score_manifest(
     options: Options,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Summary> {
-    let entries = read_manifest(manifest)?;
-    let results = results_path(manifest);
+    let all_entries = read_manifest(manifest)?;
+    let entries = shard_entries(&all_entries, options.shard);
+    let results = results_path(manifest, options.shard);
+    let _lock = lock_results(&results)?;
+    for dir in [Some(folder_of(&results)), options.save_renders.as_deref()].into_iter().flatten() {
+        tmqa_mesh::remove_stray_temporaries(dir).map_err(file_error(dir))?;
+    }
+    if options.save_renders.is_some() {
+        let models: HashSet<&str> = all_entries.iter().map(|e| e.model.as_str()).collect();
+        if let Some(e) = all_entries.iter().find(|e| e.stimulus.strip_suffix("_ref").is_some_and(|m| models.contains(m))) {
+            return Err(bad(manifest, format!("stimulus {} would have the renders of model {}'s reference; rename it", e.stimulus, e.model)));
+        }
+    }
     let metric_id = format!("{} {}", metric.model.name, metric.model.version);
-    let rows = Mutex::new(done_rows(&results, &metric_id)?);
-    let already_done = rows.lock().unwrap().len();
+    let kept = done_rows(&results, &metric_id)?;
+    let ours: HashSet<&str> = entries.iter().map(|e| e.stimulus.as_str()).collect();
+    let rows: HashMap<String, String> = kept.iter().filter(|r| ours.contains(row_stimulus(r))).map(|r| (row_stimulus(r).to_owned(), r.clone())).collect();
+    let already_done = rows.len();
+    let done = Mutex::new(Done { rows, saved: Instant::now() });
     let total = entries.len();
     let timings = Mutex::new(Timings::default());
 
     let write = |rows: &HashMap<String, String>| -> Result<()> {
-        let mut text = format!("{}\n", result_header());
-        for entry in entries.iter().filter_map(|e| rows.get(&e.stimulus)) {
-            text.push_str(entry);
-            text.push('\n');
-        }
-        atomic_write_bytes(&results, text.as_bytes())
-            .map_err(|e| MetricError::Io { path: results.clone(), source: std::io::Error::other(e.to_string()) })
+        atomic_write_bytes(&results, results_text(entries, rows, &kept).as_bytes()).map_err(file_error(&results))
     };
 
     let models: std::collections::BTreeSet<&str> = entries.iter().map(|e| e.model.as_str()).collect();
     let mut scored = 0;
     for model in models {
         let todo: Vec<&Entry> = {
-            let done = rows.lock().unwrap();
-            entries.iter().filter(|e| e.model == model && !done.contains_key(&e.stimulus)).collect()
+            let done = done.lock().unwrap();
+            entries.iter().filter(|e| e.model == model && !done.rows.contains_key(&e.stimulus)).collect()
         };
         if todo.is_empty() {
             continue;
@@ -227,13 +325,71 @@ pub fn score_manifest(
                 metric_id
             );
             timings.lock().unwrap().add(&local);
-            let mut rows = rows.lock().unwrap();
-            rows.insert(entry.stimulus.clone(), line);
-            progress(rows.len(), total);
-            write(&rows)
+            let mut done = done.lock().unwrap();
+            done.rows.insert(entry.stimulus.clone(), line);
+            progress(done.rows.len(), total);
+            if done.saved.elapsed() >= SAVE_INTERVAL {
+                write(&done.rows)?;
+                done.saved = Instant::now();
+            }
+            Ok(())
         })?;
         scored += todo.len();
     }
-    write(&rows.lock().unwrap())?;
+    write(&done.lock().unwrap().rows)?;
     Ok(Summary { results, scored, already_done, timings: timings.into_inner().unwrap() })
+}
+
+/// What [`merge_scores`] did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MergeSummary {
+    pub shards: usize,
+    /// Rows of the merged file.
+    pub stimuli: usize,
+    pub merged: PathBuf,
+}
+
+/// Merges the shards' results beside `manifest` (`<stem>_shard<i>of<n>_scores.csv`, made
+/// by `score --shard` or by scoring each shard manifest of `dataset --shard` whole) into
+/// `<stem>_scores.csv`, checking that every stimulus of the manifest is scored exactly
+/// once, by one metric. A stimulus's shard, named when it is missing, is the dataset shard
+/// manifest that lists it, or else its block of the manifest. `None` when there are no
+/// shard results.
+pub fn merge_scores(manifest: &Path) -> Result<Option<MergeSummary>> {
+    let dir = folder_of(manifest);
+    let stem = manifest.file_stem().and_then(|s| s.to_str()).unwrap_or("manifest");
+    let files = shard_files(dir, stem, "_scores.csv")?;
+    let Some(count) = files.first().map(|f| f.shard.count) else { return Ok(None) };
+    let merged_path = results_path(manifest, Shard::WHOLE);
+    let _lock = lock_results(&merged_path)?;
+    tmqa_mesh::remove_stray_temporaries(dir).map_err(file_error(dir))?;
+    let entries = read_manifest(manifest)?;
+    let mut home: HashMap<String, Shard> = HashMap::new();
+    for grid_shard in shard_files(dir, stem, ".csv").unwrap_or_default().into_iter().filter(|f| f.shard.count == count) {
+        for row in Table::read(&grid_shard.path)?.rows {
+            home.insert(row_stimulus(&row).to_owned(), grid_shard.shard);
+        }
+    }
+    if home.is_empty() {
+        for index in 0..count {
+            let shard = Shard { index, count };
+            home.extend(shard_entries(&entries, shard).iter().map(|e| (e.stimulus.clone(), shard)));
+        }
+    }
+    let existing = if merged_path.is_file() { Some(Table::read(&merged_path)?) } else { None };
+    let merged = merge_rows(&files, existing, entries.iter().map(|e| e.stimulus.as_str()), |s| home.get(s).copied(), false)?;
+    let metrics: std::collections::BTreeSet<&str> = merged.rows.iter().filter_map(|r| r.rsplit(',').next()).collect();
+    if metrics.len() > 1 {
+        return Err(MetricError::Input(format!(
+            "{}: the shards were scored by different metrics ({}); rescore with one",
+            dir.display(),
+            metrics.into_iter().collect::<Vec<_>>().join(", ")
+        )));
+    }
+    let by_stimulus: HashMap<&str, &String> = merged.rows.iter().map(|r| (row_stimulus(r), r)).collect();
+    let mut ordered = Table { header: merged.header.clone(), rows: entries.iter().filter_map(|e| by_stimulus.get(e.stimulus.as_str()).map(|r| (*r).clone())).collect() };
+    let listed: HashSet<&str> = entries.iter().map(|e| e.stimulus.as_str()).collect();
+    ordered.rows.extend(merged.rows.iter().filter(|r| !listed.contains(row_stimulus(r))).cloned());
+    atomic_write_bytes(&merged_path, ordered.to_csv().as_bytes()).map_err(file_error(&merged_path))?;
+    Ok(Some(MergeSummary { shards: count, stimuli: ordered.rows.len(), merged: merged_path }))
 }

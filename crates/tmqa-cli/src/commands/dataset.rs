@@ -34,9 +34,21 @@ pub struct Args {
     /// JPEG qualities (default: 90,75,50,25,10)
     #[arg(long, value_delimiter = ',', value_parser = str::parse::<JpegQuality>)]
     pub tq: Vec<JpegQuality>,
-    /// Make only block i of n (0-based) of the grid, e.g. 0/4; writes manifest_shard<i>of<n>.csv
+    /// Make only block i of n (0-based) of the grid, balanced by cost, e.g. 0/4; writes manifest_shard<i>of<n>.csv (default: from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with --shards; `tmqa merge` puts the shards together)
     #[arg(long, value_parser = str::parse::<Shard>)]
     pub shard: Option<Shard>,
+    /// Under a Kubernetes Indexed Job: how many shards (its completions); JOB_COMPLETION_INDEX says which this is
+    #[arg(long, conflicts_with = "shard")]
+    pub shards: Option<usize>,
+}
+
+/// `--shard` when given, else the shard of the scheduler's array task (Slurm's or a
+/// Kubernetes Indexed Job's), else the whole; a malformed task environment is bad usage.
+pub fn scheduler_shard(given: Option<Shard>, shards: Option<usize>) -> Shard {
+    given.unwrap_or_else(|| {
+        Shard::from_environment(shards, |name| std::env::var(name).ok())
+            .unwrap_or_else(|e| clap::Error::raw(clap::error::ErrorKind::ValueValidation, format!("{e}\n")).exit())
+    })
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -53,9 +65,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(Source { name, mesh })
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let shard = scheduler_shard(args.shard, args.shards);
     std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
-    let bar = progress::bar(stimuli_in_shard(sources.len(), &levels, shard) as u64, "stimuli");
+    let bar = progress::bar(stimuli_in_shard(&sources, &levels, shard) as u64, "stimuli");
     let summary = generate(&sources, &args.output, &levels, shard, &|n| bar.inc(n as u64)).map_err(distort_error)?;
     bar.finish_and_clear();
     eprintln!(

@@ -3,6 +3,7 @@ pub mod common;
 pub mod dataset;
 pub mod demo;
 pub mod distort;
+pub mod merge;
 pub mod progress;
 pub mod render;
 pub mod score;

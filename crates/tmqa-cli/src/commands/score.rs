@@ -13,9 +13,11 @@ use tmqa_metric::model::{impairment_label, DEFAULT_MODEL, EMBEDDED};
 use tmqa_metric::patches::ObjectMask;
 use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_metric::{heatmap, manifest, BackendChoice, Metric, ReferenceView, Timings, ViewScore};
+use tmqa_distort::dataset::Shard;
 use tmqa_render::Renderer;
 
 use crate::commands::common::{load_mesh, write_png};
+use crate::commands::dataset::scheduler_shard;
 use crate::commands::progress;
 use crate::exit::BadInput;
 
@@ -66,6 +68,12 @@ pub struct Args {
     /// With --manifest: keep every render (and each reference's mask) in this folder
     #[arg(long, value_name = "DIR", requires = "manifest")]
     save_renders: Option<PathBuf>,
+    /// With --manifest: score only block i of n (0-based, balanced by cost), e.g. 0/4, into <stem>_shard<i>of<n>_scores.csv (default: from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with --shards; `tmqa merge` puts the shards together)
+    #[arg(long, value_parser = str::parse::<Shard>, requires = "manifest")]
+    shard: Option<Shard>,
+    /// With --manifest under a Kubernetes Indexed Job: how many shards (its completions)
+    #[arg(long, requires = "manifest", conflicts_with = "shard")]
+    shards: Option<usize>,
     /// Re-render each reference for every stimulus (to measure what caching saves)
     #[arg(long, hide = true, requires = "manifest")]
     no_reference_cache: bool,
@@ -259,17 +267,22 @@ fn report(metric: &Metric, scored: &Scored, renders: &[image::RgbImage], args: &
 }
 
 fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<()> {
+    let shard = scheduler_shard(args.shard, args.shards);
+    if let Some(dir) = &args.save_renders {
+        match manifest::prepare_renders_folder(dir) {
+            Err(e @ tmqa_metric::MetricError::Input(_)) => clap::Error::raw(clap::error::ErrorKind::ValueValidation, format!("--save-renders {e}\n")).exit(),
+            other => other?,
+        }
+    }
     let renderer = Renderer::new()?;
     let bar = progress::bar(0, "scoring");
-    if let Some(dir) = &args.save_renders {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
     let options = manifest::Options {
         views: args.view_set(),
         rule: metric.patch_rule(args.min_coverage, args.metrics),
         with_measures: args.metrics,
         cache_references: !args.no_reference_cache,
         save_renders: args.save_renders.clone(),
+        shard,
     };
     let start = Instant::now();
     let summary = manifest::score_manifest(metric, &renderer, path, options, &|done, total| {
