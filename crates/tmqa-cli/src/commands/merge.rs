@@ -28,12 +28,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let manifests = merge_manifests(&args.root).map_err(distort_error)?;
     let manifest = args.root.join("manifest.csv");
     let scores = if manifest.is_file() { merge_scores(&manifest)? } else { None };
-    if manifests.is_none() && scores.is_none() {
+    if manifests.is_none() && scores.is_none() && !manifest.is_file() {
         return Err(anyhow::anyhow!("{}: no shard outputs to merge (manifest_shard<i>of<n>.csv, manifest_shard<i>of<n>_scores.csv)", args.root.display()).context(BadInput));
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&json!({"manifest": manifests, "scores": scores}))?);
         return Ok(());
+    }
+    if manifests.is_none() && scores.is_none() {
+        println!("nothing to merge: {} is whole (made and scored in one piece)", manifest.display());
     }
     if let Some(m) = &manifests {
         println!("merged {} grid shards: {} stimuli in {}", m.shards, m.stimuli, m.merged.display());
