@@ -15,7 +15,8 @@
 #   TMQA_ROOT=/scratch/tmqa TMQA_SOURCES="bust=/data/bust.obj vase=/data/vase.glb" \
 #   TMQA_TASKS=64 bash deploy/slurm/annotate.sbatch
 #
-# TMQA_ROOT     dataset root on a file system every node sees (required)
+# TMQA_ROOT     dataset root on a file system every node sees, with working flock(2)
+#               (NFSv4, Lustre mounted -o flock, GPFS, BeeGFS) (required)
 # TMQA_SOURCES  space-separated sources, NAME=PATH (required)
 # TMQA_TASKS    array tasks (default 4); raise --cpus-per-task with SBATCH_CPUS_PER_TASK
 # TMQA_GRID     `tmqa dataset` level options for a sub-grid (default: the paper's 6250 per source)

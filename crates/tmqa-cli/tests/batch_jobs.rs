@@ -176,6 +176,21 @@ fn shards_from_every_scheduler_merge_into_the_single_run() {
     assert_eq!(read(&sharded.join("manifest_scores.csv")), read(&single.join("manifest_scores.csv")));
 }
 
+/// `tmqa merge ROOT` refuses with exit 3 and a message saying `says`.
+fn merge_refuses(root: &str, says: &str) {
+    let (code, stderr) = fails(tmqa(&["merge", root]));
+    assert_eq!(code, Some(3), "{stderr}");
+    assert!(stderr.contains(says), "wanted {says:?} in: {stderr}");
+}
+
+/// Removes a CSV file's first row; returns it and its stimulus.
+fn take_first_row(path: &Path) -> (String, String) {
+    let row = lines(path)[1].clone();
+    drop_line(path, &row);
+    let stimulus = row.split(',').next().unwrap().to_owned();
+    (row, stimulus)
+}
+
 #[test]
 fn merge_refuses_a_missing_or_duplicated_stimulus_naming_it_and_its_shard() {
     let tmp = tempfile::tempdir().unwrap();
@@ -187,27 +202,16 @@ fn merge_refuses_a_missing_or_duplicated_stimulus_naming_it_and_its_shard() {
         ok(dataset(&[&spec], &root, &["--shard", shard]));
     }
     let (shard0, shard1) = (root.join("manifest_shard0of2.csv"), root.join("manifest_shard1of2.csv"));
-    let victim = lines(&shard1)[1].clone();
-    let stimulus = victim.split(',').next().unwrap().to_owned();
-
-    drop_line(&shard1, &victim);
-    let (code, stderr) = fails(tmqa(&["merge", root_s]));
-    assert_eq!(code, Some(3));
-    assert!(stderr.contains(&format!("stimulus {stimulus} is missing: shard 1/2 has no row for it")), "{stderr}");
+    let (victim, stimulus) = take_first_row(&shard1);
+    merge_refuses(root_s, &format!("stimulus {stimulus} is missing: shard 1/2 has no row for it"));
     assert!(!root.join("manifest.csv").exists(), "a refused merge writes nothing");
-
     append_line(&shard1, &victim);
     append_line(&shard0, &victim);
-    let (code, stderr) = fails(tmqa(&["merge", root_s]));
-    assert_eq!(code, Some(3));
-    assert!(stderr.contains(&format!("stimulus {stimulus} is in shard 0/2's")), "{stderr}");
+    merge_refuses(root_s, &format!("stimulus {stimulus} is in shard 0/2's"));
     drop_line(&shard0, &victim);
-
     let moved = tmp.path().join("away.csv");
     std::fs::rename(&shard1, &moved).unwrap();
-    let (code, stderr) = fails(tmqa(&["merge", root_s]));
-    assert_eq!(code, Some(3));
-    assert!(stderr.contains("shard 1/2 is missing") && stderr.contains("manifest_shard1of2.csv"), "{stderr}");
+    merge_refuses(root_s, &format!("shard 1/2 is missing: no {}", shard1.display()));
     std::fs::rename(&moved, &shard1).unwrap();
     ok(tmqa(&["merge", root_s]));
 
@@ -216,17 +220,11 @@ fn merge_refuses_a_missing_or_duplicated_stimulus_naming_it_and_its_shard() {
         ok(tmqa(&score_args(&root.join("manifest.csv"), &["--shard", shard])));
     }
     let (scores0, scores1) = (root.join("manifest_shard0of2_scores.csv"), root.join("manifest_shard1of2_scores.csv"));
-    let row = lines(&scores1)[1].clone();
-    let scored = row.split(',').next().unwrap().to_owned();
-    drop_line(&scores1, &row);
-    let (code, stderr) = fails(tmqa(&["merge", root_s]));
-    assert_eq!(code, Some(3));
-    assert!(stderr.contains(&format!("stimulus {scored} is missing: shard 1/2 has no row for it")), "{stderr}");
+    let (row, scored) = take_first_row(&scores1);
+    merge_refuses(root_s, &format!("stimulus {scored} is missing: shard 1/2 has no row for it"));
     append_line(&scores1, &row);
     append_line(&scores0, &row);
-    let (code, stderr) = fails(tmqa(&["merge", root_s]));
-    assert_eq!(code, Some(3));
-    assert!(stderr.contains(&format!("stimulus {scored} is duplicated: in shards 0/2 and 1/2")), "{stderr}");
+    merge_refuses(root_s, &format!("stimulus {scored} is duplicated: in shards 0/2 and 1/2"));
     assert!(!root.join("manifest_scores.csv").exists());
 
     let (code, stderr) = fails(tmqa(&["merge", tmp.path().join("nowhere").to_str().unwrap()]));

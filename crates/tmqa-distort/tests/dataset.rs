@@ -116,7 +116,7 @@ fn grid_is_laid_out_shared_resumable_and_shardable() {
             progress.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
         })
         .unwrap();
-        assert_eq!(s.stimuli, stimuli_in_shard(1, &grid, shard));
+        assert_eq!(s.stimuli, stimuli_in_shard(&sources, &grid, shard));
         assert_eq!(progress.into_inner(), s.stimuli);
         total_progress += s.stimuli;
         union.extend(manifest_rows(&s.manifest));
