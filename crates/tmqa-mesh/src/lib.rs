@@ -5,6 +5,9 @@
 //! loading, simplification and writing. Materials carry a diffuse texture (`map_Kd`) or a
 //! flat `Kd` colour. [`load_mesh`] reads OBJ and glTF (`.gltf`, `.glb`, Draco-compressed with
 //! the `draco` feature). Everything that reads or writes files reports errors that name the file.
+//! Files are written atomically ([`atomic_write`]); the temporaries a killed writer leaves are
+//! found and removed by the next run ([`remove_stray_temporaries`]), and [`FileLock`] lets
+//! concurrent runs take turns at a file they share.
 
 mod atomic;
 mod error;

@@ -7,7 +7,8 @@
 //! whole-render measures ([`measures`]) into the view's distance, and a mapping from the
 //! distance to a predicted MOS. [`stimulus`] renders a reference once (main view, `auto`
 //! view or several) and scores its stimuli against it, [`manifest`] does so for a whole
-//! `tmqa dataset` manifest, and [`content`] characterises meshes. It also holds the image
+//! `tmqa dataset` manifest (or a cost-balanced shard of it, and merges the shards' results),
+//! and [`content`] characterises meshes. It also holds the image
 //! baselines (PSNR, SSIM, MS-SSIM), the spatial information and visual attention complexity
 //! measures.
 //! The embedded models ([`model::EMBEDDED`]) were trained by `python/train` on the TMQA
