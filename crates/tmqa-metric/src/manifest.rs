@@ -82,6 +82,7 @@ pub struct Options {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Summary {
     pub results: PathBuf,
+    pub shard: Shard,
     pub scored: usize,
     pub already_done: usize,
     pub timings: Timings,
@@ -337,7 +338,7 @@ pub fn score_manifest(
         scored += todo.len();
     }
     write(&done.lock().unwrap().rows)?;
-    Ok(Summary { results, scored, already_done, timings: timings.into_inner().unwrap() })
+    Ok(Summary { results, shard: options.shard, scored, already_done, timings: timings.into_inner().unwrap() })
 }
 
 /// What [`merge_scores`] did.
