@@ -52,6 +52,7 @@ pub fn scheduler_shard(given: Option<Shard>, shards: Option<usize>) -> Shard {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let shard = scheduler_shard(args.shard, args.shards);
     let levels = grid_levels(&args);
     let sources = args
         .sources
@@ -65,7 +66,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(Source { name, mesh })
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let shard = scheduler_shard(args.shard, args.shards);
     std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
     let bar = progress::bar(stimuli_in_shard(&sources, &levels, shard) as u64, "stimuli");
     let summary = generate(&sources, &args.output, &levels, shard, &|n| bar.inc(n as u64)).map_err(distort_error)?;

@@ -7,13 +7,13 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::Args as ClapArgs;
 use serde_json::json;
+use tmqa_distort::dataset::Shard;
 use tmqa_metric::baselines::{self, Baselines};
 use tmqa_metric::measures::Measures;
 use tmqa_metric::model::{impairment_label, DEFAULT_MODEL, EMBEDDED};
 use tmqa_metric::patches::ObjectMask;
 use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_metric::{heatmap, manifest, BackendChoice, Metric, ReferenceView, Timings, ViewScore};
-use tmqa_distort::dataset::Shard;
 use tmqa_render::Renderer;
 
 use crate::commands::common::{load_mesh, write_png};
