@@ -56,16 +56,26 @@ fn write_source(dir: &Path, name: &str, segments: u32) -> PathBuf {
     obj
 }
 
+/// `NAME=PATH` of a new source [`write_source`] wrote.
+fn source_spec(dir: &Path, name: &str, segments: u32) -> String {
+    format!("{name}={}", write_source(dir, name, segments).display())
+}
+
 /// A small grid: 4 meshes, 8 stimuli per source.
 const GRID: [&str; 10] = ["--lod", "1,5", "--qp", "7,11", "--qt", "10", "--ts", "16", "--tq", "90,50"];
 
-fn dataset(specs: &[&str], root: &Path, extra: &[&str]) -> Output {
+/// `tmqa dataset SPECS -o ROOT` with the levels `grid`.
+fn dataset_args<'a>(specs: &[&'a str], root: &'a Path, grid: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec!["dataset"];
     args.extend_from_slice(specs);
     args.extend_from_slice(&["-o", root.to_str().unwrap()]);
-    args.extend_from_slice(&GRID);
-    args.extend_from_slice(extra);
-    tmqa(&args)
+    args.extend_from_slice(grid);
+    args
+}
+
+/// `tmqa dataset` of [`GRID`], and `extra` options.
+fn dataset(specs: &[&str], root: &Path, extra: &[&str]) -> Output {
+    tmqa(&[dataset_args(specs, root, &GRID), extra.to_vec()].concat())
 }
 
 /// The faster embedded model: these tests are about the batch machinery, not the metric.
@@ -131,10 +141,7 @@ fn shards_from_every_scheduler_merge_into_the_single_run() {
     // The grid as 3 Slurm array tasks (ids 1..3), then scored as 2 Indexed Job tasks.
     let sharded = tmp.path().join("sharded");
     let root = sharded.to_str().unwrap();
-    let mut args = vec!["dataset"];
-    args.extend_from_slice(&specs);
-    args.extend_from_slice(&["-o", root]);
-    args.extend_from_slice(&GRID);
+    let args = dataset_args(&specs, &sharded, &GRID);
     let mut sizes = Vec::new();
     for id in ["1", "2", "3"] {
         ok(tmqa_env(&args, &[("SLURM_ARRAY_TASK_ID", id), ("SLURM_ARRAY_TASK_MIN", "1"), ("SLURM_ARRAY_TASK_COUNT", "3")]));
@@ -194,8 +201,7 @@ fn take_first_row(path: &Path) -> (String, String) {
 #[test]
 fn merge_refuses_a_missing_or_duplicated_stimulus_naming_it_and_its_shard() {
     let tmp = tempfile::tempdir().unwrap();
-    let src = write_source(tmp.path(), "rock", 32);
-    let spec = format!("rock={}", src.display());
+    let spec = source_spec(tmp.path(), "rock", 32);
     let root = tmp.path().join("data");
     let root_s = root.to_str().unwrap();
     for shard in ["0/2", "1/2"] {
@@ -235,11 +241,9 @@ fn merge_refuses_a_missing_or_duplicated_stimulus_naming_it_and_its_shard() {
 #[test]
 fn a_broken_array_environment_is_bad_usage() {
     let tmp = tempfile::tempdir().unwrap();
-    let src = write_source(tmp.path(), "rock", 16);
-    let spec = format!("rock={}", src.display());
+    let spec = source_spec(tmp.path(), "rock", 16);
     let root = tmp.path().join("data");
-    let mut args = vec!["dataset", spec.as_str(), "-o", root.to_str().unwrap()];
-    args.extend_from_slice(&GRID);
+    let args = dataset_args(&[&spec], &root, &GRID);
     let (code, stderr) = fails(tmqa_env(&args, &[("JOB_COMPLETION_INDEX", "1")]));
     assert_eq!(code, Some(2));
     assert!(stderr.contains("give --shards N"), "{stderr}");
@@ -283,12 +287,8 @@ fn concurrent_runs_into_one_root_both_land_in_the_manifest() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (write_source(tmp.path(), "a", 32), write_source(tmp.path(), "b", 24));
     let root = tmp.path().join("data");
-    let spawn = |spec: String| {
-        let mut args = vec!["dataset".to_owned(), spec, "-o".into(), root.to_str().unwrap().into()];
-        args.extend(GRID.iter().map(|s| s.to_string()));
-        command(&args.iter().map(String::as_str).collect::<Vec<_>>(), &[]).stderr(Stdio::piped()).spawn().unwrap()
-    };
-    let runs = [spawn(format!("a={}", a.display())), spawn(format!("b={}", b.display()))];
+    let spawn = |spec: &str| command(&dataset_args(&[spec], &root, &GRID), &[]).stderr(Stdio::piped()).spawn().unwrap();
+    let runs = [spawn(&format!("a={}", a.display())), spawn(&format!("b={}", b.display()))];
     for run in runs {
         ok(run.wait_with_output().unwrap());
     }
@@ -309,8 +309,7 @@ fn dead_pid() -> u32 {
 #[test]
 fn temporaries_of_a_killed_run_are_cleaned_by_the_next() {
     let tmp = tempfile::tempdir().unwrap();
-    let src = write_source(tmp.path(), "rock", 16);
-    let spec = format!("rock={}", src.display());
+    let spec = source_spec(tmp.path(), "rock", 16);
     let root = tmp.path().join("data");
     ok(dataset(&[&spec], &root, &[]));
     let host = read(Path::new("/proc/sys/kernel/hostname")).trim().to_owned();
@@ -331,13 +330,18 @@ fn temporaries_of_a_killed_run_are_cleaned_by_the_next() {
     assert!(!planted[0].exists());
 }
 
+/// The small grid of a 1024-face pebble named rock in `dir/data`; its root and manifest.
+fn rock_dataset(dir: &Path) -> (PathBuf, PathBuf) {
+    let root = dir.join("data");
+    ok(dataset(&[&source_spec(dir, "rock", 16)], &root, &[]));
+    let manifest = root.join("manifest.csv");
+    (root, manifest)
+}
+
 #[test]
 fn a_duplicated_manifest_row_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
-    let src = write_source(tmp.path(), "rock", 16);
-    let root = tmp.path().join("data");
-    ok(dataset(&[&format!("rock={}", src.display())], &root, &[]));
-    let manifest = root.join("manifest.csv");
+    let (root, manifest) = rock_dataset(tmp.path());
     let row = lines(&manifest)[2].clone();
     append_line(&manifest, &row);
     let (code, stderr) = fails(tmqa(&score_args(&manifest, &[])));
@@ -350,10 +354,7 @@ fn a_duplicated_manifest_row_is_refused() {
 #[test]
 fn a_shorter_manifest_keeps_the_earlier_scores() {
     let tmp = tempfile::tempdir().unwrap();
-    let src = write_source(tmp.path(), "rock", 16);
-    let root = tmp.path().join("data");
-    ok(dataset(&[&format!("rock={}", src.display())], &root, &[]));
-    let manifest = root.join("manifest.csv");
+    let (root, manifest) = rock_dataset(tmp.path());
     ok(tmqa(&score_args(&manifest, &[])));
     let scores = root.join("manifest_scores.csv");
     let before = read(&scores);
@@ -371,10 +372,7 @@ fn a_shorter_manifest_keeps_the_earlier_scores() {
 #[test]
 fn renders_go_only_into_a_folder_of_renders() {
     let tmp = tempfile::tempdir().unwrap();
-    let src = write_source(tmp.path(), "rock", 16);
-    let root = tmp.path().join("data");
-    ok(dataset(&[&format!("rock={}", src.display())], &root, &[]));
-    let manifest = root.join("manifest.csv");
+    let (_, manifest) = rock_dataset(tmp.path());
     let photos = tmp.path().join("photos");
     std::fs::create_dir(&photos).unwrap();
     let photo = photos.join("rock_ref_v0.png");
@@ -422,13 +420,8 @@ const LONG_GRID: [&str; 10] = ["--lod", "1,4,7,10", "--qp", "7,9,11", "--qt", "8
 #[test]
 fn a_killed_dataset_run_and_a_rerun_give_the_uninterrupted_output() {
     let tmp = tempfile::tempdir().unwrap();
-    let src = write_source(tmp.path(), "rock", 64);
-    let spec = format!("rock={}", src.display());
-    let run_into = |root: &Path| {
-        let mut args = vec!["dataset", spec.as_str(), "-o", root.to_str().unwrap()];
-        args.extend_from_slice(&LONG_GRID);
-        command(&args, &[]).stderr(Stdio::null()).spawn().unwrap()
-    };
+    let spec = source_spec(tmp.path(), "rock", 64);
+    let run_into = |root: &Path| command(&dataset_args(&[&spec], root, &LONG_GRID), &[]).stderr(Stdio::null()).spawn().unwrap();
     let reference = tmp.path().join("uninterrupted");
     ok(run_into(&reference).wait_with_output().unwrap());
     let expected = tree(&reference);
@@ -437,9 +430,7 @@ fn a_killed_dataset_run_and_a_rerun_give_the_uninterrupted_output() {
         // midway: a mesh's record is written (besides the source's), not yet all of them
         interrupt_when(run_into(&root), || files_in(&root.join("rock/.tmqa")) >= 2, signal);
         assert!(!root.join("manifest.csv").exists(), "{signal} came too late to test anything");
-        let mut args = vec!["dataset", spec.as_str(), "-o", root.to_str().unwrap()];
-        args.extend_from_slice(&LONG_GRID);
-        ok(tmqa(&args));
+        ok(tmqa(&dataset_args(&[&spec], &root, &LONG_GRID)));
         assert_eq!(strays(&root), Vec::<String>::new(), "{signal}");
         let got = tree(&root);
         assert_eq!(got.keys().collect::<Vec<_>>(), expected.keys().collect::<Vec<_>>(), "{signal}");
@@ -452,14 +443,11 @@ fn a_killed_dataset_run_and_a_rerun_give_the_uninterrupted_output() {
 #[test]
 fn a_killed_scoring_run_and_a_rerun_give_the_uninterrupted_output() {
     let tmp = tempfile::tempdir().unwrap();
-    let src = write_source(tmp.path(), "rock", 32);
-    let spec = format!("rock={}", src.display());
+    let spec = source_spec(tmp.path(), "rock", 32);
     let data = tmp.path().join("data");
     // 12 stimuli: the results file is first saved a few stimuli in
     let grid = ["--lod", "1,10", "--qp", "7,9,11", "--qt", "10", "--ts", "16,8", "--tq", "90"];
-    let mut args = vec!["dataset", spec.as_str(), "-o", data.to_str().unwrap()];
-    args.extend_from_slice(&grid);
-    ok(tmqa(&args));
+    ok(tmqa(&dataset_args(&[&spec], &data, &grid)));
     let manifest = data.join("manifest.csv");
     let score_into = |renders: &Path, results: &str| {
         let copy = data.join(format!("{results}.csv"));
