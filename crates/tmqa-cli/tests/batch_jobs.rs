@@ -148,10 +148,10 @@ fn shards_from_every_scheduler_merge_into_the_single_run() {
         let index: usize = id.parse::<usize>().unwrap() - 1;
         sizes.push(lines(&sharded.join(format!("manifest_shard{index}of3.csv"))).len() - 1);
     }
-    // balanced by cost, not count: a unit (2 stimuli) of the big source, with four times
-    // the faces, weighs four of the small one's, so the big source's 4 units fill most of
-    // three shards and the small one's 4 share the last
-    assert_eq!(sizes, vec![4, 2, 10], "stimuli per shard");
+    // balanced by the cost of scoring, faces + 50,000 per stimulus: the big source's units
+    // (3886 and 3048 faces at L1 and L5) weigh a little more than the small one's (1024),
+    // so the cut is 3, 2, 3 units where counting would give 2, 3, 3
+    assert_eq!(sizes, vec![6, 4, 6], "stimuli per shard");
     let merged = ok(tmqa(&["merge", root]));
     assert!(text(&merged.stdout).contains("merged 3 grid shards: 16 stimuli"), "{}", text(&merged.stdout));
     assert_eq!(read(&sharded.join("manifest.csv")), read(&single.join("manifest.csv")));

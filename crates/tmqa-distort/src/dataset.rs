@@ -25,8 +25,9 @@
 //! what they share, the source records and the manifest, is read and rewritten under the
 //! root's lock (`<root>/.tmqa/lock`). `manifest.csv` lists every stimulus made into the
 //! root: a run adds its rows to those already there. `--shard i/n` splits the (model, LoD,
-//! qp, qt) units into `n` contiguous blocks balanced by cost (the source's faces times the
-//! unit's stimuli; see [`crate::shard`]), so a shard touches few levels of detail; it
+//! qp, qt) units into `n` contiguous blocks balanced by cost (the unit's stimuli times what
+//! scoring one of its level's faces costs; see [`crate::shard`]), so a shard touches few
+//! levels of detail; it
 //! writes `manifest_shard<i>of<n>.csv` and records the split in `<root>/.tmqa/shards.json`,
 //! from which [`merge_manifests`] checks that the shards hold every stimulus exactly once.
 
@@ -39,7 +40,8 @@ use serde::{Deserialize, Serialize};
 use tmqa_mesh::Mesh;
 
 pub use crate::shard::Shard;
-use crate::shard::{merge_rows, shard_files, Table};
+use crate::shard::{merge_rows, shard_files, stimulus_cost, Table};
+use crate::simplify::lod_face_targets;
 use crate::stimulus::{distort_mesh, distort_textures, extensions, simplify_levels, texture_names, write_textures};
 use crate::{Distortion, DistortError, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
 
@@ -236,12 +238,22 @@ fn faces(sources: &[Source]) -> Vec<usize> {
     sources.iter().map(|s| s.mesh.triangles.len()).collect()
 }
 
-/// The cost of each unit of [`units`], for balancing shards: its source's faces (what
-/// simplification, quantization and Draco work through) times its stimuli.
+/// The cost of each unit of [`units`], for balancing shards: its stimuli times what one of
+/// them costs to score with its level's faces ([`crate::shard::stimulus_cost`]). The task
+/// that makes a shard usually scores it too (deploy/slurm/annotate.sbatch), and scoring is
+/// nearly all of the work; making a unit also grows with its level's faces.
 fn unit_costs(faces: &[usize], levels: &GridLevels) -> Vec<u64> {
-    let per_model = levels.lods.len() * levels.qps.len() * levels.qts.len();
     let stimuli = (levels.sizes.len() * levels.qualities.len()) as u64;
-    faces.iter().flat_map(|&f| std::iter::repeat_n(f.max(1) as u64 * stimuli, per_model)).collect()
+    faces
+        .iter()
+        .flat_map(|&f| {
+            let targets = lod_face_targets(f);
+            levels.lods.iter().flat_map(move |lod| {
+                let cost = stimuli * stimulus_cost(targets[lod.get() as usize - 1] as u64);
+                std::iter::repeat_n(cost, levels.qps.len() * levels.qts.len())
+            })
+        })
+        .collect()
 }
 
 /// How many stimuli `shard` of the grid `levels` of `sources` holds.

@@ -2,9 +2,9 @@
 //! back together.
 //!
 //! A shard is a contiguous block of the work, cut where the running cost crosses
-//! `index / count` of the total, so shards are balanced by cost (a 100k-face source weighs
-//! fifty 2k-face ones) and the cut depends on nothing but the work list: every task of an
-//! array computes the same blocks. A shard's outputs are files `<stem>_shard<i>of<n><rest>`
+//! `index / count` of the total, so shards are balanced by cost ([`stimulus_cost`]: a
+//! stimulus's faces plus a fixed part) and the cut depends on nothing but the work list:
+//! every task of an array computes the same blocks. A shard's outputs are files `<stem>_shard<i>of<n><rest>`
 //! that [`shard_files`] finds again and [`merge_rows`] checks and combines.
 
 use std::collections::HashMap;
@@ -13,6 +13,17 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use crate::DistortError;
+
+/// What scoring a stimulus costs beyond its faces, in faces: inference on its patches costs
+/// about what loading and rendering 50,000 faces does (measured on the 100k-face scan at L1
+/// and L10, bench/cluster.md), so shards of 2k..100k-face stimuli balance on time.
+pub const STIMULUS_COST_IN_FACES: u64 = 50_000;
+
+/// The cost of scoring a stimulus of `faces` faces, in faces: the weight that balances
+/// shards, since scoring is nearly all of an annotation's work (bench/cluster.md).
+pub fn stimulus_cost(faces: u64) -> u64 {
+    faces + STIMULUS_COST_IN_FACES
+}
 
 /// Which part of the work this run does: block `index` (0-based) of `count`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]

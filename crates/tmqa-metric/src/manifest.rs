@@ -17,7 +17,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
-use tmqa_distort::shard::{merge_rows, row_stimulus, shard_files, Shard, Table};
+use tmqa_distort::shard::{merge_rows, row_stimulus, shard_files, stimulus_cost, Shard, Table};
 use tmqa_mesh::{atomic_write_bytes, load_mesh, FileLock, LoadOptions, Mesh};
 use tmqa_render::Renderer;
 
@@ -48,15 +48,10 @@ pub struct Entry {
     pub faces: Option<u64>,
 }
 
-/// What scoring a stimulus costs beyond its faces, in faces: inference on its patches
-/// costs about what loading and rendering this many faces does, so shards of the grid's
-/// 2k..100k-face stimuli balance on time rather than on faces alone.
-const STIMULUS_COST_IN_FACES: u64 = 50_000;
-
 /// The entries of `shard`: contiguous blocks of the manifest (so a shard meets few
 /// references) balanced by cost, the stimulus's faces plus a fixed part.
 pub fn shard_entries(entries: &[Entry], shard: Shard) -> &[Entry] {
-    let costs: Vec<u64> = entries.iter().map(|e| e.faces.unwrap_or(0) + STIMULUS_COST_IN_FACES).collect();
+    let costs: Vec<u64> = entries.iter().map(|e| stimulus_cost(e.faces.unwrap_or(0))).collect();
     &entries[shard.range_by_cost(&costs)]
 }
 
