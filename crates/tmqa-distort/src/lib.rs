@@ -8,10 +8,12 @@
 //! - [`quantize`]: Draco's quantization, bit-exact with its decoder;
 //! - [`texture`]: Pillow-exact Lanczos resampling and libjpeg-turbo JPEG;
 //! - [`stimulus`]: one stimulus from a source and a [`Distortion`], and its files;
-//! - [`dataset`]: the grid (or a sub-grid) with each intermediate computed once.
+//! - [`dataset`]: the grid (or a sub-grid) with each intermediate computed once;
+//! - [`shard`]: a batch job split into cost-balanced shards, and their outputs merged.
 
 pub mod dataset;
 pub mod quantize;
+pub mod shard;
 pub mod simplify;
 pub mod stimulus;
 pub mod texture;
@@ -37,6 +39,10 @@ pub enum DistortError {
     Codec(String),
     #[error(transparent)]
     Draco(#[from] tmqa_draco::DracoError),
+    /// Outputs that do not fit together: another source under a model's name, shards of
+    /// another split, a stimulus missing from or duplicated in the shards.
+    #[error("{0}")]
+    Conflict(String),
     #[error("{path}: {source}")]
     Io { path: std::path::PathBuf, source: std::io::Error },
 }
@@ -46,7 +52,7 @@ impl DistortError {
     pub fn is_bad_input(&self) -> bool {
         match self {
             DistortError::Mesh(mesh) => mesh.is_bad_input(),
-            DistortError::InvalidParameter { .. } | DistortError::EmptyMesh | DistortError::Unquantizable(_) => true,
+            DistortError::InvalidParameter { .. } | DistortError::EmptyMesh | DistortError::Unquantizable(_) | DistortError::Conflict(_) => true,
             _ => false,
         }
     }

@@ -18,6 +18,9 @@ pub enum MetricError {
     Mesh(#[from] tmqa_mesh::MeshError),
     #[error("rendering")]
     Render(#[from] tmqa_render::RenderError),
+    /// Shard outputs that do not merge (a stimulus missing or duplicated, another split).
+    #[error(transparent)]
+    Shards(#[from] tmqa_distort::DistortError),
 }
 
 impl MetricError {
@@ -26,6 +29,7 @@ impl MetricError {
     pub fn is_bad_input(&self) -> bool {
         match self {
             Self::Mesh(mesh) => mesh.is_bad_input(),
+            Self::Shards(e) => e.is_bad_input(),
             Self::Model { .. } | Self::Input(_) => true,
             _ => false,
         }
