@@ -636,7 +636,10 @@ fn run_case(case: &Case) -> Result<(), String> {
         }
     }
     let allowed: BTreeSet<PathBuf> = case.outputs.iter().map(|o| Path::new("case").join(o)).collect();
-    let new: Vec<&PathBuf> = after.keys().filter(|p| !before.contains_key(*p)).collect();
+    // Lock files under `.tmqa/` are the batch commands' coordination state (flock), not
+    // output: they stay, so that every later run locks the same file.
+    let is_lock = |p: &Path| p.components().any(|c| c.as_os_str() == ".tmqa") && p.extension().is_some_and(|e| e == "lock") || p.ends_with(".tmqa/lock");
+    let new: Vec<&PathBuf> = after.keys().filter(|p| !before.contains_key(*p) && !is_lock(p)).collect();
     if let Some(stray) = new.iter().find(|p| !allowed.contains(**p)) {
         return Err(format!("left {} behind (new files: {new:?})", stray.display()));
     }

@@ -156,6 +156,13 @@ pub fn generate(sources: &[Source], root: &Path, levels: &GridLevels, shard: Sha
     if levels.is_empty() {
         return Err(DistortError::InvalidParameter { name: "grid", value: "(empty)".into(), allowed: "every parameter needs at least one level" });
     }
+    // A source Draco cannot quantize is refused before anything is written under the root.
+    for source in sources {
+        for &qp in &levels.qps {
+            crate::stimulus::check_quantizable(&source.mesh, qp)
+                .map_err(|reason| DistortError::Unquantizable(format!("source '{}': {reason}", source.name)))?;
+        }
+    }
     let layouts: Vec<ModelLayout> = sources.iter().map(|s| ModelLayout { name: s.name.clone(), root: root.join(&s.name) }).collect();
     let all_units = units(sources.len(), levels);
     let units = &all_units[shard.range_by_cost(&unit_costs(&faces(sources), levels))];

@@ -48,6 +48,7 @@ pub enum DistortError {
 }
 
 impl DistortError {
+
     /// Whether the error is caused by the caller's input (a bad parameter or source file).
     pub fn is_bad_input(&self) -> bool {
         match self {

@@ -70,26 +70,26 @@ pub fn distort_mesh(simplified: &Mesh, qp: Option<QuantizationBits>, qt: Option<
 /// quantization's scale (2^bits - 1) / span, must both be finite normal numbers, which fails
 /// for a model near f32's limits (3e38, 1e-44) that renders fine. Refused with the reason
 /// instead of an encoder crash or garbage positions.
-fn check_quantizable(mesh: &Mesh, bits: QuantizationBits) -> Result<(), DistortError> {
+pub(crate) fn check_quantizable(mesh: &Mesh, bits: QuantizationBits) -> Result<(), String> {
     let b = mesh.bounds();
     let span = (b.max - b.min).max_element();
     let scale = ((1u32 << bits.get()) - 1) as f32 / span;
     if span.is_normal() && scale.is_normal() {
         return Ok(());
     }
-    Err(DistortError::Unquantizable(format!(
+    Err(format!(
         "the positions span {span:e} (from {:e} to {:e}): Draco's {}-bit position quantization works in 32-bit floats and cannot represent that; rescale the model to a size between 1e-30 and 1e30",
         b.min.min_element(),
         b.max.max_element(),
         bits.get()
-    )))
+    ))
 }
 
 /// The size in bytes of `mesh` (connectivity, positions, texture coordinates) encoded by
 /// Draco at `qp`/`qt` and compression level 7.
 pub fn draco_size(mesh: &Mesh, qp: Option<QuantizationBits>, qt: Option<QuantizationBits>) -> Result<usize, DistortError> {
     if let Some(bits) = qp {
-        check_quantizable(mesh, bits)?;
+        check_quantizable(mesh, bits).map_err(DistortError::Unquantizable)?;
     }
     let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
     let uvs: Vec<[f32; 2]> = mesh.uvs.iter().map(|t| t.to_array()).collect();
