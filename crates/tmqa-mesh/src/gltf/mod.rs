@@ -1,14 +1,19 @@
-//! glTF 2.0 input (`.gltf` with its files, or `.glb`), including Draco-compressed primitives
-//! (`KHR_draco_mesh_compression`, decoded by Google's Draco through `tmqa-draco` when the
-//! crate is built with the `draco` feature).
+//! glTF 2.0 input (`.gltf` with its files, or `.glb`) as asset pipelines write it:
+//! Draco-compressed primitives (`KHR_draco_mesh_compression`, decoded by Google's Draco
+//! through `tmqa-draco` when the crate is built with the `draco` feature), quantized
+//! attributes (`KHR_mesh_quantization`), meshopt-compressed buffer views
+//! (`EXT_meshopt_compression`, `KHR_meshopt_compression`), sparse accessors, and the base
+//! colour texture's UV set and `KHR_texture_transform`. An extension that would change the
+//! geometry or the texture mapping and is not one of these is an error, never ignored.
 //!
 //! What is kept is what a stimulus needs: triangles of the default scene (or the first
-//! scene) with every node's world transform applied to the positions, the first texture
-//! coordinate set with V flipped to OBJ's convention (v' = 1 - v: glTF's origin is the
-//! image's top-left corner, OBJ's its bottom-left), and each material's base colour texture
-//! and factor as the diffuse albedo. Normals are recomputed (smooth), as for distorted
-//! stimuli. Identical positions and UVs are welded, as the OBJ reader does, so that seams
-//! are shared positions with several UVs.
+//! scene) with every node's world transform applied to the positions, the UV set the base
+//! colour texture samples, transformed as its `KHR_texture_transform` says and then with V
+//! flipped to OBJ's convention (v' = 1 - v: glTF's origin is the image's top-left corner,
+//! OBJ's its bottom-left), and each material's base colour texture and factor as the
+//! diffuse albedo. Normals are recomputed (smooth), as for distorted stimuli. Identical
+//! positions and UVs are welded, as the OBJ reader does, so that seams are shared positions
+//! with several UVs.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -18,7 +23,12 @@ use glam::{Mat4, Vec2, Vec3};
 
 use crate::{LoadOptions, Material, Mesh, MeshError, MissingTexture, Texture, Triangle};
 
+mod accessor;
+mod extensions;
+mod meshopt;
 mod validate;
+use accessor::Views;
+use extensions::UvMapping;
 use validate::Layout;
 
 const DRACO_EXTENSION: &str = "KHR_draco_mesh_compression";
@@ -38,10 +48,8 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     // know; `validate` runs the same rules and skips only that one.
     let gltf = ::gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| parse(format!("not a valid glTF file: {e}")))?;
     validate::check_document(&gltf, DRACO_EXTENSION).map_err(parse)?;
-    for required in gltf.extensions_required() {
-        if required != DRACO_EXTENSION && required != "KHR_materials_pbrSpecularGlossiness" {
-            return Err(parse(format!("requires the unsupported extension {required}")));
-        }
+    for note in extensions::check_used(&gltf).map_err(parse)? {
+        eprintln!("note: {}: {note}", path.display());
     }
     let dir = path.parent().unwrap_or(Path::new(""));
     let buffers = load_buffers(path, dir, &gltf)?;
@@ -53,6 +61,8 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
         })
         .collect();
     validate::check_buffers(&gltf, &buffers, &buffer_names).map_err(parse)?;
+    let views = Views { buffers: &buffers, decoded: meshopt::decode_views(&gltf, &buffers).map_err(parse)? };
+    let quantized = gltf.extensions_used().any(|e| e == extensions::QUANTIZATION);
     let buffer_files: Vec<PathBuf> = gltf
         .buffers()
         .filter_map(|b| match b.source() {
@@ -67,7 +77,8 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if let Some(mesh) = node.mesh() {
             for primitive in mesh.primitives() {
-                let corners = read_primitive(&gltf, &primitive, &buffers).map_err(parse)?;
+                let mapping = extensions::base_colour_mapping(primitive.material()).map_err(parse)?;
+                let corners = read_primitive(&gltf, &primitive, &views, &mapping, quantized).map_err(parse)?;
                 builder.add(corners, &world, primitive.material().index());
             }
         }
@@ -92,6 +103,8 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
 fn load_buffers(path: &Path, dir: &Path, gltf: &::gltf::Gltf) -> Result<Vec<Vec<u8>>, MeshError> {
     gltf.buffers()
         .map(|buffer| match buffer.source() {
+            // A meshopt fallback buffer holds no data: every view of it is decoded from another.
+            ::gltf::buffer::Source::Bin if meshopt::is_fallback(&buffer) => Ok(Vec::new()),
             ::gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| MeshError::Parse {
                 path: path.into(),
                 line: None,
@@ -156,7 +169,7 @@ fn percent_decode(uri: &str) -> String {
 }
 
 /// One primitive as a triangle soup: per corner, a position (model space) and a UV (glTF
-/// convention, not yet flipped).
+/// convention, texture transform applied, not yet flipped).
 struct Corners {
     positions: Vec<[f32; 3]>,
     uvs: Option<Vec<[f32; 2]>>,
@@ -164,30 +177,36 @@ struct Corners {
     triangles: Vec<[u32; 3]>,
 }
 
-fn read_primitive(gltf: &::gltf::Gltf, primitive: &::gltf::Primitive, buffers: &[Vec<u8>]) -> Result<Corners, String> {
+fn read_primitive(gltf: &::gltf::Gltf, primitive: &::gltf::Primitive, views: &Views, mapping: &UvMapping, quantized: bool) -> Result<Corners, String> {
     if primitive.mode() != ::gltf::mesh::Mode::Triangles {
         return Err(format!("primitive mode {:?} is not supported (only triangles)", primitive.mode()));
     }
-    if let Some(draco) = primitive.extension_value(DRACO_EXTENSION) {
-        return read_draco_primitive(gltf, draco, buffers);
+    let mut corners = match primitive.extension_value(DRACO_EXTENSION) {
+        Some(draco) => read_draco_primitive(gltf, draco, views.buffers, mapping.set)?,
+        None => read_accessors(primitive, views, mapping.set, quantized)?,
+    };
+    if let Some(uvs) = &mut corners.uvs {
+        uvs.iter_mut().for_each(|uv| *uv = mapping.apply(*uv));
     }
-    use ::gltf::accessor::{DataType as D, Dimensions as N};
-    const POSITION: Layout = Layout { what: "POSITION", types: &[(D::F32, N::Vec3)] };
-    const TEXCOORD: Layout = Layout { what: "TEXCOORD_0", types: &[(D::F32, N::Vec2), (D::U8, N::Vec2), (D::U16, N::Vec2)] };
-    const INDICES: Layout = Layout { what: "indices", types: &[(D::U8, N::Scalar), (D::U16, N::Scalar), (D::U32, N::Scalar)] };
+    Ok(corners)
+}
+
+fn read_accessors(primitive: &::gltf::Primitive, views: &Views, uv_set: u32, quantized: bool) -> Result<Corners, String> {
     let position = primitive.get(&::gltf::Semantic::Positions).ok_or("a primitive has no POSITION attribute")?;
-    validate::check_accessor(&position, &POSITION)?;
-    if let Some(uv) = primitive.get(&::gltf::Semantic::TexCoords(0)) {
-        validate::check_accessor(&uv, &TEXCOORD)?;
-    }
-    if let Some(indices) = primitive.indices() {
-        validate::check_accessor(&indices, &INDICES)?;
-    }
-    let reader = primitive.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
-    let positions: Vec<[f32; 3]> = reader.read_positions().ok_or("a primitive has no positions")?.collect();
-    let uvs = reader.read_tex_coords(0).map(|t| t.into_f32().collect::<Vec<_>>());
-    let indices: Vec<u32> = match reader.read_indices() {
-        Some(i) => i.into_u32().collect(),
+    validate::check_accessor(&position, &Layout::POSITION, quantized)?;
+    let positions: Vec<[f32; 3]> = accessor::read(&position, views)?.chunks_exact(3).map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect();
+    let uvs = match primitive.get(&::gltf::Semantic::TexCoords(uv_set)) {
+        Some(uv) => {
+            validate::check_accessor(&uv, &Layout::texcoord(uv_set), quantized)?;
+            Some(accessor::read(&uv, views)?.chunks_exact(2).map(|t| [t[0] as f32, t[1] as f32]).collect::<Vec<_>>())
+        }
+        None => None,
+    };
+    let indices: Vec<u32> = match primitive.indices() {
+        Some(indices) => {
+            validate::check_accessor(&indices, &Layout::INDICES, quantized)?;
+            accessor::read(&indices, views)?.into_iter().map(|i| i as u32).collect()
+        }
         None => (0..positions.len() as u32).collect(),
     };
     if let Some(&i) = indices.iter().find(|&&i| i as usize >= positions.len()) {
@@ -200,21 +219,21 @@ fn read_primitive(gltf: &::gltf::Gltf, primitive: &::gltf::Primitive, buffers: &
 }
 
 #[cfg(feature = "draco")]
-fn read_draco_primitive(gltf: &::gltf::Gltf, extension: &::gltf::json::Value, buffers: &[Vec<u8>]) -> Result<Corners, String> {
+fn read_draco_primitive(gltf: &::gltf::Gltf, extension: &::gltf::json::Value, buffers: &[Vec<u8>], uv_set: u32) -> Result<Corners, String> {
     let view_index = extension.get("bufferView").and_then(|v| v.as_u64()).ok_or("the Draco extension has no bufferView")? as usize;
     let view = gltf.views().nth(view_index).ok_or("the Draco extension's bufferView does not exist")?;
     let data = buffers.get(view.buffer().index()).and_then(|b| b.get(view.offset()..view.offset() + view.length())).ok_or("the Draco bufferView lies outside its buffer")?;
     let attribute = |name: &str| extension.get("attributes").and_then(|a| a.get(name)).and_then(|v| v.as_u64()).map(|v| v as u32);
-    let ids = tmqa_draco::AttributeIds { position: attribute("POSITION"), uv: attribute("TEXCOORD_0") };
+    let ids = tmqa_draco::AttributeIds { position: attribute("POSITION"), uv: attribute(&format!("TEXCOORD_{uv_set}")) };
     let decoded = tmqa_draco::decode(data, ids).map_err(|e| e.to_string())?;
-    // Without TEXCOORD_0 in the extension there are no texture coordinates, even if the
+    // Without the UV set in the extension there are no texture coordinates, even if the
     // stream happens to hold some.
     let uvs = if ids.uv.is_some() { decoded.uvs } else { None };
     Ok(Corners { positions: decoded.positions, uvs, triangles: decoded.faces })
 }
 
 #[cfg(not(feature = "draco"))]
-fn read_draco_primitive(_: &::gltf::Gltf, _: &::gltf::json::Value, _: &[Vec<u8>]) -> Result<Corners, String> {
+fn read_draco_primitive(_: &::gltf::Gltf, _: &::gltf::json::Value, _: &[Vec<u8>], _: u32) -> Result<Corners, String> {
     Err("the file is Draco-compressed and tmqa-mesh was built without its `draco` feature".into())
 }
 
@@ -286,9 +305,6 @@ fn load_materials(path: &Path, dir: &Path, gltf: &::gltf::Gltf, buffers: &[Vec<u
             let [r, g, b, _] = pbr.base_color_factor();
             let mut out = Material::flat(name.clone(), [r, g, b]);
             if let Some(info) = pbr.base_color_texture() {
-                if info.tex_coord() != 0 {
-                    eprintln!("warning: {}: material '{name}' samples texture coordinate set {}; using set 0", path.display(), info.tex_coord());
-                }
                 let image = info.texture().source();
                 if let std::collections::hash_map::Entry::Vacant(slot) = images.entry(image.index()) {
                     match load_image(path, dir, &image, buffers) {

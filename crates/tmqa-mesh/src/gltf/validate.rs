@@ -4,6 +4,7 @@
 //! past its buffer or a node that is its own ancestor would panic, read garbage or loop
 //! forever. Everything here returns a message saying which object is wrong and how.
 
+use ::gltf::accessor::DataType;
 use ::gltf::json::validation::{Error as JsonError, Validate};
 use ::gltf::Gltf;
 
@@ -118,7 +119,7 @@ fn check_hierarchy(root: &::gltf::json::Root) -> Result<(), String> {
 /// Buffers hold at least their `byteLength`; buffer views lie inside their buffer.
 pub(super) fn check_buffers(gltf: &Gltf, buffers: &[Vec<u8>], names: &[String]) -> Result<(), String> {
     for (buffer, data) in gltf.buffers().zip(buffers) {
-        if data.len() < buffer.length() {
+        if data.len() < buffer.length() && !super::meshopt::is_fallback(&buffer) {
             return Err(format!(
                 "buffer {} ({}) has {} bytes, but its byteLength is {}",
                 buffer.index(),
@@ -149,27 +150,78 @@ pub(super) fn check_buffers(gltf: &Gltf, buffers: &[Vec<u8>], names: &[String]) 
     Ok(())
 }
 
-/// What a mesh attribute may be stored as.
-pub(super) struct Layout {
-    pub what: &'static str,
-    pub types: &'static [(::gltf::accessor::DataType, ::gltf::accessor::Dimensions)],
+/// Whether an integer component type must be normalized.
+#[derive(Clone, Copy, PartialEq)]
+pub(super) enum Normalized {
+    Yes,
+    No,
+    Either,
 }
 
-/// An accessor a primitive reads: of an allowed type, with at least one element, its
-/// elements inside its buffer view, not sparse (rare in meshes; not read here).
-pub(super) fn check_accessor(accessor: &::gltf::Accessor, layout: &Layout) -> Result<(), String> {
-    let (data_type, dimensions) = (accessor.data_type(), accessor.dimensions());
+/// What a mesh attribute may be stored as: its element type, the component types glTF 2.0
+/// allows, and those `KHR_mesh_quantization` adds.
+pub(super) struct Layout {
+    pub what: &'static str,
+    pub dimensions: ::gltf::accessor::Dimensions,
+    pub core: &'static [(::gltf::accessor::DataType, Normalized)],
+    pub quantized: &'static [(::gltf::accessor::DataType, Normalized)],
+}
+
+impl Layout {
+    pub const POSITION: Layout = Layout {
+        what: "POSITION",
+        dimensions: ::gltf::accessor::Dimensions::Vec3,
+        core: &[(DataType::F32, Normalized::Either)],
+        quantized: &[(DataType::I8, Normalized::Either), (DataType::U8, Normalized::Either), (DataType::I16, Normalized::Either), (DataType::U16, Normalized::Either)],
+    };
+    pub const INDICES: Layout = Layout {
+        what: "indices",
+        dimensions: ::gltf::accessor::Dimensions::Scalar,
+        core: &[(DataType::U8, Normalized::No), (DataType::U16, Normalized::No), (DataType::U32, Normalized::No)],
+        quantized: &[],
+    };
+
+    pub fn texcoord(set: u32) -> Layout {
+        const NAMES: [&str; 4] = ["TEXCOORD_0", "TEXCOORD_1", "TEXCOORD_2", "TEXCOORD_3"];
+        Layout {
+            what: NAMES.get(set as usize).copied().unwrap_or("TEXCOORD_n"),
+            dimensions: ::gltf::accessor::Dimensions::Vec2,
+            core: &[(DataType::F32, Normalized::Either), (DataType::U8, Normalized::Yes), (DataType::U16, Normalized::Yes)],
+            quantized: &[(DataType::I8, Normalized::Either), (DataType::I16, Normalized::Either), (DataType::U8, Normalized::No), (DataType::U16, Normalized::No)],
+        }
+    }
+}
+
+/// Largest element count of an accessor with no bufferView (all zeros but for its sparse
+/// substitutions): its size is then not bounded by any data in the file.
+const MAX_VIEWLESS_COUNT: usize = 1 << 26;
+
+/// An accessor a primitive reads: of an allowed type (the quantized ones only when the file
+/// declares `KHR_mesh_quantization`), with at least one element, its elements inside its
+/// buffer view (sparse substitutions are bounds-checked as they are read).
+pub(super) fn check_accessor(accessor: &::gltf::Accessor, layout: &Layout, quantized: bool) -> Result<(), String> {
+    let (data_type, dimensions, normalized) = (accessor.data_type(), accessor.dimensions(), accessor.normalized());
     let name = format!("{} accessor {}", layout.what, accessor.index());
-    if !layout.types.contains(&(data_type, dimensions)) {
-        return Err(format!("{name} is {data_type:?} {dimensions:?}, which glTF does not allow for {}", layout.what));
+    let fits = |types: &[(DataType, Normalized)]| {
+        types.iter().any(|&(t, n)| t == data_type && (n == Normalized::Either || (n == Normalized::Yes) == normalized))
+    };
+    let described = format!("{data_type:?} {dimensions:?}{}", if normalized { " normalized" } else { "" });
+    if dimensions != layout.dimensions || !(fits(layout.core) || quantized && fits(layout.quantized)) {
+        let only_quantized = if dimensions == layout.dimensions && fits(layout.quantized) { " without KHR_mesh_quantization" } else { "" };
+        return Err(format!("{name} is {described}, which glTF does not allow for {}{only_quantized}", layout.what));
     }
     if accessor.count() == 0 {
         return Err(format!("{name} has count 0"));
     }
-    if accessor.sparse().is_some() {
-        return Err(format!("{name} is sparse; sparse accessors are not supported"));
-    }
-    let view = accessor.view().ok_or_else(|| format!("{name} has no bufferView (no data)"))?;
+    let Some(view) = accessor.view() else {
+        if accessor.sparse().is_none() {
+            return Err(format!("{name} has no bufferView (no data)"));
+        }
+        if accessor.count() > MAX_VIEWLESS_COUNT {
+            return Err(format!("{name} has no bufferView and {} elements, more than the {MAX_VIEWLESS_COUNT} read", accessor.count()));
+        }
+        return Ok(());
+    };
     let size = accessor.size();
     let stride = view.stride().unwrap_or(size);
     if stride < size {
