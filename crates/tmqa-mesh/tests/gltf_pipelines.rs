@@ -1,0 +1,205 @@
+//! glTF as the pipeline tools write it (npm's gltfpack 1.3.0 and gltf-transform 4.5.1,
+//! installed by scripts/gltf-tools): every compressed or quantized output decodes to the
+//! positions and UVs of the tools' own decoded copy (`gltf-transform dequantize`, which also
+//! undoes meshopt), on a procedural mesh and on a shared model when ../shared exists.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use tmqa_mesh::{load_mesh, LoadOptions, Mesh};
+
+/// The folder of the tools' executables, or `None` (having said why) when they cannot be
+/// installed.
+fn tools() -> Option<PathBuf> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/gltf-tools");
+    let out = Command::new("bash").arg(script).output().expect("bash runs");
+    let said = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    if out.status.success() {
+        Some(PathBuf::from(said))
+    } else {
+        println!("{said}");
+        None
+    }
+}
+
+fn run(tools: &Path, tool: &str, args: &[&str]) {
+    let out = Command::new(tools.join(tool)).args(args).output().unwrap_or_else(|e| panic!("{tool}: {e}"));
+    assert!(out.status.success(), "{tool} {args:?}: {}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+}
+
+/// The JSON chunk of a GLB.
+fn glb_json(path: &Path) -> serde_json::Value {
+    let bytes = std::fs::read(path).unwrap();
+    let length = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    serde_json::from_slice(&bytes[20..20 + length]).unwrap()
+}
+
+fn uses(path: &Path, extension: &str) -> bool {
+    glb_json(path)["extensionsUsed"].as_array().is_some_and(|used| used.iter().any(|e| e == extension))
+}
+
+/// Writes a one-material mesh as a GLB: float positions and UVs (V flipped to glTF's
+/// convention), 32-bit indices, its texture embedded as PNG.
+fn write_glb(mesh: &Mesh, path: &Path) {
+    let mut vertex_ids: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut vertices: Vec<(u32, u32)> = Vec::new();
+    let mut indices: Vec<u32> = Vec::new();
+    for corner in mesh.triangles.iter().flat_map(|t| (0..3).map(move |k| (t.position[k], t.uv[k]))) {
+        let id = *vertex_ids.entry(corner).or_insert_with(|| {
+            vertices.push(corner);
+            vertices.len() as u32 - 1
+        });
+        indices.push(id);
+    }
+    let mut bin: Vec<u8> = Vec::new();
+    let (mut min, mut max) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for &(p, _) in &vertices {
+        let p = mesh.positions[p as usize].to_array();
+        for c in 0..3 {
+            (min[c], max[c]) = (min[c].min(p[c]), max[c].max(p[c]));
+        }
+        p.iter().for_each(|c| bin.extend(c.to_le_bytes()));
+    }
+    let uv_offset = bin.len();
+    for &(_, t) in &vertices {
+        let t = mesh.uvs[t as usize];
+        [t.x, 1.0 - t.y].iter().for_each(|c| bin.extend(c.to_le_bytes()));
+    }
+    let index_offset = bin.len();
+    indices.iter().for_each(|i| bin.extend(i.to_le_bytes()));
+    let image_offset = bin.len();
+    let mut png = std::io::Cursor::new(Vec::new());
+    mesh.materials[0].texture.as_ref().unwrap().image.write_to(&mut png, image::ImageFormat::Png).unwrap();
+    bin.extend(png.get_ref());
+    let image_length = bin.len() - image_offset;
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    let n = vertices.len();
+    let json = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0.0}}],
+        "textures": [{"source": 0}],
+        "images": [{"bufferView": 3, "mimeType": "image/png"}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3", "min": min, "max": max},
+            {"bufferView": 1, "componentType": 5126, "count": n, "type": "VEC2"},
+            {"bufferView": 2, "componentType": 5125, "count": indices.len(), "type": "SCALAR"}
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": uv_offset},
+            {"buffer": 0, "byteOffset": uv_offset, "byteLength": index_offset - uv_offset},
+            {"buffer": 0, "byteOffset": index_offset, "byteLength": image_offset - index_offset},
+            {"buffer": 0, "byteOffset": image_offset, "byteLength": image_length}
+        ],
+        "buffers": [{"byteLength": bin.len()}]
+    });
+    let mut json = serde_json::to_vec(&json).unwrap();
+    json.resize(json.len().next_multiple_of(4), b' ');
+    let mut glb = Vec::new();
+    glb.extend(b"glTF");
+    glb.extend(2u32.to_le_bytes());
+    glb.extend(((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
+    glb.extend((json.len() as u32).to_le_bytes());
+    glb.extend(b"JSON");
+    glb.extend(json);
+    glb.extend((bin.len() as u32).to_le_bytes());
+    glb.extend(b"BIN\0");
+    glb.extend(bin);
+    std::fs::write(path, glb).unwrap();
+}
+
+/// Every triangle corner's position and UV, in file order.
+fn corners(mesh: &Mesh) -> Vec<([f32; 3], [f32; 2])> {
+    mesh.triangles.iter().flat_map(|t| (0..3).map(move |k| (mesh.positions[t.position[k] as usize].to_array(), mesh.uvs[t.uv[k] as usize].to_array()))).collect()
+}
+
+/// The pipelines of issue 16 that quantize or compress geometry, as (name, tool, arguments
+/// before the input and output); `-vpf` makes gltfpack store float positions with the
+/// meshopt EXPONENTIAL filter.
+const PIPELINES: [(&str, &str, &[&str]); 5] = [
+    ("gltfpack -si 0.3", "gltfpack", &["-si", "0.3"]),
+    ("gltfpack -si 0.3 -cc", "gltfpack", &["-si", "0.3", "-cc"]),
+    ("gltfpack -si 0.3 -cc -vpf", "gltfpack", &["-si", "0.3", "-cc", "-vpf"]),
+    ("gltfpack -si 0.3 -vtf", "gltfpack", &["-si", "0.3", "-vtf"]),
+    ("gltf-transform meshopt", "gltf-transform", &["meshopt"]),
+];
+
+/// Runs every pipeline on `input` and checks that tmqa reads each output as the tools'
+/// own decoded copy of it, corner for corner.
+fn check_pipelines(tools: &Path, input: &Path, dir: &Path) {
+    for (name, tool, args) in PIPELINES {
+        let output = dir.join(format!("{}.glb", name.replace([' ', '.'], "_")));
+        let decoded = dir.join(format!("{}_decoded.glb", name.replace([' ', '.'], "_")));
+        let (input, output_text) = (input.to_str().unwrap(), output.to_str().unwrap());
+        let mut all: Vec<&str> = args.to_vec();
+        if tool == "gltfpack" {
+            all.extend(["-i", input, "-o", output_text]);
+        } else {
+            all.extend([input, output_text]);
+        }
+        run(tools, tool, &all);
+        run(tools, "gltf-transform", &["dequantize", output_text, decoded.to_str().unwrap()]);
+        let compressed = uses(&output, "EXT_meshopt_compression") || uses(&output, "KHR_mesh_quantization");
+        assert!(compressed, "{name} wrote neither meshopt nor quantized data");
+        assert!(!uses(&decoded, "EXT_meshopt_compression") && !uses(&decoded, "KHR_mesh_quantization"), "{name}: the decoded copy is still compressed");
+        let ours = corners(&load_mesh(&output, LoadOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}")));
+        let reference = corners(&load_mesh(&decoded, LoadOptions::default()).unwrap());
+        assert_eq!(ours.len(), reference.len(), "{name}: corner count");
+        let mismatch = ours.iter().zip(&reference).position(|(a, b)| a != b);
+        assert_eq!(mismatch, None, "{name}: corner {mismatch:?} differs: {:?} vs {:?}", mismatch.map(|i| ours[i]), mismatch.map(|i| reference[i]));
+        println!("{name}: {} corners equal to gltf-transform dequantize's copy", ours.len());
+    }
+}
+
+#[test]
+fn procedural_mesh_through_gltfpack_and_gltf_transform_reads_as_the_tools_decode_it() {
+    let Some(tools) = tools() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("pebble.glb");
+    write_glb(&tmqa_mesh::procedural::textured_pebble(48, 24, 64), &input);
+    check_pipelines(&tools, &input, dir.path());
+}
+
+#[test]
+fn shared_nefertiti_through_gltfpack_and_gltf_transform_reads_as_the_tools_decode_it() {
+    let Some(tools) = tools() else { return };
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/models/nefertiti/gltf/Nefertiti.glb");
+    if !input.exists() {
+        println!("skipped: {} is not there (../shared missing)", input.display());
+        return;
+    }
+    println!("ran on shared model {}", input.display());
+    check_pipelines(&tools, &input, tempfile::tempdir().unwrap().path());
+}
+
+/// gltfpack's quantized UVs carry a KHR_texture_transform that maps them back to the source's
+/// range: read with it (and the V flip after it), every UV of a seamless grid lands on the
+/// source's UV at the same position, to the 12 bits gltfpack keeps.
+#[test]
+fn gltfpack_texture_transform_maps_uvs_back_to_the_source() {
+    let Some(tools) = tools() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let mut texture = tmqa_mesh::procedural::texture("checker", tmqa_mesh::procedural::checker(16, 4));
+    texture.path = dir.path().join("checker.png");
+    let material = tmqa_mesh::Material { texture: Some(texture), ..tmqa_mesh::Material::flat("grid", [1.0; 3]) };
+    let mut grid = tmqa_mesh::procedural::quad(1.0, 8, material);
+    // Off the unit square, so that the transform has an offset and a scale to undo.
+    grid.uvs.iter_mut().for_each(|t| *t = *t * glam::Vec2::new(0.5, 0.25) + glam::Vec2::new(0.2, 0.6));
+    let input = dir.path().join("grid.glb");
+    write_glb(&grid, &input);
+    let output = dir.path().join("packed.glb");
+    run(&tools, "gltfpack", &["-i", input.to_str().unwrap(), "-o", output.to_str().unwrap()]);
+    assert!(uses(&output, "KHR_texture_transform"), "gltfpack wrote no texture transform");
+    let packed = load_mesh(&output, LoadOptions::default()).unwrap();
+    let mut worst = 0.0f32;
+    for (position, uv) in corners(&packed) {
+        let nearest = (0..grid.positions.len()).min_by(|&a, &b| grid.positions[a].distance(position.into()).total_cmp(&grid.positions[b].distance(position.into()))).unwrap();
+        worst = worst.max((grid.uvs[nearest] - glam::Vec2::from(uv)).abs().max_element());
+    }
+    println!("largest UV error after gltfpack's texture transform: {worst:e}");
+    assert!(worst < 1.0 / 4096.0, "UVs off by {worst}");
+}
