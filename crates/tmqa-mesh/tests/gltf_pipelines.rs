@@ -128,31 +128,48 @@ const PIPELINES: [(&str, &str, &[&str]); 5] = [
     ("gltf-transform meshopt", "gltf-transform", &["meshopt"]),
 ];
 
-/// Runs every pipeline on `input` and checks that tmqa reads each output as the tools'
-/// own decoded copy of it, corner for corner.
-fn check_pipelines(tools: &Path, input: &Path, dir: &Path) {
-    for (name, tool, args) in PIPELINES {
-        let output = dir.join(format!("{}.glb", name.replace([' ', '.'], "_")));
-        let decoded = dir.join(format!("{}_decoded.glb", name.replace([' ', '.'], "_")));
-        let (input, output_text) = (input.to_str().unwrap(), output.to_str().unwrap());
-        let mut all: Vec<&str> = args.to_vec();
-        if tool == "gltfpack" {
-            all.extend(["-i", input, "-o", output_text]);
-        } else {
-            all.extend([input, output_text]);
-        }
-        run(tools, tool, &all);
-        run(tools, "gltf-transform", &["dequantize", output_text, decoded.to_str().unwrap()]);
-        let compressed = uses(&output, "EXT_meshopt_compression") || uses(&output, "KHR_mesh_quantization");
-        assert!(compressed, "{name} wrote neither meshopt nor quantized data");
-        assert!(!uses(&decoded, "EXT_meshopt_compression") && !uses(&decoded, "KHR_mesh_quantization"), "{name}: the decoded copy is still compressed");
-        let ours = corners(&load_mesh(&output, LoadOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}")));
-        let reference = corners(&load_mesh(&decoded, LoadOptions::default()).unwrap());
-        assert_eq!(ours.len(), reference.len(), "{name}: corner count");
-        let mismatch = ours.iter().zip(&reference).position(|(a, b)| a != b);
-        assert_eq!(mismatch, None, "{name}: corner {mismatch:?} differs: {:?} vs {:?}", mismatch.map(|i| ours[i]), mismatch.map(|i| reference[i]));
-        println!("{name}: {} corners equal to gltf-transform dequantize's copy", ours.len());
+/// Runs a pipeline on `input`; returns its output file.
+fn run_pipeline(tools: &Path, (name, tool, args): (&str, &str, &[&str]), input: &Path, dir: &Path) -> PathBuf {
+    let output = dir.join(format!("{}.glb", name.replace([' ', '.'], "_")));
+    let (input, output_text) = (input.to_str().unwrap(), output.to_str().unwrap());
+    let mut all: Vec<&str> = args.to_vec();
+    if tool == "gltfpack" {
+        all.extend(["-i", input, "-o", output_text]);
+    } else {
+        all.extend([input, output_text]);
     }
+    run(tools, tool, &all);
+    assert!(uses(&output, "EXT_meshopt_compression") || uses(&output, "KHR_meshopt_compression") || uses(&output, "KHR_mesh_quantization"), "{name} wrote neither meshopt nor quantized data");
+    output
+}
+
+/// Asserts that tmqa reads `output` as `reference`, corner for corner.
+fn assert_reads_as(name: &str, output: &Path, reference: &Path) {
+    let ours = corners(&load_mesh(output, LoadOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}")));
+    let reference = corners(&load_mesh(reference, LoadOptions::default()).unwrap());
+    assert_eq!(ours.len(), reference.len(), "{name}: corner count");
+    let mismatch = ours.iter().zip(&reference).position(|(a, b)| a != b);
+    assert_eq!(mismatch, None, "{name}: corner {mismatch:?} differs: {:?} vs {:?}", mismatch.map(|i| ours[i]), mismatch.map(|i| reference[i]));
+}
+
+/// Runs every pipeline on `input` and checks that tmqa reads each output as the tools'
+/// own decoded copy of it.
+fn check_pipelines(tools: &Path, input: &Path, dir: &Path) {
+    for pipeline in PIPELINES {
+        let output = run_pipeline(tools, pipeline, input, dir);
+        let decoded = dir.join(format!("{}_decoded.glb", pipeline.0.replace([' ', '.'], "_")));
+        run(tools, "gltf-transform", &["dequantize", output.to_str().unwrap(), decoded.to_str().unwrap()]);
+        assert!(!uses(&decoded, "EXT_meshopt_compression") && !uses(&decoded, "KHR_mesh_quantization"), "{}: the decoded copy is still compressed", pipeline.0);
+        assert_reads_as(pipeline.0, &output, &decoded);
+        println!("{}: every corner equal to gltf-transform dequantize's copy", pipeline.0);
+    }
+    // gltf-transform 4.5.1 cannot read KHR_meshopt_compression, so gltfpack's KHR output
+    // is checked against the decoded copy of its EXT output, which holds the same data.
+    let reference = dir.join("gltfpack_-si_0_3_-cc_decoded.glb");
+    let khr = run_pipeline(tools, ("gltfpack -si 0.3 -cc -ce khr", "gltfpack", &["-si", "0.3", "-cc", "-ce", "khr"]), input, dir);
+    assert!(uses(&khr, "KHR_meshopt_compression"));
+    assert_reads_as("gltfpack -si 0.3 -cc -ce khr", &khr, &reference);
+    println!("gltfpack -si 0.3 -cc -ce khr: every corner equal to the decoded copy of its EXT_meshopt_compression twin");
 }
 
 #[test]
