@@ -47,10 +47,12 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     // Parsed without the crate's validation, which rejects the Draco extension it does not
     // know; `validate` runs the same rules and skips only that one.
     let gltf = ::gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| parse(format!("not a valid glTF file: {e}")))?;
-    validate::check_document(&gltf, DRACO_EXTENSION).map_err(parse)?;
+    // Extensions first: an unsupported one can make a file that is valid with it look broken
+    // without it (EXT_texture_webp's textures have no core `source`).
     for note in extensions::check_used(&gltf).map_err(parse)? {
         eprintln!("note: {}: {note}", path.display());
     }
+    validate::check_document(&gltf, DRACO_EXTENSION).map_err(parse)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     let buffers = load_buffers(path, dir, &gltf)?;
     let buffer_names: Vec<String> = gltf
