@@ -118,26 +118,7 @@ fn quad_glb() -> Vec<u8> {
     let (mut gltf, bin) = quad_gltf();
     gltf["buffers"] = json!([{"byteLength": 92}]);
     gltf["images"] = json!([{"uri": "tex.png"}]);
-    let mut json_chunk = serde_json::to_vec(&gltf).unwrap();
-    while json_chunk.len() % 4 != 0 {
-        json_chunk.push(b' ');
-    }
-    let mut bin_chunk = bin;
-    while bin_chunk.len() % 4 != 0 {
-        bin_chunk.push(0);
-    }
-    let total = 12 + 8 + json_chunk.len() + 8 + bin_chunk.len();
-    let mut out = Vec::new();
-    out.extend(b"glTF");
-    out.extend(2u32.to_le_bytes());
-    out.extend((total as u32).to_le_bytes());
-    out.extend((json_chunk.len() as u32).to_le_bytes());
-    out.extend(b"JSON");
-    out.extend(json_chunk);
-    out.extend((bin_chunk.len() as u32).to_le_bytes());
-    out.extend(b"BIN\0");
-    out.extend(bin_chunk);
-    out
+    tmqa_mesh::procedural::glb(&serde_json::to_vec(&gltf).unwrap(), &bin)
 }
 
 /// A PNG whose header declares `width x height` but whose data is one pixel's: a reader that

@@ -166,3 +166,23 @@ pub fn quad_gltf(buffer_uri: &str, image_uri: &str) -> (String, Vec<u8>) {
     );
     (json, bin)
 }
+
+/// A binary glTF (GLB) of a glTF JSON and its binary buffer: the 12-byte header, the JSON
+/// chunk padded with spaces and the BIN chunk padded with zeros to 4 bytes (glTF 2.0,
+/// section 4.4 "Binary glTF layout").
+pub fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
+    let (json_padded, bin_padded) = (json.len().next_multiple_of(4), bin.len().next_multiple_of(4));
+    let mut out = Vec::with_capacity(28 + json_padded + bin_padded);
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend(((12 + 8 + json_padded + 8 + bin_padded) as u32).to_le_bytes());
+    out.extend((json_padded as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(json);
+    out.resize(out.len() + json_padded - json.len(), b' ');
+    out.extend((bin_padded as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(bin);
+    out.resize(out.len() + bin_padded - bin.len(), 0);
+    out
+}

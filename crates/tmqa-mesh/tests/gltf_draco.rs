@@ -17,7 +17,7 @@ fn draco_glb() -> Vec<u8> {
     while bin.len() % 4 != 0 {
         bin.push(0);
     }
-    let mut json = format!(
+    let json = format!(
         r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["KHR_draco_mesh_compression"],"extensionsRequired":["KHR_draco_mesh_compression"],
 "scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0,"translation":[0,0,5]}}],
 "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"TEXCOORD_0":1}},"indices":2,
@@ -26,20 +26,7 @@ fn draco_glb() -> Vec<u8> {
 "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":{draco_len}}}],"buffers":[{{"byteLength":{}}}]}}"#,
         bin.len()
     );
-    while json.len() % 4 != 0 {
-        json.push(' ');
-    }
-    let mut glb = Vec::new();
-    glb.extend(b"glTF");
-    glb.extend(2u32.to_le_bytes());
-    glb.extend(((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
-    glb.extend((json.len() as u32).to_le_bytes());
-    glb.extend(b"JSON");
-    glb.extend(json.as_bytes());
-    glb.extend((bin.len() as u32).to_le_bytes());
-    glb.extend(b"BIN\0");
-    glb.extend(&bin);
-    glb
+    tmqa_mesh::procedural::glb(json.as_bytes(), &bin)
 }
 
 #[test]

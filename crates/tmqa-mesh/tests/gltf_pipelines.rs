@@ -73,7 +73,6 @@ fn write_glb(mesh: &Mesh, path: &Path) {
     mesh.materials[0].texture.as_ref().unwrap().image.write_to(&mut png, image::ImageFormat::Png).unwrap();
     bin.extend(png.get_ref());
     let image_length = bin.len() - image_offset;
-    bin.resize(bin.len().next_multiple_of(4), 0);
     let n = vertices.len();
     let json = serde_json::json!({
         "asset": {"version": "2.0"},
@@ -97,19 +96,7 @@ fn write_glb(mesh: &Mesh, path: &Path) {
         ],
         "buffers": [{"byteLength": bin.len()}]
     });
-    let mut json = serde_json::to_vec(&json).unwrap();
-    json.resize(json.len().next_multiple_of(4), b' ');
-    let mut glb = Vec::new();
-    glb.extend(b"glTF");
-    glb.extend(2u32.to_le_bytes());
-    glb.extend(((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
-    glb.extend((json.len() as u32).to_le_bytes());
-    glb.extend(b"JSON");
-    glb.extend(json);
-    glb.extend((bin.len() as u32).to_le_bytes());
-    glb.extend(b"BIN\0");
-    glb.extend(bin);
-    std::fs::write(path, glb).unwrap();
+    std::fs::write(path, tmqa_mesh::procedural::glb(&serde_json::to_vec(&json).unwrap(), &bin)).unwrap();
 }
 
 /// Every triangle corner's position and UV, in file order.
