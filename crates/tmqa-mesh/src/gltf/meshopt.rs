@@ -45,7 +45,7 @@ fn decode_view(extension: &::gltf::json::Value, view_length: usize, buffers: &[V
     let target = words.as_mut_ptr().cast::<std::ffi::c_void>();
     let status = match mode {
         "ATTRIBUTES" => {
-            if stride == 0 || stride > 256 || stride % 4 != 0 {
+            if stride == 0 || stride > 256 || !stride.is_multiple_of(4) {
                 return Err(format!("byteStride {stride} of an ATTRIBUTES stream is not a multiple of 4 in 4..256"));
             }
             // SAFETY: `target` holds at least `count * stride` bytes and `source` is a valid
@@ -56,7 +56,7 @@ fn decode_view(extension: &::gltf::json::Value, view_length: usize, buffers: &[V
             if stride != 2 && stride != 4 {
                 return Err(format!("byteStride {stride} of an index stream is not 2 or 4"));
             }
-            if mode == "TRIANGLES" && count % 3 != 0 {
+            if mode == "TRIANGLES" && !count.is_multiple_of(3) {
                 return Err(format!("a TRIANGLES stream has {count} indices, not a multiple of 3"));
             }
             // SAFETY: as above, `target` holds `count * stride` bytes.
@@ -86,7 +86,7 @@ fn apply_filter(filter: &str, mode: &str, data: &mut [u32], count: usize, stride
         "NONE" => return Ok(()),
         "OCTAHEDRAL" | "COLOR" => stride == 4 || stride == 8,
         "QUATERNION" => stride == 8,
-        "EXPONENTIAL" => stride % 4 == 0,
+        "EXPONENTIAL" => stride.is_multiple_of(4),
         other => return Err(format!("has the unknown filter '{other}'")),
     };
     if !allowed {
