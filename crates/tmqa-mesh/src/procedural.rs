@@ -169,7 +169,7 @@ pub fn quad_gltf(buffer_uri: &str, image_uri: &str) -> (String, Vec<u8>) {
 
 /// A binary glTF (GLB) of a glTF JSON and its binary buffer: the 12-byte header, the JSON
 /// chunk padded with spaces and the BIN chunk padded with zeros to 4 bytes (glTF 2.0,
-/// section 4.4 "Binary glTF layout").
+/// chapter 4 "GLB File Format Specification").
 pub fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
     let (json_padded, bin_padded) = (json.len().next_multiple_of(4), bin.len().next_multiple_of(4));
     let mut out = Vec::with_capacity(28 + json_padded + bin_padded);

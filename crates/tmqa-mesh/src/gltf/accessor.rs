@@ -1,8 +1,8 @@
 //! Reading an accessor's elements as numbers, whatever component type stores them: floats,
 //! normalized or plain integers (`KHR_mesh_quantization`), from a plain or a
 //! meshopt-compressed buffer view, with sparse substitutions applied (glTF 2.0
-//! specification, sections 3.6.2 "Accessors" and 3.11 "Animations" for the normalized
-//! integer formulas). Every bound has been checked by `validate::check_accessor` first;
+//! specification, section 3.6.2 "Accessors"; the normalized integer formulas are those of
+//! the KHR_mesh_quantization specification). Every bound has been checked by `validate::check_accessor` first;
 //! what could still be out of bounds returns an error, never a panic.
 
 use std::collections::HashMap;
