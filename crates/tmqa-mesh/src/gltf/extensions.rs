@@ -16,7 +16,7 @@ const READ: [&str; 5] = [super::DRACO_EXTENSION, QUANTIZATION, super::meshopt::E
 
 /// Extensions that change neither the triangles nor how the base colour texture maps on them.
 fn changes_shading_only(name: &str) -> bool {
-    let exact = ["KHR_lights_punctual", "KHR_xmp_json_ld", "EXT_lights_image_based", "KHR_materials_variants"];
+    let exact = ["KHR_lights_punctual", "KHR_xmp_json_ld", "EXT_lights_image_based"];
     // KHR_materials_pbrSpecularGlossiness replaces the base colour with a diffuse texture;
     // files that use it keep a metallic-roughness fallback, which is what is read.
     name.starts_with("KHR_materials_") || exact.contains(&name)
