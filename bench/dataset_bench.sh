@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The full 6250-HRC grid of the smithsonian scan (SPEC section 1): wall time, CPU time and
+# The full 6250-HRC grid of the smithsonian scan (paper section 3.3): wall time, CPU time and
 # disk use of `tmqa dataset`. Target: under 5 minutes on 2 cores.
 #
 #   bench/dataset_bench.sh [TMQA] [SOURCE] [OUT]

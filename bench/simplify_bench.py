@@ -4,7 +4,7 @@
 - ours: the `simplify_levels` example, one progressive pass for L1..L10; its own timing of
   the simplification (source already loaded) and the process's wall time (load, simplify,
   write ten OBJs);
-- pymeshlab: MeshLab's texture-aware quadric edge collapse with SPEC's settings, (a) each
+- pymeshlab: MeshLab's texture-aware quadric edge collapse with the paper's settings (docs/paper-conditions.md), (a) each
   level from the source, as a dataset generator that wants the paper's levels does, and
   (b) chained (L1 from the source, L2 from L1, ...), its fastest way to ten levels; the
   filter time only (the source is loaded once and copied).

@@ -1,6 +1,6 @@
 """Shared pieces of bench/simplify_compare.py and bench/simplify_bench.py: the shared models,
 our simplifier (the `simplify_levels` example of tmqa-distort) and MeshLab's texture-aware
-quadric edge collapse through pymeshlab, with the settings of SPEC section 1."""
+quadric edge collapse through pymeshlab, with the settings of paper section 3.3."""
 
 import json
 import os
@@ -16,7 +16,7 @@ OURS = TARGET_DIR / "release" / "examples" / "simplify_levels"
 
 
 def lod_face_targets(f0):
-    """Faces of L1..L10 (SPEC section 1), as tmqa_distort::simplify::lod_face_targets."""
+    """Faces of L1..L10 (paper section 3.3), as tmqa_distort::simplify::lod_face_targets."""
     if f0 <= 2000:
         return [f0] * 10
     return [f0 - int(round_half_away((f0 - 2000) * k / 10)) for k in range(1, 11)]
@@ -51,7 +51,7 @@ def run_ours(obj, out_dir, levels):
 
 
 def meshlab_decimate(ms, target):
-    """MeshLab's 'Quadric Edge Collapse Decimation (with texture)' with SPEC's settings."""
+    """MeshLab's 'Quadric Edge Collapse Decimation (with texture)' with the paper's settings (docs/paper-conditions.md)."""
     ms.meshing_decimation_quadric_edge_collapse_with_texture(
         targetfacenum=target, qualitythr=0.3, extratcoordw=1.0, preserveboundary=False, optimalplacement=True,
     )

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Compares our LoD simplification with pymeshlab's texture-aware quadric edge collapse on
-every shared model at L1, L5, L9 and L10 (SPEC section 1).
+every shared model at L1, L5, L9 and L10 (paper section 3.3).
 
 Geometry: symmetric RMS and Hausdorff distance to the source, with MeshLab's Hausdorff filter
 (uniform-grid closest-point queries on the surfaces) in both directions (simplified -> source

@@ -1,4 +1,4 @@
-//! The stimulus grid of one or more sources in the authors' layout (SPEC section 1):
+//! The stimulus grid of one or more sources in the authors' layout (paper section 3.3):
 //!
 //! ```text
 //! <root>/<model>/source/<model>.obj                       the source, with its textures
@@ -51,7 +51,7 @@ pub struct Source {
     pub mesh: Mesh,
 }
 
-/// One manifest row (SPEC section 1's columns); also what `tmqa distort --json` prints.
+/// One manifest row (the authors' manifest columns (paper section 3.3)); also what `tmqa distort --json` prints.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct StimulusRecord {
     pub stimulus: String,
@@ -633,7 +633,7 @@ fn grid_texture_bytes(dir: &Path, names: &[Option<String>]) -> Result<usize, Dis
     }).sum()
 }
 
-/// Writes rows as CSV with SPEC section 1's columns; left-out parameters are empty fields.
+/// Writes rows as CSV with the authors' manifest columns (paper section 3.3); left-out parameters are empty fields.
 pub fn write_csv(w: &mut dyn std::io::Write, rows: &[StimulusRecord]) -> std::io::Result<()> {
     writeln!(w, "stimulus,model,lod,qp,qt,ts,tq,faces,vertices,mesh_bytes,texture_bytes,total_bytes,path")?;
     let opt = |v: Option<String>| v.unwrap_or_default();

@@ -1,5 +1,5 @@
-//! The paper's distortions of a textured mesh and the stimulus grid made of them (SPEC
-//! section 1, the paper's section 3.3): simplification to a level of detail, Draco
+//! The paper's distortions of a textured mesh and the stimulus grid made of them (paper
+//! section 3.3, docs/paper-conditions.md): simplification to a level of detail, Draco
 //! quantization of positions and texture coordinates, Lanczos down-sampling and JPEG
 //! compression of the texture; each stimulus with its size in bytes (Draco-encoded mesh plus
 //! JPEG), written in the authors' layout.

@@ -46,7 +46,7 @@ macro_rules! bounded_parameter {
 }
 
 bounded_parameter!(
-    /// A simplification level `L1..L10` (SPEC section 1: faces F0 - k (F0 - 2000) / 10).
+    /// A simplification level `L1..L10` (paper section 3.3: faces F0 - k (F0 - 2000) / 10).
     LevelOfDetail(u8), "level of detail", 1..=10, "must be 1 to 10"
 );
 bounded_parameter!(
@@ -101,7 +101,7 @@ impl Distortion {
     }
 
     /// The authors' stimulus name, `<model>_simpL<k>_qp<qp>_qt<qt>_decompJPEG_<TS>x<TS>_Q<TQ>`
-    /// (SPEC section 1), without the parts that are left out.
+    /// (paper section 3.3), without the parts that are left out.
     pub fn stimulus_name(&self, model: &str) -> String {
         let mut name = self.mesh_name(model);
         if self.ts.is_some() || self.tq.is_some() {
@@ -128,7 +128,7 @@ pub struct GridLevels {
 }
 
 impl GridLevels {
-    /// The paper's levels (SPEC section 1): 10 x 5 x 5 x 5 x 5 = 6250 stimuli per source.
+    /// The paper's levels (paper section 3.3): 10 x 5 x 5 x 5 x 5 = 6250 stimuli per source.
     pub fn paper() -> Self {
         GridLevels {
             lods: (1..=10).map(LevelOfDetail).collect(),

@@ -1,5 +1,5 @@
 //! Uniform quantization of positions (`qp`) and texture coordinates (`qt`) with Draco's
-//! semantics (SPEC section 1), reproduced in Rust so that a stimulus's dequantized values are
+//! semantics (paper section 3.3), reproduced in Rust so that a stimulus's dequantized values are
 //! bit for bit what Google's decoder returns.
 //!
 //! Draco (1.5.5, `attributes/attribute_quantization_transform.cc` and

@@ -198,7 +198,7 @@ pub struct Stimulus {
 }
 
 impl Stimulus {
-    /// Applies `distortion` to `source` (SPEC section 1 order: simplification, quantization,
+    /// Applies `distortion` to `source` (paper section 3.3 order: simplification, quantization,
     /// texture resampling, JPEG). `model` names the stimulus.
     pub fn make(source: &Mesh, model: &str, distortion: Distortion) -> Result<Self, DistortError> {
         let simplified = simplify_levels(source, &[distortion.lod]).pop().expect("one level");

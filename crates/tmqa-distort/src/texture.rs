@@ -1,4 +1,4 @@
-//! Texture distortions (SPEC section 1): Lanczos resampling to `TS` x `TS`, then baseline
+//! Texture distortions (paper section 3.3): Lanczos resampling to `TS` x `TS`, then baseline
 //! JPEG at quality `TQ` with 4:2:0 chroma subsampling.
 //!
 //! The resampler reproduces Pillow's `Image.resize(size, Image.LANCZOS)` exactly

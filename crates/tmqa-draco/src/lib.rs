@@ -1,5 +1,5 @@
 //! Google's Draco mesh codec for tmqa: encode a textured triangle mesh to a real Draco
-//! bitstream (whose size is the stimulus's mesh size, SPEC section 1) and decode Draco
+//! bitstream (whose size is the stimulus's mesh size, paper section 3.3) and decode Draco
 //! bitstreams (glTF's `KHR_draco_mesh_compression`, and the tests' reference).
 //!
 //! Draco itself is Debian's `libdraco-dev` 1.5.5, linked statically through a small C++ shim

@@ -12,7 +12,7 @@ pub const CONTRACT_VERSION: u32 = 2;
 /// Contract versions this build reads: 2 adds the optional fusion graph and the model-level
 /// metadata of the head; a version 1 model is a version 2 model without them.
 pub const ACCEPTED_CONTRACTS: [u32; 2] = [1, 2];
-/// Snapshot size of the paper (SPEC section 2): width x height.
+/// Snapshot size of the paper (paper sections 4.2 and 5.1): width x height.
 pub const RENDER_WIDTH: u32 = 650;
 pub const RENDER_HEIGHT: u32 = 550;
 /// Side of a square patch, in pixels.

@@ -1,4 +1,4 @@
-//! Patch placement, coverage filtering and tensor conversion (SPEC section 4; the authors'
+//! Patch placement, coverage filtering and tensor conversion (paper section 5; the authors'
 //! patch extraction for Graphics-LPIPS, section 5.1 of the paper).
 //!
 //! Patches are `PATCH_SIZE` squares every `PATCH_STRIDE` pixels, with the last row and

@@ -36,7 +36,7 @@ impl Mode {
     }
 }
 
-/// The fixed viewing conditions (SPEC section 2; paper sections 4.2 and 5.1, which give the
+/// The fixed viewing conditions (paper sections 4.2 and 5.1, which give the
 /// qualitative setup: Lambertian, one directional light from the top right, a light-grey
 /// neutral room, no shadows, mipmapping). The numbers are ours and are recorded in every
 /// render's JSON sidecar.

@@ -1,6 +1,6 @@
 """Datasets: MOS tables, the authors' patchified layout, and the patch sampling rule.
 
-The authors' layout (SPEC section 4), under one ROOT:
+The authors' layout (paper section 5), under one ROOT:
     ROOT/References_patches_withVP_threth0.6/<Model>_Ref_P<i>.png
     ROOT/PlaylistsStimuli_patches_withVP_threth0.6/<stimulus>_P<i>.png
 and CSVs with columns "Model","stimulus","MOS","VP1","VP2","VP3","VP4","TotalPatches"

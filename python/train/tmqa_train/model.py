@@ -1,4 +1,4 @@
-"""The network of Graphics-LPIPS (SPEC section 4; Nehme et al. 2023, section 5).
+"""The network of Graphics-LPIPS (Nehme et al. 2023, paper section 5).
 
     patch in [-1, 1] --scaling layer--> AlexNet conv1..conv5 (frozen, ImageNet)
       --> taps after relu1..relu5, each unit-normalised over channels (eps 1e-10)   = Features
@@ -156,7 +156,7 @@ def build_graphics_lpips(init: str = "random", seed: int = 0) -> GraphicsLPIPS:
 
 
 def authors_expected_shapes() -> dict:
-    """Keys and shapes of an authors' Graphics-LPIPS checkpoint (SPEC section 4)."""
+    """Keys and shapes of an authors' Graphics-LPIPS checkpoint (paper section 5)."""
     exp = {}
     for tkey, name in TORCH_TRUNK_KEYS.items():
         o, i, k = TRUNK_SHAPES[name]

@@ -56,7 +56,7 @@ def rated_hrcs(mos_csv) -> dict[tuple, dict]:
 
 def stratified_sample(hrcs: list[tuple], n: int, seed: int) -> list[tuple]:
     """n HRCs drawn without replacement, stratified by (qp, qt), the two parameters that
-    explain most of the MOS after the source (SPEC of the data: 19% and 13% of the
+    explain most of the MOS after the source (the paper's data: 19% and 13% of the
     variance): each (qp, qt) cell gives its proportional share (largest remainders), drawn
     at random within the cell. All of them when n >= len(hrcs)."""
     if n >= len(hrcs):

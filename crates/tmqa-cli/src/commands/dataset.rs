@@ -1,5 +1,5 @@
 //! `tmqa dataset`: the paper's grid of stimuli (or a sub-grid) of one or more sources, in
-//! the authors' layout, with a manifest (SPEC section 1; the work is in
+//! the authors' layout, with a manifest (paper section 3.3; the work is in
 //! `tmqa_distort::dataset`).
 
 use std::path::PathBuf;

@@ -1,4 +1,4 @@
-//! `tmqa distort`: one stimulus of a source, as in the paper's dataset (SPEC section 1).
+//! `tmqa distort`: one stimulus of a source, as in the paper's dataset (paper section 3.3).
 
 use std::path::{Path, PathBuf};
 

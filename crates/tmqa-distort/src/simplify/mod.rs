@@ -1,4 +1,4 @@
-//! Level-of-detail simplification (the paper's `simpL` L1..L10, SPEC section 1): quadric
+//! Level-of-detail simplification (the paper's `simpL` L1..L10, paper section 3.3): quadric
 //! edge collapse that accounts for texture coordinates.
 //!
 //! # API
@@ -87,7 +87,7 @@ mod quadric;
 
 use tmqa_mesh::Mesh;
 
-/// The paper's face count of L10 (SPEC section 1).
+/// The paper's face count of L10 (paper section 3.3).
 pub const LOD_FINAL_FACES: usize = 2000;
 
 /// Face counts of L1..L10 for a source of `f0` faces: `f0 - k (f0 - 2000) / 10`, rounded to
