@@ -5,8 +5,11 @@
 use std::path::PathBuf;
 
 fn main() {
-    let include = PathBuf::from(std::env::var("JPEG_INCLUDE_DIR").unwrap_or_else(|_| "/usr/include".into()));
-    let lib_dir = PathBuf::from(std::env::var("JPEG_LIB_DIR").unwrap_or_else(|_| "/usr/lib/x86_64-linux-gnu".into()));
+    let include =
+        PathBuf::from(std::env::var("JPEG_INCLUDE_DIR").unwrap_or_else(|_| "/usr/include".into()));
+    let lib_dir = PathBuf::from(
+        std::env::var("JPEG_LIB_DIR").unwrap_or_else(|_| "/usr/lib/x86_64-linux-gnu".into()),
+    );
     println!("cargo:rerun-if-env-changed=JPEG_INCLUDE_DIR");
     println!("cargo:rerun-if-env-changed=JPEG_LIB_DIR");
     println!("cargo:rerun-if-changed=native/jpeg_shim.c");
@@ -18,7 +21,10 @@ fn main() {
             lib_dir.display()
         );
     }
-    cc::Build::new().include(&include).file("native/jpeg_shim.c").compile("tmqa_jpeg_shim");
+    cc::Build::new()
+        .include(&include)
+        .file("native/jpeg_shim.c")
+        .compile("tmqa_jpeg_shim");
     println!("cargo:rustc-link-search=native={}", lib_dir.display());
     println!("cargo:rustc-link-lib=static=jpeg");
 }

@@ -5,12 +5,16 @@
 use std::path::PathBuf;
 
 fn main() {
-    let include = PathBuf::from(std::env::var("DRACO_INCLUDE_DIR").unwrap_or_else(|_| "/usr/include".into()));
-    let lib_dir = PathBuf::from(std::env::var("DRACO_LIB_DIR").unwrap_or_else(|_| "/usr/lib/x86_64-linux-gnu".into()));
+    let include =
+        PathBuf::from(std::env::var("DRACO_INCLUDE_DIR").unwrap_or_else(|_| "/usr/include".into()));
+    let lib_dir = PathBuf::from(
+        std::env::var("DRACO_LIB_DIR").unwrap_or_else(|_| "/usr/lib/x86_64-linux-gnu".into()),
+    );
     println!("cargo:rerun-if-env-changed=DRACO_INCLUDE_DIR");
     println!("cargo:rerun-if-env-changed=DRACO_LIB_DIR");
     println!("cargo:rerun-if-changed=native/draco_shim.cc");
-    if !include.join("draco/compression/encode.h").exists() || !lib_dir.join("libdraco.a").exists() {
+    if !include.join("draco/compression/encode.h").exists() || !lib_dir.join("libdraco.a").exists()
+    {
         panic!(
             "Draco not found (looked for {}/draco/compression/encode.h and {}/libdraco.a): \
              install Debian's libdraco-dev (apt-get install libdraco-dev) or set DRACO_INCLUDE_DIR and DRACO_LIB_DIR",
@@ -41,7 +45,11 @@ fn main() {
 /// library folders, where rustc cannot find it by itself).
 fn static_libstdcxx_dir(build: &cc::Build) -> PathBuf {
     let compiler = build.get_compiler();
-    let output = compiler.to_command().arg("-print-file-name=libstdc++.a").output().expect("the C++ compiler runs");
+    let output = compiler
+        .to_command()
+        .arg("-print-file-name=libstdc++.a")
+        .output()
+        .expect("the C++ compiler runs");
     let path = PathBuf::from(String::from_utf8_lossy(&output.stdout).trim());
     if !path.is_absolute() {
         panic!("the C++ compiler has no static libstdc++ (libstdc++.a): install g++ (Debian's libstdc++-12-dev)");

@@ -53,13 +53,23 @@ fn code_for(err: &anyhow::Error) -> u8 {
         if cause.is::<Usage>() {
             return 2;
         }
-        if cause.downcast_ref::<tmqa_mesh::MeshError>().is_some_and(tmqa_mesh::MeshError::is_bad_input) || cause.is::<BadInput>() {
+        if cause
+            .downcast_ref::<tmqa_mesh::MeshError>()
+            .is_some_and(tmqa_mesh::MeshError::is_bad_input)
+            || cause.is::<BadInput>()
+        {
             return 3;
         }
-        if cause.downcast_ref::<tmqa_metric::MetricError>().is_some_and(tmqa_metric::MetricError::is_bad_input) {
+        if cause
+            .downcast_ref::<tmqa_metric::MetricError>()
+            .is_some_and(tmqa_metric::MetricError::is_bad_input)
+        {
             return 3;
         }
-        if cause.downcast_ref::<tmqa_study::FormatError>().is_some_and(tmqa_study::FormatError::is_bad_input) {
+        if cause
+            .downcast_ref::<tmqa_study::FormatError>()
+            .is_some_and(tmqa_study::FormatError::is_bad_input)
+        {
             return 3;
         }
         if let Some(render) = cause.downcast_ref::<tmqa_render::RenderError>() {

@@ -50,14 +50,26 @@ fn texture_png(width: u32, height: u32) -> Vec<u8> {
         }
     });
     let mut bytes = Vec::new();
-    image.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).unwrap();
+    image
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .unwrap();
     bytes
 }
 
 fn texture_jpeg() -> Vec<u8> {
-    let image = image::RgbImage::from_fn(64, 64, |x, y| image::Rgb([(x * 4) as u8, (y * 4) as u8, 128]));
+    let image = image::RgbImage::from_fn(64, 64, |x, y| {
+        image::Rgb([(x * 4) as u8, (y * 4) as u8, 128])
+    });
     let mut bytes = Vec::new();
-    image.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Jpeg).unwrap();
+    image
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Jpeg,
+        )
+        .unwrap();
     bytes
 }
 
@@ -67,7 +79,10 @@ fn grid_obj(scale: f64, mtllib: &str) -> String {
     let mut text = format!("mtllib {mtllib}\nusemtl tex\n");
     for j in 0..=n {
         for i in 0..=n {
-            let (x, y) = (i as f64 / n as f64 * 2.0 - 1.0, j as f64 / n as f64 * 2.0 - 1.0);
+            let (x, y) = (
+                i as f64 / n as f64 * 2.0 - 1.0,
+                j as f64 / n as f64 * 2.0 - 1.0,
+            );
             let z = 0.2 * ((x * 3.0).sin() * (y * 2.0).cos());
             text += &format!("v {:e} {:e} {:e}\n", x * scale, y * scale, z * scale);
         }
@@ -93,8 +108,16 @@ const GRID_MTL: &str = "newmtl tex\nKd 1 1 1\nmap_Kd tex.png\n";
 fn grid_files(stem: &str) -> Vec<(String, Vec<u8>)> {
     let name = Path::new(stem).file_name().unwrap().to_str().unwrap();
     vec![
-        (format!("{stem}.obj"), grid_obj(1.0, &format!("{name}.mtl")).into_bytes()),
-        (format!("{stem}.mtl"), GRID_MTL.replace("tex.png", &format!("{name}.png")).into_bytes()),
+        (
+            format!("{stem}.obj"),
+            grid_obj(1.0, &format!("{name}.mtl")).into_bytes(),
+        ),
+        (
+            format!("{stem}.mtl"),
+            GRID_MTL
+                .replace("tex.png", &format!("{name}.png"))
+                .into_bytes(),
+        ),
         (format!("{stem}.png"), texture_png(16, 16)),
     ]
 }
@@ -140,7 +163,11 @@ fn crc32(data: &[u8]) -> u32 {
     for &byte in data {
         crc ^= u32::from(byte);
         for _ in 0..8 {
-            crc = if crc & 1 == 1 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+            crc = if crc & 1 == 1 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
         }
     }
     !crc
@@ -151,14 +178,31 @@ fn crc32(data: &[u8]) -> u32 {
 
 /// Every command that reads a mesh, run on `bad` (a file among `files`); `good` is a valid
 /// grid beside it, used as the other mesh of a pair.
-fn mesh_cases(class: &'static str, name: &str, files: Vec<(String, Vec<u8>)>, bad: &str, message: &[&str]) -> Vec<Case> {
+fn mesh_cases(
+    class: &'static str,
+    name: &str,
+    files: Vec<(String, Vec<u8>)>,
+    bad: &str,
+    message: &[&str],
+) -> Vec<Case> {
     let mut files = files;
     files.extend(grid_files("good"));
     let is_obj = bad.ends_with(".obj");
     let mut commands: Vec<(&str, Vec<String>)> = vec![
-        ("render", args(&["render", bad, "-o", "out.png", "--msaa", "1", "--width", "64", "--height", "48"])),
+        (
+            "render",
+            args(&[
+                "render", bad, "-o", "out.png", "--msaa", "1", "--width", "64", "--height", "48",
+            ]),
+        ),
         ("distort", args(&["distort", bad, "--qp", "8", "-o", "out"])),
-        ("dataset", args(&["dataset", bad, "-o", "ds", "--lod", "1", "--qp", "8", "--qt", "8", "--ts", "512", "--tq", "90"])),
+        (
+            "dataset",
+            args(&[
+                "dataset", bad, "-o", "ds", "--lod", "1", "--qp", "8", "--qt", "8", "--ts", "512",
+                "--tq", "90",
+            ]),
+        ),
         ("score-dist", args(&["score", "good.obj", bad])),
         ("score-ref", args(&["score", bad, "good.obj"])),
     ];
@@ -180,7 +224,10 @@ fn mesh_cases(class: &'static str, name: &str, files: Vec<(String, Vec<u8>)>, ba
     // The manifest path: a stimulus that is the bad file, its reference the good grid.
     let mut manifest_files = files.clone();
     manifest_files.extend(grid_files("m/source/m"));
-    manifest_files.push(("manifest.csv".into(), format!("stimulus,model,path\nbad,m,{bad}\n").into_bytes()));
+    manifest_files.push((
+        "manifest.csv".into(),
+        format!("stimulus,model,path\nbad,m,{bad}\n").into_bytes(),
+    ));
     cases.push(Case {
         class,
         name: format!("{name} / score --manifest"),
@@ -197,24 +244,94 @@ fn obj_cases() -> Vec<Case> {
     let mut cases = Vec::new();
     let grid = grid_obj(1.0, "bad.mtl");
     let with_obj = |obj: String| -> Vec<(String, Vec<u8>)> {
-        vec![("bad.obj".into(), obj.into_bytes()), ("bad.mtl".into(), GRID_MTL.as_bytes().to_vec()), ("tex.png".into(), texture_png(16, 16))]
+        vec![
+            ("bad.obj".into(), obj.into_bytes()),
+            ("bad.mtl".into(), GRID_MTL.as_bytes().to_vec()),
+            ("tex.png".into(), texture_png(16, 16)),
+        ]
     };
     let mut variants: Vec<(&str, String, Vec<&str>)> = vec![
-        ("dangling vertex index", grid.clone() + "f 1/1 2/2 999/3\n", vec!["bad.obj:", "vertex that does not exist"]),
-        ("zero vertex index", grid.clone() + "f 0/1 2/2 3/3\n", vec!["bad.obj:", "vertex that does not exist"]),
-        ("NaN coordinate", grid.lines().enumerate().map(|(i, l)| if i == 2 { "v nan 0 0".to_string() } else { l.to_string() }).collect::<Vec<_>>().join("\n"), vec!["bad.obj:3", "not a finite number"]),
-        ("face line cut short", grid.clone() + "f 1/1 2/2", vec!["bad.obj:", "face"]),
-        ("face line cut inside a vertex", grid.clone() + "f 1/1 2/2 3/", vec!["bad.obj:", "face"]),
-        ("face with mixed vertex forms", grid.clone() + "f 1/1 2 3/3\n", vec!["bad.obj:", "face"]),
-        ("no faces", grid.lines().filter(|l| !l.starts_with("f ")).collect::<Vec<_>>().join("\n"), vec!["bad.obj", "no faces"]),
-        ("undefined usemtl", grid.replace("usemtl tex", "usemtl nosuch"), vec!["bad.obj:2", "nosuch"]),
-        ("textured material without vt", grid.lines().filter(|l| !l.starts_with("vt")).map(|l| if l.starts_with("f ") { l.split_whitespace().map(|w| w.split('/').next().unwrap()).collect::<Vec<_>>().join(" ") } else { l.to_string() }).collect::<Vec<_>>().join("\n"), vec!["bad.obj", "texture coordinates"]),
+        (
+            "dangling vertex index",
+            grid.clone() + "f 1/1 2/2 999/3\n",
+            vec!["bad.obj:", "vertex that does not exist"],
+        ),
+        (
+            "zero vertex index",
+            grid.clone() + "f 0/1 2/2 3/3\n",
+            vec!["bad.obj:", "vertex that does not exist"],
+        ),
+        (
+            "NaN coordinate",
+            grid.lines()
+                .enumerate()
+                .map(|(i, l)| {
+                    if i == 2 {
+                        "v nan 0 0".to_string()
+                    } else {
+                        l.to_string()
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join("\n"),
+            vec!["bad.obj:3", "not a finite number"],
+        ),
+        (
+            "face line cut short",
+            grid.clone() + "f 1/1 2/2",
+            vec!["bad.obj:", "face"],
+        ),
+        (
+            "face line cut inside a vertex",
+            grid.clone() + "f 1/1 2/2 3/",
+            vec!["bad.obj:", "face"],
+        ),
+        (
+            "face with mixed vertex forms",
+            grid.clone() + "f 1/1 2 3/3\n",
+            vec!["bad.obj:", "face"],
+        ),
+        (
+            "no faces",
+            grid.lines()
+                .filter(|l| !l.starts_with("f "))
+                .collect::<Vec<_>>()
+                .join("\n"),
+            vec!["bad.obj", "no faces"],
+        ),
+        (
+            "undefined usemtl",
+            grid.replace("usemtl tex", "usemtl nosuch"),
+            vec!["bad.obj:2", "nosuch"],
+        ),
+        (
+            "textured material without vt",
+            grid.lines()
+                .filter(|l| !l.starts_with("vt"))
+                .map(|l| {
+                    if l.starts_with("f ") {
+                        l.split_whitespace()
+                            .map(|w| w.split('/').next().unwrap())
+                            .collect::<Vec<_>>()
+                            .join(" ")
+                    } else {
+                        l.to_string()
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join("\n"),
+            vec!["bad.obj", "texture coordinates"],
+        ),
         ("not UTF-8", format!("{grid}# \u{0}"), vec!["bad.obj"]),
-        ("all vertices at one point", {
-            let mut text = String::from("mtllib bad.mtl\nusemtl tex\nv 1 1 1\nv 1 1 1\nv 1 1 1\nvt 0 0\nvt 1 0\nvt 0 1\n");
-            text += "f 1/1 2/2 3/3\n";
-            text
-        }, vec!["bad.obj", "zero"]),
+        (
+            "all vertices at one point",
+            {
+                let mut text = String::from("mtllib bad.mtl\nusemtl tex\nv 1 1 1\nv 1 1 1\nv 1 1 1\nvt 0 0\nvt 1 0\nvt 0 1\n");
+                text += "f 1/1 2/2 3/3\n";
+                text
+            },
+            vec!["bad.obj", "zero"],
+        ),
     ];
     // A non-UTF-8 byte, not a NUL: replace the case above's text with raw bytes below.
     variants.retain(|(name, ..)| *name != "not UTF-8");
@@ -223,7 +340,17 @@ fn obj_cases() -> Vec<Case> {
     }
     let mut latin1 = grid.clone().into_bytes();
     latin1.extend(b"# caf\xe9\n");
-    cases.extend(mesh_cases("obj", "not UTF-8", vec![("bad.obj".into(), latin1), ("bad.mtl".into(), GRID_MTL.into()), ("tex.png".into(), texture_png(16, 16))], "bad.obj", &["bad.obj", "UTF-8"]));
+    cases.extend(mesh_cases(
+        "obj",
+        "not UTF-8",
+        vec![
+            ("bad.obj".into(), latin1),
+            ("bad.mtl".into(), GRID_MTL.into()),
+            ("tex.png".into(), texture_png(16, 16)),
+        ],
+        "bad.obj",
+        &["bad.obj", "UTF-8"],
+    ));
     cases
 }
 
@@ -231,24 +358,72 @@ fn mtl_and_texture_cases() -> Vec<Case> {
     let mut cases = Vec::new();
     let obj = grid_obj(1.0, "bad.mtl").into_bytes();
     let files = |mtl: &[u8], texture: (&str, Vec<u8>)| -> Vec<(String, Vec<u8>)> {
-        vec![("bad.obj".into(), obj.clone()), ("bad.mtl".into(), mtl.to_vec()), (texture.0.into(), texture.1)]
+        vec![
+            ("bad.obj".into(), obj.clone()),
+            ("bad.mtl".into(), mtl.to_vec()),
+            (texture.0.into(), texture.1),
+        ]
     };
     let mtl_cases: Vec<(&str, Vec<(String, Vec<u8>)>, Vec<&str>)> = vec![
-        ("missing MTL", vec![("bad.obj".into(), obj.clone())], vec!["bad.mtl"]),
-        ("mtllib is not an MTL", {
-            let mut f = files(b"\x89PNG this is not a material library", ("tex.png", texture_png(16, 16)));
-            f[1].1 = texture_png(4, 4);
-            f
-        }, vec!["bad.mtl", "material"]),
-        ("missing texture", files(GRID_MTL.as_bytes(), ("other.png", texture_png(16, 16))), vec!["bad.mtl", "tex.png"]),
-        ("truncated PNG texture", files(GRID_MTL.as_bytes(), ("tex.png", texture_png(16, 16)[..60].to_vec())), vec!["tex.png"]),
-        ("truncated JPEG texture", files(GRID_MTL.replace("tex.png", "tex.jpg").as_bytes(), ("tex.jpg", {
-            let jpeg = texture_jpeg();
-            jpeg[..jpeg.len() * 2 / 3].to_vec()
-        })), vec!["tex.jpg", "truncated"]),
-        ("empty texture file", files(GRID_MTL.as_bytes(), ("tex.png", vec![])), vec!["tex.png"]),
-        ("texture that is text", files(GRID_MTL.as_bytes(), ("tex.png", b"hello".to_vec())), vec!["tex.png"]),
-        ("texture header of 100000 x 100000", files(GRID_MTL.as_bytes(), ("tex.png", png_header_only(100_000, 100_000))), vec!["tex.png"]),
+        (
+            "missing MTL",
+            vec![("bad.obj".into(), obj.clone())],
+            vec!["bad.mtl"],
+        ),
+        (
+            "mtllib is not an MTL",
+            {
+                let mut f = files(
+                    b"\x89PNG this is not a material library",
+                    ("tex.png", texture_png(16, 16)),
+                );
+                f[1].1 = texture_png(4, 4);
+                f
+            },
+            vec!["bad.mtl", "material"],
+        ),
+        (
+            "missing texture",
+            files(GRID_MTL.as_bytes(), ("other.png", texture_png(16, 16))),
+            vec!["bad.mtl", "tex.png"],
+        ),
+        (
+            "truncated PNG texture",
+            files(
+                GRID_MTL.as_bytes(),
+                ("tex.png", texture_png(16, 16)[..60].to_vec()),
+            ),
+            vec!["tex.png"],
+        ),
+        (
+            "truncated JPEG texture",
+            files(
+                GRID_MTL.replace("tex.png", "tex.jpg").as_bytes(),
+                ("tex.jpg", {
+                    let jpeg = texture_jpeg();
+                    jpeg[..jpeg.len() * 2 / 3].to_vec()
+                }),
+            ),
+            vec!["tex.jpg", "truncated"],
+        ),
+        (
+            "empty texture file",
+            files(GRID_MTL.as_bytes(), ("tex.png", vec![])),
+            vec!["tex.png"],
+        ),
+        (
+            "texture that is text",
+            files(GRID_MTL.as_bytes(), ("tex.png", b"hello".to_vec())),
+            vec!["tex.png"],
+        ),
+        (
+            "texture header of 100000 x 100000",
+            files(
+                GRID_MTL.as_bytes(),
+                ("tex.png", png_header_only(100_000, 100_000)),
+            ),
+            vec!["tex.png"],
+        ),
     ];
     for (name, files, message) in mtl_cases {
         cases.extend(mesh_cases("mtl-texture", name, files, "bad.obj", &message));
@@ -268,7 +443,10 @@ fn gltf_cases() -> Vec<Case> {
         ("bufferView", "/accessors/0/bufferView"),
         ("buffer", "/bufferViews/0/buffer"),
         ("material", "/meshes/0/primitives/0/material"),
-        ("texture", "/materials/0/pbrMetallicRoughness/baseColorTexture/index"),
+        (
+            "texture",
+            "/materials/0/pbrMetallicRoughness/baseColorTexture/index",
+        ),
         ("image", "/textures/0/source"),
     ];
     for (what, pointer) in dangling {
@@ -278,27 +456,93 @@ fn gltf_cases() -> Vec<Case> {
         } else {
             *gltf.pointer_mut(pointer).unwrap() = json!(42);
         }
-        cases.extend(mesh_cases("gltf", &format!("dangling {what} index"), gltf_files(&gltf, &bin), "quad.gltf", &["quad.gltf", "does not exist"]));
+        cases.extend(mesh_cases(
+            "gltf",
+            &format!("dangling {what} index"),
+            gltf_files(&gltf, &bin),
+            "quad.gltf",
+            &["quad.gltf", "does not exist"],
+        ));
     }
     let edits: Vec<(&str, Box<dyn Fn(&mut Value, &mut Vec<u8>)>, Vec<&str>)> = vec![
-        ("node that is its own child", Box::new(|g, _| g["nodes"][0]["children"] = json!([0])), vec!["quad.gltf", "cycle"]),
-        ("node cycle through two nodes", Box::new(|g, _| {
-            g["nodes"][0]["children"] = json!([1]);
-            g["nodes"] = json!([{"mesh": 0, "children": [1]}, {"children": [0]}]);
-        }), vec!["quad.gltf", "cycle"]),
-        ("POSITION of component type UNSIGNED_BYTE", Box::new(|g, _| g["accessors"][0]["componentType"] = json!(5121)), vec!["quad.gltf", "POSITION"]),
-        ("POSITION of type VEC2", Box::new(|g, _| g["accessors"][0]["type"] = json!("VEC2")), vec!["quad.gltf", "POSITION"]),
-        ("indices of type VEC3", Box::new(|g, _| g["accessors"][2]["type"] = json!("VEC3")), vec!["quad.gltf", "indices"]),
-        ("accessor count 0", Box::new(|g, _| g["accessors"][0]["count"] = json!(0)), vec!["quad.gltf", "count"]),
-        ("accessor past its bufferView", Box::new(|g, _| g["accessors"][0]["count"] = json!(400)), vec!["quad.gltf", "bufferView"]),
-        ("bufferView past its buffer", Box::new(|g, _| g["bufferViews"][1]["byteLength"] = json!(4000)), vec!["quad.gltf", "buffer"]),
-        ("buffer shorter than byteLength", Box::new(|_, bin| bin.truncate(50)), vec!["quad.bin"]),
-        ("byteStride smaller than an element", Box::new(|g, _| g["bufferViews"][0]["byteStride"] = json!(4)), vec!["quad.gltf", "byteStride"]),
-        ("index beyond the vertices", Box::new(|_, bin| bin[80..82].copy_from_slice(&900u16.to_le_bytes())), vec!["quad.gltf", "vertex"]),
-        ("NaN in a node matrix", Box::new(|g, _| g["nodes"][0]["scale"] = json!([1.0, 1e39, 1.0])), vec!["quad.gltf", "finite"]),
-        ("not JSON", Box::new(|g, _| *g = json!("}{")), vec!["quad.gltf"]),
-        ("missing buffer file", Box::new(|g, _| g["buffers"][0]["uri"] = json!("nowhere.bin")), vec!["nowhere.bin"]),
-        ("buffer uri outside the folder", Box::new(|g, _| g["buffers"][0]["uri"] = json!("../../../../etc/passwd")), vec!["quad.gltf", "outside"]),
+        (
+            "node that is its own child",
+            Box::new(|g, _| g["nodes"][0]["children"] = json!([0])),
+            vec!["quad.gltf", "cycle"],
+        ),
+        (
+            "node cycle through two nodes",
+            Box::new(|g, _| {
+                g["nodes"][0]["children"] = json!([1]);
+                g["nodes"] = json!([{"mesh": 0, "children": [1]}, {"children": [0]}]);
+            }),
+            vec!["quad.gltf", "cycle"],
+        ),
+        (
+            "POSITION of component type UNSIGNED_BYTE",
+            Box::new(|g, _| g["accessors"][0]["componentType"] = json!(5121)),
+            vec!["quad.gltf", "POSITION"],
+        ),
+        (
+            "POSITION of type VEC2",
+            Box::new(|g, _| g["accessors"][0]["type"] = json!("VEC2")),
+            vec!["quad.gltf", "POSITION"],
+        ),
+        (
+            "indices of type VEC3",
+            Box::new(|g, _| g["accessors"][2]["type"] = json!("VEC3")),
+            vec!["quad.gltf", "indices"],
+        ),
+        (
+            "accessor count 0",
+            Box::new(|g, _| g["accessors"][0]["count"] = json!(0)),
+            vec!["quad.gltf", "count"],
+        ),
+        (
+            "accessor past its bufferView",
+            Box::new(|g, _| g["accessors"][0]["count"] = json!(400)),
+            vec!["quad.gltf", "bufferView"],
+        ),
+        (
+            "bufferView past its buffer",
+            Box::new(|g, _| g["bufferViews"][1]["byteLength"] = json!(4000)),
+            vec!["quad.gltf", "buffer"],
+        ),
+        (
+            "buffer shorter than byteLength",
+            Box::new(|_, bin| bin.truncate(50)),
+            vec!["quad.bin"],
+        ),
+        (
+            "byteStride smaller than an element",
+            Box::new(|g, _| g["bufferViews"][0]["byteStride"] = json!(4)),
+            vec!["quad.gltf", "byteStride"],
+        ),
+        (
+            "index beyond the vertices",
+            Box::new(|_, bin| bin[80..82].copy_from_slice(&900u16.to_le_bytes())),
+            vec!["quad.gltf", "vertex"],
+        ),
+        (
+            "NaN in a node matrix",
+            Box::new(|g, _| g["nodes"][0]["scale"] = json!([1.0, 1e39, 1.0])),
+            vec!["quad.gltf", "finite"],
+        ),
+        (
+            "not JSON",
+            Box::new(|g, _| *g = json!("}{")),
+            vec!["quad.gltf"],
+        ),
+        (
+            "missing buffer file",
+            Box::new(|g, _| g["buffers"][0]["uri"] = json!("nowhere.bin")),
+            vec!["nowhere.bin"],
+        ),
+        (
+            "buffer uri outside the folder",
+            Box::new(|g, _| g["buffers"][0]["uri"] = json!("../../../../etc/passwd")),
+            vec!["quad.gltf", "outside"],
+        ),
     ];
     for (name, edit, message) in edits {
         let (mut gltf, mut bin) = quad_gltf();
@@ -313,12 +557,29 @@ fn gltf_cases() -> Vec<Case> {
     let mut wrong_magic = glb.clone();
     wrong_magic[..4].copy_from_slice(b"gLTf");
     let glbs: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
-        ("GLB with a wrong magic", wrong_magic, vec!["quad.glb", "magic"]),
-        ("GLB cut in half", glb[..glb.len() / 2].to_vec(), vec!["quad.glb"]),
+        (
+            "GLB with a wrong magic",
+            wrong_magic,
+            vec!["quad.glb", "magic"],
+        ),
+        (
+            "GLB cut in half",
+            glb[..glb.len() / 2].to_vec(),
+            vec!["quad.glb"],
+        ),
         ("GLB of zero bytes", vec![], vec!["quad.glb"]),
     ];
     for (name, bytes, message) in glbs {
-        cases.extend(mesh_cases("gltf", name, vec![("quad.glb".into(), bytes), ("tex.png".into(), texture_png(16, 16))], "quad.glb", &message));
+        cases.extend(mesh_cases(
+            "gltf",
+            name,
+            vec![
+                ("quad.glb".into(), bytes),
+                ("tex.png".into(), texture_png(16, 16)),
+            ],
+            "quad.glb",
+            &message,
+        ));
     }
     cases
 }
@@ -327,13 +588,23 @@ fn gltf_cases() -> Vec<Case> {
 /// clear refusal), never a crash or a blank image.
 fn extreme_cases() -> Vec<Case> {
     let mut cases = Vec::new();
-    for (name, scale) in [("coordinates near 3e38", 3.0e38), ("coordinates near 1e-44", 1.0e-44)] {
-        let files = vec![("x.obj".into(), grid_obj(scale, "x.mtl").into_bytes()), ("x.mtl".into(), GRID_MTL.into()), ("tex.png".into(), texture_png(16, 16))];
+    for (name, scale) in [
+        ("coordinates near 3e38", 3.0e38),
+        ("coordinates near 1e-44", 1.0e-44),
+    ] {
+        let files = vec![
+            ("x.obj".into(), grid_obj(scale, "x.mtl").into_bytes()),
+            ("x.mtl".into(), GRID_MTL.into()),
+            ("tex.png".into(), texture_png(16, 16)),
+        ];
         cases.push(Case {
             class: "extreme",
             name: format!("{name} / render"),
             files: files.clone(),
-            args: args(&["render", "x.obj", "-o", "out.png", "--mode", "mask", "--msaa", "1", "--width", "64", "--height", "48"]),
+            args: args(&[
+                "render", "x.obj", "-o", "out.png", "--mode", "mask", "--msaa", "1", "--width",
+                "64", "--height", "48",
+            ]),
             code: 0,
             message: vec![],
             outputs: strings(&["out.png", "out.json"]),
@@ -349,14 +620,24 @@ fn extreme_cases() -> Vec<Case> {
         });
     }
     let wide = |w: u32, h: u32| {
-        vec![("w.obj".into(), grid_obj(1.0, "w.mtl").into_bytes()), ("w.mtl".into(), GRID_MTL.into()), ("tex.png".into(), texture_png(w, h))]
+        vec![
+            ("w.obj".into(), grid_obj(1.0, "w.mtl").into_bytes()),
+            ("w.mtl".into(), GRID_MTL.into()),
+            ("tex.png".into(), texture_png(w, h)),
+        ]
     };
-    for (name, w, h) in [("texture 16385 x 4", 16385, 4), ("texture 1 x 65536", 1, 65536)] {
+    for (name, w, h) in [
+        ("texture 16385 x 4", 16385, 4),
+        ("texture 1 x 65536", 1, 65536),
+    ] {
         cases.push(Case {
             class: "extreme",
             name: format!("{name} / render"),
             files: wide(w, h),
-            args: args(&["render", "w.obj", "-o", "out.png", "--msaa", "1", "--width", "64", "--height", "48"]),
+            args: args(&[
+                "render", "w.obj", "-o", "out.png", "--msaa", "1", "--width", "64", "--height",
+                "48",
+            ]),
             code: 0,
             message: strings(&["tex.png", "downscal"]),
             outputs: strings(&["out.png", "out.json"]),
@@ -367,7 +648,13 @@ fn extreme_cases() -> Vec<Case> {
     let mut big = String::from("mtllib p.mtl\nusemtl tex\n");
     for k in 0..corners {
         let a = k as f64 / corners as f64 * std::f64::consts::TAU;
-        big += &format!("v {} {} 0\nvt {} {}\n", a.cos(), a.sin(), 0.5 + 0.5 * a.cos(), 0.5 + 0.5 * a.sin());
+        big += &format!(
+            "v {} {} 0\nvt {} {}\n",
+            a.cos(),
+            a.sin(),
+            0.5 + 0.5 * a.cos(),
+            0.5 + 0.5 * a.sin()
+        );
     }
     big += "f";
     for k in 1..=corners {
@@ -377,7 +664,11 @@ fn extreme_cases() -> Vec<Case> {
     cases.push(Case {
         class: "extreme",
         name: "polygon of 200000 corners / distort".into(),
-        files: vec![("p.obj".into(), big.into_bytes()), ("p.mtl".into(), GRID_MTL.into()), ("tex.png".into(), texture_png(16, 16))],
+        files: vec![
+            ("p.obj".into(), big.into_bytes()),
+            ("p.mtl".into(), GRID_MTL.into()),
+            ("tex.png".into(), texture_png(16, 16)),
+        ],
         args: args(&["distort", "p.obj", "--lod", "5", "-o", "out"]),
         code: 0,
         message: vec![],
@@ -393,7 +684,10 @@ fn valid_but_unusual_cases() -> Vec<Case> {
         class: "valid-unusual",
         name: format!("{name} / render"),
         files,
-        args: args(&["render", "m.obj", "-o", "out.png", "--mode", "albedo", "--msaa", "1", "--width", "64", "--height", "48"]),
+        args: args(&[
+            "render", "m.obj", "-o", "out.png", "--mode", "albedo", "--msaa", "1", "--width", "64",
+            "--height", "48",
+        ]),
         code: 0,
         message: vec![],
         outputs: strings(&["out.png", "out.json"]),
@@ -402,7 +696,9 @@ fn valid_but_unusual_cases() -> Vec<Case> {
     bom.extend(GRID_MTL.as_bytes());
     let two_libraries = {
         let mut text = String::from("mtllib a/a.mtl\nmtllib b/b.mtl\n");
-        text += &grid_obj(1.0, "unused.mtl").replace("mtllib unused.mtl\n", "").replacen("usemtl tex", "usemtl ta", 1);
+        text += &grid_obj(1.0, "unused.mtl")
+            .replace("mtllib unused.mtl\n", "")
+            .replacen("usemtl tex", "usemtl ta", 1);
         // The second half of the faces use the second library's material.
         let half = text.lines().position(|l| l.starts_with("f ")).unwrap() + 32;
         let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
@@ -410,13 +706,34 @@ fn valid_but_unusual_cases() -> Vec<Case> {
         lines.join("\n") + "\n"
     };
     vec![
-        render(vec![("m.obj".into(), obj.clone()), ("m.mtl".into(), bom), ("tex.png".into(), texture_png(16, 16))], "MTL with a UTF-8 BOM"),
         render(
-            vec![("m.obj".into(), obj.clone()), ("m.mtl".into(), b"newmtl tex\nmap_Kd -s 1 1 1 -o 0 0 tex.png\n".to_vec()), ("tex.png".into(), texture_png(16, 16))],
+            vec![
+                ("m.obj".into(), obj.clone()),
+                ("m.mtl".into(), bom),
+                ("tex.png".into(), texture_png(16, 16)),
+            ],
+            "MTL with a UTF-8 BOM",
+        ),
+        render(
+            vec![
+                ("m.obj".into(), obj.clone()),
+                (
+                    "m.mtl".into(),
+                    b"newmtl tex\nmap_Kd -s 1 1 1 -o 0 0 tex.png\n".to_vec(),
+                ),
+                ("tex.png".into(), texture_png(16, 16)),
+            ],
             "map_Kd with options",
         ),
         render(
-            vec![("m.obj".into(), obj.clone()), ("m.mtl".into(), b"newmtl tex\nmap_Kd my texture.png\n".to_vec()), ("my texture.png".into(), texture_png(16, 16))],
+            vec![
+                ("m.obj".into(), obj.clone()),
+                (
+                    "m.mtl".into(),
+                    b"newmtl tex\nmap_Kd my texture.png\n".to_vec(),
+                ),
+                ("my texture.png".into(), texture_png(16, 16)),
+            ],
             "texture name with a space",
         ),
         render(
@@ -434,30 +751,93 @@ fn valid_but_unusual_cases() -> Vec<Case> {
 
 /// No command may overwrite one of its inputs, or anything that is not a regular file.
 fn overwrite_cases() -> Vec<Case> {
-    let case = |name: &str, mut files: Vec<(String, Vec<u8>)>, args: Vec<String>, message: &[&str]| {
-        files.extend(grid_files("g"));
-        Case { class: "overwrite", name: name.into(), files, args, code: 2, message: strings(message), outputs: vec![] }
-    };
+    let case =
+        |name: &str, mut files: Vec<(String, Vec<u8>)>, args: Vec<String>, message: &[&str]| {
+            files.extend(grid_files("g"));
+            Case {
+                class: "overwrite",
+                name: name.into(),
+                files,
+                args,
+                code: 2,
+                message: strings(message),
+                outputs: vec![],
+            }
+        };
     let small = ["--msaa", "1", "--width", "64", "--height", "48"];
-    let with = |base: &[&str]| -> Vec<String> { base.iter().chain(small.iter()).map(|s| s.to_string()).collect() };
-    let render_out = |name: &str| case(&format!("render -o onto {name}"), vec![], with(&["render", "g.obj", "-o", name]), &[name, "input"]);
+    let with = |base: &[&str]| -> Vec<String> {
+        base.iter()
+            .chain(small.iter())
+            .map(|s| s.to_string())
+            .collect()
+    };
+    let render_out = |name: &str| {
+        case(
+            &format!("render -o onto {name}"),
+            vec![],
+            with(&["render", "g.obj", "-o", name]),
+            &[name, "input"],
+        )
+    };
     vec![
         render_out("g.obj"),
         render_out("g.png"),
         render_out("g.mtl"),
-        case("render sidecar onto an unrelated .json", vec![("notes.json".into(), b"{\"mine\": true}".to_vec())], with(&["render", "g.obj", "-o", "notes.png"]), &["notes.json", "not"]),
-        case("render -o a folder", vec![("dir/keep".into(), b"x".to_vec())], with(&["render", "g.obj", "-o", "dir"]), &["dir", "not a regular file"]),
-        case("render -o a device", vec![], with(&["render", "g.obj", "-o", "/dev/full"]), &["/dev/full", "not a regular file"]),
+        case(
+            "render sidecar onto an unrelated .json",
+            vec![("notes.json".into(), b"{\"mine\": true}".to_vec())],
+            with(&["render", "g.obj", "-o", "notes.png"]),
+            &["notes.json", "not"],
+        ),
+        case(
+            "render -o a folder",
+            vec![("dir/keep".into(), b"x".to_vec())],
+            with(&["render", "g.obj", "-o", "dir"]),
+            &["dir", "not a regular file"],
+        ),
+        case(
+            "render -o a device",
+            vec![],
+            with(&["render", "g.obj", "-o", "/dev/full"]),
+            &["/dev/full", "not a regular file"],
+        ),
         case(
             "score --heatmap onto an input image",
-            vec![("a.png".into(), texture_png(64, 48)), ("b.png".into(), texture_png(64, 48))],
+            vec![
+                ("a.png".into(), texture_png(64, 48)),
+                ("b.png".into(), texture_png(64, 48)),
+            ],
             args(&["score", "--images", "a.png", "b.png", "--heatmap", "b.png"]),
             &["b.png", "input"],
         ),
-        case("distort without parameters into the source folder", vec![], args(&["distort", "g.obj", "-o", "."]), &["./g.", "is an input"]),
-        case("distort --name ../x", vec![], args(&["distort", "g.obj", "--qp", "8", "-o", "out", "--name", "../x"]), &["--name", "../x"]),
-        case("distort --name ''", vec![], args(&["distort", "g.obj", "--qp", "8", "-o", "out", "--name", ""]), &["--name"]),
-        case("distort --name a/b", vec![], args(&["distort", "g.obj", "--qp", "8", "-o", "out", "--name", "a/b"]), &["--name", "a/b"]),
+        case(
+            "distort without parameters into the source folder",
+            vec![],
+            args(&["distort", "g.obj", "-o", "."]),
+            &["./g.", "is an input"],
+        ),
+        case(
+            "distort --name ../x",
+            vec![],
+            args(&[
+                "distort", "g.obj", "--qp", "8", "-o", "out", "--name", "../x",
+            ]),
+            &["--name", "../x"],
+        ),
+        case(
+            "distort --name ''",
+            vec![],
+            args(&["distort", "g.obj", "--qp", "8", "-o", "out", "--name", ""]),
+            &["--name"],
+        ),
+        case(
+            "distort --name a/b",
+            vec![],
+            args(&[
+                "distort", "g.obj", "--qp", "8", "-o", "out", "--name", "a/b",
+            ]),
+            &["--name", "a/b"],
+        ),
     ]
 }
 
@@ -467,12 +847,28 @@ fn option_cases() -> Vec<Case> {
     let render = |extra: &[&str], message: &[&str]| {
         let mut a = args(&["render", "missing.obj", "-o", "out.png"]);
         a.extend(args(extra));
-        Case { class: "options", name: format!("render {}", extra.join(" ")), files: vec![], args: a, code: 2, message: strings(message), outputs: vec![] }
+        Case {
+            class: "options",
+            name: format!("render {}", extra.join(" ")),
+            files: vec![],
+            args: a,
+            code: 2,
+            message: strings(message),
+            outputs: vec![],
+        }
     };
     let score = |extra: &[&str], message: &[&str]| {
         let mut a = args(&["score"]);
         a.extend(args(extra));
-        Case { class: "options", name: format!("score {}", extra.join(" ")), files: vec![], args: a, code: 2, message: strings(message), outputs: vec![] }
+        Case {
+            class: "options",
+            name: format!("score {}", extra.join(" ")),
+            files: vec![],
+            args: a,
+            code: 2,
+            message: strings(message),
+            outputs: vec![],
+        }
     };
     let other = |all: &[&str], message: &[&str]| Case {
         class: "options",
@@ -492,21 +888,50 @@ fn option_cases() -> Vec<Case> {
         render(&["--yaw", "nan"], &["--yaw"]),
         render(&["--yaw", "inf"], &["--yaw"]),
         score(&["missing.obj"], &["distorted"]),
-        score(&["missing.obj", "missing2.obj", "--min-coverage", "2"], &["--min-coverage"]),
-        score(&["missing.obj", "missing2.obj", "--min-coverage", "-0.5"], &["--min-coverage"]),
-        score(&["missing.obj", "missing2.obj", "--min-coverage", "nan"], &["--min-coverage"]),
-        score(&["missing.obj", "missing2.obj", "--views", "0"], &["--views"]),
-        other(&["distort", "missing.obj", "-o", "out", "--qp", "99"], &["--qp"]),
-        other(&["distort", "missing.obj", "-o", "out", "--tq", "101"], &["--tq"]),
-        other(&["dataset", "missing.obj", "-o", "out", "--lod", "0,3"], &["--lod"]),
-        other(&["dataset", "missing.obj", "-o", "out", "--ts", "0"], &["--ts"]),
+        score(
+            &["missing.obj", "missing2.obj", "--min-coverage", "2"],
+            &["--min-coverage"],
+        ),
+        score(
+            &["missing.obj", "missing2.obj", "--min-coverage", "-0.5"],
+            &["--min-coverage"],
+        ),
+        score(
+            &["missing.obj", "missing2.obj", "--min-coverage", "nan"],
+            &["--min-coverage"],
+        ),
+        score(
+            &["missing.obj", "missing2.obj", "--views", "0"],
+            &["--views"],
+        ),
+        other(
+            &["distort", "missing.obj", "-o", "out", "--qp", "99"],
+            &["--qp"],
+        ),
+        other(
+            &["distort", "missing.obj", "-o", "out", "--tq", "101"],
+            &["--tq"],
+        ),
+        other(
+            &["dataset", "missing.obj", "-o", "out", "--lod", "0,3"],
+            &["--lod"],
+        ),
+        other(
+            &["dataset", "missing.obj", "-o", "out", "--ts", "0"],
+            &["--ts"],
+        ),
         other(&["characterize"], &["MESH"]),
     ]
 }
 
 /// Problems of files other than meshes: manifests, images, models, outputs.
 fn other_file_cases() -> Vec<Case> {
-    let case = |class: &'static str, name: &str, files: Vec<(String, Vec<u8>)>, args: Vec<String>, code: i32, message: &[&str]| Case {
+    let case = |class: &'static str,
+                name: &str,
+                files: Vec<(String, Vec<u8>)>,
+                args: Vec<String>,
+                code: i32,
+                message: &[&str]| Case {
         class,
         name: name.into(),
         files,
@@ -517,30 +942,133 @@ fn other_file_cases() -> Vec<Case> {
     };
     let pair = |a: Vec<u8>, b: Vec<u8>| vec![("a.png".to_string(), a), ("b.png".to_string(), b)];
     vec![
-        case("manifest", "missing manifest", vec![], args(&["score", "--manifest", "nope.csv"]), 3, &["nope.csv"]),
-        case("manifest", "manifest without a path column", vec![("m.csv".into(), b"stimulus,model\na,b\n".to_vec())], args(&["score", "--manifest", "m.csv"]), 3, &["m.csv", "path"]),
-        case("manifest", "manifest row with a missing mesh", {
-            let mut f = grid_files("m/source/m");
-            f.push(("m.csv".into(), b"stimulus,model,path\na,m,gone.obj\n".to_vec()));
-            f
-        }, args(&["score", "--manifest", "m.csv"]), 3, &["gone.obj"]),
-        case("images", "images of two sizes", pair(texture_png(64, 48), texture_png(32, 48)), args(&["score", "--images", "a.png", "b.png"]), 3, &["b.png", "size"]),
-        case("images", "image of 100000 x 100000", pair(texture_png(64, 48), png_header_only(100_000, 100_000)), args(&["score", "--images", "a.png", "b.png"]), 3, &["b.png"]),
-        case("images", "image of 12000 x 12000", pair(png_header_only(12_000, 12_000), png_header_only(12_000, 12_000)), args(&["score", "--images", "a.png", "b.png"]), 3, &["a.png", "too large"]),
-        case("images", "truncated image", pair(texture_png(64, 48), texture_png(64, 48)[..40].to_vec()), args(&["score", "--images", "a.png", "b.png"]), 3, &["b.png"]),
-        case("images", "mask of another size", {
-            let mut f = pair(texture_png(64, 48), texture_png(64, 48));
-            f.push(("mask.png".into(), texture_png(8, 8)));
-            f
-        }, args(&["score", "--images", "a.png", "b.png", "--mask", "mask.png"]), 3, &["mask.png", "size"]),
-        case("model", "model folder without its files", vec![("model/readme".into(), b"x".to_vec())], args(&["score", "--images", "x.png", "y.png", "--model", "model"]), 3, &["model"]),
-        case("model", "model files that are not ONNX", {
-            let mut f = pair(texture_png(64, 48), texture_png(64, 48));
-            f.push(("model/features.onnx".into(), b"not a model".to_vec()));
-            f.push(("model/head.onnx".into(), b"not a model".to_vec()));
-            f
-        }, args(&["score", "--images", "a.png", "b.png", "--model", "model", "--backend", "tract"]), 3, &["features.onnx"]),
-        case("output", "output in a folder that cannot be made", grid_files("g"), args(&["render", "g.obj", "-o", "g.png/sub/out.png", "--msaa", "1", "--width", "64", "--height", "48"]), 1, &["g.png/sub"]),
+        case(
+            "manifest",
+            "missing manifest",
+            vec![],
+            args(&["score", "--manifest", "nope.csv"]),
+            3,
+            &["nope.csv"],
+        ),
+        case(
+            "manifest",
+            "manifest without a path column",
+            vec![("m.csv".into(), b"stimulus,model\na,b\n".to_vec())],
+            args(&["score", "--manifest", "m.csv"]),
+            3,
+            &["m.csv", "path"],
+        ),
+        case(
+            "manifest",
+            "manifest row with a missing mesh",
+            {
+                let mut f = grid_files("m/source/m");
+                f.push((
+                    "m.csv".into(),
+                    b"stimulus,model,path\na,m,gone.obj\n".to_vec(),
+                ));
+                f
+            },
+            args(&["score", "--manifest", "m.csv"]),
+            3,
+            &["gone.obj"],
+        ),
+        case(
+            "images",
+            "images of two sizes",
+            pair(texture_png(64, 48), texture_png(32, 48)),
+            args(&["score", "--images", "a.png", "b.png"]),
+            3,
+            &["b.png", "size"],
+        ),
+        case(
+            "images",
+            "image of 100000 x 100000",
+            pair(texture_png(64, 48), png_header_only(100_000, 100_000)),
+            args(&["score", "--images", "a.png", "b.png"]),
+            3,
+            &["b.png"],
+        ),
+        case(
+            "images",
+            "image of 12000 x 12000",
+            pair(
+                png_header_only(12_000, 12_000),
+                png_header_only(12_000, 12_000),
+            ),
+            args(&["score", "--images", "a.png", "b.png"]),
+            3,
+            &["a.png", "too large"],
+        ),
+        case(
+            "images",
+            "truncated image",
+            pair(texture_png(64, 48), texture_png(64, 48)[..40].to_vec()),
+            args(&["score", "--images", "a.png", "b.png"]),
+            3,
+            &["b.png"],
+        ),
+        case(
+            "images",
+            "mask of another size",
+            {
+                let mut f = pair(texture_png(64, 48), texture_png(64, 48));
+                f.push(("mask.png".into(), texture_png(8, 8)));
+                f
+            },
+            args(&["score", "--images", "a.png", "b.png", "--mask", "mask.png"]),
+            3,
+            &["mask.png", "size"],
+        ),
+        case(
+            "model",
+            "model folder without its files",
+            vec![("model/readme".into(), b"x".to_vec())],
+            args(&["score", "--images", "x.png", "y.png", "--model", "model"]),
+            3,
+            &["model"],
+        ),
+        case(
+            "model",
+            "model files that are not ONNX",
+            {
+                let mut f = pair(texture_png(64, 48), texture_png(64, 48));
+                f.push(("model/features.onnx".into(), b"not a model".to_vec()));
+                f.push(("model/head.onnx".into(), b"not a model".to_vec()));
+                f
+            },
+            args(&[
+                "score",
+                "--images",
+                "a.png",
+                "b.png",
+                "--model",
+                "model",
+                "--backend",
+                "tract",
+            ]),
+            3,
+            &["features.onnx"],
+        ),
+        case(
+            "output",
+            "output in a folder that cannot be made",
+            grid_files("g"),
+            args(&[
+                "render",
+                "g.obj",
+                "-o",
+                "g.png/sub/out.png",
+                "--msaa",
+                "1",
+                "--width",
+                "64",
+                "--height",
+                "48",
+            ]),
+            1,
+            &["g.png/sub"],
+        ),
     ]
 }
 
@@ -556,7 +1084,10 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
             if path.is_dir() {
                 stack.push(path);
             } else {
-                files.insert(path.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&path).unwrap());
+                files.insert(
+                    path.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&path).unwrap(),
+                );
             }
         }
     }
@@ -572,7 +1103,10 @@ fn run_case(case: &Case) -> Result<(), String> {
     for (name, bytes) in &case.files {
         let path = dir.join(name);
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-        std::fs::File::create(&path).unwrap().write_all(bytes).unwrap();
+        std::fs::File::create(&path)
+            .unwrap()
+            .write_all(bytes)
+            .unwrap();
     }
     let before = snapshot(tmp.path());
     let mut child = Command::new(env!("CARGO_BIN_EXE_tmqa"))
@@ -616,13 +1150,27 @@ fn run_case(case: &Case) -> Result<(), String> {
             None => return Err(format!("input {} was removed", path.display())),
         }
     }
-    let allowed: BTreeSet<PathBuf> = case.outputs.iter().map(|o| Path::new("case").join(o)).collect();
+    let allowed: BTreeSet<PathBuf> = case
+        .outputs
+        .iter()
+        .map(|o| Path::new("case").join(o))
+        .collect();
     // Lock files under `.tmqa/` are the batch commands' coordination state (flock), not
     // output: they stay, so that every later run locks the same file.
-    let is_lock = |p: &Path| p.components().any(|c| c.as_os_str() == ".tmqa") && p.extension().is_some_and(|e| e == "lock") || p.ends_with(".tmqa/lock");
-    let new: Vec<&PathBuf> = after.keys().filter(|p| !before.contains_key(*p) && !is_lock(p)).collect();
+    let is_lock = |p: &Path| {
+        p.components().any(|c| c.as_os_str() == ".tmqa")
+            && p.extension().is_some_and(|e| e == "lock")
+            || p.ends_with(".tmqa/lock")
+    };
+    let new: Vec<&PathBuf> = after
+        .keys()
+        .filter(|p| !before.contains_key(*p) && !is_lock(p))
+        .collect();
     if let Some(stray) = new.iter().find(|p| !allowed.contains(**p)) {
-        return Err(format!("left {} behind (new files: {new:?})", stray.display()));
+        return Err(format!(
+            "left {} behind (new files: {new:?})",
+            stray.display()
+        ));
     }
     if let Some(missing) = allowed.iter().find(|p| !after.contains_key(*p)) {
         return Err(format!("did not write {}", missing.display()));
@@ -636,11 +1184,15 @@ fn run_case(case: &Case) -> Result<(), String> {
 /// A successful render must show the object: not every pixel the background's colour.
 fn check_render_is_not_blank(dir: &Path, outputs: &[String]) -> Result<(), String> {
     for output in outputs.iter().filter(|o| o.ends_with("out.png")) {
-        let image = image::open(dir.join(output)).map_err(|e| e.to_string())?.into_rgb8();
+        let image = image::open(dir.join(output))
+            .map_err(|e| e.to_string())?
+            .into_rgb8();
         let background = *image.get_pixel(0, 0);
         let object = image.pixels().filter(|p| **p != background).count();
         if object < 50 {
-            return Err(format!("{output} is blank ({object} pixels differ from the background)"));
+            return Err(format!(
+                "{output} is blank ({object} pixels differ from the background)"
+            ));
         }
     }
     Ok(())
@@ -648,16 +1200,30 @@ fn check_render_is_not_blank(dir: &Path, outputs: &[String]) -> Result<(), Strin
 
 #[test]
 fn every_bad_input_gets_a_clear_error_and_leaves_everything_as_it_was() {
-    let corpus: Vec<Case> = [obj_cases(), mtl_and_texture_cases(), gltf_cases(), extreme_cases(), valid_but_unusual_cases(), overwrite_cases(), option_cases(), other_file_cases()]
-        .into_iter()
-        .flatten()
-        .collect();
+    let corpus: Vec<Case> = [
+        obj_cases(),
+        mtl_and_texture_cases(),
+        gltf_cases(),
+        extreme_cases(),
+        valid_but_unusual_cases(),
+        overwrite_cases(),
+        option_cases(),
+        other_file_cases(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     let only = std::env::var("TMQA_CORPUS_ONLY").ok();
     let failures: Vec<String> = corpus
         .iter()
-        .filter(|case| only.as_deref().is_none_or(|o| case.name.contains(o) || case.class == o))
+        .filter(|case| {
+            only.as_deref()
+                .is_none_or(|o| case.name.contains(o) || case.class == o)
+        })
         .filter_map(|case| {
-            let failure = run_case(case).err().map(|e| format!("[{}] {}: {e}", case.class, case.name));
+            let failure = run_case(case)
+                .err()
+                .map(|e| format!("[{}] {}: {e}", case.class, case.name));
             if let Some(f) = &failure {
                 eprintln!("FAIL {f}");
             }
@@ -665,6 +1231,17 @@ fn every_bad_input_gets_a_clear_error_and_leaves_everything_as_it_was() {
         })
         .collect();
     let classes: BTreeSet<&str> = corpus.iter().map(|c| c.class).collect();
-    println!("bad-input corpus: {} cases in {} classes ({})", corpus.len(), classes.len(), classes.iter().copied().collect::<Vec<_>>().join(", "));
-    assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), corpus.len(), failures.join("\n"));
+    println!(
+        "bad-input corpus: {} cases in {} classes ({})",
+        corpus.len(),
+        classes.len(),
+        classes.iter().copied().collect::<Vec<_>>().join(", ")
+    );
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        corpus.len(),
+        failures.join("\n")
+    );
 }

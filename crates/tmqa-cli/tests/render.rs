@@ -4,7 +4,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn tmqa(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tmqa")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_tmqa"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn stderr(out: &Output) -> String {
@@ -17,7 +20,13 @@ fn write_pebble(dir: &Path, name: &str, scale: f32) -> PathBuf {
     for p in &mut mesh.positions {
         *p *= scale;
     }
-    mesh.materials[0].texture.as_ref().unwrap().image.save(dir.join("pebble.png")).unwrap();
+    mesh.materials[0]
+        .texture
+        .as_ref()
+        .unwrap()
+        .image
+        .save(dir.join("pebble.png"))
+        .unwrap();
     let obj = dir.join(format!("{name}.obj"));
     tmqa_mesh::write_obj(&mesh, &obj, &[Some("pebble.png".into())], false).unwrap();
     obj
@@ -37,7 +46,8 @@ fn renders_png_and_sidecar() {
     let image = image::open(&png).unwrap().into_rgb8();
     assert_eq!(image.dimensions(), (650, 550));
     let printed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let sidecar: serde_json::Value = serde_json::from_slice(&std::fs::read(png.with_extension("json")).unwrap()).unwrap();
+    let sidecar: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(png.with_extension("json")).unwrap()).unwrap();
     assert_eq!(printed, sidecar);
     assert_eq!(sidecar["mode"], "full");
     assert_eq!(sidecar["conditions"]["ambient"], 0.3);
@@ -51,7 +61,12 @@ fn reference_gives_the_reference_camera() {
     let reference = write_pebble(tmp.path(), "ref", 1.0);
     let big = write_pebble(tmp.path(), "big", 2.0);
     let png = |n: &str| tmp.path().join(n);
-    for (mesh, refr, out) in [(&reference, None, "ref.png"), (&reference, Some(&reference), "ref_ref.png"), (&big, Some(&reference), "big_ref.png"), (&big, None, "big_own.png")] {
+    for (mesh, refr, out) in [
+        (&reference, None, "ref.png"),
+        (&reference, Some(&reference), "ref_ref.png"),
+        (&big, Some(&reference), "big_ref.png"),
+        (&big, None, "big_own.png"),
+    ] {
         let mut args = vec!["render", s(mesh), "-o"];
         let out_path = png(out);
         args.push(s(&out_path));
@@ -62,29 +77,74 @@ fn reference_gives_the_reference_camera() {
         assert!(run.status.success(), "{}", stderr(&run));
     }
     let load = |n: &str| image::open(png(n)).unwrap().into_rgb8();
-    assert!(load("ref.png") == load("ref_ref.png"), "the reference rendered with itself as reference is unchanged");
-    assert!(load("big_own.png") != load("big_ref.png"), "a 2x copy is not re-normalised under --reference");
-    let sidecar: serde_json::Value = serde_json::from_slice(&std::fs::read(png("big_ref.json")).unwrap()).unwrap();
-    assert!((sidecar["normalization"]["radius"].as_f64().unwrap() - 1.0).abs() < 0.2, "{}", sidecar["normalization"]);
+    assert!(
+        load("ref.png") == load("ref_ref.png"),
+        "the reference rendered with itself as reference is unchanged"
+    );
+    assert!(
+        load("big_own.png") != load("big_ref.png"),
+        "a 2x copy is not re-normalised under --reference"
+    );
+    let sidecar: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(png("big_ref.json")).unwrap()).unwrap();
+    assert!(
+        (sidecar["normalization"]["radius"].as_f64().unwrap() - 1.0).abs() < 0.2,
+        "{}",
+        sidecar["normalization"]
+    );
 }
 
 #[test]
 fn views_and_turntable_write_numbered_frames() {
     let tmp = tempfile::tempdir().unwrap();
     let png = tmp.path().join("v.png");
-    let out = tmqa(&["render", "builtin:pebble", "--views", "4", "--width", "64", "--height", "48", "-o", s(&png)]);
+    let out = tmqa(&[
+        "render",
+        "builtin:pebble",
+        "--views",
+        "4",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "-o",
+        s(&png),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     for k in 0..4 {
-        assert_eq!(image::open(tmp.path().join(format!("v_v{k}.png"))).unwrap().width(), 64);
+        assert_eq!(
+            image::open(tmp.path().join(format!("v_v{k}.png")))
+                .unwrap()
+                .width(),
+            64
+        );
     }
     let turn = tmp.path().join("t.png");
-    let out = tmqa(&["render", "builtin:pebble", "--turntable", "3", "--width", "64", "--height", "48", "-o", s(&turn)]);
+    let out = tmqa(&[
+        "render",
+        "builtin:pebble",
+        "--turntable",
+        "3",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "-o",
+        s(&turn),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     for k in 0..3 {
         assert!(tmp.path().join(format!("t_{k:04}.png")).exists());
     }
-    let has_ffmpeg = Command::new("ffmpeg").arg("-version").output().is_ok_and(|o| o.status.success());
-    assert_eq!(tmp.path().join("t.mp4").exists(), has_ffmpeg, "MP4 exactly when ffmpeg is installed");
+    let has_ffmpeg = Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    assert_eq!(
+        tmp.path().join("t.mp4").exists(),
+        has_ffmpeg,
+        "MP4 exactly when ffmpeg is installed"
+    );
     println!("turntable MP4 checked (ffmpeg installed: {has_ffmpeg})");
 }
 
@@ -94,8 +154,17 @@ fn bad_input_exits_3_naming_the_file() {
     let png = tmp.path().join("x.png");
     let missing = tmqa(&["render", "/nonexistent/model.obj", "-o", s(&png)]);
     assert_eq!(missing.status.code(), Some(3));
-    assert!(stderr(&missing).contains("/nonexistent/model.obj"), "{}", stderr(&missing));
-    assert_eq!(stderr(&missing).matches("os error 2").count(), 1, "the cause is said once: {}", stderr(&missing));
+    assert!(
+        stderr(&missing).contains("/nonexistent/model.obj"),
+        "{}",
+        stderr(&missing)
+    );
+    assert_eq!(
+        stderr(&missing).matches("os error 2").count(),
+        1,
+        "the cause is said once: {}",
+        stderr(&missing)
+    );
 
     let bad = tmp.path().join("bad.obj");
     std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n").unwrap();

@@ -5,10 +5,15 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use tmqa_study::{Playlist, PlaylistFile, Trial, TrialKind, PLAYLIST_FORMAT, PLAYLIST_FORMAT_VERSION};
+use tmqa_study::{
+    Playlist, PlaylistFile, Trial, TrialKind, PLAYLIST_FORMAT, PLAYLIST_FORMAT_VERSION,
+};
 
 fn tmqa(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tmqa")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_tmqa"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn text(bytes: &[u8]) -> String {
@@ -26,8 +31,15 @@ fn write_grid(dir: &Path, with_mos: bool) {
                 let name = format!("src{s}_simpL{lod}_qp10_qt10_decompJPEG_512x512_Q{tq}");
                 manifest += &format!("{name},src{s},{lod},10,10,512,{tq},src{s}/{name}.obj\n");
                 let distance = 0.05 * lod as f64 + 0.04 * (4 - k) as f64 + 0.01 * s as f64;
-                let mos = if with_mos { format!("{:.4}", 5.0 - 8.0 * distance) } else { String::new() };
-                scores += &format!("{name},src{s},{distance:.4},{mos},{:.4}\n", 1.0 - 0.01 * (4 - k) as f64 - 0.002 * lod as f64);
+                let mos = if with_mos {
+                    format!("{:.4}", 5.0 - 8.0 * distance)
+                } else {
+                    String::new()
+                };
+                scores += &format!(
+                    "{name},src{s},{distance:.4},{mos},{:.4}\n",
+                    1.0 - 0.01 * (4 - k) as f64 - 0.002 * lod as f64
+                );
             }
         }
     }
@@ -40,19 +52,45 @@ fn select_playlists_and_mos_run_from_a_scored_grid_to_a_mos_table() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     write_grid(dir, true);
-    let (manifest, selection, playlists) = (dir.join("manifest.csv"), dir.join("selection.csv"), dir.join("playlists.json"));
-    let run = tmqa(&["select", "--manifest", manifest.to_str().unwrap(), "--n", "40", "-o", selection.to_str().unwrap()]);
+    let (manifest, selection, playlists) = (
+        dir.join("manifest.csv"),
+        dir.join("selection.csv"),
+        dir.join("playlists.json"),
+    );
+    let run = tmqa(&[
+        "select",
+        "--manifest",
+        manifest.to_str().unwrap(),
+        "--n",
+        "40",
+        "-o",
+        selection.to_str().unwrap(),
+    ]);
     assert!(run.status.success(), "{}", text(&run.stderr));
     let out = text(&run.stdout);
-    assert!(out.contains("the scoring model's own MOS mapping") && out.contains("rank mapping"), "{out}");
+    assert!(
+        out.contains("the scoring model's own MOS mapping") && out.contains("rank mapping"),
+        "{out}"
+    );
     assert!(out.contains("per source: 10 to 10 (4 sources)"), "{out}");
     assert!(image::open(dir.join("selection.png")).unwrap().width() > 500);
     let rows = tmqa_study::select::read_selection(&selection).unwrap();
     assert_eq!(rows.iter().filter(|r| r.selected).count(), 40);
 
-    let run = tmqa(&["playlists", selection.to_str().unwrap(), "--size", "20", "-o", playlists.to_str().unwrap()]);
+    let run = tmqa(&[
+        "playlists",
+        selection.to_str().unwrap(),
+        "--size",
+        "20",
+        "-o",
+        playlists.to_str().unwrap(),
+    ]);
     assert!(run.status.success(), "{}", text(&run.stderr));
-    assert!(text(&run.stdout).contains("2 playlists"), "{}", text(&run.stdout));
+    assert!(
+        text(&run.stdout).contains("2 playlists"),
+        "{}",
+        text(&run.stdout)
+    );
     let file = tmqa_study::read_playlist_file(&playlists).unwrap();
     assert_eq!(file.playlists.len(), 2);
     assert_eq!(file.training.len(), 5);
@@ -62,26 +100,61 @@ fn select_playlists_and_mos_run_from_a_scored_grid_to_a_mos_table() {
     for playlist in &file.playlists {
         for r in 0..10 {
             for t in &playlist.trials {
-                let score = if r == 9 && playlist.id == "p000" { 5 } else { t.pseudo_mos.round() as u8 };
-                ratings += &format!("{}_{r},{},{},{},{},{score},2026-01-01T00:00:00Z\n", playlist.id, playlist.id, t.trial, t.stimulus, t.kind.as_str());
+                let score = if r == 9 && playlist.id == "p000" {
+                    5
+                } else {
+                    t.pseudo_mos.round() as u8
+                };
+                ratings += &format!(
+                    "{}_{r},{},{},{},{},{score},2026-01-01T00:00:00Z\n",
+                    playlist.id,
+                    playlist.id,
+                    t.trial,
+                    t.stimulus,
+                    t.kind.as_str()
+                );
             }
         }
     }
-    let (ratings_path, mos_path, figures) = (dir.join("ratings.csv"), dir.join("mos.csv"), dir.join("figures"));
+    let (ratings_path, mos_path, figures) = (
+        dir.join("ratings.csv"),
+        dir.join("mos.csv"),
+        dir.join("figures"),
+    );
     std::fs::write(&ratings_path, ratings).unwrap();
-    let run = tmqa(&["mos", ratings_path.to_str().unwrap(), "-o", mos_path.to_str().unwrap(), "--plots", figures.to_str().unwrap(), "--json"]);
+    let run = tmqa(&[
+        "mos",
+        ratings_path.to_str().unwrap(),
+        "-o",
+        mos_path.to_str().unwrap(),
+        "--plots",
+        figures.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(run.status.success(), "{}", text(&run.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(summary["screening"]["participants"], 20);
-    assert_eq!(summary["screening"]["golden_unit_rejected"], 1, "the constant-5 rater rates the poor golden unit 5");
+    assert_eq!(
+        summary["screening"]["golden_unit_rejected"], 1,
+        "the constant-5 rater rates the poor golden unit 5"
+    );
     assert_eq!(summary["stimuli"], 40);
     let table = tmqa_study::mos::read_mos_table(&mos_path).unwrap();
     assert!(table.iter().all(|r| r.n == 9 || r.n == 10));
-    assert!(std::fs::read_to_string(&mos_path).unwrap().starts_with("\"stimulus\",\"MOS\",\"sd\",\"freq\",\"CI\",\"MOS_norm\"\n"));
+    assert!(std::fs::read_to_string(&mos_path)
+        .unwrap()
+        .starts_with("\"stimulus\",\"MOS\",\"sd\",\"freq\",\"CI\",\"MOS_norm\"\n"));
     for figure in ["raw_scores.png", "mos.png", "ci_per_source.png"] {
         assert!(figures.join(figure).is_file(), "{figure}");
     }
-    let run = tmqa(&["mos", ratings_path.to_str().unwrap(), "-o", dir.join("mle.csv").to_str().unwrap(), "--method", "mle"]);
+    let run = tmqa(&[
+        "mos",
+        ratings_path.to_str().unwrap(),
+        "-o",
+        dir.join("mle.csv").to_str().unwrap(),
+        "--method",
+        "mle",
+    ]);
     assert!(run.status.success(), "{}", text(&run.stderr));
     assert!(dir.join("mle_participants.csv").is_file());
 }
@@ -92,20 +165,49 @@ fn bad_study_inputs_are_named_with_exit_code_3() {
     let dir = tmp.path();
     write_grid(dir, false);
     let manifest = dir.join("manifest.csv");
-    let run = tmqa(&["select", "--manifest", manifest.to_str().unwrap(), "--n", "10", "-o", dir.join("s.csv").to_str().unwrap()]);
+    let run = tmqa(&[
+        "select",
+        "--manifest",
+        manifest.to_str().unwrap(),
+        "--n",
+        "10",
+        "-o",
+        dir.join("s.csv").to_str().unwrap(),
+    ]);
     assert_eq!(run.status.code(), Some(3));
-    assert!(text(&run.stderr).contains("manifest_scores.csv") && text(&run.stderr).contains("--calibrate"), "{}", text(&run.stderr));
+    assert!(
+        text(&run.stderr).contains("manifest_scores.csv")
+            && text(&run.stderr).contains("--calibrate"),
+        "{}",
+        text(&run.stderr)
+    );
     assert!(!dir.join("s.csv").exists(), "no output on error");
     let ratings = dir.join("ratings.csv");
-    std::fs::write(&ratings, "participant,playlist,trial,stimulus,kind,score,time\na,p,t,s,stimulus,7,x\n").unwrap();
-    let run = tmqa(&["mos", ratings.to_str().unwrap(), "-o", dir.join("m.csv").to_str().unwrap()]);
+    std::fs::write(
+        &ratings,
+        "participant,playlist,trial,stimulus,kind,score,time\na,p,t,s,stimulus,7,x\n",
+    )
+    .unwrap();
+    let run = tmqa(&[
+        "mos",
+        ratings.to_str().unwrap(),
+        "-o",
+        dir.join("m.csv").to_str().unwrap(),
+    ]);
     assert_eq!(run.status.code(), Some(3));
-    assert!(text(&run.stderr).contains("ratings.csv: line 2: score \"7\" is not an integer 1..5"), "{}", text(&run.stderr));
+    assert!(
+        text(&run.stderr).contains("ratings.csv: line 2: score \"7\" is not an integer 1..5"),
+        "{}",
+        text(&run.stderr)
+    );
 }
 
 #[test]
 fn videos_renders_each_listed_video_once_and_resumes() {
-    let has_ffmpeg = Command::new("ffmpeg").arg("-version").output().is_ok_and(|o| o.status.success());
+    let has_ffmpeg = Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
     if !has_ffmpeg {
         println!("skipped: ffmpeg is not installed");
         return;
@@ -114,11 +216,32 @@ fn videos_renders_each_listed_video_once_and_resumes() {
     let dir = tmp.path();
     let mesh = tmqa_mesh::procedural::textured_pebble(48, 24, 64);
     let obj = dir.join("pebble.obj");
-    mesh.materials[0].texture.as_ref().unwrap().image.save(dir.join("pebble.png")).unwrap();
+    mesh.materials[0]
+        .texture
+        .as_ref()
+        .unwrap()
+        .image
+        .save(dir.join("pebble.png"))
+        .unwrap();
     tmqa_mesh::write_obj(&mesh, &obj, &[Some("pebble.png".into())], false).unwrap();
     let data = dir.join("data");
     let spec = format!("pebble={}", obj.display());
-    let run = tmqa(&["dataset", &spec, "-o", data.to_str().unwrap(), "--lod", "1", "--qp", "8", "--qt", "10", "--ts", "32", "--tq", "10"]);
+    let run = tmqa(&[
+        "dataset",
+        &spec,
+        "-o",
+        data.to_str().unwrap(),
+        "--lod",
+        "1",
+        "--qp",
+        "8",
+        "--qt",
+        "10",
+        "--ts",
+        "32",
+        "--tq",
+        "10",
+    ]);
     assert!(run.status.success(), "{}", text(&run.stderr));
     let stimulus = "pebble_simpL1_qp8_qt10_decompJPEG_32x32_Q10";
     let trial = Trial {
@@ -133,25 +256,66 @@ fn videos_renders_each_listed_video_once_and_resumes() {
     let file = PlaylistFile {
         format: PLAYLIST_FORMAT.into(),
         version: PLAYLIST_FORMAT_VERSION,
-        video: tmqa_study::VideoSpec { width: 64, height: 48, fps: 30, seconds: 0.1, bitrate_kbps: 500 },
+        video: tmqa_study::VideoSpec {
+            width: 64,
+            height: 48,
+            fps: 30,
+            seconds: 0.1,
+            bitrate_kbps: 500,
+        },
         training: vec![],
-        videos: vec!["pebble/reference.mp4".into(), format!("pebble/{stimulus}.mp4")],
-        playlists: vec![Playlist { id: "p000".into(), trials: vec![trial] }],
+        videos: vec![
+            "pebble/reference.mp4".into(),
+            format!("pebble/{stimulus}.mp4"),
+        ],
+        playlists: vec![Playlist {
+            id: "p000".into(),
+            trials: vec![trial],
+        }],
     };
     let playlists = dir.join("playlists.json");
     tmqa_study::write_playlist_file(&playlists, &file).unwrap();
     let videos = dir.join("videos");
     let manifest = data.join("manifest.csv");
-    let args = ["videos", playlists.to_str().unwrap(), "--manifest", manifest.to_str().unwrap(), "-o", videos.to_str().unwrap(), "--msaa", "1"];
+    let args = [
+        "videos",
+        playlists.to_str().unwrap(),
+        "--manifest",
+        manifest.to_str().unwrap(),
+        "-o",
+        videos.to_str().unwrap(),
+        "--msaa",
+        "1",
+    ];
     let run = tmqa(&args);
     assert!(run.status.success(), "{}", text(&run.stderr));
-    assert!(text(&run.stdout).starts_with("2 videos written, 0 already there"), "{}", text(&run.stdout));
+    assert!(
+        text(&run.stdout).starts_with("2 videos written, 0 already there"),
+        "{}",
+        text(&run.stdout)
+    );
     let probe = Command::new("ffprobe")
-        .args(["-v", "error", "-count_frames", "-show_entries", "stream=width,height,nb_read_frames", "-of", "csv=p=0"])
+        .args([
+            "-v",
+            "error",
+            "-count_frames",
+            "-show_entries",
+            "stream=width,height,nb_read_frames",
+            "-of",
+            "csv=p=0",
+        ])
         .arg(videos.join(format!("pebble/{stimulus}.mp4")))
         .output()
         .unwrap();
-    assert_eq!(text(&probe.stdout).trim(), "64,48,3", "3 frames (30 fps x 0.1 s) of 64 x 48");
+    assert_eq!(
+        text(&probe.stdout).trim(),
+        "64,48,3",
+        "3 frames (30 fps x 0.1 s) of 64 x 48"
+    );
     let again = tmqa(&args);
-    assert!(text(&again.stdout).starts_with("0 videos written, 2 already there"), "{}", text(&again.stdout));
+    assert!(
+        text(&again.stdout).starts_with("0 videos written, 2 already there"),
+        "{}",
+        text(&again.stdout)
+    );
 }

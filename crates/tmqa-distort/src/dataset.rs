@@ -42,8 +42,12 @@ use tmqa_mesh::Mesh;
 pub use crate::shard::Shard;
 use crate::shard::{merge_rows, shard_files, stimulus_cost, Table};
 use crate::simplify::lod_face_targets;
-use crate::stimulus::{distort_mesh, distort_textures, extensions, simplify_levels, texture_names, write_textures};
-use crate::{Distortion, DistortError, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+use crate::stimulus::{
+    distort_mesh, distort_textures, extensions, simplify_levels, texture_names, write_textures,
+};
+use crate::{
+    DistortError, Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
+};
 
 /// A source model and the name its stimuli carry.
 pub struct Source {
@@ -71,7 +75,13 @@ pub struct StimulusRecord {
 }
 
 impl StimulusRecord {
-    pub fn new(model: &str, distortion: Distortion, mesh: MeshRecord, texture_bytes: usize, path: String) -> Self {
+    pub fn new(
+        model: &str,
+        distortion: Distortion,
+        mesh: MeshRecord,
+        texture_bytes: usize,
+        path: String,
+    ) -> Self {
         StimulusRecord {
             stimulus: distortion.stimulus_name(model),
             model: model.to_string(),
@@ -121,7 +131,13 @@ struct Unit {
 
 impl Unit {
     fn distortion(&self, ts: Option<TextureSize>, tq: Option<JpegQuality>) -> Distortion {
-        Distortion { lod: Some(self.lod), qp: Some(self.qp), qt: Some(self.qt), ts, tq }
+        Distortion {
+            lod: Some(self.lod),
+            qp: Some(self.qp),
+            qt: Some(self.qt),
+            ts,
+            tq,
+        }
     }
 }
 
@@ -133,7 +149,9 @@ struct ModelLayout {
 
 impl ModelLayout {
     fn texture_dir(&self, ts: TextureSize, tq: JpegQuality) -> PathBuf {
-        self.root.join("distortions").join(format!("JPEG_resize{ts}x{ts}_quality{tq}"))
+        self.root
+            .join("distortions")
+            .join(format!("JPEG_resize{ts}x{ts}_quality{tq}"))
     }
 
     fn source_dir(&self) -> PathBuf {
@@ -150,20 +168,37 @@ const STATE_DIR: &str = ".tmqa";
 
 /// Makes the grid `levels` of every source under `root` (see the module doc), calling
 /// `progress(n)` as `n` more stimuli are complete.
-pub fn generate(sources: &[Source], root: &Path, levels: &GridLevels, shard: Shard, progress: &(dyn Fn(usize) + Sync)) -> Result<Summary, DistortError> {
+pub fn generate(
+    sources: &[Source],
+    root: &Path,
+    levels: &GridLevels,
+    shard: Shard,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Summary, DistortError> {
     check_names(sources)?;
     let levels = &levels.without_repeats();
     if levels.is_empty() {
-        return Err(DistortError::InvalidParameter { name: "grid", value: "(empty)".into(), allowed: "every parameter needs at least one level" });
+        return Err(DistortError::InvalidParameter {
+            name: "grid",
+            value: "(empty)".into(),
+            allowed: "every parameter needs at least one level",
+        });
     }
     // A source Draco cannot quantize is refused before anything is written under the root.
     for source in sources {
         for &qp in &levels.qps {
-            crate::stimulus::check_quantizable(&source.mesh, qp)
-                .map_err(|reason| DistortError::Unquantizable(format!("source '{}': {reason}", source.name)))?;
+            crate::stimulus::check_quantizable(&source.mesh, qp).map_err(|reason| {
+                DistortError::Unquantizable(format!("source '{}': {reason}", source.name))
+            })?;
         }
     }
-    let layouts: Vec<ModelLayout> = sources.iter().map(|s| ModelLayout { name: s.name.clone(), root: root.join(&s.name) }).collect();
+    let layouts: Vec<ModelLayout> = sources
+        .iter()
+        .map(|s| ModelLayout {
+            name: s.name.clone(),
+            root: root.join(&s.name),
+        })
+        .collect();
     let all_units = units(sources.len(), levels);
     let units = &all_units[shard.range_by_cost(&unit_costs(&faces(sources), levels))];
     let textures_per_mesh = levels.sizes.len() * levels.qualities.len();
@@ -181,7 +216,11 @@ pub fn generate(sources: &[Source], root: &Path, levels: &GridLevels, shard: Sha
             record_split(root, &SplitRecord::new(shard.count, &identities, levels))?;
         }
     }
-    remove_strays(root, &models.iter().map(|&m| &layouts[m]).collect::<Vec<_>>(), levels)?;
+    remove_strays(
+        root,
+        &models.iter().map(|&m| &layouts[m]).collect::<Vec<_>>(),
+        levels,
+    )?;
 
     // Sources and textures first: every mesh file refers to its folder's texture.
     let textures_made: usize = models
@@ -196,23 +235,34 @@ pub fn generate(sources: &[Source], root: &Path, levels: &GridLevels, shard: Sha
 
     // Meshes: find the incomplete units, simplify what they need once per model, then make
     // the units in parallel.
-    let records: Vec<Option<MeshRecord>> = units.par_iter().map(|u| complete_record(u, &layouts[u.model], levels)).collect();
+    let records: Vec<Option<MeshRecord>> = units
+        .par_iter()
+        .map(|u| complete_record(u, &layouts[u.model], levels))
+        .collect();
     let done = records.iter().filter(|r| r.is_some()).count();
     progress(done * textures_per_mesh);
     let made = AtomicUsize::new(0);
     let mut records = records;
     for &m in &models {
-        let todo: Vec<usize> = (0..units.len()).filter(|&i| units[i].model == m && records[i].is_none()).collect();
+        let todo: Vec<usize> = (0..units.len())
+            .filter(|&i| units[i].model == m && records[i].is_none())
+            .collect();
         if todo.is_empty() {
             continue;
         }
         let lods: Vec<LevelOfDetail> = dedup_sorted(todo.iter().map(|&i| units[i].lod));
-        let simplified = simplify_levels(&sources[m].mesh, &lods.iter().map(|&l| Some(l)).collect::<Vec<_>>());
+        let simplified = simplify_levels(
+            &sources[m].mesh,
+            &lods.iter().map(|&l| Some(l)).collect::<Vec<_>>(),
+        );
         let new: Vec<(usize, MeshRecord)> = todo
             .par_iter()
             .map(|&i| {
                 let unit = &units[i];
-                let level = &simplified[lods.iter().position(|&l| l == unit.lod).expect("level simplified")];
+                let level = &simplified[lods
+                    .iter()
+                    .position(|&l| l == unit.lod)
+                    .expect("level simplified")];
                 let record = make_unit(unit, level, &sources[m].mesh, &layouts[m], levels)?;
                 made.fetch_add(1, Ordering::Relaxed);
                 progress(textures_per_mesh);
@@ -237,7 +287,16 @@ pub fn generate(sources: &[Source], root: &Path, levels: &GridLevels, shard: Sha
 /// Every (model, LoD, qp, qt) unit of the grid, in grid order.
 fn units(models: usize, levels: &GridLevels) -> Vec<Unit> {
     (0..models)
-        .flat_map(|model| levels.lods.iter().flat_map(move |&lod| levels.qps.iter().flat_map(move |&qp| levels.qts.iter().map(move |&qt| Unit { model, lod, qp, qt }))))
+        .flat_map(|model| {
+            levels.lods.iter().flat_map(move |&lod| {
+                levels.qps.iter().flat_map(move |&qp| {
+                    levels
+                        .qts
+                        .iter()
+                        .map(move |&qt| Unit { model, lod, qp, qt })
+                })
+            })
+        })
         .collect()
 }
 
@@ -266,11 +325,17 @@ fn unit_costs(faces: &[usize], levels: &GridLevels) -> Vec<u64> {
 /// How many stimuli `shard` of the grid `levels` of `sources` holds.
 pub fn stimuli_in_shard(sources: &[Source], levels: &GridLevels, shard: Shard) -> usize {
     let levels = levels.without_repeats();
-    shard.range_by_cost(&unit_costs(&faces(sources), &levels)).len() * levels.sizes.len() * levels.qualities.len()
+    shard
+        .range_by_cost(&unit_costs(&faces(sources), &levels))
+        .len()
+        * levels.sizes.len()
+        * levels.qualities.len()
 }
 
 fn lock_root(root: &Path) -> Result<tmqa_mesh::FileLock, DistortError> {
-    Ok(tmqa_mesh::FileLock::acquire(&root.join(STATE_DIR).join("lock"))?)
+    Ok(tmqa_mesh::FileLock::acquire(
+        &root.join(STATE_DIR).join("lock"),
+    )?)
 }
 
 /// What a model's outputs were made from: its name, size and content hash.
@@ -283,7 +348,11 @@ struct SourceRecord {
 
 impl SourceRecord {
     fn of(source: &Source) -> SourceRecord {
-        SourceRecord { name: source.name.clone(), faces: source.mesh.triangles.len(), hash: content_hash(&source.mesh) }
+        SourceRecord {
+            name: source.name.clone(),
+            faces: source.mesh.triangles.len(),
+            hash: content_hash(&source.mesh),
+        }
     }
 }
 
@@ -299,17 +368,30 @@ fn content_hash(mesh: &Mesh) -> String {
             }
         }
         fn floats(&mut self, values: impl IntoIterator<Item = f32>) {
-            values.into_iter().for_each(|v| self.bytes(&v.to_bits().to_le_bytes()));
+            values
+                .into_iter()
+                .for_each(|v| self.bytes(&v.to_bits().to_le_bytes()));
         }
         fn words(&mut self, values: impl IntoIterator<Item = u32>) {
-            values.into_iter().for_each(|v| self.bytes(&v.to_le_bytes()));
+            values
+                .into_iter()
+                .for_each(|v| self.bytes(&v.to_le_bytes()));
         }
     }
     let mut h = Fnv(0xcbf2_9ce4_8422_2325);
-    h.words([mesh.positions.len() as u32, mesh.uvs.len() as u32, mesh.triangles.len() as u32, mesh.materials.len() as u32]);
+    h.words([
+        mesh.positions.len() as u32,
+        mesh.uvs.len() as u32,
+        mesh.triangles.len() as u32,
+        mesh.materials.len() as u32,
+    ]);
     h.floats(mesh.positions.iter().flat_map(|p| p.to_array()));
     h.floats(mesh.uvs.iter().flat_map(|t| t.to_array()));
-    h.words(mesh.triangles.iter().flat_map(|t| t.position.into_iter().chain(t.uv).chain([t.material])));
+    h.words(
+        mesh.triangles
+            .iter()
+            .flat_map(|t| t.position.into_iter().chain(t.uv).chain([t.material])),
+    );
     for material in &mesh.materials {
         h.bytes(material.name.as_bytes());
         h.floats(material.diffuse);
@@ -326,7 +408,12 @@ fn content_hash(mesh: &Mesh) -> String {
 fn check_source(layout: &ModelLayout, source: &SourceRecord) -> Result<(), DistortError> {
     let path = layout.root.join(STATE_DIR).join("source.json");
     if let Ok(bytes) = std::fs::read(&path) {
-        let recorded: SourceRecord = serde_json::from_slice(&bytes).map_err(|e| DistortError::Conflict(format!("{}: not a source record ({e}); remove it", path.display())))?;
+        let recorded: SourceRecord = serde_json::from_slice(&bytes).map_err(|e| {
+            DistortError::Conflict(format!(
+                "{}: not a source record ({e}); remove it",
+                path.display()
+            ))
+        })?;
         if recorded.hash != source.hash {
             return Err(DistortError::Conflict(format!(
                 "{} was made from another source (content hash {}, {} faces; this one {}, {} faces): name this source apart (NAME=PATH), use another root, or remove {}",
@@ -341,7 +428,10 @@ fn check_source(layout: &ModelLayout, source: &SourceRecord) -> Result<(), Disto
         return Ok(());
     }
     create_dir(path.parent().expect("in a folder"))?;
-    tmqa_mesh::atomic_write_bytes(&path, &serde_json::to_vec_pretty(source).expect("a record serialises"))?;
+    tmqa_mesh::atomic_write_bytes(
+        &path,
+        &serde_json::to_vec_pretty(source).expect("a record serialises"),
+    )?;
     Ok(())
 }
 
@@ -373,11 +463,31 @@ impl SplitRecord {
 
     fn levels(&self) -> Result<GridLevels, DistortError> {
         Ok(GridLevels {
-            lods: self.lods.iter().map(|&v| LevelOfDetail::new(v)).collect::<Result<_, _>>()?,
-            qps: self.qps.iter().map(|&v| QuantizationBits::new(v)).collect::<Result<_, _>>()?,
-            qts: self.qts.iter().map(|&v| QuantizationBits::new(v)).collect::<Result<_, _>>()?,
-            sizes: self.sizes.iter().map(|&v| TextureSize::new(v)).collect::<Result<_, _>>()?,
-            qualities: self.qualities.iter().map(|&v| JpegQuality::new(v)).collect::<Result<_, _>>()?,
+            lods: self
+                .lods
+                .iter()
+                .map(|&v| LevelOfDetail::new(v))
+                .collect::<Result<_, _>>()?,
+            qps: self
+                .qps
+                .iter()
+                .map(|&v| QuantizationBits::new(v))
+                .collect::<Result<_, _>>()?,
+            qts: self
+                .qts
+                .iter()
+                .map(|&v| QuantizationBits::new(v))
+                .collect::<Result<_, _>>()?,
+            sizes: self
+                .sizes
+                .iter()
+                .map(|&v| TextureSize::new(v))
+                .collect::<Result<_, _>>()?,
+            qualities: self
+                .qualities
+                .iter()
+                .map(|&v| JpegQuality::new(v))
+                .collect::<Result<_, _>>()?,
         })
     }
 
@@ -385,14 +495,24 @@ impl SplitRecord {
     fn stimuli(&self) -> Result<Vec<(String, Shard)>, DistortError> {
         let levels = self.levels()?;
         let all = units(self.sources.len(), &levels);
-        let costs = unit_costs(&self.sources.iter().map(|s| s.faces).collect::<Vec<_>>(), &levels);
+        let costs = unit_costs(
+            &self.sources.iter().map(|s| s.faces).collect::<Vec<_>>(),
+            &levels,
+        );
         let mut stimuli = Vec::new();
         for index in 0..self.shards {
-            let shard = Shard { index, count: self.shards };
+            let shard = Shard {
+                index,
+                count: self.shards,
+            };
             for unit in &all[shard.range_by_cost(&costs)] {
                 for &ts in &levels.sizes {
                     for &tq in &levels.qualities {
-                        stimuli.push((unit.distortion(Some(ts), Some(tq)).stimulus_name(&self.sources[unit.model].name), shard));
+                        stimuli.push((
+                            unit.distortion(Some(ts), Some(tq))
+                                .stimulus_name(&self.sources[unit.model].name),
+                            shard,
+                        ));
                     }
                 }
             }
@@ -407,7 +527,9 @@ impl SplitRecord {
     fn read(root: &Path) -> Result<Option<SplitRecord>, DistortError> {
         let path = SplitRecord::path(root);
         match std::fs::read(&path) {
-            Ok(bytes) => serde_json::from_slice(&bytes).map(Some).map_err(|e| DistortError::Conflict(format!("{}: not a split record ({e})", path.display()))),
+            Ok(bytes) => serde_json::from_slice(&bytes).map(Some).map_err(|e| {
+                DistortError::Conflict(format!("{}: not a split record ({e})", path.display()))
+            }),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
             Err(e) => Err(DistortError::io(path, e)),
         }
@@ -430,10 +552,18 @@ fn record_split(root: &Path, split: &SplitRecord) -> Result<(), DistortError> {
 }
 
 /// Removes what killed runs left in the folders this run writes to.
-fn remove_strays(root: &Path, layouts: &[&ModelLayout], levels: &GridLevels) -> Result<(), DistortError> {
+fn remove_strays(
+    root: &Path,
+    layouts: &[&ModelLayout],
+    levels: &GridLevels,
+) -> Result<(), DistortError> {
     let mut dirs = vec![root.to_owned(), root.join(STATE_DIR)];
     for layout in layouts {
-        dirs.extend([layout.root.clone(), layout.source_dir(), layout.root.join(STATE_DIR)]);
+        dirs.extend([
+            layout.root.clone(),
+            layout.source_dir(),
+            layout.root.join(STATE_DIR),
+        ]);
         dirs.extend(texture_dirs(layout, levels));
     }
     for dir in dirs {
@@ -456,7 +586,9 @@ pub struct MergeSummary {
 /// exactly one shard, its own. `None` when the root has no shard manifests.
 pub fn merge_manifests(root: &Path) -> Result<Option<MergeSummary>, DistortError> {
     let files = shard_files(root, "manifest", ".csv")?;
-    let Some(count) = files.first().map(|f| f.shard.count) else { return Ok(None) };
+    let Some(count) = files.first().map(|f| f.shard.count) else {
+        return Ok(None);
+    };
     let _lock = lock_root(root)?;
     tmqa_mesh::remove_stray_temporaries(root)?;
     let expected = match SplitRecord::read(root)? {
@@ -470,21 +602,46 @@ pub fn merge_manifests(root: &Path) -> Result<Option<MergeSummary>, DistortError
         }
         None => Vec::new(),
     };
-    let home: HashMap<&str, Shard> = expected.iter().map(|(s, shard)| (s.as_str(), *shard)).collect();
+    let home: HashMap<&str, Shard> = expected
+        .iter()
+        .map(|(s, shard)| (s.as_str(), *shard))
+        .collect();
     let path = root.join("manifest.csv");
-    let existing = if path.is_file() { Some(Table::read(&path)?) } else { None };
-    let merged = merge_rows(&files, existing, expected.iter().map(|(s, _)| s.as_str()), |s| home.get(s).copied(), !expected.is_empty())?;
+    let existing = if path.is_file() {
+        Some(Table::read(&path)?)
+    } else {
+        None
+    };
+    let merged = merge_rows(
+        &files,
+        existing,
+        expected.iter().map(|(s, _)| s.as_str()),
+        |s| home.get(s).copied(),
+        !expected.is_empty(),
+    )?;
     tmqa_mesh::atomic_write_bytes(&path, merged.to_csv().as_bytes())?;
-    Ok(Some(MergeSummary { shards: count, stimuli: merged.rows.len(), merged: path }))
+    Ok(Some(MergeSummary {
+        shards: count,
+        stimuli: merged.rows.len(),
+        merged: path,
+    }))
 }
 
 fn check_names(sources: &[Source]) -> Result<(), DistortError> {
     for (i, s) in sources.iter().enumerate() {
         if let Err(allowed) = crate::params::check_model_name(&s.name) {
-            return Err(DistortError::InvalidParameter { name: "model name", value: format!("'{}'", s.name), allowed });
+            return Err(DistortError::InvalidParameter {
+                name: "model name",
+                value: format!("'{}'", s.name),
+                allowed,
+            });
         }
         if sources[..i].iter().any(|o| o.name == s.name) {
-            return Err(DistortError::InvalidParameter { name: "model name", value: format!("'{}'", s.name), allowed: "is given twice: name the sources apart (NAME=PATH)" });
+            return Err(DistortError::InvalidParameter {
+                name: "model name",
+                value: format!("'{}'", s.name),
+                allowed: "is given twice: name the sources apart (NAME=PATH)",
+            });
         }
     }
     Ok(())
@@ -515,10 +672,24 @@ fn write_source(source: &Source, layout: &ModelLayout) -> Result<(), DistortErro
 
 /// Makes and writes the textures of every (TS, TQ) folder that lacks them; returns how many
 /// folders got textures.
-fn write_grid_textures(mesh: &Mesh, layout: &ModelLayout, levels: &GridLevels) -> Result<usize, DistortError> {
+fn write_grid_textures(
+    mesh: &Mesh,
+    layout: &ModelLayout,
+    levels: &GridLevels,
+) -> Result<usize, DistortError> {
     let names = grid_texture_names(mesh, &layout.name);
-    let missing = |ts, tq| names.iter().flatten().any(|n| !layout.texture_dir(ts, tq).join(n).exists());
-    let todo: Vec<(TextureSize, JpegQuality)> = levels.sizes.iter().flat_map(|&ts| levels.qualities.iter().map(move |&tq| (ts, tq))).filter(|&(ts, tq)| missing(ts, tq)).collect();
+    let missing = |ts, tq| {
+        names
+            .iter()
+            .flatten()
+            .any(|n| !layout.texture_dir(ts, tq).join(n).exists())
+    };
+    let todo: Vec<(TextureSize, JpegQuality)> = levels
+        .sizes
+        .iter()
+        .flat_map(|&ts| levels.qualities.iter().map(move |&tq| (ts, tq)))
+        .filter(|&(ts, tq)| missing(ts, tq))
+        .collect();
     todo.par_iter().try_for_each(|&(ts, tq)| {
         let textures = distort_textures(mesh, Some(ts), Some(tq))?;
         let dir = layout.texture_dir(ts, tq);
@@ -530,25 +701,46 @@ fn write_grid_textures(mesh: &Mesh, layout: &ModelLayout, levels: &GridLevels) -
 
 /// The texture names inside every distortion folder: the model's name, `.jpg`.
 fn grid_texture_names(mesh: &Mesh, model: &str) -> Vec<Option<String>> {
-    let jpeg: Vec<Option<&str>> = mesh.materials.iter().map(|m| m.texture.as_ref().map(|_| "jpg")).collect();
+    let jpeg: Vec<Option<&str>> = mesh
+        .materials
+        .iter()
+        .map(|m| m.texture.as_ref().map(|_| "jpg"))
+        .collect();
     texture_names(model, &jpeg)
 }
 
 /// The unit's saved record when all its files are there, else `None`.
 fn complete_record(unit: &Unit, layout: &ModelLayout, levels: &GridLevels) -> Option<MeshRecord> {
     let name = unit.distortion(None, None).mesh_name(&layout.name);
-    let record: MeshRecord = serde_json::from_slice(&std::fs::read(layout.record_path(&name)).ok()?).ok()?;
-    let all_there = texture_dirs(layout, levels).all(|dir| dir.join(format!("{name}.obj")).exists() && dir.join(format!("{name}.mtl")).exists());
+    let record: MeshRecord =
+        serde_json::from_slice(&std::fs::read(layout.record_path(&name)).ok()?).ok()?;
+    let all_there = texture_dirs(layout, levels).all(|dir| {
+        dir.join(format!("{name}.obj")).exists() && dir.join(format!("{name}.mtl")).exists()
+    });
     all_there.then_some(record)
 }
 
-fn texture_dirs<'a>(layout: &'a ModelLayout, levels: &'a GridLevels) -> impl Iterator<Item = PathBuf> + 'a {
-    levels.sizes.iter().flat_map(move |&ts| levels.qualities.iter().map(move |&tq| layout.texture_dir(ts, tq)))
+fn texture_dirs<'a>(
+    layout: &'a ModelLayout,
+    levels: &'a GridLevels,
+) -> impl Iterator<Item = PathBuf> + 'a {
+    levels.sizes.iter().flat_map(move |&ts| {
+        levels
+            .qualities
+            .iter()
+            .map(move |&tq| layout.texture_dir(ts, tq))
+    })
 }
 
 /// Quantizes and sizes one (LoD, qp, qt) mesh, writes it into the first texture folder,
 /// hard-links it into the others, and saves its record.
-fn make_unit(unit: &Unit, simplified: &Mesh, source: &Mesh, layout: &ModelLayout, levels: &GridLevels) -> Result<MeshRecord, DistortError> {
+fn make_unit(
+    unit: &Unit,
+    simplified: &Mesh,
+    source: &Mesh,
+    layout: &ModelLayout,
+    levels: &GridLevels,
+) -> Result<MeshRecord, DistortError> {
     let distorted = distort_mesh(simplified, Some(unit.qp), Some(unit.qt))?;
     let name = unit.distortion(None, None).mesh_name(&layout.name);
     let names = grid_texture_names(source, &layout.name);
@@ -561,7 +753,11 @@ fn make_unit(unit: &Unit, simplified: &Mesh, source: &Mesh, layout: &ModelLayout
         link_or_copy(&mtl, &dir.join(format!("{name}.mtl")))?;
         link_or_copy(&obj, &dir.join(format!("{name}.obj")))?;
     }
-    let record = MeshRecord { faces: distorted.faces(), vertices: distorted.vertices(), mesh_bytes: distorted.draco_bytes };
+    let record = MeshRecord {
+        faces: distorted.faces(),
+        vertices: distorted.vertices(),
+        mesh_bytes: distorted.draco_bytes,
+    };
     let record_path = layout.record_path(&name);
     create_dir(record_path.parent().expect("in a folder"))?;
     let json = serde_json::to_vec(&record).expect("a record serialises");
@@ -589,7 +785,15 @@ fn create_dir(dir: &Path) -> Result<(), DistortError> {
 
 /// Writes the manifest of this shard's stimuli, in grid order; a whole run adds its rows to
 /// the root's `manifest.csv` under the lock, keeping those of other runs.
-fn write_manifest(root: &Path, shard: Shard, units: &[Unit], records: &[Option<MeshRecord>], sources: &[Source], layouts: &[ModelLayout], levels: &GridLevels) -> Result<PathBuf, DistortError> {
+fn write_manifest(
+    root: &Path,
+    shard: Shard,
+    units: &[Unit],
+    records: &[Option<MeshRecord>],
+    sources: &[Source],
+    layouts: &[ModelLayout],
+    levels: &GridLevels,
+) -> Result<PathBuf, DistortError> {
     let name = format!("manifest{}.csv", shard.file_tag());
     let path = root.join(name);
     let mut rows = Vec::new();
@@ -603,8 +807,18 @@ fn write_manifest(root: &Path, shard: Shard, units: &[Unit], records: &[Option<M
                 let dir = layout.texture_dir(ts, tq);
                 let texture_bytes = grid_texture_bytes(&dir, &names)?;
                 let obj = dir.join(format!("{}.obj", distortion.mesh_name(&layout.name)));
-                let relative = obj.strip_prefix(root).unwrap_or(&obj).to_string_lossy().into_owned();
-                rows.push(StimulusRecord::new(&layout.name, distortion, record, texture_bytes, relative));
+                let relative = obj
+                    .strip_prefix(root)
+                    .unwrap_or(&obj)
+                    .to_string_lossy()
+                    .into_owned();
+                rows.push(StimulusRecord::new(
+                    &layout.name,
+                    distortion,
+                    record,
+                    texture_bytes,
+                    relative,
+                ));
             }
         }
     }
@@ -613,9 +827,19 @@ fn write_manifest(root: &Path, shard: Shard, units: &[Unit], records: &[Option<M
     let ours = Table::parse(&String::from_utf8(csv).expect("UTF-8 rows"));
     if shard == Shard::WHOLE {
         let _lock = lock_root(root)?;
-        let mut table = if path.is_file() { Table::read(&path)? } else { Table { header: ours.header.clone(), rows: Vec::new() } };
+        let mut table = if path.is_file() {
+            Table::read(&path)?
+        } else {
+            Table {
+                header: ours.header.clone(),
+                rows: Vec::new(),
+            }
+        };
         if table.header != ours.header {
-            return Err(DistortError::Conflict(format!("{}: its header is not a tmqa manifest's; move it away", path.display())));
+            return Err(DistortError::Conflict(format!(
+                "{}: its header is not a tmqa manifest's; move it away",
+                path.display()
+            )));
         }
         table.upsert(ours.rows);
         tmqa_mesh::atomic_write_bytes(&path, table.to_csv().as_bytes())?;
@@ -627,15 +851,24 @@ fn write_manifest(root: &Path, shard: Shard, units: &[Unit], records: &[Option<M
 
 /// The size of a distortion folder's textures, from the files themselves.
 fn grid_texture_bytes(dir: &Path, names: &[Option<String>]) -> Result<usize, DistortError> {
-    names.iter().flatten().map(|n| {
-        let path = dir.join(n);
-        std::fs::metadata(&path).map(|m| m.len() as usize).map_err(|e| DistortError::io(path, e))
-    }).sum()
+    names
+        .iter()
+        .flatten()
+        .map(|n| {
+            let path = dir.join(n);
+            std::fs::metadata(&path)
+                .map(|m| m.len() as usize)
+                .map_err(|e| DistortError::io(path, e))
+        })
+        .sum()
 }
 
 /// Writes rows as CSV with the authors' manifest columns (paper section 3.3); left-out parameters are empty fields.
 pub fn write_csv(w: &mut dyn std::io::Write, rows: &[StimulusRecord]) -> std::io::Result<()> {
-    writeln!(w, "stimulus,model,lod,qp,qt,ts,tq,faces,vertices,mesh_bytes,texture_bytes,total_bytes,path")?;
+    writeln!(
+        w,
+        "stimulus,model,lod,qp,qt,ts,tq,faces,vertices,mesh_bytes,texture_bytes,total_bytes,path"
+    )?;
     let opt = |v: Option<String>| v.unwrap_or_default();
     for r in rows {
         writeln!(

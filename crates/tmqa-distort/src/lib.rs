@@ -20,14 +20,21 @@ pub mod texture;
 
 mod params;
 
-pub use params::{check_model_name, Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+pub use params::{
+    check_model_name, Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits,
+    TextureSize,
+};
 
 /// What can go wrong while distorting. [`DistortError::InvalidParameter`] and
 /// [`DistortError::Mesh`] are the caller's input; the rest are failures while working.
 #[derive(Debug, thiserror::Error)]
 pub enum DistortError {
     #[error("invalid {name} {value}: {allowed}")]
-    InvalidParameter { name: &'static str, value: String, allowed: &'static str },
+    InvalidParameter {
+        name: &'static str,
+        value: String,
+        allowed: &'static str,
+    },
     #[error(transparent)]
     Mesh(#[from] tmqa_mesh::MeshError),
     #[error("the mesh has no faces")]
@@ -44,21 +51,29 @@ pub enum DistortError {
     #[error("{0}")]
     Conflict(String),
     #[error("{path}: {source}")]
-    Io { path: std::path::PathBuf, source: std::io::Error },
+    Io {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
 }
 
 impl DistortError {
-
     /// Whether the error is caused by the caller's input (a bad parameter or source file).
     pub fn is_bad_input(&self) -> bool {
         match self {
             DistortError::Mesh(mesh) => mesh.is_bad_input(),
-            DistortError::InvalidParameter { .. } | DistortError::EmptyMesh | DistortError::Unquantizable(_) | DistortError::Conflict(_) => true,
+            DistortError::InvalidParameter { .. }
+            | DistortError::EmptyMesh
+            | DistortError::Unquantizable(_)
+            | DistortError::Conflict(_) => true,
             _ => false,
         }
     }
 
     pub(crate) fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
-        DistortError::Io { path: path.into(), source }
+        DistortError::Io {
+            path: path.into(),
+            source,
+        }
     }
 }

@@ -75,7 +75,9 @@ pub struct Distortion {
 /// A model name becomes a file name and a manifest field: it must be a plain file name (not
 /// empty, not hidden, no path separator) without the CSV's commas or quotes.
 pub fn check_model_name(name: &str) -> Result<(), &'static str> {
-    let bad = name.is_empty() || name.starts_with('.') || name.contains(['/', '\\', ',', '"', '\n', '\r', '\0']);
+    let bad = name.is_empty()
+        || name.starts_with('.')
+        || name.contains(['/', '\\', ',', '"', '\n', '\r', '\0']);
     if bad {
         Err("must be a plain file name (not empty, not starting with '.', no '/') without commas or quotes")
     } else {

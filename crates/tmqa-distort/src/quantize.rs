@@ -42,7 +42,11 @@ impl<const N: usize> Grid<N> {
             }
         }
         let extent = (0..N).map(|c| max[c] - min[c]).fold(0.0f32, f32::max);
-        Some(Grid { bits, min, range: if extent == 0.0 { 1.0 } else { extent } })
+        Some(Grid {
+            bits,
+            min,
+            range: if extent == 0.0 { 1.0 } else { extent },
+        })
     }
 
     pub fn max_quantized_value(&self) -> u32 {
@@ -76,7 +80,10 @@ impl<const N: usize> Grid<N> {
 
 /// Quantization grids for the positions and texture coordinates that `mesh`'s faces use.
 pub fn position_grid(mesh: &Mesh, bits: QuantizationBits) -> Result<Grid<3>, DistortError> {
-    let used = used_indices(mesh.positions.len(), mesh.triangles.iter().flat_map(|t| t.position));
+    let used = used_indices(
+        mesh.positions.len(),
+        mesh.triangles.iter().flat_map(|t| t.position),
+    );
     Grid::fit(used.map(|i| mesh.positions[i].to_array()), bits).ok_or(DistortError::EmptyMesh)
 }
 
@@ -89,7 +96,11 @@ pub fn uv_grid(mesh: &Mesh, bits: QuantizationBits) -> Result<Grid<2>, DistortEr
 /// may be left out). Connectivity, normals and materials are untouched; every value is
 /// replaced by its Draco-decoded counterpart, including values no face uses (snapped to
 /// the grid of the used ones).
-pub fn quantize_mesh(mesh: &Mesh, qp: Option<QuantizationBits>, qt: Option<QuantizationBits>) -> Result<Mesh, DistortError> {
+pub fn quantize_mesh(
+    mesh: &Mesh,
+    qp: Option<QuantizationBits>,
+    qt: Option<QuantizationBits>,
+) -> Result<Mesh, DistortError> {
     let mut out = mesh.clone();
     if let Some(bits) = qp {
         let grid = position_grid(mesh, bits)?;
@@ -112,5 +123,7 @@ fn used_indices(len: usize, indices: impl Iterator<Item = u32>) -> impl Iterator
     for i in indices {
         used[i as usize] = true;
     }
-    used.into_iter().enumerate().filter_map(|(i, u)| u.then_some(i))
+    used.into_iter()
+        .enumerate()
+        .filter_map(|(i, u)| u.then_some(i))
 }

@@ -39,7 +39,11 @@ impl std::fmt::Display for Shard {
 }
 
 fn invalid_shard(value: String, allowed: &'static str) -> DistortError {
-    DistortError::InvalidParameter { name: "shard", value, allowed }
+    DistortError::InvalidParameter {
+        name: "shard",
+        value,
+        allowed,
+    }
 }
 
 impl FromStr for Shard {
@@ -48,7 +52,10 @@ impl FromStr for Shard {
     fn from_str(s: &str) -> Result<Self, DistortError> {
         let invalid = || invalid_shard(format!("'{s}'"), "must be i/n with 0 <= i < n");
         let (i, n) = s.split_once('/').ok_or_else(invalid)?;
-        let (index, count) = (i.trim().parse::<usize>().map_err(|_| invalid())?, n.trim().parse::<usize>().map_err(|_| invalid())?);
+        let (index, count) = (
+            i.trim().parse::<usize>().map_err(|_| invalid())?,
+            n.trim().parse::<usize>().map_err(|_| invalid())?,
+        );
         if count == 0 || index >= count {
             return Err(invalid());
         }
@@ -64,21 +71,53 @@ impl Shard {
     /// `SLURM_ARRAY_TASK_COUNT`, or Kubernetes' `JOB_COMPLETION_INDEX` of `shards` (an
     /// Indexed Job does not tell its tasks how many there are). [`Shard::WHOLE`] outside an
     /// array job. `env` looks a variable up (`std::env::var` in the CLI).
-    pub fn from_environment(shards: Option<usize>, env: impl Fn(&str) -> Option<String>) -> Result<Shard, DistortError> {
+    pub fn from_environment(
+        shards: Option<usize>,
+        env: impl Fn(&str) -> Option<String>,
+    ) -> Result<Shard, DistortError> {
         let number = |name: &'static str| -> Result<Option<usize>, DistortError> {
-            env(name).map(|v| v.trim().parse::<usize>().map_err(|_| invalid_shard(format!("{name}='{v}'"), "must be a whole number"))).transpose()
+            env(name)
+                .map(|v| {
+                    v.trim().parse::<usize>().map_err(|_| {
+                        invalid_shard(format!("{name}='{v}'"), "must be a whole number")
+                    })
+                })
+                .transpose()
         };
-        if let (Some(id), Some(count)) = (number("SLURM_ARRAY_TASK_ID")?, number("SLURM_ARRAY_TASK_COUNT")?) {
-            let index = id.checked_sub(number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0)).ok_or_else(|| invalid_shard(format!("SLURM_ARRAY_TASK_ID={id}"), "is below SLURM_ARRAY_TASK_MIN"))?;
+        if let (Some(id), Some(count)) = (
+            number("SLURM_ARRAY_TASK_ID")?,
+            number("SLURM_ARRAY_TASK_COUNT")?,
+        ) {
+            let index = id
+                .checked_sub(number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0))
+                .ok_or_else(|| {
+                    invalid_shard(
+                        format!("SLURM_ARRAY_TASK_ID={id}"),
+                        "is below SLURM_ARRAY_TASK_MIN",
+                    )
+                })?;
             if shards.is_some_and(|n| n != count) {
-                return Err(invalid_shard(format!("--shards {}", shards.unwrap_or_default()), "differs from SLURM_ARRAY_TASK_COUNT; leave --shards out under Slurm"));
+                return Err(invalid_shard(
+                    format!("--shards {}", shards.unwrap_or_default()),
+                    "differs from SLURM_ARRAY_TASK_COUNT; leave --shards out under Slurm",
+                ));
             }
             return Shard::checked(index, count, "SLURM_ARRAY_TASK_ID must lie inside the array (ids contiguous from SLURM_ARRAY_TASK_MIN)");
         }
         match (number("JOB_COMPLETION_INDEX")?, shards) {
-            (Some(index), Some(count)) => Shard::checked(index, count, "JOB_COMPLETION_INDEX must be below --shards (the Job's completions)"),
-            (Some(_), None) => Err(invalid_shard("JOB_COMPLETION_INDEX".into(), "is set but --shards is not: give --shards N, the Indexed Job's completions")),
-            (None, Some(count)) => Err(invalid_shard(format!("--shards {count}"), "needs JOB_COMPLETION_INDEX (a Kubernetes Indexed Job); give --shard i/n otherwise")),
+            (Some(index), Some(count)) => Shard::checked(
+                index,
+                count,
+                "JOB_COMPLETION_INDEX must be below --shards (the Job's completions)",
+            ),
+            (Some(_), None) => Err(invalid_shard(
+                "JOB_COMPLETION_INDEX".into(),
+                "is set but --shards is not: give --shards N, the Indexed Job's completions",
+            )),
+            (None, Some(count)) => Err(invalid_shard(
+                format!("--shards {count}"),
+                "needs JOB_COMPLETION_INDEX (a Kubernetes Indexed Job); give --shard i/n otherwise",
+            )),
             (None, None) => Ok(Shard::WHOLE),
         }
     }
@@ -100,7 +139,11 @@ impl Shard {
         for (i, &cost) in costs.iter().enumerate() {
             // The item's middle, scaled by 2 * count to stay in integers.
             let middle = (2 * before + cost as u128) * self.count as u128;
-            let block = if total == 0 { i * self.count / costs.len() } else { (middle / (2 * total)) as usize };
+            let block = if total == 0 {
+                i * self.count / costs.len()
+            } else {
+                (middle / (2 * total)) as usize
+            };
             if block >= self.index && start == costs.len() {
                 start = i;
             }
@@ -140,14 +183,27 @@ pub fn shard_files(dir: &Path, stem: &str, rest: &str) -> Result<Vec<ShardFile>,
     for entry in entries {
         let name = entry.map_err(|e| DistortError::io(dir, e))?.file_name();
         let Some(name) = name.to_str() else { continue };
-        let Some(tag) = name.strip_prefix(stem).and_then(|n| n.strip_prefix("_shard")).and_then(|n| n.strip_suffix(rest)) else { continue };
-        let Some((i, n)) = tag.split_once("of") else { continue };
+        let Some(tag) = name
+            .strip_prefix(stem)
+            .and_then(|n| n.strip_prefix("_shard"))
+            .and_then(|n| n.strip_suffix(rest))
+        else {
+            continue;
+        };
+        let Some((i, n)) = tag.split_once("of") else {
+            continue;
+        };
         if let (Ok(index), Ok(count)) = (i.parse(), n.parse()) {
-            files.push(ShardFile { shard: Shard { index, count }, path: dir.join(name) });
+            files.push(ShardFile {
+                shard: Shard { index, count },
+                path: dir.join(name),
+            });
         }
     }
     files.sort_by_key(|f| f.shard);
-    let Some(count) = files.first().map(|f| f.shard.count) else { return Ok(files) };
+    let Some(count) = files.first().map(|f| f.shard.count) else {
+        return Ok(files);
+    };
     if let Some(other) = files.iter().find(|f| f.shard.count != count) {
         return Err(DistortError::Conflict(format!(
             "{} and {} are shards of different splits ({} and {} shards); remove the stale ones",
@@ -158,8 +214,18 @@ pub fn shard_files(dir: &Path, stem: &str, rest: &str) -> Result<Vec<ShardFile>,
         )));
     }
     if let Some(missing) = (0..count).find(|&i| files.iter().all(|f| f.shard.index != i)) {
-        let path = dir.join(format!("{stem}{}{rest}", Shard { index: missing, count }.file_tag()));
-        return Err(DistortError::Conflict(format!("shard {missing}/{count} is missing: no {} (rerun that task)", path.display())));
+        let path = dir.join(format!(
+            "{stem}{}{rest}",
+            Shard {
+                index: missing,
+                count
+            }
+            .file_tag()
+        ));
+        return Err(DistortError::Conflict(format!(
+            "shard {missing}/{count} is missing: no {} (rerun that task)",
+            path.display()
+        )));
     }
     Ok(files)
 }
@@ -176,7 +242,10 @@ impl Table {
     pub fn read(path: &Path) -> Result<Table, DistortError> {
         let text = std::fs::read_to_string(path).map_err(|e| DistortError::io(path, e))?;
         if text.trim().is_empty() {
-            return Err(DistortError::Conflict(format!("{}: empty file, no header", path.display())));
+            return Err(DistortError::Conflict(format!(
+                "{}: empty file, no header",
+                path.display()
+            )));
         }
         Ok(Table::parse(&text))
     }
@@ -185,13 +254,21 @@ impl Table {
     pub fn parse(text: &str) -> Table {
         let mut lines = text.lines().filter(|l| !l.trim().is_empty());
         let header = lines.next().unwrap_or_default().to_owned();
-        Table { header, rows: lines.map(str::to_owned).collect() }
+        Table {
+            header,
+            rows: lines.map(str::to_owned).collect(),
+        }
     }
 
     /// Adds `rows`: one for a stimulus already in the table replaces its row in place, the
     /// others follow in the order given.
     pub fn upsert(&mut self, rows: impl IntoIterator<Item = String>) {
-        let mut position: HashMap<String, usize> = self.rows.iter().enumerate().map(|(i, r)| (row_stimulus(r).to_owned(), i)).collect();
+        let mut position: HashMap<String, usize> = self
+            .rows
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (row_stimulus(r).to_owned(), i))
+            .collect();
         for row in rows {
             match position.get(row_stimulus(&row)) {
                 Some(&i) => self.rows[i] = row,
@@ -233,21 +310,34 @@ pub fn merge_rows<'a>(
     shard_of: impl Fn(&str) -> Option<Shard>,
     placement_known: bool,
 ) -> Result<Table, DistortError> {
-    let tables: Vec<Table> = files.iter().map(|f| Table::read(&f.path)).collect::<Result<_, _>>()?;
+    let tables: Vec<Table> = files
+        .iter()
+        .map(|f| Table::read(&f.path))
+        .collect::<Result<_, _>>()?;
     let header = match (tables.first(), &existing) {
         (Some(t), _) => t.header.clone(),
         (None, Some(e)) => e.header.clone(),
-        (None, None) => return Err(DistortError::Conflict("nothing to merge: no shard files".into())),
+        (None, None) => {
+            return Err(DistortError::Conflict(
+                "nothing to merge: no shard files".into(),
+            ))
+        }
     };
     if let Some((file, _)) = files.iter().zip(&tables).find(|(_, t)| t.header != header) {
-        return Err(DistortError::Conflict(format!("{}: its header differs from {}'s", file.path.display(), files[0].path.display())));
+        return Err(DistortError::Conflict(format!(
+            "{}: its header differs from {}'s",
+            file.path.display(),
+            files[0].path.display()
+        )));
     }
     let mut from_shards: HashMap<&str, (&str, &ShardFile)> = HashMap::new();
     let mut order: Vec<&str> = Vec::new();
     for (file, table) in files.iter().zip(&tables) {
         for row in &table.rows {
             let stimulus = row_stimulus(row);
-            if let Some(home) = shard_of(stimulus).filter(|&home| placement_known && home != file.shard) {
+            if let Some(home) =
+                shard_of(stimulus).filter(|&home| placement_known && home != file.shard)
+            {
                 return Err(DistortError::Conflict(format!(
                     "stimulus {stimulus} is in shard {}'s {} but belongs to shard {home}: a stale file of another split",
                     file.shard,
@@ -255,19 +345,44 @@ pub fn merge_rows<'a>(
                 )));
             }
             if let Some((_, first)) = from_shards.insert(stimulus, (row, file)) {
-                let place = if first.path == file.path { format!("twice in shard {} ({})", file.shard, file.path.display()) } else { format!("in shards {} and {} ({} and {})", first.shard, file.shard, first.path.display(), file.path.display()) };
-                return Err(DistortError::Conflict(format!("stimulus {stimulus} is duplicated: {place}")));
+                let place = if first.path == file.path {
+                    format!("twice in shard {} ({})", file.shard, file.path.display())
+                } else {
+                    format!(
+                        "in shards {} and {} ({} and {})",
+                        first.shard,
+                        file.shard,
+                        first.path.display(),
+                        file.path.display()
+                    )
+                };
+                return Err(DistortError::Conflict(format!(
+                    "stimulus {stimulus} is duplicated: {place}"
+                )));
             }
             order.push(stimulus);
         }
     }
-    let existing = existing.filter(|e| e.header == header).unwrap_or(Table { header: header.clone(), rows: Vec::new() });
-    let existing_stimuli: std::collections::HashSet<&str> = existing.rows.iter().map(|r| row_stimulus(r)).collect();
-    let missing: Vec<&str> = expected.into_iter().filter(|s| !from_shards.contains_key(s) && !existing_stimuli.contains(s)).collect();
+    let existing = existing.filter(|e| e.header == header).unwrap_or(Table {
+        header: header.clone(),
+        rows: Vec::new(),
+    });
+    let existing_stimuli: std::collections::HashSet<&str> =
+        existing.rows.iter().map(|r| row_stimulus(r)).collect();
+    let missing: Vec<&str> = expected
+        .into_iter()
+        .filter(|s| !from_shards.contains_key(s) && !existing_stimuli.contains(s))
+        .collect();
     if let Some(first) = missing.first() {
         let shard = shard_of(first).map_or_else(|| "no shard".to_owned(), |s| format!("shard {s}"));
-        let more = if missing.len() > 1 { format!(" ({} stimuli are missing in all)", missing.len()) } else { String::new() };
-        return Err(DistortError::Conflict(format!("stimulus {first} is missing: {shard} has no row for it{more}")));
+        let more = if missing.len() > 1 {
+            format!(" ({} stimuli are missing in all)", missing.len())
+        } else {
+            String::new()
+        };
+        return Err(DistortError::Conflict(format!(
+            "stimulus {first} is missing: {shard} has no row for it{more}"
+        )));
     }
     let mut merged = existing.clone();
     merged.upsert(order.into_iter().map(|s| from_shards[s].0.to_owned()));
@@ -279,14 +394,20 @@ mod tests {
     use super::*;
 
     fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
-        move |name| vars.iter().find(|(n, _)| *n == name).map(|(_, v)| v.to_string())
+        move |name| {
+            vars.iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, v)| v.to_string())
+        }
     }
 
     #[test]
     fn blocks_cover_the_work_once_and_balance_cost() {
         // One heavy item (a 100k-face source's unit) among light ones.
         let costs = [100, 1, 1, 1, 1, 1, 1, 1, 1, 100, 100, 100];
-        let blocks: Vec<Range<usize>> = (0..4).map(|i| Shard { index: i, count: 4 }.range_by_cost(&costs)).collect();
+        let blocks: Vec<Range<usize>> = (0..4)
+            .map(|i| Shard { index: i, count: 4 }.range_by_cost(&costs))
+            .collect();
         assert_eq!(blocks, vec![0..3, 3..10, 10..11, 11..12]);
         for n in 1..=13 {
             let mut next = 0;
@@ -303,13 +424,29 @@ mod tests {
 
     #[test]
     fn the_shard_comes_from_the_scheduler() {
-        assert_eq!(Shard::from_environment(None, env(&[])).unwrap(), Shard::WHOLE);
-        let slurm = [("SLURM_ARRAY_TASK_ID", "7"), ("SLURM_ARRAY_TASK_MIN", "5"), ("SLURM_ARRAY_TASK_COUNT", "4")];
-        assert_eq!(Shard::from_environment(None, env(&slurm)).unwrap(), Shard { index: 2, count: 4 });
+        assert_eq!(
+            Shard::from_environment(None, env(&[])).unwrap(),
+            Shard::WHOLE
+        );
+        let slurm = [
+            ("SLURM_ARRAY_TASK_ID", "7"),
+            ("SLURM_ARRAY_TASK_MIN", "5"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        assert_eq!(
+            Shard::from_environment(None, env(&slurm)).unwrap(),
+            Shard { index: 2, count: 4 }
+        );
         assert!(Shard::from_environment(Some(3), env(&slurm)).is_err());
         let k8s = [("JOB_COMPLETION_INDEX", "3")];
-        assert_eq!(Shard::from_environment(Some(4), env(&k8s)).unwrap(), Shard { index: 3, count: 4 });
-        assert!(Shard::from_environment(None, env(&k8s)).unwrap_err().to_string().contains("--shards"));
+        assert_eq!(
+            Shard::from_environment(Some(4), env(&k8s)).unwrap(),
+            Shard { index: 3, count: 4 }
+        );
+        assert!(Shard::from_environment(None, env(&k8s))
+            .unwrap_err()
+            .to_string()
+            .contains("--shards"));
         assert!(Shard::from_environment(Some(3), env(&k8s)).is_err());
         assert!(Shard::from_environment(Some(2), env(&[])).is_err());
     }
@@ -317,23 +454,73 @@ mod tests {
     #[test]
     fn merging_checks_every_stimulus_once_and_is_idempotent() {
         let dir = tempfile::tempdir().unwrap();
-        let write = |name: &str, rows: &[&str]| std::fs::write(dir.path().join(name), format!("stimulus,x\n{}\n", rows.join("\n"))).unwrap();
+        let write = |name: &str, rows: &[&str]| {
+            std::fs::write(
+                dir.path().join(name),
+                format!("stimulus,x\n{}\n", rows.join("\n")),
+            )
+            .unwrap()
+        };
         write("m_shard0of2.csv", &["a,1", "b,2"]);
-        assert!(shard_files(dir.path(), "m", ".csv").unwrap_err().to_string().contains("shard 1/2 is missing"));
+        assert!(shard_files(dir.path(), "m", ".csv")
+            .unwrap_err()
+            .to_string()
+            .contains("shard 1/2 is missing"));
         write("m_shard1of2.csv", &["c,3"]);
         let files = shard_files(dir.path(), "m", ".csv").unwrap();
         let merged = merge_rows(&files, None, ["a", "b", "c"], |_| None, false).unwrap();
         assert_eq!(merged.to_csv(), "stimulus,x\na,1\nb,2\nc,3\n");
-        assert_eq!(merge_rows(&files, Some(merged.clone()), ["a", "b", "c"], |_| None, false).unwrap(), merged);
-        let missing = merge_rows(&files, None, ["a", "b", "c", "d"], |_| Some(Shard { index: 1, count: 2 }), false).unwrap_err();
-        assert_eq!(missing.to_string(), "stimulus d is missing: shard 1/2 has no row for it");
+        assert_eq!(
+            merge_rows(
+                &files,
+                Some(merged.clone()),
+                ["a", "b", "c"],
+                |_| None,
+                false
+            )
+            .unwrap(),
+            merged
+        );
+        let missing = merge_rows(
+            &files,
+            None,
+            ["a", "b", "c", "d"],
+            |_| Some(Shard { index: 1, count: 2 }),
+            false,
+        )
+        .unwrap_err();
+        assert_eq!(
+            missing.to_string(),
+            "stimulus d is missing: shard 1/2 has no row for it"
+        );
         write("m_shard1of2.csv", &["c,3", "b,2"]);
         let files = shard_files(dir.path(), "m", ".csv").unwrap();
-        let duplicated = merge_rows(&files, None, ["a", "b", "c"], |_| None, false).unwrap_err().to_string();
-        assert!(duplicated.starts_with("stimulus b is duplicated: in shards 0/2 and 1/2"), "{duplicated}");
-        let stale = merge_rows(&files, None, ["a", "b", "c"], |s| Some(Shard { index: usize::from(s == "c"), count: 2 }), true).unwrap_err().to_string();
+        let duplicated = merge_rows(&files, None, ["a", "b", "c"], |_| None, false)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            duplicated.starts_with("stimulus b is duplicated: in shards 0/2 and 1/2"),
+            "{duplicated}"
+        );
+        let stale = merge_rows(
+            &files,
+            None,
+            ["a", "b", "c"],
+            |s| {
+                Some(Shard {
+                    index: usize::from(s == "c"),
+                    count: 2,
+                })
+            },
+            true,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(stale.starts_with("stimulus b is in shard 1/2's"), "{stale}");
         write("m_shard0of3.csv", &["a,1"]);
-        assert!(shard_files(dir.path(), "m", ".csv").unwrap_err().to_string().contains("different splits"));
+        assert!(shard_files(dir.path(), "m", ".csv")
+            .unwrap_err()
+            .to_string()
+            .contains("different splits"));
     }
 }

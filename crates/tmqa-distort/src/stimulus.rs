@@ -11,7 +11,9 @@ use tmqa_mesh::{Mesh, Triangle};
 
 use crate::quantize::quantize_mesh;
 use crate::texture::{decode_jpeg, encode_jpeg, resize_lanczos, rgba_to_rgb};
-use crate::{simplify, Distortion, DistortError, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+use crate::{
+    simplify, DistortError, Distortion, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
+};
 
 /// `draco_encoder`'s default compression level, the one the stimulus sizes are measured at.
 pub const DRACO_COMPRESSION_LEVEL: u32 = 7;
@@ -46,7 +48,10 @@ pub struct TextureFile {
 /// pass; `None` in `lods` stands for the unsimplified source.
 pub fn simplify_levels(source: &Mesh, lods: &[Option<LevelOfDetail>]) -> Vec<Mesh> {
     let targets = simplify::lod_face_targets(source.triangles.len());
-    let wanted: Vec<usize> = lods.iter().filter_map(|l| l.map(|l| targets[l.get() as usize - 1])).collect();
+    let wanted: Vec<usize> = lods
+        .iter()
+        .filter_map(|l| l.map(|l| targets[l.get() as usize - 1]))
+        .collect();
     let mut simplified = simplify::simplify_progressive(source, &wanted).into_iter();
     lods.iter()
         .map(|l| match l {
@@ -59,7 +64,11 @@ pub fn simplify_levels(source: &Mesh, lods: &[Option<LevelOfDetail>]) -> Vec<Mes
 /// Quantizes a (simplified) mesh and measures its Draco bitstream: the encoder is given the
 /// unquantized mesh and `qp`/`qt`, as the authors encoded their stimuli, and the returned
 /// mesh holds exactly the values Draco's decoder would return.
-pub fn distort_mesh(simplified: &Mesh, qp: Option<QuantizationBits>, qt: Option<QuantizationBits>) -> Result<DistortedMesh, DistortError> {
+pub fn distort_mesh(
+    simplified: &Mesh,
+    qp: Option<QuantizationBits>,
+    qt: Option<QuantizationBits>,
+) -> Result<DistortedMesh, DistortError> {
     let mesh = compact(simplified);
     let draco_bytes = draco_size(&mesh, qp, qt)?;
     let mesh = quantize_mesh(&mesh, qp, qt)?;
@@ -87,7 +96,11 @@ pub(crate) fn check_quantizable(mesh: &Mesh, bits: QuantizationBits) -> Result<(
 
 /// The size in bytes of `mesh` (connectivity, positions, texture coordinates) encoded by
 /// Draco at `qp`/`qt` and compression level 7.
-pub fn draco_size(mesh: &Mesh, qp: Option<QuantizationBits>, qt: Option<QuantizationBits>) -> Result<usize, DistortError> {
+pub fn draco_size(
+    mesh: &Mesh,
+    qp: Option<QuantizationBits>,
+    qt: Option<QuantizationBits>,
+) -> Result<usize, DistortError> {
     if let Some(bits) = qp {
         check_quantizable(mesh, bits).map_err(DistortError::Unquantizable)?;
     }
@@ -95,7 +108,12 @@ pub fn draco_size(mesh: &Mesh, qp: Option<QuantizationBits>, qt: Option<Quantiza
     let uvs: Vec<[f32; 2]> = mesh.uvs.iter().map(|t| t.to_array()).collect();
     let position_corners: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.position).collect();
     let uv_corners: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.uv).collect();
-    let corner_mesh = tmqa_draco::CornerMesh { positions: &positions, uvs: &uvs, position_corners: &position_corners, uv_corners: &uv_corners };
+    let corner_mesh = tmqa_draco::CornerMesh {
+        positions: &positions,
+        uvs: &uvs,
+        position_corners: &position_corners,
+        uv_corners: &uv_corners,
+    };
     let options = tmqa_draco::EncodeOptions {
         position_bits: qp.map(QuantizationBits::get),
         uv_bits: qt.map(QuantizationBits::get),
@@ -107,15 +125,28 @@ pub fn draco_size(mesh: &Mesh, qp: Option<QuantizationBits>, qt: Option<Quantiza
 /// The textures of `source`'s materials (`None` for an untextured material) after
 /// resampling to `ts` and JPEG at `tq`. Left-out steps: without `tq` the image is stored
 /// losslessly (PNG), and without either the source file's bytes are kept as they are.
-pub fn distort_textures(source: &Mesh, ts: Option<TextureSize>, tq: Option<JpegQuality>) -> Result<Vec<Option<TextureFile>>, DistortError> {
+pub fn distort_textures(
+    source: &Mesh,
+    ts: Option<TextureSize>,
+    tq: Option<JpegQuality>,
+) -> Result<Vec<Option<TextureFile>>, DistortError> {
     source
         .materials
         .iter()
-        .map(|m| m.texture.as_ref().map(|t| distort_texture(t, ts, tq)).transpose())
+        .map(|m| {
+            m.texture
+                .as_ref()
+                .map(|t| distort_texture(t, ts, tq))
+                .transpose()
+        })
         .collect()
 }
 
-fn distort_texture(texture: &tmqa_mesh::Texture, ts: Option<TextureSize>, tq: Option<JpegQuality>) -> Result<TextureFile, DistortError> {
+fn distort_texture(
+    texture: &tmqa_mesh::Texture,
+    ts: Option<TextureSize>,
+    tq: Option<JpegQuality>,
+) -> Result<TextureFile, DistortError> {
     if ts.is_none() && tq.is_none() {
         if let Some(file) = original_file(&texture.path) {
             return Ok(file);
@@ -127,11 +158,18 @@ fn distort_texture(texture: &tmqa_mesh::Texture, ts: Option<TextureSize>, tq: Op
         None => source,
     };
     match tq {
-        Some(quality) => Ok(TextureFile { bytes: Arc::new(encode_jpeg(&rgb, quality)?), extension: "jpg".into() }),
+        Some(quality) => Ok(TextureFile {
+            bytes: Arc::new(encode_jpeg(&rgb, quality)?),
+            extension: "jpg".into(),
+        }),
         None => {
             let mut png = Vec::new();
-            rgb.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).map_err(|e| DistortError::Codec(format!("PNG encoder: {e}")))?;
-            Ok(TextureFile { bytes: Arc::new(png), extension: "png".into() })
+            rgb.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+                .map_err(|e| DistortError::Codec(format!("PNG encoder: {e}")))?;
+            Ok(TextureFile {
+                bytes: Arc::new(png),
+                extension: "png".into(),
+            })
         }
     }
 }
@@ -153,7 +191,10 @@ fn original_file(path: &Path) -> Option<TextureFile> {
         return None;
     }
     let bytes = std::fs::read(path).ok()?;
-    Some(TextureFile { bytes: Arc::new(bytes), extension })
+    Some(TextureFile {
+        bytes: Arc::new(bytes),
+        extension,
+    })
 }
 
 /// File names for the textures of one stimulus, from each material's texture file
@@ -164,13 +205,24 @@ pub fn texture_names(stem: &str, extensions: &[Option<&str>]) -> Vec<Option<Stri
     extensions
         .iter()
         .enumerate()
-        .map(|(i, ext)| ext.map(|ext| if several { format!("{stem}_{i}.{ext}") } else { format!("{stem}.{ext}") }))
+        .map(|(i, ext)| {
+            ext.map(|ext| {
+                if several {
+                    format!("{stem}_{i}.{ext}")
+                } else {
+                    format!("{stem}.{ext}")
+                }
+            })
+        })
         .collect()
 }
 
 /// The extension of each texture, for [`texture_names`].
 pub fn extensions(textures: &[Option<TextureFile>]) -> Vec<Option<&str>> {
-    textures.iter().map(|t| t.as_ref().map(|t| t.extension.as_str())).collect()
+    textures
+        .iter()
+        .map(|t| t.as_ref().map(|t| t.extension.as_str()))
+        .collect()
 }
 
 /// Total size in bytes of the textures.
@@ -179,7 +231,11 @@ pub fn texture_bytes(textures: &[Option<TextureFile>]) -> usize {
 }
 
 /// Writes each texture under `dir` with its name from [`texture_names`], atomically.
-pub fn write_textures(dir: &Path, textures: &[Option<TextureFile>], names: &[Option<String>]) -> Result<(), DistortError> {
+pub fn write_textures(
+    dir: &Path,
+    textures: &[Option<TextureFile>],
+    names: &[Option<String>],
+) -> Result<(), DistortError> {
     for (texture, name) in textures.iter().zip(names) {
         if let (Some(t), Some(n)) = (texture, name) {
             tmqa_mesh::atomic_write_bytes(&dir.join(n), &t.bytes)?;
@@ -201,10 +257,17 @@ impl Stimulus {
     /// Applies `distortion` to `source` (paper section 3.3 order: simplification, quantization,
     /// texture resampling, JPEG). `model` names the stimulus.
     pub fn make(source: &Mesh, model: &str, distortion: Distortion) -> Result<Self, DistortError> {
-        let simplified = simplify_levels(source, &[distortion.lod]).pop().expect("one level");
+        let simplified = simplify_levels(source, &[distortion.lod])
+            .pop()
+            .expect("one level");
         let mesh = distort_mesh(&simplified, distortion.qp, distortion.qt)?;
         let textures = distort_textures(source, distortion.ts, distortion.tq)?;
-        Ok(Stimulus { name: distortion.stimulus_name(model), distortion, mesh, textures })
+        Ok(Stimulus {
+            name: distortion.stimulus_name(model),
+            distortion,
+            mesh,
+            textures,
+        })
     }
 
     pub fn texture_bytes(&self) -> usize {
@@ -228,8 +291,14 @@ impl Stimulus {
     /// Every file [`Stimulus::write`] writes into `dir`: the OBJ, its MTL, the textures.
     pub fn files(&self, dir: &Path) -> Vec<PathBuf> {
         let obj = self.obj_path(dir);
-        let textures = texture_names(&self.name, &extensions(&self.textures)).into_iter().flatten().map(|n| dir.join(n));
-        [obj.with_extension("mtl"), obj].into_iter().chain(textures).collect()
+        let textures = texture_names(&self.name, &extensions(&self.textures))
+            .into_iter()
+            .flatten()
+            .map(|n| dir.join(n));
+        [obj.with_extension("mtl"), obj]
+            .into_iter()
+            .chain(textures)
+            .collect()
     }
 }
 
@@ -247,9 +316,15 @@ pub fn compact(mesh: &Mesh) -> Mesh {
         }
         (new_index, kept)
     }
-    let (position_index, kept_positions) = renumber(mesh.positions.len(), mesh.triangles.iter().flat_map(|t| t.position));
+    let (position_index, kept_positions) = renumber(
+        mesh.positions.len(),
+        mesh.triangles.iter().flat_map(|t| t.position),
+    );
     let (uv_index, kept_uvs) = renumber(mesh.uvs.len(), mesh.triangles.iter().flat_map(|t| t.uv));
-    let (normal_index, kept_normals) = renumber(mesh.normals.len(), mesh.triangles.iter().flat_map(|t| t.normal));
+    let (normal_index, kept_normals) = renumber(
+        mesh.normals.len(),
+        mesh.triangles.iter().flat_map(|t| t.normal),
+    );
     Mesh {
         positions: kept_positions.iter().map(|&i| mesh.positions[i]).collect(),
         uvs: kept_uvs.iter().map(|&i| mesh.uvs[i]).collect(),

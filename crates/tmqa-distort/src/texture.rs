@@ -56,7 +56,9 @@ fn taps(in_size: usize, out_size: usize) -> Vec<Taps> {
             // Truncation towards zero, as the C casts do; the bounds are then clamped.
             let first = ((center - support + 0.5) as i64).max(0) as usize;
             let end = ((center + support + 0.5) as i64).min(in_size as i64) as usize;
-            let raw: Vec<f64> = (first..end).map(|x| lanczos((x as f64 - center + 0.5) * inverse_filter_scale)).collect();
+            let raw: Vec<f64> = (first..end)
+                .map(|x| lanczos((x as f64 - center + 0.5) * inverse_filter_scale))
+                .collect();
             let sum: f64 = raw.iter().sum();
             let weights = raw
                 .iter()
@@ -93,7 +95,9 @@ fn resample_rows(src: &RgbImage, out_w: u32) -> RgbImage {
     let raw = src.as_raw();
     RgbImage::from_fn(out_w, h, |x, y| {
         let row = &raw[y as usize * stride..][..stride];
-        image::Rgb(std::array::from_fn(|c| convolve(&taps[x as usize], |i| row[3 * i + c])))
+        image::Rgb(std::array::from_fn(|c| {
+            convolve(&taps[x as usize], |i| row[3 * i + c])
+        }))
     })
 }
 
@@ -104,7 +108,9 @@ fn resample_columns(src: &RgbImage, out_h: u32) -> RgbImage {
     let stride = 3 * w as usize;
     let raw = src.as_raw();
     RgbImage::from_fn(w, out_h, |x, y| {
-        image::Rgb(std::array::from_fn(|c| convolve(&taps[y as usize], |i| raw[i * stride + 3 * x as usize + c])))
+        image::Rgb(std::array::from_fn(|c| {
+            convolve(&taps[y as usize], |i| raw[i * stride + 3 * x as usize + c])
+        }))
     })
 }
 
@@ -129,12 +135,38 @@ pub fn resize_lanczos(rgb: &RgbImage, width: u32, height: u32) -> RgbImage {
 
 pub fn rgba_to_rgb(image: &RgbaImage) -> RgbImage {
     let (w, h) = image.dimensions();
-    RgbImage::from_raw(w, h, image.as_raw().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect()).expect("buffer of the right size")
+    RgbImage::from_raw(
+        w,
+        h,
+        image
+            .as_raw()
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect(),
+    )
+    .expect("buffer of the right size")
 }
 
 unsafe extern "C" {
-    fn tmqa_jpeg_decode_rgb(data: *const u8, len: std::ffi::c_ulong, out: *mut *mut u8, width: *mut u32, height: *mut u32, error: *mut std::ffi::c_char, error_len: usize) -> i32;
-    fn tmqa_jpeg_encode_rgb(rgb: *const u8, width: u32, height: u32, quality: i32, out: *mut *mut u8, out_len: *mut std::ffi::c_ulong, error: *mut std::ffi::c_char, error_len: usize) -> i32;
+    fn tmqa_jpeg_decode_rgb(
+        data: *const u8,
+        len: std::ffi::c_ulong,
+        out: *mut *mut u8,
+        width: *mut u32,
+        height: *mut u32,
+        error: *mut std::ffi::c_char,
+        error_len: usize,
+    ) -> i32;
+    fn tmqa_jpeg_encode_rgb(
+        rgb: *const u8,
+        width: u32,
+        height: u32,
+        quality: i32,
+        out: *mut *mut u8,
+        out_len: *mut std::ffi::c_ulong,
+        error: *mut std::ffi::c_char,
+        error_len: usize,
+    ) -> i32;
     fn tmqa_jpeg_free(buffer: *mut u8);
 }
 
@@ -148,9 +180,20 @@ pub fn encode_jpeg(image: &RgbImage, quality: JpegQuality) -> Result<Vec<u8>, Di
     // SAFETY: the image buffer holds w * h * 3 bytes as the shim expects; the shim either
     // returns 0 with `out` pointing to `len` bytes it allocated, or non-zero with a message.
     unsafe {
-        let status = tmqa_jpeg_encode_rgb(image.as_ptr(), w, h, quality.get() as i32, &mut out, &mut len, error.as_mut_ptr(), error.len());
+        let status = tmqa_jpeg_encode_rgb(
+            image.as_ptr(),
+            w,
+            h,
+            quality.get() as i32,
+            &mut out,
+            &mut len,
+            error.as_mut_ptr(),
+            error.len(),
+        );
         if status != 0 {
-            let message = std::ffi::CStr::from_ptr(error.as_ptr()).to_string_lossy().into_owned();
+            let message = std::ffi::CStr::from_ptr(error.as_ptr())
+                .to_string_lossy()
+                .into_owned();
             return Err(DistortError::Codec(format!("JPEG encoder: {message}")));
         }
         let bytes = std::slice::from_raw_parts(out, len as usize).to_vec();
@@ -168,8 +211,19 @@ pub fn decode_jpeg(bytes: &[u8]) -> Result<RgbImage, DistortError> {
     // SAFETY: the shim reads `len` bytes; on success it returns a malloc'd buffer of
     // w * h * 3 bytes, copied here and freed once.
     unsafe {
-        if tmqa_jpeg_decode_rgb(bytes.as_ptr(), bytes.len() as std::ffi::c_ulong, &mut out, &mut w, &mut h, error.as_mut_ptr(), error.len()) != 0 {
-            let message = std::ffi::CStr::from_ptr(error.as_ptr()).to_string_lossy().into_owned();
+        if tmqa_jpeg_decode_rgb(
+            bytes.as_ptr(),
+            bytes.len() as std::ffi::c_ulong,
+            &mut out,
+            &mut w,
+            &mut h,
+            error.as_mut_ptr(),
+            error.len(),
+        ) != 0
+        {
+            let message = std::ffi::CStr::from_ptr(error.as_ptr())
+                .to_string_lossy()
+                .into_owned();
             return Err(DistortError::Codec(format!("JPEG decoder: {message}")));
         }
         let pixels = std::slice::from_raw_parts(out, w as usize * h as usize * 3).to_vec();

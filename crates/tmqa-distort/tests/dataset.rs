@@ -7,12 +7,17 @@ use std::path::Path;
 
 use tmqa_distort::dataset::{generate, stimuli_in_shard, Shard, Source};
 use tmqa_distort::stimulus::Stimulus;
-use tmqa_distort::{Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+use tmqa_distort::{
+    Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
+};
 use tmqa_mesh::procedural;
 
 fn source() -> Source {
     // about 2 x 64 x 31 = 3968 faces, so that L1..L10 differ
-    Source { name: "pebble".into(), mesh: procedural::textured_pebble(64, 32, 64) }
+    Source {
+        name: "pebble".into(),
+        mesh: procedural::textured_pebble(64, 32, 64),
+    }
 }
 
 fn small_grid() -> GridLevels {
@@ -26,7 +31,12 @@ fn small_grid() -> GridLevels {
 }
 
 fn manifest_rows(path: &Path) -> Vec<Vec<String>> {
-    std::fs::read_to_string(path).unwrap().lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect()
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
 }
 
 #[test]
@@ -38,9 +48,15 @@ fn stimulus_names_follow_the_authors_data() {
         ts: Some(TextureSize::new(1024).unwrap()),
         tq: Some(JpegQuality::new(50).unwrap()),
     };
-    assert_eq!(d.stimulus_name("bust"), "bust_simpL3_qp9_qt8_decompJPEG_1024x1024_Q50");
+    assert_eq!(
+        d.stimulus_name("bust"),
+        "bust_simpL3_qp9_qt8_decompJPEG_1024x1024_Q50"
+    );
     assert_eq!(d.mesh_name("bust"), "bust_simpL3_qp9_qt8");
-    let only_jpeg = Distortion { tq: d.tq, ..Default::default() };
+    let only_jpeg = Distortion {
+        tq: d.tq,
+        ..Default::default()
+    };
     assert_eq!(only_jpeg.stimulus_name("bust"), "bust_decompJPEG_Q50");
     assert_eq!(GridLevels::paper().len(), 6250);
 }
@@ -49,16 +65,31 @@ fn stimulus_names_follow_the_authors_data() {
 fn one_stimulus_has_the_level_faces_and_its_sizes() {
     let s = source();
     let f0 = s.mesh.triangles.len();
-    let d = Distortion { lod: Some(LevelOfDetail::new(10).unwrap()), qp: Some(QuantizationBits::new(8).unwrap()), tq: Some(JpegQuality::new(75).unwrap()), ..Default::default() };
+    let d = Distortion {
+        lod: Some(LevelOfDetail::new(10).unwrap()),
+        qp: Some(QuantizationBits::new(8).unwrap()),
+        tq: Some(JpegQuality::new(75).unwrap()),
+        ..Default::default()
+    };
     let stimulus = Stimulus::make(&s.mesh, "pebble", d).unwrap();
     let target = tmqa_distort::simplify::lod_face_targets(f0)[9];
-    assert!((stimulus.mesh.faces() as f64 - target as f64).abs() <= 0.01 * target as f64, "{} faces for {target}", stimulus.mesh.faces());
+    assert!(
+        (stimulus.mesh.faces() as f64 - target as f64).abs() <= 0.01 * target as f64,
+        "{} faces for {target}",
+        stimulus.mesh.faces()
+    );
     assert!(stimulus.mesh.draco_bytes > 100);
     let dir = tempfile::tempdir().unwrap();
     let obj = stimulus.write(dir.path()).unwrap();
-    assert_eq!(obj.file_name().unwrap(), "pebble_simpL10_qp8_decompJPEG_Q75.obj");
+    assert_eq!(
+        obj.file_name().unwrap(),
+        "pebble_simpL10_qp8_decompJPEG_Q75.obj"
+    );
     let jpg = dir.path().join("pebble_simpL10_qp8_decompJPEG_Q75.jpg");
-    assert_eq!(std::fs::metadata(&jpg).unwrap().len() as usize, stimulus.texture_bytes());
+    assert_eq!(
+        std::fs::metadata(&jpg).unwrap().len() as usize,
+        stimulus.texture_bytes()
+    );
     let back = tmqa_mesh::load_obj(&obj, Default::default()).unwrap();
     assert_eq!(back.triangles.len(), stimulus.mesh.faces());
 }
@@ -74,35 +105,79 @@ fn grid_is_laid_out_shared_resumable_and_shardable() {
     assert_eq!(summary.meshes_made, 4);
     assert_eq!(summary.textures_made, 4);
     assert!(root.join("pebble/source/pebble.obj").exists());
-    let dir = |ts: u32, tq: u32| root.join(format!("pebble/distortions/JPEG_resize{ts}x{ts}_quality{tq}"));
+    let dir = |ts: u32, tq: u32| {
+        root.join(format!(
+            "pebble/distortions/JPEG_resize{ts}x{ts}_quality{tq}"
+        ))
+    };
     for (ts, tq) in [(32, 90), (32, 10), (16, 90), (16, 10)] {
         assert!(dir(ts, tq).join("pebble.jpg").exists());
         assert!(dir(ts, tq).join("pebble_simpL10_qp7_qt8.obj").exists());
     }
     // One mesh, hard-linked into every texture folder.
     let inode = |p: std::path::PathBuf| std::fs::metadata(p).unwrap().ino();
-    assert_eq!(inode(dir(32, 90).join("pebble_simpL1_qp11_qt8.obj")), inode(dir(16, 10).join("pebble_simpL1_qp11_qt8.obj")));
+    assert_eq!(
+        inode(dir(32, 90).join("pebble_simpL1_qp11_qt8.obj")),
+        inode(dir(16, 10).join("pebble_simpL1_qp11_qt8.obj"))
+    );
     let rows = manifest_rows(&summary.manifest);
     assert_eq!(rows.len(), 16);
-    let header = std::fs::read_to_string(&summary.manifest).unwrap().lines().next().unwrap().to_string();
-    assert_eq!(header, "stimulus,model,lod,qp,qt,ts,tq,faces,vertices,mesh_bytes,texture_bytes,total_bytes,path");
-    let row = rows.iter().find(|r| r[0] == "pebble_simpL10_qp7_qt8_decompJPEG_16x16_Q10").unwrap();
+    let header = std::fs::read_to_string(&summary.manifest)
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    assert_eq!(
+        header,
+        "stimulus,model,lod,qp,qt,ts,tq,faces,vertices,mesh_bytes,texture_bytes,total_bytes,path"
+    );
+    let row = rows
+        .iter()
+        .find(|r| r[0] == "pebble_simpL10_qp7_qt8_decompJPEG_16x16_Q10")
+        .unwrap();
     assert_eq!(&row[1..7], &["pebble", "10", "7", "8", "16", "10"]);
-    let (mesh, texture, total): (usize, usize, usize) = (row[9].parse().unwrap(), row[10].parse().unwrap(), row[11].parse().unwrap());
+    let (mesh, texture, total): (usize, usize, usize) = (
+        row[9].parse().unwrap(),
+        row[10].parse().unwrap(),
+        row[11].parse().unwrap(),
+    );
     assert_eq!(mesh + texture, total);
-    assert_eq!(texture as u64, std::fs::metadata(dir(16, 10).join("pebble.jpg")).unwrap().len());
+    assert_eq!(
+        texture as u64,
+        std::fs::metadata(dir(16, 10).join("pebble.jpg"))
+            .unwrap()
+            .len()
+    );
     assert!(root.join(&row[12]).exists());
     // Coarser quantization, smaller stream.
-    let bytes_of = |name: &str| rows.iter().find(|r| r[0] == name).unwrap()[9].parse::<usize>().unwrap();
-    assert!(bytes_of("pebble_simpL1_qp7_qt8_decompJPEG_32x32_Q90") < bytes_of("pebble_simpL1_qp11_qt8_decompJPEG_32x32_Q90"));
+    let bytes_of = |name: &str| {
+        rows.iter().find(|r| r[0] == name).unwrap()[9]
+            .parse::<usize>()
+            .unwrap()
+    };
+    assert!(
+        bytes_of("pebble_simpL1_qp7_qt8_decompJPEG_32x32_Q90")
+            < bytes_of("pebble_simpL1_qp11_qt8_decompJPEG_32x32_Q90")
+    );
 
     // A rerun skips everything; a lost file is made again, and only its unit.
     let again = generate(&sources, root, &grid, Shard::WHOLE, &|_| {}).unwrap();
-    assert_eq!((again.meshes_made, again.meshes_skipped, again.textures_made), (0, 4, 0));
+    assert_eq!(
+        (again.meshes_made, again.meshes_skipped, again.textures_made),
+        (0, 4, 0)
+    );
     std::fs::remove_file(dir(16, 90).join("pebble_simpL10_qp11_qt8.obj")).unwrap();
     std::fs::remove_file(dir(32, 10).join("pebble.jpg")).unwrap();
     let repaired = generate(&sources, root, &grid, Shard::WHOLE, &|_| {}).unwrap();
-    assert_eq!((repaired.meshes_made, repaired.meshes_skipped, repaired.textures_made), (1, 3, 1));
+    assert_eq!(
+        (
+            repaired.meshes_made,
+            repaired.meshes_skipped,
+            repaired.textures_made
+        ),
+        (1, 3, 1)
+    );
     assert_eq!(manifest_rows(&repaired.manifest), rows);
 
     // Shards split the units deterministically; together they are the whole grid.
@@ -130,9 +205,15 @@ fn bad_shards_and_names_are_refused() {
     for bad in ["3/3", "1/0", "x/2", "2"] {
         assert!(bad.parse::<Shard>().is_err(), "{bad}");
     }
-    assert_eq!("1/4".parse::<Shard>().unwrap(), Shard { index: 1, count: 4 });
+    assert_eq!(
+        "1/4".parse::<Shard>().unwrap(),
+        Shard { index: 1, count: 4 }
+    );
     let root = tempfile::tempdir().unwrap();
     let twice = [source(), source()];
     let err = generate(&twice, root.path(), &small_grid(), Shard::WHOLE, &|_| {}).unwrap_err();
-    assert!(err.is_bad_input() && err.to_string().contains("twice"), "{err}");
+    assert!(
+        err.is_bad_input() && err.to_string().contains("twice"),
+        "{err}"
+    );
 }

@@ -16,7 +16,11 @@ fn from_hex(v: &Value) -> f32 {
 }
 
 fn rows<const N: usize>(v: &Value) -> Vec<[f32; N]> {
-    v.as_array().unwrap().iter().map(|r| std::array::from_fn(|c| from_hex(&r[c]))).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| std::array::from_fn(|c| from_hex(&r[c])))
+        .collect()
 }
 
 #[test]
@@ -27,47 +31,84 @@ fn matches_dracopy_decoder_bit_for_bit() {
     let cases = doc["cases"].as_array().unwrap();
     assert!(cases.len() >= 5);
     for case in cases {
-        let (qp, qt) = (case["qp"].as_u64().unwrap() as u32, case["qt"].as_u64().unwrap() as u32);
+        let (qp, qt) = (
+            case["qp"].as_u64().unwrap() as u32,
+            case["qt"].as_u64().unwrap() as u32,
+        );
         let position_grid = Grid::fit(positions.iter().copied(), bits(qp)).unwrap();
         let uv_grid = Grid::fit(uvs.iter().copied(), bits(qt)).unwrap();
         let expected_positions: Vec<[f32; 3]> = rows(&case["positions"]);
         let expected_uvs: Vec<[f32; 2]> = rows(&case["uvs"]);
         for (i, (p, e)) in positions.iter().zip(&expected_positions).enumerate() {
-            assert_eq!(position_grid.snap(*p).map(f32::to_bits), e.map(f32::to_bits), "qp {qp}, position {i}: {:?} vs Draco {:?}", position_grid.snap(*p), e);
+            assert_eq!(
+                position_grid.snap(*p).map(f32::to_bits),
+                e.map(f32::to_bits),
+                "qp {qp}, position {i}: {:?} vs Draco {:?}",
+                position_grid.snap(*p),
+                e
+            );
         }
         for (i, (t, e)) in uvs.iter().zip(&expected_uvs).enumerate() {
-            assert_eq!(uv_grid.snap(*t).map(f32::to_bits), e.map(f32::to_bits), "qt {qt}, uv {i}");
+            assert_eq!(
+                uv_grid.snap(*t).map(f32::to_bits),
+                e.map(f32::to_bits),
+                "qt {qt}, uv {i}"
+            );
         }
     }
 }
 
 /// The largest per-component error of snapping `values` to `grid`, in exact arithmetic.
 fn max_error<const N: usize>(grid: &Grid<N>, values: &[[f32; N]]) -> f64 {
-    values.iter().flat_map(|v| (0..N).map(move |c| (grid.snap(*v)[c] as f64 - v[c] as f64).abs())).fold(0.0, f64::max)
+    values
+        .iter()
+        .flat_map(|v| (0..N).map(move |c| (grid.snap(*v)[c] as f64 - v[c] as f64).abs()))
+        .fold(0.0, f64::max)
 }
 
 #[test]
 fn error_is_at_most_half_a_step_and_reaches_it() {
     // Dense values on a sphere of radius 2: the worst case lands close to half a step.
-    let mesh = procedural::sphere(2.0, 256, 128, tmqa_mesh::Material::flat("m", [1.0; 3]), |_| 1.0);
+    let mesh = procedural::sphere(
+        2.0,
+        256,
+        128,
+        tmqa_mesh::Material::flat("m", [1.0; 3]),
+        |_| 1.0,
+    );
     let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
     for b in [1, 4, 7, 8, 9, 10, 11, 14] {
         let grid = Grid::fit(positions.iter().copied(), bits(b)).unwrap();
-        assert_eq!(grid.range, 4.0, "one range for all axes: the largest extent");
+        assert_eq!(
+            grid.range, 4.0,
+            "one range for all axes: the largest extent"
+        );
         assert_eq!(grid.max_error(), 0.5 * 4.0 / ((1u64 << b) - 1) as f64);
         let err = max_error(&grid, &positions);
         // f32 rounding of the dequantized value may add half an ulp of the coordinate.
         let slack = f32::EPSILON as f64 * 2.0;
-        assert!(err <= grid.max_error() + slack, "{b} bits: error {err} above {}", grid.max_error());
+        assert!(
+            err <= grid.max_error() + slack,
+            "{b} bits: error {err} above {}",
+            grid.max_error()
+        );
         if b <= 11 {
-            assert!(err >= 0.9 * grid.max_error(), "{b} bits: error {err} far below the bound {}", grid.max_error());
+            assert!(
+                err >= 0.9 * grid.max_error(),
+                "{b} bits: error {err} far below the bound {}",
+                grid.max_error()
+            );
         }
     }
 }
 
 #[test]
 fn grid_is_the_bounding_box_with_the_largest_extent() {
-    let grid = Grid::fit([[1.0, 5.0, -2.0], [3.0, 5.5, 4.0], [2.0, 5.0, 0.0]], bits(8)).unwrap();
+    let grid = Grid::fit(
+        [[1.0, 5.0, -2.0], [3.0, 5.5, 4.0], [2.0, 5.0, 0.0]],
+        bits(8),
+    )
+    .unwrap();
     assert_eq!(grid.min, [1.0, 5.0, -2.0]);
     assert_eq!(grid.range, 6.0);
     assert_eq!(grid.quantize([1.0, 5.0, -2.0]), [0, 0, 0]);
@@ -88,7 +129,11 @@ fn bad_bit_counts_are_refused_with_a_clear_message() {
 }
 
 /// Sorted (position, uv) bit patterns of every corner.
-fn corner_keys(positions: &[[f32; 3]], uvs: &[[f32; 2]], corners: impl Iterator<Item = (u32, u32)>) -> Vec<[u32; 5]> {
+fn corner_keys(
+    positions: &[[f32; 3]],
+    uvs: &[[f32; 2]],
+    corners: impl Iterator<Item = (u32, u32)>,
+) -> Vec<[u32; 5]> {
     let mut keys: Vec<[u32; 5]> = corners
         .map(|(p, t)| {
             let (p, t) = (positions[p as usize], uvs[t as usize]);
@@ -108,16 +153,44 @@ fn matches_libdraco_decoder_on_a_textured_mesh() {
         let uvs: Vec<[f32; 2]> = mesh.uvs.iter().map(|t| t.to_array()).collect();
         let pc: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.position).collect();
         let tc: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.uv).collect();
-        let corner_mesh = tmqa_draco::CornerMesh { positions: &positions, uvs: &uvs, position_corners: &pc, uv_corners: &tc };
-        let options = tmqa_draco::EncodeOptions { position_bits: Some(qp), uv_bits: Some(qt), compression_level: 7 };
-        let decoded = tmqa_draco::decode(&tmqa_draco::encode(&corner_mesh, options).unwrap(), Default::default()).unwrap();
+        let corner_mesh = tmqa_draco::CornerMesh {
+            positions: &positions,
+            uvs: &uvs,
+            position_corners: &pc,
+            uv_corners: &tc,
+        };
+        let options = tmqa_draco::EncodeOptions {
+            position_bits: Some(qp),
+            uv_bits: Some(qt),
+            compression_level: 7,
+        };
+        let decoded = tmqa_draco::decode(
+            &tmqa_draco::encode(&corner_mesh, options).unwrap(),
+            Default::default(),
+        )
+        .unwrap();
         let decoded_uvs = decoded.uvs.unwrap();
         let expected = corner_keys(
-            &quantized.positions.iter().map(|p| p.to_array()).collect::<Vec<_>>(),
-            &quantized.uvs.iter().map(|t| t.to_array()).collect::<Vec<_>>(),
-            quantized.triangles.iter().flat_map(|t| (0..3).map(move |c| (t.position[c], t.uv[c]))),
+            &quantized
+                .positions
+                .iter()
+                .map(|p| p.to_array())
+                .collect::<Vec<_>>(),
+            &quantized
+                .uvs
+                .iter()
+                .map(|t| t.to_array())
+                .collect::<Vec<_>>(),
+            quantized
+                .triangles
+                .iter()
+                .flat_map(|t| (0..3).map(move |c| (t.position[c], t.uv[c]))),
         );
-        let got = corner_keys(&decoded.positions, &decoded_uvs, decoded.faces.iter().flatten().map(|&p| (p, p)));
+        let got = corner_keys(
+            &decoded.positions,
+            &decoded_uvs,
+            decoded.faces.iter().flatten().map(|&p| (p, p)),
+        );
         assert_eq!(expected, got, "qp {qp} qt {qt}");
         // and the grids are the ones the stream carries implicitly
         assert_eq!(position_grid(&mesh, bits(qp)).unwrap().bits, bits(qp));

@@ -11,7 +11,10 @@ use tmqa_distort::QuantizationBits;
 use tmqa_mesh::{load_mesh, Mesh};
 
 fn shared_model(dir: &str, file: &str) -> Option<PathBuf> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/models").join(dir).join(file);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/models")
+        .join(dir)
+        .join(file);
     if path.exists() {
         eprintln!("ran on {}", path.display());
         Some(path)
@@ -26,7 +29,11 @@ fn bits(b: u32) -> QuantizationBits {
 }
 
 /// Sorted bit patterns of each corner's (position, uv).
-fn corners_of(positions: &[[f32; 3]], uvs: &[[f32; 2]], corners: impl Iterator<Item = (u32, u32)>) -> Vec<[u32; 5]> {
+fn corners_of(
+    positions: &[[f32; 3]],
+    uvs: &[[f32; 2]],
+    corners: impl Iterator<Item = (u32, u32)>,
+) -> Vec<[u32; 5]> {
     let mut v: Vec<[u32; 5]> = corners
         .map(|(p, t)| {
             let (p, t) = (positions[p as usize], uvs[t as usize]);
@@ -51,29 +58,61 @@ fn arrays(mesh: &Mesh) -> CornerArrays {
 
 #[test]
 fn smithsonian_quantization_is_bit_exact_with_libdraco() {
-    let Some(path) = shared_model("smithsonian_usnm1145291", "model.obj") else { return };
+    let Some(path) = shared_model("smithsonian_usnm1145291", "model.obj") else {
+        return;
+    };
     let mesh = compact(&load_mesh(&path, Default::default()).unwrap());
     let (positions, uvs, pc, tc) = arrays(&mesh);
     for (qp, qt) in [(11, 10), (7, 6)] {
         let ours = quantize_mesh(&mesh, Some(bits(qp)), Some(bits(qt))).unwrap();
         let (qpos, quvs, _, _) = arrays(&ours);
         let expected = corners_of(&qpos, &quvs, pc.iter().copied().zip(tc.iter().copied()));
-        let corner_mesh = tmqa_draco::CornerMesh { positions: &positions, uvs: &uvs, position_corners: &pc, uv_corners: &tc };
-        let options = tmqa_draco::EncodeOptions { position_bits: Some(qp), uv_bits: Some(qt), compression_level: 7 };
-        let decoded = tmqa_draco::decode(&tmqa_draco::encode(&corner_mesh, options).unwrap(), Default::default()).unwrap();
-        let got = corners_of(&decoded.positions, decoded.uvs.as_ref().unwrap(), decoded.faces.iter().flatten().map(|&p| (p, p)));
-        assert!(expected == got, "qp {qp} qt {qt}: quantized corners differ from Draco's decoding");
+        let corner_mesh = tmqa_draco::CornerMesh {
+            positions: &positions,
+            uvs: &uvs,
+            position_corners: &pc,
+            uv_corners: &tc,
+        };
+        let options = tmqa_draco::EncodeOptions {
+            position_bits: Some(qp),
+            uv_bits: Some(qt),
+            compression_level: 7,
+        };
+        let decoded = tmqa_draco::decode(
+            &tmqa_draco::encode(&corner_mesh, options).unwrap(),
+            Default::default(),
+        )
+        .unwrap();
+        let got = corners_of(
+            &decoded.positions,
+            decoded.uvs.as_ref().unwrap(),
+            decoded.faces.iter().flatten().map(|&p| (p, p)),
+        );
+        assert!(
+            expected == got,
+            "qp {qp} qt {qt}: quantized corners differ from Draco's decoding"
+        );
     }
 }
 
 #[test]
 fn draco_sizes_agree_with_draco_encoder() {
-    if Command::new("draco_encoder").arg("--help").output().is_err() {
+    if Command::new("draco_encoder")
+        .arg("--help")
+        .output()
+        .is_err()
+    {
         eprintln!("skipped: draco_encoder is not installed");
         return;
     }
-    for (dir, file) in [("smithsonian_usnm1145291", "model.obj"), ("nefertiti", "model.obj"), ("fuze_bottle", "fuze.obj")] {
-        let Some(path) = shared_model(dir, file) else { continue };
+    for (dir, file) in [
+        ("smithsonian_usnm1145291", "model.obj"),
+        ("nefertiti", "model.obj"),
+        ("fuze_bottle", "fuze.obj"),
+    ] {
+        let Some(path) = shared_model(dir, file) else {
+            continue;
+        };
         let mesh = compact(&load_mesh(&path, Default::default()).unwrap());
         let tmp = tempfile::tempdir().unwrap();
         let obj = tmp.path().join("mesh.obj");
@@ -81,24 +120,43 @@ fn draco_sizes_agree_with_draco_encoder() {
         // stimulus size counts connectivity, positions and UVs only.
         tmqa_mesh::write_obj(&mesh, &obj, &vec![None; mesh.materials.len()], false).unwrap();
         let text = std::fs::read_to_string(&obj).unwrap();
-        let geometry: String = text.lines().filter(|l| !l.starts_with("mtllib") && !l.starts_with("usemtl")).map(|l| format!("{l}\n")).collect();
+        let geometry: String = text
+            .lines()
+            .filter(|l| !l.starts_with("mtllib") && !l.starts_with("usemtl"))
+            .map(|l| format!("{l}\n"))
+            .collect();
         std::fs::write(&obj, geometry).unwrap();
         for (qp, qt) in [(11, 10), (9, 8), (7, 6)] {
             let drc = tmp.path().join("mesh.drc");
             let status = Command::new("draco_encoder")
-                .args(["-cl", "7", "-qp", &qp.to_string(), "-qt", &qt.to_string(), "-i"])
+                .args([
+                    "-cl",
+                    "7",
+                    "-qp",
+                    &qp.to_string(),
+                    "-qt",
+                    &qt.to_string(),
+                    "-i",
+                ])
                 .arg(&obj)
                 .arg("-o")
                 .arg(&drc)
                 .output()
                 .unwrap();
-            assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+            assert!(
+                status.status.success(),
+                "{}",
+                String::from_utf8_lossy(&status.stderr)
+            );
             let reference = std::fs::metadata(&drc).unwrap().len() as f64;
             // Our bytes from the same OBJ as draco_encoder read it (the text round trip).
             let written = load_mesh(&obj, Default::default()).unwrap();
             let ours = draco_size(&written, Some(bits(qp)), Some(bits(qt))).unwrap() as f64;
             let diff = (ours - reference) / reference;
-            eprintln!("{dir} qp {qp} qt {qt}: tmqa {ours} bytes, draco_encoder {reference} ({:+.2}%)", diff * 100.0);
+            eprintln!(
+                "{dir} qp {qp} qt {qt}: tmqa {ours} bytes, draco_encoder {reference} ({:+.2}%)",
+                diff * 100.0
+            );
             // The same mesh given to the same library the same way: the same bitstream size.
             assert_eq!(ours, reference, "{dir} qp {qp} qt {qt}");
         }

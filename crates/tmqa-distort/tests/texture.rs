@@ -8,16 +8,34 @@ use tmqa_distort::{JpegQuality, TextureSize};
 
 /// The test image of bench/texture_compare.py (`test_image`), as RGBA.
 fn test_image() -> RgbaImage {
-    RgbaImage::from_fn(97, 83, |x, y| image::Rgba([((x * 7 + y * 3) % 256) as u8, (((x ^ y) * 5) % 256) as u8, ((x * y) % 256) as u8, 255]))
+    RgbaImage::from_fn(97, 83, |x, y| {
+        image::Rgba([
+            ((x * 7 + y * 3) % 256) as u8,
+            (((x ^ y) * 5) % 256) as u8,
+            ((x * y) % 256) as u8,
+            255,
+        ])
+    })
 }
 
 fn data(name: &str) -> Vec<u8> {
-    std::fs::read(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)).unwrap()
+    std::fs::read(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(name),
+    )
+    .unwrap()
 }
 
 fn psnr(a: &RgbImage, b: &RgbImage) -> f64 {
     assert_eq!(a.dimensions(), b.dimensions());
-    let mse = a.as_raw().iter().zip(b.as_raw()).map(|(&x, &y)| (x as f64 - y as f64).powi(2)).sum::<f64>() / a.as_raw().len() as f64;
+    let mse = a
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(&x, &y)| (x as f64 - y as f64).powi(2))
+        .sum::<f64>()
+        / a.as_raw().len() as f64;
     10.0 * (255.0f64 * 255.0 / mse).log10()
 }
 
@@ -26,7 +44,11 @@ fn resize_is_pillows_lanczos_bit_for_bit() {
     // Shrinking both ways, shrinking one way and enlarging the other, and one pass only.
     for (w, h) in [(40, 40), (30, 60), (97, 40)] {
         let ours = resize_lanczos(&rgba_to_rgb(&test_image()), w, h);
-        assert_eq!(ours.as_raw(), &data(&format!("pillow_lanczos_{w}x{h}.rgb")), "{w} x {h}");
+        assert_eq!(
+            ours.as_raw(),
+            &data(&format!("pillow_lanczos_{w}x{h}.rgb")),
+            "{w} x {h}"
+        );
     }
 }
 
@@ -47,9 +69,23 @@ fn jpeg_matches_pillows_within_40_db_and_5_percent() {
         let decode = |b: &[u8]| image::load_from_memory(b).unwrap().into_rgb8();
         let p = psnr(&decode(&ours), &decode(&pillow));
         let size = (ours.len() as f64 - pillow.len() as f64).abs() / pillow.len() as f64;
-        eprintln!("q {q}: {} bytes vs Pillow {} ({}), PSNR {p:.1} dB", ours.len(), pillow.len(), if ours == pillow { "identical" } else { "differ" });
+        eprintln!(
+            "q {q}: {} bytes vs Pillow {} ({}), PSNR {p:.1} dB",
+            ours.len(),
+            pillow.len(),
+            if ours == pillow {
+                "identical"
+            } else {
+                "differ"
+            }
+        );
         assert!(p >= 40.0, "q {q}: {p} dB");
-        assert!(size <= 0.05, "q {q}: {} vs {} bytes", ours.len(), pillow.len());
+        assert!(
+            size <= 0.05,
+            "q {q}: {} vs {} bytes",
+            ours.len(),
+            pillow.len()
+        );
     }
 }
 
@@ -74,14 +110,28 @@ fn jpeg_is_baseline_420_with_ijg_scaled_tables() {
     let rgb = rgba_to_rgb(&test_image());
     let jpeg = encode_jpeg(&rgb, JpegQuality::new(50).unwrap()).unwrap();
     let segs = segments(&jpeg);
-    let (_, sof) = segs.iter().find(|(m, _)| *m == 0xC0).expect("baseline SOF0");
+    let (_, sof) = segs
+        .iter()
+        .find(|(m, _)| *m == 0xC0)
+        .expect("baseline SOF0");
     assert_eq!(sof[5], 3, "three components");
-    assert_eq!([sof[7], sof[10], sof[13]], [0x22, 0x11, 0x11], "4:2:0: luma 2x2, chroma 1x1");
+    assert_eq!(
+        [sof[7], sof[10], sof[13]],
+        [0x22, 0x11, 0x11],
+        "4:2:0: luma 2x2, chroma 1x1"
+    );
     // At quality 50 the IJG scaling leaves the standard tables (Annex K) as they are.
     let (_, dqt) = segs.iter().find(|(m, _)| *m == 0xDB).unwrap();
-    assert_eq!(&dqt[1..5], &[16, 11, 12, 14], "standard luminance table in zigzag order");
+    assert_eq!(
+        &dqt[1..5],
+        &[16, 11, 12, 14],
+        "standard luminance table in zigzag order"
+    );
     let q90 = encode_jpeg(&rgb, JpegQuality::new(90).unwrap()).unwrap();
-    let (_, dqt90) = segments(&q90).into_iter().find(|(m, _)| *m == 0xDB).unwrap();
+    let (_, dqt90) = segments(&q90)
+        .into_iter()
+        .find(|(m, _)| *m == 0xDB)
+        .unwrap();
     // quality 90: scale 20%, (16 * 20 + 50) / 100 = 3
     assert_eq!(dqt90[1], 3);
     assert!(q90.len() > jpeg.len());
@@ -89,7 +139,10 @@ fn jpeg_is_baseline_420_with_ijg_scaled_tables() {
 
 #[test]
 fn bad_texture_parameters_are_refused() {
-    assert!(TextureSize::new(0).unwrap_err().to_string().contains("texture size"));
+    assert!(TextureSize::new(0)
+        .unwrap_err()
+        .to_string()
+        .contains("texture size"));
     assert!(JpegQuality::new(0).is_err());
     assert!(JpegQuality::new(101).is_err());
 }
@@ -101,6 +154,11 @@ fn jpeg_decoding_round_trips_through_libjpeg() {
     let decoded = decode_jpeg(&jpeg).unwrap();
     assert_eq!(decoded.dimensions(), rgb.dimensions());
     // The image crate's own decoder differs only by its rounding.
-    assert!(psnr(&decoded, &image::load_from_memory(&jpeg).unwrap().into_rgb8()) > 40.0);
+    assert!(
+        psnr(
+            &decoded,
+            &image::load_from_memory(&jpeg).unwrap().into_rgb8()
+        ) > 40.0
+    );
     assert!(decode_jpeg(b"not a jpeg").is_err());
 }

@@ -35,7 +35,11 @@ pub struct EncodeOptions {
 impl Default for EncodeOptions {
     /// `draco_encoder`'s defaults: `-qp 11 -qt 10 -cl 7`.
     fn default() -> Self {
-        EncodeOptions { position_bits: Some(11), uv_bits: Some(10), compression_level: 7 }
+        EncodeOptions {
+            position_bits: Some(11),
+            uv_bits: Some(10),
+            compression_level: 7,
+        }
     }
 }
 
@@ -107,14 +111,18 @@ const MESSAGE_LEN: usize = 512;
 
 fn message(buffer: &[c_char; MESSAGE_LEN]) -> String {
     // SAFETY: the shim always leaves a NUL-terminated string (the buffer starts zeroed).
-    unsafe { CStr::from_ptr(buffer.as_ptr()) }.to_string_lossy().into_owned()
+    unsafe { CStr::from_ptr(buffer.as_ptr()) }
+        .to_string_lossy()
+        .into_owned()
 }
 
 fn check_bits(name: &str, bits: Option<u32>) -> Result<c_int, DracoError> {
     match bits {
         None => Ok(0),
         Some(b @ 1..=30) => Ok(b as c_int),
-        Some(b) => Err(DracoError::InvalidInput(format!("{name} quantization must be 1 to 30 bits, not {b}"))),
+        Some(b) => Err(DracoError::InvalidInput(format!(
+            "{name} quantization must be 1 to 30 bits, not {b}"
+        ))),
     }
 }
 
@@ -122,19 +130,35 @@ fn check_bits(name: &str, bits: Option<u32>) -> Result<c_int, DracoError> {
 pub fn encode(mesh: &CornerMesh, options: EncodeOptions) -> Result<Vec<u8>, DracoError> {
     let corners = mesh.position_corners.len();
     if corners == 0 || !corners.is_multiple_of(3) {
-        return Err(DracoError::InvalidInput(format!("{corners} corner indices do not make whole triangles")));
+        return Err(DracoError::InvalidInput(format!(
+            "{corners} corner indices do not make whole triangles"
+        )));
     }
     let has_uvs = !mesh.uvs.is_empty();
     if has_uvs && mesh.uv_corners.len() != corners {
-        return Err(DracoError::InvalidInput("position and texture-coordinate corners differ in number".into()));
+        return Err(DracoError::InvalidInput(
+            "position and texture-coordinate corners differ in number".into(),
+        ));
     }
-    if mesh.position_corners.iter().any(|&i| i as usize >= mesh.positions.len())
-        || (has_uvs && mesh.uv_corners.iter().any(|&i| i as usize >= mesh.uvs.len()))
+    if mesh
+        .position_corners
+        .iter()
+        .any(|&i| i as usize >= mesh.positions.len())
+        || (has_uvs
+            && mesh
+                .uv_corners
+                .iter()
+                .any(|&i| i as usize >= mesh.uvs.len()))
     {
-        return Err(DracoError::InvalidInput("a corner index is out of range".into()));
+        return Err(DracoError::InvalidInput(
+            "a corner index is out of range".into(),
+        ));
     }
     if options.compression_level > 10 {
-        return Err(DracoError::InvalidInput(format!("compression level must be 0 to 10, not {}", options.compression_level)));
+        return Err(DracoError::InvalidInput(format!(
+            "compression level must be 0 to 10, not {}",
+            options.compression_level
+        )));
     }
     let qp = check_bits("position", options.position_bits)?;
     let qt = check_bits("texture coordinate", options.uv_bits)?;
@@ -147,10 +171,18 @@ pub fn encode(mesh: &CornerMesh, options: EncodeOptions) -> Result<Vec<u8>, Drac
         let status = tmqa_draco_encode(
             mesh.positions.as_ptr().cast(),
             mesh.positions.len() as u32,
-            if has_uvs { mesh.uvs.as_ptr().cast() } else { std::ptr::null() },
+            if has_uvs {
+                mesh.uvs.as_ptr().cast()
+            } else {
+                std::ptr::null()
+            },
             mesh.uvs.len() as u32,
             mesh.position_corners.as_ptr(),
-            if has_uvs { mesh.uv_corners.as_ptr() } else { std::ptr::null() },
+            if has_uvs {
+                mesh.uv_corners.as_ptr()
+            } else {
+                std::ptr::null()
+            },
             (corners / 3) as u32,
             qp,
             qt,
@@ -177,15 +209,29 @@ pub fn decode(bytes: &[u8], ids: AttributeIds) -> Result<PointMesh, DracoError> 
     // SAFETY: on success the shim returns a mesh whose arrays hold 3 * num_points,
     // 2 * num_points (or null) and 3 * num_faces values; it is freed once, here.
     unsafe {
-        if tmqa_draco_decode(bytes.as_ptr(), bytes.len(), id(ids.position), id(ids.uv), &mut raw, text.as_mut_ptr(), MESSAGE_LEN) != 0 {
+        if tmqa_draco_decode(
+            bytes.as_ptr(),
+            bytes.len(),
+            id(ids.position),
+            id(ids.uv),
+            &mut raw,
+            text.as_mut_ptr(),
+            MESSAGE_LEN,
+        ) != 0
+        {
             return Err(DracoError::Codec(message(&text)));
         }
         let m = &*raw;
         let (points, faces) = (m.num_points as usize, m.num_faces as usize);
         let positions = std::slice::from_raw_parts(m.positions.cast::<[f32; 3]>(), points).to_vec();
-        let uvs = (!m.uvs.is_null()).then(|| std::slice::from_raw_parts(m.uvs.cast::<[f32; 2]>(), points).to_vec());
+        let uvs = (!m.uvs.is_null())
+            .then(|| std::slice::from_raw_parts(m.uvs.cast::<[f32; 2]>(), points).to_vec());
         let faces = std::slice::from_raw_parts(m.faces.cast::<[u32; 3]>(), faces).to_vec();
         tmqa_draco_free_mesh(raw);
-        Ok(PointMesh { positions, uvs, faces })
+        Ok(PointMesh {
+            positions,
+            uvs,
+            faces,
+        })
     }
 }

@@ -9,14 +9,27 @@ type CornerArrays = (Vec<[f32; 3]>, Vec<[f32; 2]>, Vec<u32>, Vec<u32>);
 
 fn grid(n: u32) -> CornerArrays {
     let id = |i: u32, j: u32| j * (n + 1) + i;
-    let positions: Vec<[f32; 3]> = (0..=n).flat_map(|j| (0..=n).map(move |i| [i as f32 / n as f32, j as f32 / n as f32, (i * j) as f32 * 0.01])).collect();
+    let positions: Vec<[f32; 3]> = (0..=n)
+        .flat_map(|j| {
+            (0..=n).map(move |i| {
+                [
+                    i as f32 / n as f32,
+                    j as f32 / n as f32,
+                    (i * j) as f32 * 0.01,
+                ]
+            })
+        })
+        .collect();
     let mut uvs: Vec<[f32; 2]> = positions.iter().map(|p| [p[0], p[1]]).collect();
     uvs.extend(positions.iter().map(|p| [p[0] * 0.5 + 0.5, p[1]]));
     let (mut pc, mut tc) = (Vec::new(), Vec::new());
     for j in 0..n {
         for i in 0..n {
             let shift = if i >= n / 2 { (n + 1) * (n + 1) } else { 0 };
-            for tri in [[id(i, j), id(i + 1, j), id(i + 1, j + 1)], [id(i, j), id(i + 1, j + 1), id(i, j + 1)]] {
+            for tri in [
+                [id(i, j), id(i + 1, j), id(i + 1, j + 1)],
+                [id(i, j), id(i + 1, j + 1), id(i, j + 1)],
+            ] {
                 pc.extend(tri);
                 tc.extend(tri.map(|k| k + shift));
             }
@@ -28,14 +41,42 @@ fn grid(n: u32) -> CornerArrays {
 #[test]
 fn lossless_roundtrip_keeps_every_corner() {
     let (positions, uvs, pc, tc) = grid(8);
-    let mesh = CornerMesh { positions: &positions, uvs: &uvs, position_corners: &pc, uv_corners: &tc };
-    let bytes = encode(&mesh, EncodeOptions { position_bits: None, uv_bits: None, compression_level: 7 }).unwrap();
+    let mesh = CornerMesh {
+        positions: &positions,
+        uvs: &uvs,
+        position_corners: &pc,
+        uv_corners: &tc,
+    };
+    let bytes = encode(
+        &mesh,
+        EncodeOptions {
+            position_bits: None,
+            uv_bits: None,
+            compression_level: 7,
+        },
+    )
+    .unwrap();
     let decoded = decode(&bytes, AttributeIds::default()).unwrap();
     assert_eq!(decoded.faces.len(), pc.len() / 3);
     let decoded_uvs = decoded.uvs.as_ref().unwrap();
-    let key = |p: [f32; 3], t: [f32; 2]| [p[0].to_bits(), p[1].to_bits(), p[2].to_bits(), t[0].to_bits(), t[1].to_bits()];
-    let mut expected: Vec<_> = (0..pc.len()).map(|c| key(positions[pc[c] as usize], uvs[tc[c] as usize])).collect();
-    let mut got: Vec<_> = decoded.faces.iter().flatten().map(|&p| key(decoded.positions[p as usize], decoded_uvs[p as usize])).collect();
+    let key = |p: [f32; 3], t: [f32; 2]| {
+        [
+            p[0].to_bits(),
+            p[1].to_bits(),
+            p[2].to_bits(),
+            t[0].to_bits(),
+            t[1].to_bits(),
+        ]
+    };
+    let mut expected: Vec<_> = (0..pc.len())
+        .map(|c| key(positions[pc[c] as usize], uvs[tc[c] as usize]))
+        .collect();
+    let mut got: Vec<_> = decoded
+        .faces
+        .iter()
+        .flatten()
+        .map(|&p| key(decoded.positions[p as usize], decoded_uvs[p as usize]))
+        .collect();
     expected.sort();
     got.sort();
     assert_eq!(expected, got);
@@ -44,19 +85,68 @@ fn lossless_roundtrip_keeps_every_corner() {
 #[test]
 fn quantization_shrinks_the_stream() {
     let (positions, uvs, pc, tc) = grid(16);
-    let mesh = CornerMesh { positions: &positions, uvs: &uvs, position_corners: &pc, uv_corners: &tc };
-    let coarse = encode(&mesh, EncodeOptions { position_bits: Some(7), uv_bits: Some(6), compression_level: 7 }).unwrap();
-    let fine = encode(&mesh, EncodeOptions { position_bits: Some(14), uv_bits: Some(12), compression_level: 7 }).unwrap();
-    assert!(coarse.len() < fine.len(), "{} vs {}", coarse.len(), fine.len());
+    let mesh = CornerMesh {
+        positions: &positions,
+        uvs: &uvs,
+        position_corners: &pc,
+        uv_corners: &tc,
+    };
+    let coarse = encode(
+        &mesh,
+        EncodeOptions {
+            position_bits: Some(7),
+            uv_bits: Some(6),
+            compression_level: 7,
+        },
+    )
+    .unwrap();
+    let fine = encode(
+        &mesh,
+        EncodeOptions {
+            position_bits: Some(14),
+            uv_bits: Some(12),
+            compression_level: 7,
+        },
+    )
+    .unwrap();
+    assert!(
+        coarse.len() < fine.len(),
+        "{} vs {}",
+        coarse.len(),
+        fine.len()
+    );
 }
 
 #[test]
 fn bad_input_is_an_error_not_a_crash() {
     let (positions, uvs, pc, tc) = grid(2);
-    let mesh = CornerMesh { positions: &positions, uvs: &uvs, position_corners: &pc, uv_corners: &tc };
-    assert!(encode(&mesh, EncodeOptions { position_bits: Some(31), ..Default::default() }).is_err());
-    assert!(encode(&mesh, EncodeOptions { position_bits: Some(0), ..Default::default() }).is_err());
-    let broken = CornerMesh { position_corners: &[0, 1, 999], uv_corners: &[0, 1, 2], ..mesh };
+    let mesh = CornerMesh {
+        positions: &positions,
+        uvs: &uvs,
+        position_corners: &pc,
+        uv_corners: &tc,
+    };
+    assert!(encode(
+        &mesh,
+        EncodeOptions {
+            position_bits: Some(31),
+            ..Default::default()
+        }
+    )
+    .is_err());
+    assert!(encode(
+        &mesh,
+        EncodeOptions {
+            position_bits: Some(0),
+            ..Default::default()
+        }
+    )
+    .is_err());
+    let broken = CornerMesh {
+        position_corners: &[0, 1, 999],
+        uv_corners: &[0, 1, 2],
+        ..mesh
+    };
     assert!(encode(&broken, EncodeOptions::default()).is_err());
     assert!(decode(b"not a draco stream", AttributeIds::default()).is_err());
 }

@@ -15,9 +15,26 @@ const FOREIGN_TEMPORARY_AGE: std::time::Duration = std::time::Duration::from_sec
 fn host_name() -> &'static str {
     static HOST: OnceLock<String> = OnceLock::new();
     HOST.get_or_init(|| {
-        let name = std::fs::read_to_string("/proc/sys/kernel/hostname").ok().or_else(|| std::env::var("HOSTNAME").ok()).unwrap_or_default();
-        let name: String = name.trim().chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect();
-        if name.is_empty() { "localhost".to_owned() } else { name }
+        let name = std::fs::read_to_string("/proc/sys/kernel/hostname")
+            .ok()
+            .or_else(|| std::env::var("HOSTNAME").ok())
+            .unwrap_or_default();
+        let name: String = name
+            .trim()
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '.' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        if name.is_empty() {
+            "localhost".to_owned()
+        } else {
+            name
+        }
     })
 }
 
@@ -28,7 +45,10 @@ fn temporary_prefix() -> String {
 
 /// A temporary sibling of `path` named after this process, for a rename onto `path`.
 pub fn temporary_sibling(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!("{}{name}", temporary_prefix()))
 }
 
@@ -46,7 +66,10 @@ pub fn atomic_write(
     };
     if let Ok(existing) = std::fs::symlink_metadata(path) {
         if !existing.is_file() {
-            let refused = std::io::Error::new(std::io::ErrorKind::AlreadyExists, "it exists and is not a regular file; not replacing it");
+            let refused = std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "it exists and is not a regular file; not replacing it",
+            );
             return Err(MeshError::write(path, refused));
         }
     }
@@ -63,9 +86,12 @@ pub fn atomic_write(
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
-        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(|e| MeshError::write(path, e))?;
+        tmp.as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644))
+            .map_err(|e| MeshError::write(path, e))?;
     }
-    tmp.persist(path).map_err(|e| MeshError::write(path, e.error))?;
+    tmp.persist(path)
+        .map_err(|e| MeshError::write(path, e.error))?;
     Ok(())
 }
 
@@ -88,11 +114,18 @@ pub fn remove_stray_temporaries(dir: &Path) -> Result<usize, MeshError> {
     for entry in entries {
         let entry = entry.map_err(|e| MeshError::io(dir, e))?;
         let name = entry.file_name();
-        let Some((pid, host)) = name.to_str().and_then(temporary_owner) else { continue };
+        let Some((pid, host)) = name.to_str().and_then(temporary_owner) else {
+            continue;
+        };
         let stray = if host == host_name() {
             !process_alive(pid)
         } else {
-            entry.metadata().and_then(|m| m.modified()).ok().and_then(|t| t.elapsed().ok()).is_some_and(|age| age > FOREIGN_TEMPORARY_AGE)
+            entry
+                .metadata()
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age > FOREIGN_TEMPORARY_AGE)
         };
         if stray && entry.file_type().is_ok_and(|t| t.is_file()) {
             match std::fs::remove_file(entry.path()) {
@@ -130,7 +163,12 @@ impl FileLock {
     /// Blocks until the lock on `path` is held.
     pub fn acquire(path: &Path) -> Result<FileLock, MeshError> {
         use std::os::fd::AsRawFd;
-        let file = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(path).map_err(|e| MeshError::io(path, e))?;
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(path)
+            .map_err(|e| MeshError::io(path, e))?;
         loop {
             // SAFETY: flock on a file descriptor this function owns for the lock's lifetime.
             if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) } == 0 {
@@ -152,7 +190,9 @@ mod tests {
     fn strays_of_dead_processes_go_and_live_ones_stay() {
         let dir = tempfile::tempdir().unwrap();
         // pid 0 is never a process that wrote a file; this process is alive.
-        let dead = dir.path().join(format!("{TEMPORARY_PREFIX}0@{}@x.obj", host_name()));
+        let dead = dir
+            .path()
+            .join(format!("{TEMPORARY_PREFIX}0@{}@x.obj", host_name()));
         let live = temporary_sibling(&dir.path().join("y.obj"));
         let other = dir.path().join(".tmqa-notes");
         for path in [&dead, &live, &other] {
@@ -160,7 +200,10 @@ mod tests {
         }
         assert_eq!(remove_stray_temporaries(dir.path()).unwrap(), 1);
         assert!(!dead.exists() && live.exists() && other.exists());
-        assert_eq!(temporary_owner(".tmqa-12@node-3.cluster@abc"), Some((12, "node-3.cluster")));
+        assert_eq!(
+            temporary_owner(".tmqa-12@node-3.cluster@abc"),
+            Some((12, "node-3.cluster"))
+        );
         assert_eq!(temporary_owner(".tmqa-link-12-x"), None);
     }
 
@@ -169,7 +212,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("a.txt");
         atomic_write_bytes(&path, b"hello").unwrap();
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.txt")]);
         assert_eq!(std::fs::read(&path).unwrap(), b"hello");
     }

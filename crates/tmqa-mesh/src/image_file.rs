@@ -15,9 +15,15 @@ pub fn decode_image(bytes: &[u8], max_pixels: u64) -> Result<image::DynamicImage
     if bytes.is_empty() {
         return Err("the file is empty".into());
     }
-    let reader = image::ImageReader::new(Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string())?;
-    let format = reader.format().ok_or("not an image in a format tmqa reads (PNG or JPEG)")?;
-    let (width, height) = image::ImageReader::with_format(Cursor::new(bytes), format).into_dimensions().map_err(|e| e.to_string())?;
+    let reader = image::ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| e.to_string())?;
+    let format = reader
+        .format()
+        .ok_or("not an image in a format tmqa reads (PNG or JPEG)")?;
+    let (width, height) = image::ImageReader::with_format(Cursor::new(bytes), format)
+        .into_dimensions()
+        .map_err(|e| e.to_string())?;
     let pixels = u64::from(width) * u64::from(height);
     if pixels > max_pixels {
         return Err(format!("the image is too large: {width} x {height} pixels, more than the {max_pixels} pixels tmqa reads"));
@@ -58,18 +64,27 @@ mod tests {
     use super::*;
 
     fn jpeg() -> Vec<u8> {
-        let image = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([(x * 8) as u8, (y * 8) as u8, 100]));
+        let image = image::RgbImage::from_fn(32, 32, |x, y| {
+            image::Rgb([(x * 8) as u8, (y * 8) as u8, 100])
+        });
         let mut bytes = Vec::new();
-        image.write_to(&mut Cursor::new(&mut bytes), image::ImageFormat::Jpeg).unwrap();
+        image
+            .write_to(&mut Cursor::new(&mut bytes), image::ImageFormat::Jpeg)
+            .unwrap();
         bytes
     }
 
     #[test]
     fn a_whole_jpeg_decodes_and_a_truncated_one_is_refused() {
         let bytes = jpeg();
-        assert_eq!(decode_image(&bytes, MAX_TEXTURE_PIXELS).unwrap().width(), 32);
+        assert_eq!(
+            decode_image(&bytes, MAX_TEXTURE_PIXELS).unwrap().width(),
+            32
+        );
         let cut = &bytes[..bytes.len() - 40];
-        assert!(decode_image(cut, MAX_TEXTURE_PIXELS).unwrap_err().contains("truncated"));
+        assert!(decode_image(cut, MAX_TEXTURE_PIXELS)
+            .unwrap_err()
+            .contains("truncated"));
     }
 
     #[test]

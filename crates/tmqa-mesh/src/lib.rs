@@ -17,19 +17,28 @@ mod model;
 mod obj;
 pub mod procedural;
 
-pub use atomic::{atomic_write, atomic_write_bytes, remove_stray_temporaries, temporary_sibling, FileLock};
-pub use image_file::{decode_image, read_image, MAX_TEXTURE_PIXELS};
+pub use atomic::{
+    atomic_write, atomic_write_bytes, remove_stray_temporaries, temporary_sibling, FileLock,
+};
 pub use error::MeshError;
-pub use model::{Bounds, Material, Mesh, Texture, Triangle};
 pub use gltf::load_gltf;
+pub use image_file::{decode_image, read_image, MAX_TEXTURE_PIXELS};
+pub use model::{Bounds, Material, Mesh, Texture, Triangle};
 pub use obj::{load_obj, write_obj, LoadOptions, MissingTexture};
 
 /// Loads a mesh by its file extension: `.obj` (with its MTL), `.gltf` or `.glb`.
 pub fn load_mesh(path: &std::path::Path, options: LoadOptions) -> Result<Mesh, MeshError> {
-    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
     match extension.as_deref() {
         Some("obj") => load_obj(path, options),
         Some("gltf" | "glb") => load_gltf(path, options),
-        _ => Err(MeshError::Parse { path: path.into(), line: None, message: "unknown mesh format: expected .obj, .gltf or .glb".into() }),
+        _ => Err(MeshError::Parse {
+            path: path.into(),
+            line: None,
+            message: "unknown mesh format: expected .obj, .gltf or .glb".into(),
+        }),
     }
 }

@@ -32,7 +32,11 @@ pub struct Material {
 
 impl Material {
     pub fn flat(name: impl Into<String>, diffuse: [f32; 3]) -> Self {
-        Material { name: name.into(), diffuse, texture: None }
+        Material {
+            name: name.into(),
+            diffuse,
+            texture: None,
+        }
     }
 }
 
@@ -92,7 +96,12 @@ impl Mesh {
             .filter(|(_, u)| **u)
             .map(|(p, _)| p.distance(center))
             .fold(0.0f32, f32::max);
-        Bounds { min, max, center, radius }
+        Bounds {
+            min,
+            max,
+            center,
+            radius,
+        }
     }
 
     /// The power of two that brings the coordinates into a comfortable range for 32-bit
@@ -101,7 +110,11 @@ impl Mesh {
     /// coordinates are added; one at 1e-44 underflows when squared. Renderers scale such a
     /// model by 2^-exponent (exact: only the exponent bits change) before doing arithmetic.
     pub fn position_exponent(&self) -> i32 {
-        let largest = self.positions.iter().map(|p| p.abs().max_element()).fold(0.0f32, f32::max);
+        let largest = self
+            .positions
+            .iter()
+            .map(|p| p.abs().max_element())
+            .fold(0.0f32, f32::max);
         let comfortable = 2f32.powi(-64)..=2f32.powi(64);
         if largest == 0.0 || comfortable.contains(&largest) {
             0
@@ -138,7 +151,9 @@ impl Mesh {
                 acc[i as usize] += n;
             }
         }
-        acc.into_iter().map(|n| n.try_normalize().unwrap_or(Vec3::Z)).collect()
+        acc.into_iter()
+            .map(|n| n.try_normalize().unwrap_or(Vec3::Z))
+            .collect()
     }
 
     /// Replaces the normals by [`Mesh::smooth_normals`].
@@ -163,7 +178,10 @@ impl Mesh {
         if has_area {
             Ok(())
         } else {
-            Err(format!("all {} triangles have zero area", self.triangles.len()))
+            Err(format!(
+                "all {} triangles have zero area",
+                self.triangles.len()
+            ))
         }
     }
 
@@ -172,13 +190,24 @@ impl Mesh {
             return Err("no triangles".into());
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
-            return Err(format!("vertex {} has a non-finite coordinate {:?}", i + 1, self.positions[i]));
+            return Err(format!(
+                "vertex {} has a non-finite coordinate {:?}",
+                i + 1,
+                self.positions[i]
+            ));
         }
         if let Some(i) = self.uvs.iter().position(|p| !p.is_finite()) {
-            return Err(format!("texture coordinate {} is not finite {:?}", i + 1, self.uvs[i]));
+            return Err(format!(
+                "texture coordinate {} is not finite {:?}",
+                i + 1,
+                self.uvs[i]
+            ));
         }
         for (k, t) in self.triangles.iter().enumerate() {
-            let bad = t.position.iter().any(|&i| i as usize >= self.positions.len())
+            let bad = t
+                .position
+                .iter()
+                .any(|&i| i as usize >= self.positions.len())
                 || t.uv.iter().any(|&i| i as usize >= self.uvs.len())
                 || t.normal.iter().any(|&i| i as usize >= self.normals.len())
                 || t.material as usize >= self.materials.len();

@@ -87,21 +87,56 @@ pub fn load_obj(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
         }
     }
     if needs_default {
-        mesh.materials.push(Material::flat("default", DEFAULT_DIFFUSE));
+        mesh.materials
+            .push(Material::flat("default", DEFAULT_DIFFUSE));
     }
     if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
-        let line = find_line(&text, |kind, fields| kind == "v" && fields.iter().take(3).any(|f| !f.parse::<f32>().is_ok_and(f32::is_finite)));
-        return Err(MeshError::Parse { path: path.into(), line, message: format!("vertex coordinate is not a finite number ({:?})", mesh.positions[i]) });
+        let line = find_line(&text, |kind, fields| {
+            kind == "v"
+                && fields
+                    .iter()
+                    .take(3)
+                    .any(|f| !f.parse::<f32>().is_ok_and(f32::is_finite))
+        });
+        return Err(MeshError::Parse {
+            path: path.into(),
+            line,
+            message: format!(
+                "vertex coordinate is not a finite number ({:?})",
+                mesh.positions[i]
+            ),
+        });
     }
     if mesh.uvs.iter().any(|p| !p.is_finite()) {
-        let line = find_line(&text, |kind, fields| kind == "vt" && fields.iter().take(2).any(|f| !f.parse::<f32>().is_ok_and(f32::is_finite)));
-        return Err(MeshError::Parse { path: path.into(), line, message: "texture coordinate is not a finite number".into() });
+        let line = find_line(&text, |kind, fields| {
+            kind == "vt"
+                && fields
+                    .iter()
+                    .take(2)
+                    .any(|f| !f.parse::<f32>().is_ok_and(f32::is_finite))
+        });
+        return Err(MeshError::Parse {
+            path: path.into(),
+            line,
+            message: "texture coordinate is not a finite number".into(),
+        });
     }
-    mesh.validate().map_err(|message| MeshError::Parse { path: path.into(), line: None, message })?;
-    mesh.check_has_area().map_err(|message| MeshError::Empty { path: path.into(), message })?;
+    mesh.validate().map_err(|message| MeshError::Parse {
+        path: path.into(),
+        line: None,
+        message,
+    })?;
+    mesh.check_has_area().map_err(|message| MeshError::Empty {
+        path: path.into(),
+        message,
+    })?;
     mesh.source_files = std::iter::once(path.to_path_buf())
         .chain(libraries.into_iter().map(|(library, _)| library))
-        .chain(mesh.materials.iter().filter_map(|m| m.texture.as_ref().map(|t| t.path.clone())))
+        .chain(
+            mesh.materials
+                .iter()
+                .filter_map(|m| m.texture.as_ref().map(|t| t.path.clone())),
+        )
         .collect();
     Ok(mesh)
 }
@@ -112,8 +147,16 @@ fn read_text(path: &Path, what: &str) -> Result<String, MeshError> {
     let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
     let mut text = String::from_utf8(bytes).map_err(|e| {
         let offset = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..offset].iter().filter(|&&b| b == b'\n').count() + 1;
-        MeshError::Parse { path: path.into(), line: Some(line), message: format!("not {what}: not UTF-8 text (byte {offset})") }
+        let line = e.as_bytes()[..offset]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1;
+        MeshError::Parse {
+            path: path.into(),
+            line: Some(line),
+            message: format!("not {what}: not UTF-8 text (byte {offset})"),
+        }
     })?;
     if text.starts_with('\u{feff}') {
         text.drain(..'\u{feff}'.len_utf8());
@@ -126,8 +169,15 @@ fn read_text(path: &Path, what: &str) -> Result<String, MeshError> {
 /// grey without a word.
 fn read_mtl_text(path: &Path) -> Result<String, MeshError> {
     let text = read_text(path, "a material library")?;
-    if !text.lines().any(|l| l.split_whitespace().next() == Some("newmtl")) {
-        return Err(MeshError::Parse { path: path.into(), line: None, message: "not a material library: it defines no material (no newmtl line)".into() });
+    if !text
+        .lines()
+        .any(|l| l.split_whitespace().next() == Some("newmtl"))
+    {
+        return Err(MeshError::Parse {
+            path: path.into(),
+            line: None,
+            message: "not a material library: it defines no material (no newmtl line)".into(),
+        });
     }
     let mut out = String::with_capacity(text.len());
     for (n, line) in text.lines().enumerate() {
@@ -136,12 +186,20 @@ fn read_mtl_text(path: &Path) -> Result<String, MeshError> {
         let values: Vec<&str> = words.collect();
         // A colour statement is `K? r g b`, or `K? r` meaning grey (the MTL format); tobj
         // panics on two values, so they are checked here.
-        let colour = matches!(keyword, "Ka" | "Kd" | "Ks" | "Ke") && values.iter().all(|v| v.parse::<f32>().is_ok());
+        let colour = matches!(keyword, "Ka" | "Kd" | "Ks" | "Ke")
+            && values.iter().all(|v| v.parse::<f32>().is_ok());
         match values.len() {
             1 if colour => out += &format!("{keyword} {0} {0} {0}", values[0]),
             0 | 2 if colour => {
-                let message = format!("{keyword} has {} values; a colour has 3 (or 1 for grey)", values.len());
-                return Err(MeshError::Parse { path: path.into(), line: Some(n + 1), message });
+                let message = format!(
+                    "{keyword} has {} values; a colour has 3 (or 1 for grey)",
+                    values.len()
+                );
+                return Err(MeshError::Parse {
+                    path: path.into(),
+                    line: Some(n + 1),
+                    message,
+                });
             }
             _ => out += line,
         }
@@ -157,13 +215,20 @@ fn read_mtl_text(path: &Path) -> Result<String, MeshError> {
 fn scan_lines(path: &Path, text: &str) -> Result<Vec<(String, usize)>, MeshError> {
     let mut usemtl = Vec::new();
     for (n, line) in text.lines().enumerate() {
-        let bad = |message: String| MeshError::Parse { path: path.into(), line: Some(n + 1), message };
+        let bad = |message: String| MeshError::Parse {
+            path: path.into(),
+            line: Some(n + 1),
+            message,
+        };
         let mut words = line.split_whitespace();
         match words.next() {
             Some("f") => {
                 let corners: Vec<&str> = words.collect();
                 if corners.len() < 3 {
-                    return Err(bad(format!("bad face line: a face needs at least 3 vertices, this one has {}", corners.len())));
+                    return Err(bad(format!(
+                        "bad face line: a face needs at least 3 vertices, this one has {}",
+                        corners.len()
+                    )));
                 }
                 let form = |corner: &str| -> Option<[bool; 3]> {
                     let mut parts = corner.split('/');
@@ -188,11 +253,17 @@ fn scan_lines(path: &Path, text: &str) -> Result<Vec<(String, usize)>, MeshError
                 for corner in &corners {
                     let this = form(corner).ok_or_else(|| bad(format!("bad face line: vertex '{corner}' is not of the form v, v/vt, v//vn or v/vt/vn")))?;
                     if Some(this) != first {
-                        return Err(bad(format!("bad face line: vertices '{}' and '{corner}' are of different forms", corners[0])));
+                        return Err(bad(format!(
+                            "bad face line: vertices '{}' and '{corner}' are of different forms",
+                            corners[0]
+                        )));
                     }
                 }
             }
-            Some("usemtl") => usemtl.push((line.trim_start()["usemtl".len()..].trim().to_string(), n + 1)),
+            Some("usemtl") => usemtl.push((
+                line.trim_start()["usemtl".len()..].trim().to_string(),
+                n + 1,
+            )),
             _ => {}
         }
     }
@@ -219,16 +290,27 @@ fn check_materials_in_use(
             eprintln!("warning: {}:{line}: usemtl '{name}' but the file has no mtllib; using the default grey", path.display());
             continue;
         }
-        let searched: Vec<String> = libraries.iter().map(|(l, _)| l.display().to_string()).collect();
+        let searched: Vec<String> = libraries
+            .iter()
+            .map(|(l, _)| l.display().to_string())
+            .collect();
         return Err(MeshError::Parse {
             path: path.into(),
             line: Some(*line),
-            message: format!("usemtl '{name}': no such material in {}", searched.join(", ")),
+            message: format!(
+                "usemtl '{name}': no such material in {}",
+                searched.join(", ")
+            ),
         });
     }
     for model in models {
-        let Some(material) = model.mesh.material_id.and_then(|id| materials.get(id)) else { continue };
-        let textured = material.diffuse_texture.as_deref().is_some_and(|t| !texture_file_name(t).is_empty());
+        let Some(material) = model.mesh.material_id.and_then(|id| materials.get(id)) else {
+            continue;
+        };
+        let textured = material
+            .diffuse_texture
+            .as_deref()
+            .is_some_and(|t| !texture_file_name(t).is_empty());
         if textured && model.mesh.texcoord_indices.is_empty() && !model.mesh.indices.is_empty() {
             return Err(MeshError::Parse {
                 path: path.into(),
@@ -272,11 +354,19 @@ fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
             .collect();
         let normal_base = mesh.normals.len() as u32;
         if every_face_has_normals {
-            mesh.normals.extend(m.normals.chunks_exact(3).map(|n| Vec3::new(n[0], n[1], n[2]).normalize_or(Vec3::Z)));
+            mesh.normals.extend(
+                m.normals
+                    .chunks_exact(3)
+                    .map(|n| Vec3::new(n[0], n[1], n[2]).normalize_or(Vec3::Z)),
+            );
         }
         let material = m.material_id.map_or(u32::MAX, |id| id as u32);
         // tobj leaves `face_arities` empty when every face is a triangle.
-        let faces = if m.face_arities.is_empty() { m.indices.len() / 3 } else { m.face_arities.len() };
+        let faces = if m.face_arities.is_empty() {
+            m.indices.len() / 3
+        } else {
+            m.face_arities.len()
+        };
         let mut first_corner = 0usize;
         for f in 0..faces {
             let arity = m.face_arities.get(f).map_or(3, |&a| a as usize);
@@ -284,7 +374,12 @@ fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
             first_corner += arity;
             for corners in polygon_triangles(arity) {
                 let corner = |stream: &[u32], c: usize| stream[face + corners[c]] as usize;
-                let mut t = Triangle { position: [0; 3], uv: [0; 3], normal: [0; 3], material };
+                let mut t = Triangle {
+                    position: [0; 3],
+                    uv: [0; 3],
+                    normal: [0; 3],
+                    material,
+                };
                 for c in 0..3 {
                     t.position[c] = positions[corner(&m.indices, c)];
                     if !m.texcoord_indices.is_empty() {
@@ -302,7 +397,10 @@ fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
         }
     }
     if mesh.triangles.is_empty() {
-        return Err(MeshError::Empty { path: path.into(), message: "no faces".into() });
+        return Err(MeshError::Empty {
+            path: path.into(),
+            message: "no faces".into(),
+        });
     }
     if mesh.uvs.is_empty() {
         mesh.uvs.push(Vec2::ZERO);
@@ -346,8 +444,14 @@ fn uv_origin(mesh: &mut Mesh, uv_ids: &mut HashMap<[u32; 2], u32>) -> u32 {
     })
 }
 
-fn load_materials(libraries: &[(PathBuf, usize)], materials: &[tobj::Material], options: LoadOptions) -> Result<Vec<Material>, MeshError> {
-    let library_of = libraries.iter().flat_map(|(path, count)| std::iter::repeat_n(path.as_path(), *count));
+fn load_materials(
+    libraries: &[(PathBuf, usize)],
+    materials: &[tobj::Material],
+    options: LoadOptions,
+) -> Result<Vec<Material>, MeshError> {
+    let library_of = libraries
+        .iter()
+        .flat_map(|(path, count)| std::iter::repeat_n(path.as_path(), *count));
     materials
         .iter()
         .zip(library_of)
@@ -385,7 +489,8 @@ fn texture_file_name(spec: &str) -> &str {
         let (option, after) = split_word(rest);
         // (values always present, values that may follow when numeric)
         let (required, optional) = match option {
-            "-blendu" | "-blendv" | "-bm" | "-boost" | "-cc" | "-clamp" | "-imfchan" | "-texres" | "-type" => (1, 0),
+            "-blendu" | "-blendv" | "-bm" | "-boost" | "-cc" | "-clamp" | "-imfchan"
+            | "-texres" | "-type" => (1, 0),
             "-mm" => (2, 0),
             "-o" | "-s" | "-t" => (1, 2),
             _ => (0, 0),
@@ -417,7 +522,10 @@ fn split_word(text: &str) -> (&str, &str) {
 /// a PNG named `.jpg` still loads; an unsupported or corrupt file is an error.
 pub(crate) fn load_texture(path: &Path) -> Result<Texture, String> {
     let image = crate::read_image(path, crate::MAX_TEXTURE_PIXELS)?;
-    Ok(Texture { path: path.into(), image: Arc::new(image.into_rgba8()) })
+    Ok(Texture {
+        path: path.into(),
+        image: Arc::new(image.into_rgba8()),
+    })
 }
 
 /// Turns a tobj error into one that names the file and, where a scan finds it, the line.
@@ -435,23 +543,65 @@ fn obj_error(path: &Path, text: &str, err: tobj::LoadError) -> MeshError {
         counts.set(c);
         kind == "f"
             && fields.iter().any(|f| {
-                f.split('/').nth(slot).filter(|s| !s.is_empty()).is_some_and(|s| match s.parse::<i64>() {
-                    Ok(i) => i == 0 || i > c[slot] || -i > c[slot],
-                    Err(_) => true,
-                })
+                f.split('/')
+                    .nth(slot)
+                    .filter(|s| !s.is_empty())
+                    .is_some_and(|s| match s.parse::<i64>() {
+                        Ok(i) => i == 0 || i > c[slot] || -i > c[slot],
+                        Err(_) => true,
+                    })
             })
     };
     let (line, what) = match err {
-        E::FaceVertexOutOfBounds => (find_line(text, |k, f| out_of_range(k, f, 0)), "a face refers to a vertex that does not exist".to_string()),
-        E::FaceTexCoordOutOfBounds => (find_line(text, |k, f| out_of_range(k, f, 1)), "a face refers to a texture coordinate that does not exist".into()),
-        E::FaceNormalOutOfBounds => (find_line(text, |k, f| out_of_range(k, f, 2)), "a face refers to a normal that does not exist".into()),
-        E::PositionParseError => (find_line(text, |k, f| k == "v" && (f.len() < 3 || f.iter().take(3).any(|x| x.parse::<f32>().is_err()))), "bad vertex line".into()),
-        E::TexcoordParseError => (find_line(text, |k, f| k == "vt" && (f.is_empty() || f.iter().take(2).any(|x| x.parse::<f32>().is_err()))), "bad texture coordinate line".into()),
-        E::NormalParseError => (find_line(text, |k, f| k == "vn" && (f.len() < 3 || f.iter().take(3).any(|x| x.parse::<f32>().is_err()))), "bad normal line".into()),
-        E::FaceParseError | E::InvalidPolygon => (find_line(text, |k, f| k == "f" && (f.len() < 3 || f.iter().any(|x| x.split('/').next().is_none_or(|i| i.parse::<i64>().is_err())))), "bad face line".into()),
+        E::FaceVertexOutOfBounds => (
+            find_line(text, |k, f| out_of_range(k, f, 0)),
+            "a face refers to a vertex that does not exist".to_string(),
+        ),
+        E::FaceTexCoordOutOfBounds => (
+            find_line(text, |k, f| out_of_range(k, f, 1)),
+            "a face refers to a texture coordinate that does not exist".into(),
+        ),
+        E::FaceNormalOutOfBounds => (
+            find_line(text, |k, f| out_of_range(k, f, 2)),
+            "a face refers to a normal that does not exist".into(),
+        ),
+        E::PositionParseError => (
+            find_line(text, |k, f| {
+                k == "v" && (f.len() < 3 || f.iter().take(3).any(|x| x.parse::<f32>().is_err()))
+            }),
+            "bad vertex line".into(),
+        ),
+        E::TexcoordParseError => (
+            find_line(text, |k, f| {
+                k == "vt" && (f.is_empty() || f.iter().take(2).any(|x| x.parse::<f32>().is_err()))
+            }),
+            "bad texture coordinate line".into(),
+        ),
+        E::NormalParseError => (
+            find_line(text, |k, f| {
+                k == "vn" && (f.len() < 3 || f.iter().take(3).any(|x| x.parse::<f32>().is_err()))
+            }),
+            "bad normal line".into(),
+        ),
+        E::FaceParseError | E::InvalidPolygon => (
+            find_line(text, |k, f| {
+                k == "f"
+                    && (f.len() < 3
+                        || f.iter().any(|x| {
+                            x.split('/')
+                                .next()
+                                .is_none_or(|i| i.parse::<i64>().is_err())
+                        }))
+            }),
+            "bad face line".into(),
+        ),
         other => (None, format!("cannot parse OBJ: {other}")),
     };
-    MeshError::Parse { path: path.into(), line, message: what }
+    MeshError::Parse {
+        path: path.into(),
+        line,
+        message: what,
+    }
 }
 
 /// The 1-based number of the first line whose keyword and fields match `bad`.
@@ -468,9 +618,17 @@ fn find_line(text: &str, mut bad: impl FnMut(&str, &[&str]) -> bool) -> Option<u
 ///
 /// `texture_names[i]` is what material `i`'s `map_Kd` says (a path relative to the MTL);
 /// the caller writes the texture files themselves. Normals are written when asked.
-pub fn write_obj(mesh: &Mesh, obj_path: &Path, texture_names: &[Option<String>], with_normals: bool) -> Result<(), MeshError> {
+pub fn write_obj(
+    mesh: &Mesh,
+    obj_path: &Path,
+    texture_names: &[Option<String>],
+    with_normals: bool,
+) -> Result<(), MeshError> {
     let mtl_path = obj_path.with_extension("mtl");
-    let mtl_name = mtl_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let mtl_name = mtl_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     atomic_write(&mtl_path, |w| {
         for (i, m) in mesh.materials.iter().enumerate() {
             writeln!(w, "newmtl {}", m.name)?;

@@ -12,7 +12,10 @@ use crate::{Material, Mesh, Texture, Triangle};
 
 /// Wraps an image as a material's texture; `name` stands in for the file path.
 pub fn texture(name: &str, image: RgbaImage) -> Texture {
-    Texture { path: PathBuf::from(format!("<procedural:{name}>")), image: Arc::new(image) }
+    Texture {
+        path: PathBuf::from(format!("<procedural:{name}>")),
+        image: Arc::new(image),
+    }
 }
 
 /// A UV sphere of `radius` about the origin with `segments` columns and `rings` rows.
@@ -20,39 +23,79 @@ pub fn texture(name: &str, image: RgbaImage) -> Texture {
 /// The UV chart is the usual equirectangular one: u runs with longitude, v from the south
 /// pole (0) to the north pole (1), and the meridian at u = 0/1 is a real seam (one
 /// position, two UVs). `displace(direction) -> radius factor` bends it into other shapes.
-pub fn sphere(radius: f32, segments: u32, rings: u32, material: Material, displace: impl Fn(Vec3) -> f32) -> Mesh {
-    let mut mesh = Mesh { materials: vec![material], ..Default::default() };
+pub fn sphere(
+    radius: f32,
+    segments: u32,
+    rings: u32,
+    material: Material,
+    displace: impl Fn(Vec3) -> f32,
+) -> Mesh {
+    let mut mesh = Mesh {
+        materials: vec![material],
+        ..Default::default()
+    };
     // Positions: the two poles, then (rings - 1) rows of `segments` vertices.
     let south = 0u32;
-    mesh.positions.push(Vec3::new(0.0, -radius * displace(-Vec3::Y), 0.0));
+    mesh.positions
+        .push(Vec3::new(0.0, -radius * displace(-Vec3::Y), 0.0));
     for r in 1..rings {
         let theta = PI * r as f32 / rings as f32; // from the south pole
         for s in 0..segments {
             let phi = TAU * s as f32 / segments as f32;
-            let dir = Vec3::new(theta.sin() * phi.sin(), -theta.cos(), theta.sin() * phi.cos());
+            let dir = Vec3::new(
+                theta.sin() * phi.sin(),
+                -theta.cos(),
+                theta.sin() * phi.cos(),
+            );
             mesh.positions.push(dir * radius * displace(dir));
         }
     }
     let north = mesh.positions.len() as u32;
-    mesh.positions.push(Vec3::new(0.0, radius * displace(Vec3::Y), 0.0));
+    mesh.positions
+        .push(Vec3::new(0.0, radius * displace(Vec3::Y), 0.0));
     // UVs: a full (segments + 1) x (rings + 1) grid, so the seam column has its own UVs.
     for r in 0..=rings {
         for s in 0..=segments {
-            mesh.uvs.push(Vec2::new(s as f32 / segments as f32, r as f32 / rings as f32));
+            mesh.uvs.push(Vec2::new(
+                s as f32 / segments as f32,
+                r as f32 / rings as f32,
+            ));
         }
     }
     let ring_vertex = |r: u32, s: u32| 1 + (r - 1) * segments + s % segments;
     let uv = |r: u32, s: u32| r * (segments + 1) + s;
-    let mut push = |p: [u32; 3], t: [u32; 3]| mesh.triangles.push(Triangle { position: p, uv: t, normal: p, material: 0 });
+    let mut push = |p: [u32; 3], t: [u32; 3]| {
+        mesh.triangles.push(Triangle {
+            position: p,
+            uv: t,
+            normal: p,
+            material: 0,
+        })
+    };
     for s in 0..segments {
-        push([south, ring_vertex(1, s + 1), ring_vertex(1, s)], [uv(0, s), uv(1, s + 1), uv(1, s)]);
+        push(
+            [south, ring_vertex(1, s + 1), ring_vertex(1, s)],
+            [uv(0, s), uv(1, s + 1), uv(1, s)],
+        );
         for r in 1..rings - 1 {
-            let (a, b, c, d) = (ring_vertex(r, s), ring_vertex(r, s + 1), ring_vertex(r + 1, s + 1), ring_vertex(r + 1, s));
+            let (a, b, c, d) = (
+                ring_vertex(r, s),
+                ring_vertex(r, s + 1),
+                ring_vertex(r + 1, s + 1),
+                ring_vertex(r + 1, s),
+            );
             let (ta, tb, tc, td) = (uv(r, s), uv(r, s + 1), uv(r + 1, s + 1), uv(r + 1, s));
             push([a, b, c], [ta, tb, tc]);
             push([a, c, d], [ta, tc, td]);
         }
-        push([ring_vertex(rings - 1, s), ring_vertex(rings - 1, s + 1), north], [uv(rings - 1, s), uv(rings - 1, s + 1), uv(rings, s)]);
+        push(
+            [
+                ring_vertex(rings - 1, s),
+                ring_vertex(rings - 1, s + 1),
+                north,
+            ],
+            [uv(rings - 1, s), uv(rings - 1, s + 1), uv(rings, s)],
+        );
     }
     mesh.compute_smooth_normals();
     mesh
@@ -62,7 +105,10 @@ pub fn sphere(radius: f32, segments: u32, rings: u32, material: Material, displa
 /// `n` x `n` quads; UV (0, 0) at the bottom-left corner and (1, 1) at the top-right, as in
 /// OBJ (v up).
 pub fn quad(half: f32, n: u32, material: Material) -> Mesh {
-    let mut mesh = Mesh { materials: vec![material], ..Default::default() };
+    let mut mesh = Mesh {
+        materials: vec![material],
+        ..Default::default()
+    };
     for j in 0..=n {
         for i in 0..=n {
             let t = Vec2::new(i as f32 / n as f32, j as f32 / n as f32);
@@ -75,7 +121,12 @@ pub fn quad(half: f32, n: u32, material: Material) -> Mesh {
         for i in 0..n {
             let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
             for p in [[a, b, c], [a, c, d]] {
-                mesh.triangles.push(Triangle { position: p, uv: p, normal: p, material: 0 });
+                mesh.triangles.push(Triangle {
+                    position: p,
+                    uv: p,
+                    normal: p,
+                    material: 0,
+                });
             }
         }
     }
@@ -112,7 +163,10 @@ pub fn marked_corners(size: u32) -> RgbaImage {
 /// show. About 2 x segments x (rings - 1) triangles.
 pub fn textured_pebble(segments: u32, rings: u32, texture_size: u32) -> Mesh {
     let image = RgbaImage::from_fn(texture_size, texture_size, |x, y| {
-        let (u, v) = (x as f32 / texture_size as f32, y as f32 / texture_size as f32);
+        let (u, v) = (
+            x as f32 / texture_size as f32,
+            y as f32 / texture_size as f32,
+        );
         let stripes = ((u * 24.0 * PI).sin() * (v * 12.0 * PI).sin() > 0.0) as u8;
         let r = (255.0 * (0.5 + 0.5 * (u * TAU).cos())) as u8;
         let g = (255.0 * v) as u8;
@@ -120,7 +174,11 @@ pub fn textured_pebble(segments: u32, rings: u32, texture_size: u32) -> Mesh {
         let fine = if (x / 4 + y / 4) % 2 == 0 { 0 } else { 30 };
         Rgba([r.saturating_sub(fine), g.saturating_sub(fine), b, 255])
     });
-    let material = Material { name: "pebble".into(), diffuse: [1.0; 3], texture: Some(texture("pebble", image)) };
+    let material = Material {
+        name: "pebble".into(),
+        diffuse: [1.0; 3],
+        texture: Some(texture("pebble", image)),
+    };
     sphere(1.0, segments, rings, material, |d| {
         1.0 + 0.12 * (3.0 * d.x).sin() * (2.0 * d.y).cos() + 0.05 * (7.0 * d.z + 2.0 * d.x).sin()
     })
@@ -131,7 +189,9 @@ pub fn textured_pebble(segments: u32, rings: u32, texture_size: u32) -> Mesh {
 /// seed of the glTF tests, which edit the JSON to make every kind of broken file.
 pub fn quad_gltf(buffer_uri: &str, image_uri: &str) -> (String, Vec<u8>) {
     let mut bin = Vec::with_capacity(92);
-    for c in [-1.0f32, -1.0, 0.0, 1.0, -1.0, 0.1, 1.0, 1.0, 0.0, -1.0, 1.0, 0.1] {
+    for c in [
+        -1.0f32, -1.0, 0.0, 1.0, -1.0, 0.1, 1.0, 1.0, 0.0, -1.0, 1.0, 0.1,
+    ] {
         bin.extend(c.to_le_bytes());
     }
     for c in [0.0f32, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0] {
@@ -171,7 +231,10 @@ pub fn quad_gltf(buffer_uri: &str, image_uri: &str) -> (String, Vec<u8>) {
 /// chunk padded with spaces and the BIN chunk padded with zeros to 4 bytes (glTF 2.0,
 /// chapter 4 "GLB File Format Specification").
 pub fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
-    let (json_padded, bin_padded) = (json.len().next_multiple_of(4), bin.len().next_multiple_of(4));
+    let (json_padded, bin_padded) = (
+        json.len().next_multiple_of(4),
+        bin.len().next_multiple_of(4),
+    );
     let mut out = Vec::with_capacity(28 + json_padded + bin_padded);
     out.extend(b"glTF");
     out.extend(2u32.to_le_bytes());

@@ -8,15 +8,27 @@ use tmqa_mesh::{load_mesh, LoadOptions};
 /// A unit quad (two triangles, four vertices) in a child node scaled by 2 under a parent
 /// translated by (1, 2, 3), with a base colour texture `quad.png` and factor.
 fn write_quad_gltf(dir: &Path) -> std::path::PathBuf {
-    let positions: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let positions: [[f32; 3]; 4] = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
     let uvs: [[f32; 2]; 4] = [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
     let indices: [u16; 6] = [0, 1, 2, 0, 2, 3];
     let mut bin = Vec::new();
-    positions.iter().flatten().for_each(|v| bin.extend(v.to_le_bytes()));
-    uvs.iter().flatten().for_each(|v| bin.extend(v.to_le_bytes()));
+    positions
+        .iter()
+        .flatten()
+        .for_each(|v| bin.extend(v.to_le_bytes()));
+    uvs.iter()
+        .flatten()
+        .for_each(|v| bin.extend(v.to_le_bytes()));
     indices.iter().for_each(|v| bin.extend(v.to_le_bytes()));
     std::fs::write(dir.join("quad data.bin"), &bin).unwrap();
-    image::RgbaImage::from_pixel(4, 2, image::Rgba([10, 200, 30, 255])).save(dir.join("quad.png")).unwrap();
+    image::RgbaImage::from_pixel(4, 2, image::Rgba([10, 200, 30, 255]))
+        .save(dir.join("quad.png"))
+        .unwrap();
     let json = format!(
         r#"{{
   "asset": {{"version": "2.0"}},
@@ -52,13 +64,29 @@ fn gltf_applies_node_transforms_flips_v_and_loads_the_base_colour() {
     let mesh = load_mesh(&write_quad_gltf(dir.path()), LoadOptions::default()).unwrap();
     assert_eq!(mesh.triangles.len(), 2);
     assert_eq!(mesh.positions.len(), 4);
-    assert_eq!(mesh.positions[2], Vec3::new(3.0, 4.0, 3.0), "scale 2 then translate (1, 2, 3)");
+    assert_eq!(
+        mesh.positions[2],
+        Vec3::new(3.0, 4.0, 3.0),
+        "scale 2 then translate (1, 2, 3)"
+    );
     // glTF's v = 1 at the bottom row becomes OBJ's v = 0.
-    assert_eq!(mesh.uvs[mesh.triangles[0].uv[0] as usize], Vec2::new(0.0, 0.0));
-    assert_eq!(mesh.uvs[mesh.triangles[0].uv[2] as usize], Vec2::new(1.0, 1.0));
+    assert_eq!(
+        mesh.uvs[mesh.triangles[0].uv[0] as usize],
+        Vec2::new(0.0, 0.0)
+    );
+    assert_eq!(
+        mesh.uvs[mesh.triangles[0].uv[2] as usize],
+        Vec2::new(1.0, 1.0)
+    );
     let material = &mesh.materials[0];
-    assert_eq!((material.name.as_str(), material.diffuse), ("paint", [0.5, 0.25, 1.0]));
-    assert_eq!(material.texture.as_ref().unwrap().image.dimensions(), (4, 2));
+    assert_eq!(
+        (material.name.as_str(), material.diffuse),
+        ("paint", [0.5, 0.25, 1.0])
+    );
+    assert_eq!(
+        material.texture.as_ref().unwrap().image.dimensions(),
+        (4, 2)
+    );
     assert_eq!(mesh.normals.len(), 4);
     assert!(mesh.validate().is_ok());
 }
@@ -68,10 +96,16 @@ fn a_missing_gltf_texture_is_an_error_naming_it_unless_kd_is_allowed() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_quad_gltf(dir.path());
     std::fs::remove_file(dir.path().join("quad.png")).unwrap();
-    let err = load_mesh(&path, LoadOptions::default()).unwrap_err().to_string();
+    let err = load_mesh(&path, LoadOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("quad.png") && err.contains("paint"), "{err}");
-    let options = LoadOptions { missing_texture: tmqa_mesh::MissingTexture::UseKd };
-    assert!(load_mesh(&path, options).unwrap().materials[0].texture.is_none());
+    let options = LoadOptions {
+        missing_texture: tmqa_mesh::MissingTexture::UseKd,
+    };
+    assert!(load_mesh(&path, options).unwrap().materials[0]
+        .texture
+        .is_none());
 }
 
 #[test]
@@ -79,8 +113,14 @@ fn unknown_formats_and_broken_gltf_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     let ply = dir.path().join("mesh.ply");
     std::fs::write(&ply, "ply\n").unwrap();
-    assert!(load_mesh(&ply, LoadOptions::default()).unwrap_err().to_string().contains("unknown mesh format"));
+    assert!(load_mesh(&ply, LoadOptions::default())
+        .unwrap_err()
+        .to_string()
+        .contains("unknown mesh format"));
     let broken = dir.path().join("broken.glb");
     std::fs::write(&broken, b"glTF\x02\x00\x00\x00").unwrap();
-    assert!(load_mesh(&broken, LoadOptions::default()).unwrap_err().to_string().contains("broken.glb"));
+    assert!(load_mesh(&broken, LoadOptions::default())
+        .unwrap_err()
+        .to_string()
+        .contains("broken.glb"));
 }

@@ -7,11 +7,25 @@ use tmqa_mesh::{load_mesh, LoadOptions};
 /// A GLB whose only primitive is a Draco stream of a unit quad (unquantized, so values are
 /// exact) in a node translated by (0, 0, 5).
 fn draco_glb() -> Vec<u8> {
-    let positions = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let positions = [
+        [0.0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
     let uvs = [[0.0f32, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
     let corners = [0u32, 1, 2, 0, 2, 3];
-    let mesh = tmqa_draco::CornerMesh { positions: &positions, uvs: &uvs, position_corners: &corners, uv_corners: &corners };
-    let options = tmqa_draco::EncodeOptions { position_bits: None, uv_bits: None, compression_level: 7 };
+    let mesh = tmqa_draco::CornerMesh {
+        positions: &positions,
+        uvs: &uvs,
+        position_corners: &corners,
+        uv_corners: &corners,
+    };
+    let options = tmqa_draco::EncodeOptions {
+        position_bits: None,
+        uv_bits: None,
+        compression_level: 7,
+    };
     let mut bin = tmqa_draco::encode(&mesh, options).unwrap();
     let draco_len = bin.len();
     while bin.len() % 4 != 0 {
@@ -37,7 +51,11 @@ fn draco_compressed_glb_loads_with_transform_and_flipped_v() {
     let mesh = load_mesh(&path, LoadOptions::default()).unwrap();
     assert_eq!(mesh.triangles.len(), 2);
     assert_eq!(mesh.positions.len(), 4);
-    let mut positions: Vec<[i32; 3]> = mesh.positions.iter().map(|p| p.to_array().map(|c| c as i32)).collect();
+    let mut positions: Vec<[i32; 3]> = mesh
+        .positions
+        .iter()
+        .map(|p| p.to_array().map(|c| c as i32))
+        .collect();
     positions.sort();
     assert_eq!(positions, [[0, 0, 5], [0, 1, 5], [1, 0, 5], [1, 1, 5]]);
     // Each corner keeps its own UV, V flipped: the corner at (1, 1) has glTF UV (1, 0).

@@ -16,7 +16,9 @@ fn write_quad(dir: &Path, edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> PathBu
     edit(&mut gltf, &mut bin);
     gltf["buffers"][0]["byteLength"] = json!(bin.len());
     std::fs::write(dir.join("q.bin"), &bin).unwrap();
-    image::RgbaImage::from_pixel(2, 2, image::Rgba([200, 100, 50, 255])).save(dir.join("tex.png")).unwrap();
+    image::RgbaImage::from_pixel(2, 2, image::Rgba([200, 100, 50, 255]))
+        .save(dir.join("tex.png"))
+        .unwrap();
     let path = dir.join("q.gltf");
     std::fs::write(&path, serde_json::to_vec(&gltf).unwrap()).unwrap();
     path
@@ -39,34 +41,56 @@ fn add_accessor(gltf: &mut Value, accessor: Value) -> usize {
 
 /// The UV (OBJ convention) of the corner at `position`.
 fn uv_at(mesh: &Mesh, position: Vec3) -> Vec2 {
-    let t = mesh.triangles.iter().flat_map(|t| (0..3).map(move |k| (t.position[k], t.uv[k]))).find(|&(p, _)| mesh.positions[p as usize] == position);
+    let t = mesh
+        .triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t.position[k], t.uv[k])))
+        .find(|&(p, _)| mesh.positions[p as usize] == position);
     mesh.uvs[t.unwrap_or_else(|| panic!("no corner at {position}")).1 as usize]
 }
 
 fn assert_close(actual: Vec2, expected: Vec2) {
-    assert!((actual - expected).abs().max_element() < 1e-6, "{actual} != {expected}");
+    assert!(
+        (actual - expected).abs().max_element() < 1e-6,
+        "{actual} != {expected}"
+    );
 }
 
 #[test]
 fn quantized_positions_and_uvs_are_dequantized_as_the_specification_says_only_when_declared() {
     let quantize = |gltf: &mut Value, bin: &mut Vec<u8>| {
         // POSITION as normalized SHORT: -32768 clamps to -1, 16384 is 16384 / 32767.
-        let positions: [i16; 12] = [-32768, -32767, 0, 32767, -32767, 16384, 32767, 32767, 0, -32767, 32767, 16384];
+        let positions: [i16; 12] = [
+            -32768, -32767, 0, 32767, -32767, 16384, 32767, 32767, 0, -32767, 32767, 16384,
+        ];
         // Padded to a byteStride of 8, as glTF requires of vertex attributes.
-        let bytes: Vec<u8> = positions.chunks_exact(3).flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()).chain([0; 2])).collect();
+        let bytes: Vec<u8> = positions
+            .chunks_exact(3)
+            .flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()).chain([0; 2]))
+            .collect();
         let view = add_view(gltf, bin, &bytes);
         gltf["bufferViews"][view]["byteStride"] = json!(8);
-        let bytes: Vec<u8> = [[-2i8, 3], [1, 1], [0, 0], [4, -1]].iter().flatten().map(|&c| c as u8).collect();
+        let bytes: Vec<u8> = [[-2i8, 3], [1, 1], [0, 0], [4, -1]]
+            .iter()
+            .flatten()
+            .map(|&c| c as u8)
+            .collect();
         let uv_view = add_view(gltf, bin, &bytes);
         gltf["accessors"][0] = json!({"bufferView": view, "componentType": 5122, "normalized": true, "count": 4, "type": "VEC3"});
         // TEXCOORD_0 as plain BYTE: the integers themselves.
-        gltf["accessors"][1] = json!({"bufferView": uv_view, "componentType": 5120, "count": 4, "type": "VEC2"});
+        gltf["accessors"][1] =
+            json!({"bufferView": uv_view, "componentType": 5120, "count": 4, "type": "VEC2"});
         gltf["nodes"][0]["scale"] = json!([2.0, 2.0, 2.0]);
     };
     let dir = tempfile::tempdir().unwrap();
     let undeclared = write_quad(dir.path(), quantize);
-    let err = load_mesh(&undeclared, LoadOptions::default()).unwrap_err().to_string();
-    assert!(err.contains("q.gltf") && err.contains("POSITION") && err.contains("KHR_mesh_quantization"), "{err}");
+    let err = load_mesh(&undeclared, LoadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("q.gltf") && err.contains("POSITION") && err.contains("KHR_mesh_quantization"),
+        "{err}"
+    );
 
     let declared = write_quad(dir.path(), |gltf, bin| {
         quantize(gltf, bin);
@@ -75,8 +99,18 @@ fn quantized_positions_and_uvs_are_dequantized_as_the_specification_says_only_wh
     });
     let mesh = load_mesh(&declared, LoadOptions::default()).unwrap();
     let z = 2.0 * (16384.0f64 / 32767.0) as f32;
-    let expected = [Vec3::new(-2.0, -2.0, 0.0), Vec3::new(2.0, -2.0, z), Vec3::new(2.0, 2.0, 0.0), Vec3::new(-2.0, 2.0, z)];
-    for (p, uv) in expected.iter().zip([Vec2::new(-2.0, 1.0 - 3.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0), Vec2::new(4.0, 2.0)]) {
+    let expected = [
+        Vec3::new(-2.0, -2.0, 0.0),
+        Vec3::new(2.0, -2.0, z),
+        Vec3::new(2.0, 2.0, 0.0),
+        Vec3::new(-2.0, 2.0, z),
+    ];
+    for (p, uv) in expected.iter().zip([
+        Vec2::new(-2.0, 1.0 - 3.0),
+        Vec2::new(1.0, 0.0),
+        Vec2::new(0.0, 1.0),
+        Vec2::new(4.0, 2.0),
+    ]) {
         assert_eq!(uv_at(&mesh, *p), uv, "at {p}");
     }
 }
@@ -86,7 +120,10 @@ fn add_second_uv_set(gltf: &mut Value, bin: &mut Vec<u8>) {
     let uvs: [f32; 8] = [0.5, 0.25, 0.25, 0.5, 0.0, 0.0, 1.0, 1.0];
     let bytes: Vec<u8> = uvs.iter().flat_map(|c| c.to_le_bytes()).collect();
     let view = add_view(gltf, bin, &bytes);
-    let accessor = add_accessor(gltf, json!({"bufferView": view, "componentType": 5126, "count": 4, "type": "VEC2"}));
+    let accessor = add_accessor(
+        gltf,
+        json!({"bufferView": view, "componentType": 5126, "count": 4, "type": "VEC2"}),
+    );
     gltf["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = json!(accessor);
 }
 
@@ -98,8 +135,14 @@ fn the_base_colour_texcoord_picks_the_uv_set() {
         gltf["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = json!(1);
     });
     let mesh = load_mesh(&path, LoadOptions::default()).unwrap();
-    assert_eq!(uv_at(&mesh, Vec3::new(-1.0, -1.0, 0.0)), Vec2::new(0.5, 0.75));
-    assert_eq!(uv_at(&mesh, Vec3::new(1.0, -1.0, 0.1)), Vec2::new(0.25, 0.5));
+    assert_eq!(
+        uv_at(&mesh, Vec3::new(-1.0, -1.0, 0.0)),
+        Vec2::new(0.5, 0.75)
+    );
+    assert_eq!(
+        uv_at(&mesh, Vec3::new(1.0, -1.0, 0.1)),
+        Vec2::new(0.25, 0.5)
+    );
 }
 
 #[test]
@@ -108,13 +151,15 @@ fn texture_transform_is_applied_in_gltf_uv_space_before_the_v_flip() {
     let path = write_quad(dir.path(), |gltf, bin| {
         add_second_uv_set(gltf, bin);
         gltf["extensionsUsed"] = json!(["KHR_texture_transform"]);
-        gltf["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
-            json!({"KHR_texture_transform": {"offset": [0.1, 0.2], "rotation": std::f64::consts::FRAC_PI_2, "scale": [2.0, 3.0], "texCoord": 1}});
+        gltf["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = json!({"KHR_texture_transform": {"offset": [0.1, 0.2], "rotation": std::f64::consts::FRAC_PI_2, "scale": [2.0, 3.0], "texCoord": 1}});
     });
     let mesh = load_mesh(&path, LoadOptions::default()).unwrap();
     // By hand, uv' = T R S uv with rotation pi/2 (cos 0, sin 1): (u, v) -> (3v + 0.1, -2u + 0.2),
     // then OBJ's v = 1 - v'. (0.5, 0.25) -> (0.85, -0.8) -> (0.85, 1.8).
-    assert_close(uv_at(&mesh, Vec3::new(-1.0, -1.0, 0.0)), Vec2::new(0.85, 1.8));
+    assert_close(
+        uv_at(&mesh, Vec3::new(-1.0, -1.0, 0.0)),
+        Vec2::new(0.85, 1.8),
+    );
     // (0.25, 0.5) -> (1.6, -0.3) -> (1.6, 1.3); (0, 0) -> (0.1, 0.2) -> (0.1, 0.8).
     assert_close(uv_at(&mesh, Vec3::new(1.0, -1.0, 0.1)), Vec2::new(1.6, 1.3));
     assert_close(uv_at(&mesh, Vec3::new(1.0, 1.0, 0.0)), Vec2::new(0.1, 0.8));
@@ -125,21 +170,37 @@ fn sparse_accessors_substitute_their_values() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_quad(dir.path(), |gltf, bin| {
         let indices = add_view(gltf, bin, &[2u8, 0, 0, 0]);
-        let values: Vec<u8> = [0.25f32, 0.75].iter().flat_map(|c| c.to_le_bytes()).collect();
+        let values: Vec<u8> = [0.25f32, 0.75]
+            .iter()
+            .flat_map(|c| c.to_le_bytes())
+            .collect();
         let values = add_view(gltf, bin, &values);
         gltf["accessors"][1]["sparse"] = json!({"count": 1, "indices": {"bufferView": indices, "componentType": 5121}, "values": {"bufferView": values}});
     });
     let mesh = load_mesh(&path, LoadOptions::default()).unwrap();
-    assert_eq!(uv_at(&mesh, Vec3::new(1.0, 1.0, 0.0)), Vec2::new(0.25, 0.25), "vertex 2 substituted");
-    assert_eq!(uv_at(&mesh, Vec3::new(1.0, -1.0, 0.1)), Vec2::new(1.0, 0.0), "vertex 1 kept");
+    assert_eq!(
+        uv_at(&mesh, Vec3::new(1.0, 1.0, 0.0)),
+        Vec2::new(0.25, 0.25),
+        "vertex 2 substituted"
+    );
+    assert_eq!(
+        uv_at(&mesh, Vec3::new(1.0, -1.0, 0.1)),
+        Vec2::new(1.0, 0.0),
+        "vertex 1 kept"
+    );
 
     let out_of_range = write_quad(dir.path(), |gltf, bin| {
         let indices = add_view(gltf, bin, &[9u8, 0, 0, 0]);
         let values = add_view(gltf, bin, &[0; 8]);
         gltf["accessors"][1]["sparse"] = json!({"count": 1, "indices": {"bufferView": indices, "componentType": 5121}, "values": {"bufferView": values}});
     });
-    let err = load_mesh(&out_of_range, LoadOptions::default()).unwrap_err().to_string();
-    assert!(err.contains("q.gltf") && err.contains("sparse index 9"), "{err}");
+    let err = load_mesh(&out_of_range, LoadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("q.gltf") && err.contains("sparse index 9"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -148,7 +209,10 @@ fn meshopt_compressed_views_decode_to_the_original_data() {
     let compress = |gltf: &mut Value, bin: &mut Vec<u8>, stride: usize, count: usize| {
         // The positions' view, compressed by meshoptimizer's own encoder into a second view;
         // the original view now lies in a fallback buffer with no data.
-        let positions: Vec<[u8; 12]> = bin[..48].chunks_exact(12).map(|c| c.try_into().unwrap()).collect();
+        let positions: Vec<[u8; 12]> = bin[..48]
+            .chunks_exact(12)
+            .map(|c| c.try_into().unwrap())
+            .collect();
         let encoded = meshopt::encode_vertex_buffer(&positions).unwrap();
         add_view(gltf, bin, &encoded);
         let offset = gltf["bufferViews"][3]["byteOffset"].clone();
@@ -166,18 +230,39 @@ fn meshopt_compressed_views_decode_to_the_original_data() {
     // A stride the decoder cannot take (8 elements of 6 bytes fill the view) is an error
     // naming the view, not an abort.
     let path = write_quad(dir.path(), |gltf, bin| compress(gltf, bin, 6, 8));
-    let err = load_mesh(&path, LoadOptions::default()).unwrap_err().to_string();
-    assert!(err.contains("q.gltf") && err.contains("bufferView 0") && err.contains("byteStride 6"), "{err}");
+    let err = load_mesh(&path, LoadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("q.gltf") && err.contains("bufferView 0") && err.contains("byteStride 6"),
+        "{err}"
+    );
 }
 
 #[test]
 fn extensions_that_change_geometry_are_errors_and_material_ones_are_ignored() {
     let dir = tempfile::tempdir().unwrap();
-    for geometry in ["EXT_mesh_gpu_instancing", "EXT_texture_webp", "KHR_texture_basisu"] {
-        let path = write_quad(dir.path(), |gltf, _| gltf["extensionsUsed"] = json!([geometry]));
-        let err = load_mesh(&path, LoadOptions::default()).unwrap_err().to_string();
+    for geometry in [
+        "EXT_mesh_gpu_instancing",
+        "EXT_texture_webp",
+        "KHR_texture_basisu",
+    ] {
+        let path = write_quad(dir.path(), |gltf, _| {
+            gltf["extensionsUsed"] = json!([geometry])
+        });
+        let err = load_mesh(&path, LoadOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("q.gltf") && err.contains(geometry), "{err}");
     }
-    let path = write_quad(dir.path(), |gltf, _| gltf["extensionsUsed"] = json!(["KHR_materials_unlit", "KHR_materials_emissive_strength"]));
-    assert_eq!(load_mesh(&path, LoadOptions::default()).unwrap().triangles.len(), 2);
+    let path = write_quad(dir.path(), |gltf, _| {
+        gltf["extensionsUsed"] = json!(["KHR_materials_unlit", "KHR_materials_emissive_strength"])
+    });
+    assert_eq!(
+        load_mesh(&path, LoadOptions::default())
+            .unwrap()
+            .triangles
+            .len(),
+        2
+    );
 }

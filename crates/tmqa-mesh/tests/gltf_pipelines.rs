@@ -13,7 +13,10 @@ use tmqa_mesh::{load_mesh, LoadOptions, Mesh};
 /// installed.
 fn tools() -> Option<PathBuf> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/gltf-tools");
-    let out = Command::new("bash").arg(script).output().expect("bash runs");
+    let out = Command::new("bash")
+        .arg(script)
+        .output()
+        .expect("bash runs");
     let said = String::from_utf8_lossy(&out.stdout).trim().to_string();
     if out.status.success() {
         Some(PathBuf::from(said))
@@ -24,8 +27,16 @@ fn tools() -> Option<PathBuf> {
 }
 
 fn run(tools: &Path, tool: &str, args: &[&str]) {
-    let out = Command::new(tools.join(tool)).args(args).output().unwrap_or_else(|e| panic!("{tool}: {e}"));
-    assert!(out.status.success(), "{tool} {args:?}: {}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(tools.join(tool))
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{tool}: {e}"));
+    assert!(
+        out.status.success(),
+        "{tool} {args:?}: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// The JSON chunk of a GLB.
@@ -36,7 +47,9 @@ fn glb_json(path: &Path) -> serde_json::Value {
 }
 
 fn uses(path: &Path, extension: &str) -> bool {
-    glb_json(path)["extensionsUsed"].as_array().is_some_and(|used| used.iter().any(|e| e == extension))
+    glb_json(path)["extensionsUsed"]
+        .as_array()
+        .is_some_and(|used| used.iter().any(|e| e == extension))
 }
 
 /// Writes a one-material mesh as a GLB: float positions and UVs (V flipped to glTF's
@@ -45,7 +58,11 @@ fn write_glb(mesh: &Mesh, path: &Path) {
     let mut vertex_ids: HashMap<(u32, u32), u32> = HashMap::new();
     let mut vertices: Vec<(u32, u32)> = Vec::new();
     let mut indices: Vec<u32> = Vec::new();
-    for corner in mesh.triangles.iter().flat_map(|t| (0..3).map(move |k| (t.position[k], t.uv[k]))) {
+    for corner in mesh
+        .triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t.position[k], t.uv[k])))
+    {
         let id = *vertex_ids.entry(corner).or_insert_with(|| {
             vertices.push(corner);
             vertices.len() as u32 - 1
@@ -64,13 +81,21 @@ fn write_glb(mesh: &Mesh, path: &Path) {
     let uv_offset = bin.len();
     for &(_, t) in &vertices {
         let t = mesh.uvs[t as usize];
-        [t.x, 1.0 - t.y].iter().for_each(|c| bin.extend(c.to_le_bytes()));
+        [t.x, 1.0 - t.y]
+            .iter()
+            .for_each(|c| bin.extend(c.to_le_bytes()));
     }
     let index_offset = bin.len();
     indices.iter().for_each(|i| bin.extend(i.to_le_bytes()));
     let image_offset = bin.len();
     let mut png = std::io::Cursor::new(Vec::new());
-    mesh.materials[0].texture.as_ref().unwrap().image.write_to(&mut png, image::ImageFormat::Png).unwrap();
+    mesh.materials[0]
+        .texture
+        .as_ref()
+        .unwrap()
+        .image
+        .write_to(&mut png, image::ImageFormat::Png)
+        .unwrap();
     bin.extend(png.get_ref());
     let image_length = bin.len() - image_offset;
     let n = vertices.len();
@@ -96,12 +121,26 @@ fn write_glb(mesh: &Mesh, path: &Path) {
         ],
         "buffers": [{"byteLength": bin.len()}]
     });
-    std::fs::write(path, tmqa_mesh::procedural::glb(&serde_json::to_vec(&json).unwrap(), &bin)).unwrap();
+    std::fs::write(
+        path,
+        tmqa_mesh::procedural::glb(&serde_json::to_vec(&json).unwrap(), &bin),
+    )
+    .unwrap();
 }
 
 /// Every triangle corner's position and UV, in file order.
 fn corners(mesh: &Mesh) -> Vec<([f32; 3], [f32; 2])> {
-    mesh.triangles.iter().flat_map(|t| (0..3).map(move |k| (mesh.positions[t.position[k] as usize].to_array(), mesh.uvs[t.uv[k] as usize].to_array()))).collect()
+    mesh.triangles
+        .iter()
+        .flat_map(|t| {
+            (0..3).map(move |k| {
+                (
+                    mesh.positions[t.position[k] as usize].to_array(),
+                    mesh.uvs[t.uv[k] as usize].to_array(),
+                )
+            })
+        })
+        .collect()
 }
 
 /// The pipelines of issue 16 that quantize or compress geometry, as (name, tool, arguments
@@ -110,13 +149,22 @@ fn corners(mesh: &Mesh) -> Vec<([f32; 3], [f32; 2])> {
 const PIPELINES: [(&str, &str, &[&str]); 5] = [
     ("gltfpack -si 0.3", "gltfpack", &["-si", "0.3"]),
     ("gltfpack -si 0.3 -cc", "gltfpack", &["-si", "0.3", "-cc"]),
-    ("gltfpack -si 0.3 -cc -vpf", "gltfpack", &["-si", "0.3", "-cc", "-vpf"]),
+    (
+        "gltfpack -si 0.3 -cc -vpf",
+        "gltfpack",
+        &["-si", "0.3", "-cc", "-vpf"],
+    ),
     ("gltfpack -si 0.3 -vtf", "gltfpack", &["-si", "0.3", "-vtf"]),
     ("gltf-transform meshopt", "gltf-transform", &["meshopt"]),
 ];
 
 /// Runs a pipeline on `input`; returns its output file.
-fn run_pipeline(tools: &Path, (name, tool, args): (&str, &str, &[&str]), input: &Path, dir: &Path) -> PathBuf {
+fn run_pipeline(
+    tools: &Path,
+    (name, tool, args): (&str, &str, &[&str]),
+    input: &Path,
+    dir: &Path,
+) -> PathBuf {
     let output = dir.join(format!("{}.glb", name.replace([' ', '.'], "_")));
     let (input, output_text) = (input.to_str().unwrap(), output.to_str().unwrap());
     let mut all: Vec<&str> = args.to_vec();
@@ -126,17 +174,30 @@ fn run_pipeline(tools: &Path, (name, tool, args): (&str, &str, &[&str]), input: 
         all.extend([input, output_text]);
     }
     run(tools, tool, &all);
-    assert!(uses(&output, "EXT_meshopt_compression") || uses(&output, "KHR_meshopt_compression") || uses(&output, "KHR_mesh_quantization"), "{name} wrote neither meshopt nor quantized data");
+    assert!(
+        uses(&output, "EXT_meshopt_compression")
+            || uses(&output, "KHR_meshopt_compression")
+            || uses(&output, "KHR_mesh_quantization"),
+        "{name} wrote neither meshopt nor quantized data"
+    );
     output
 }
 
 /// Asserts that tmqa reads `output` as `reference`, corner for corner.
 fn assert_reads_as(name: &str, output: &Path, reference: &Path) {
-    let ours = corners(&load_mesh(output, LoadOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}")));
+    let ours = corners(
+        &load_mesh(output, LoadOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}")),
+    );
     let reference = corners(&load_mesh(reference, LoadOptions::default()).unwrap());
     assert_eq!(ours.len(), reference.len(), "{name}: corner count");
     let mismatch = ours.iter().zip(&reference).position(|(a, b)| a != b);
-    assert_eq!(mismatch, None, "{name}: corner {mismatch:?} differs: {:?} vs {:?}", mismatch.map(|i| ours[i]), mismatch.map(|i| reference[i]));
+    assert_eq!(
+        mismatch,
+        None,
+        "{name}: corner {mismatch:?} differs: {:?} vs {:?}",
+        mismatch.map(|i| ours[i]),
+        mismatch.map(|i| reference[i])
+    );
 }
 
 /// Runs every pipeline on `input` and checks that tmqa reads each output as the tools'
@@ -144,16 +205,43 @@ fn assert_reads_as(name: &str, output: &Path, reference: &Path) {
 fn check_pipelines(tools: &Path, input: &Path, dir: &Path) {
     for pipeline in PIPELINES {
         let output = run_pipeline(tools, pipeline, input, dir);
-        let decoded = dir.join(format!("{}_decoded.glb", pipeline.0.replace([' ', '.'], "_")));
-        run(tools, "gltf-transform", &["dequantize", output.to_str().unwrap(), decoded.to_str().unwrap()]);
-        assert!(!uses(&decoded, "EXT_meshopt_compression") && !uses(&decoded, "KHR_mesh_quantization"), "{}: the decoded copy is still compressed", pipeline.0);
+        let decoded = dir.join(format!(
+            "{}_decoded.glb",
+            pipeline.0.replace([' ', '.'], "_")
+        ));
+        run(
+            tools,
+            "gltf-transform",
+            &[
+                "dequantize",
+                output.to_str().unwrap(),
+                decoded.to_str().unwrap(),
+            ],
+        );
+        assert!(
+            !uses(&decoded, "EXT_meshopt_compression") && !uses(&decoded, "KHR_mesh_quantization"),
+            "{}: the decoded copy is still compressed",
+            pipeline.0
+        );
         assert_reads_as(pipeline.0, &output, &decoded);
-        println!("{}: every corner equal to gltf-transform dequantize's copy", pipeline.0);
+        println!(
+            "{}: every corner equal to gltf-transform dequantize's copy",
+            pipeline.0
+        );
     }
     // gltf-transform 4.5.1 cannot read KHR_meshopt_compression, so gltfpack's KHR output
     // is checked against the decoded copy of its EXT output, which holds the same data.
     let reference = dir.join("gltfpack_-si_0_3_-cc_decoded.glb");
-    let khr = run_pipeline(tools, ("gltfpack -si 0.3 -cc -ce khr", "gltfpack", &["-si", "0.3", "-cc", "-ce", "khr"]), input, dir);
+    let khr = run_pipeline(
+        tools,
+        (
+            "gltfpack -si 0.3 -cc -ce khr",
+            "gltfpack",
+            &["-si", "0.3", "-cc", "-ce", "khr"],
+        ),
+        input,
+        dir,
+    );
     assert!(uses(&khr, "KHR_meshopt_compression"));
     assert_reads_as("gltfpack -si 0.3 -cc -ce khr", &khr, &reference);
     println!("gltfpack -si 0.3 -cc -ce khr: every corner equal to the decoded copy of its EXT_meshopt_compression twin");
@@ -171,9 +259,13 @@ fn procedural_mesh_through_gltfpack_and_gltf_transform_reads_as_the_tools_decode
 #[test]
 fn shared_nefertiti_through_gltfpack_and_gltf_transform_reads_as_the_tools_decode_it() {
     let Some(tools) = tools() else { return };
-    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/models/nefertiti/gltf/Nefertiti.glb");
+    let input = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/models/nefertiti/gltf/Nefertiti.glb");
     if !input.exists() {
-        println!("skipped: {} is not there (../shared missing)", input.display());
+        println!(
+            "skipped: {} is not there (../shared missing)",
+            input.display()
+        );
         return;
     }
     println!("ran on shared model {}", input.display());
@@ -187,22 +279,50 @@ fn shared_nefertiti_through_gltfpack_and_gltf_transform_reads_as_the_tools_decod
 fn gltfpack_texture_transform_maps_uvs_back_to_the_source() {
     let Some(tools) = tools() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let mut texture = tmqa_mesh::procedural::texture("checker", tmqa_mesh::procedural::checker(16, 4));
+    let mut texture =
+        tmqa_mesh::procedural::texture("checker", tmqa_mesh::procedural::checker(16, 4));
     texture.path = dir.path().join("checker.png");
-    let material = tmqa_mesh::Material { texture: Some(texture), ..tmqa_mesh::Material::flat("grid", [1.0; 3]) };
+    let material = tmqa_mesh::Material {
+        texture: Some(texture),
+        ..tmqa_mesh::Material::flat("grid", [1.0; 3])
+    };
     let mut grid = tmqa_mesh::procedural::quad(1.0, 8, material);
     // Off the unit square, so that the transform has an offset and a scale to undo.
-    grid.uvs.iter_mut().for_each(|t| *t = *t * glam::Vec2::new(0.5, 0.25) + glam::Vec2::new(0.2, 0.6));
+    grid.uvs
+        .iter_mut()
+        .for_each(|t| *t = *t * glam::Vec2::new(0.5, 0.25) + glam::Vec2::new(0.2, 0.6));
     let input = dir.path().join("grid.glb");
     write_glb(&grid, &input);
     let output = dir.path().join("packed.glb");
-    run(&tools, "gltfpack", &["-i", input.to_str().unwrap(), "-o", output.to_str().unwrap()]);
-    assert!(uses(&output, "KHR_texture_transform"), "gltfpack wrote no texture transform");
+    run(
+        &tools,
+        "gltfpack",
+        &[
+            "-i",
+            input.to_str().unwrap(),
+            "-o",
+            output.to_str().unwrap(),
+        ],
+    );
+    assert!(
+        uses(&output, "KHR_texture_transform"),
+        "gltfpack wrote no texture transform"
+    );
     let packed = load_mesh(&output, LoadOptions::default()).unwrap();
     let mut worst = 0.0f32;
     for (position, uv) in corners(&packed) {
-        let nearest = (0..grid.positions.len()).min_by(|&a, &b| grid.positions[a].distance(position.into()).total_cmp(&grid.positions[b].distance(position.into()))).unwrap();
-        worst = worst.max((grid.uvs[nearest] - glam::Vec2::from(uv)).abs().max_element());
+        let nearest = (0..grid.positions.len())
+            .min_by(|&a, &b| {
+                grid.positions[a]
+                    .distance(position.into())
+                    .total_cmp(&grid.positions[b].distance(position.into()))
+            })
+            .unwrap();
+        worst = worst.max(
+            (grid.uvs[nearest] - glam::Vec2::from(uv))
+                .abs()
+                .max_element(),
+        );
     }
     println!("largest UV error after gltfpack's texture transform: {worst:e}");
     assert!(worst < 1.0 / 4096.0, "UVs off by {worst}");

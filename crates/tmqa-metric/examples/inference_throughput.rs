@@ -14,7 +14,11 @@ use tmqa_metric::{BackendChoice, Metric, Timings};
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let backend: BackendChoice = args.next().unwrap_or_else(|| "auto".into()).parse().expect("backend: ort, tract or auto");
+    let backend: BackendChoice = args
+        .next()
+        .unwrap_or_else(|| "auto".into())
+        .parse()
+        .expect("backend: ort, tract or auto");
     let pairs: u32 = args.next().map_or(64, |a| a.parse().expect("pair count"));
     let repeats: u32 = args.next().map_or(5, |a| a.parse().expect("repeat count"));
     let metric = Metric::load(None, backend).expect("model and backend load");
@@ -25,11 +29,24 @@ fn main() {
         state = state.wrapping_mul(1664525).wrapping_add(1013904223);
         (state >> 24) as i32 - 128
     };
-    let reference = RgbImage::from_fn(64 * pairs, 64, |x, y| image::Rgb([(x % 256) as u8, (y * 4 % 256) as u8, ((x + y) % 256) as u8]));
-    let distorted = RgbImage::from_fn(64 * pairs, 64, |x, y| {
-        image::Rgb(reference.get_pixel(x, y).0.map(|v| (v as i32 + noise() / 8).clamp(0, 255) as u8))
+    let reference = RgbImage::from_fn(64 * pairs, 64, |x, y| {
+        image::Rgb([(x % 256) as u8, (y * 4 % 256) as u8, ((x + y) % 256) as u8])
     });
-    let patches: Vec<Patch> = (0..pairs).map(|i| Patch { x: 64 * i, y: 0, coverage: 1.0 }).collect();
+    let distorted = RgbImage::from_fn(64 * pairs, 64, |x, y| {
+        image::Rgb(
+            reference
+                .get_pixel(x, y)
+                .0
+                .map(|v| (v as i32 + noise() / 8).clamp(0, 255) as u8),
+        )
+    });
+    let patches: Vec<Patch> = (0..pairs)
+        .map(|i| Patch {
+            x: 64 * i,
+            y: 0,
+            coverage: 1.0,
+        })
+        .collect();
 
     // Best of the repeats, of the backend calls alone (what onnxruntime-python is timed on)
     // and of the whole, which adds cutting the patches out of the images.
@@ -37,8 +54,12 @@ fn main() {
     for _ in 0..repeats {
         let mut timings = Timings::default();
         let start = Instant::now();
-        let r = metric.features(&reference, &patches, &mut timings).expect("features");
-        let d = metric.features(&distorted, &patches, &mut timings).expect("features");
+        let r = metric
+            .features(&reference, &patches, &mut timings)
+            .expect("features");
+        let d = metric
+            .features(&distorted, &patches, &mut timings)
+            .expect("features");
         metric.distances(&r, &d, &mut timings).expect("head");
         best_with_patches = best_with_patches.min(start.elapsed().as_secs_f64());
         best = best.min(timings.inference_s);

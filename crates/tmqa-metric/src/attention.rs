@@ -28,18 +28,24 @@ fn dft(input: &[Complex], inverse: bool) -> Vec<Complex> {
     let sign = if inverse { 1.0 } else { -1.0 };
     (0..n)
         .map(|k| {
-            input.iter().enumerate().fold((0.0, 0.0), |(re, im), (t, &(a, b))| {
-                let angle = sign * 2.0 * std::f64::consts::PI * ((k * t) % n) as f64 / n as f64;
-                let (s, c) = angle.sin_cos();
-                (re + a * c - b * s, im + a * s + b * c)
-            })
+            input
+                .iter()
+                .enumerate()
+                .fold((0.0, 0.0), |(re, im), (t, &(a, b))| {
+                    let angle = sign * 2.0 * std::f64::consts::PI * ((k * t) % n) as f64 / n as f64;
+                    let (s, c) = angle.sin_cos();
+                    (re + a * c - b * s, im + a * s + b * c)
+                })
         })
         .collect()
 }
 
 /// Two-dimensional DFT of a row-major `w` x `h` grid, rows then columns.
 fn dft2(data: &[Complex], w: usize, h: usize, inverse: bool) -> Vec<Complex> {
-    let mut rows: Vec<Complex> = data.chunks_exact(w).flat_map(|row| dft(row, inverse)).collect();
+    let mut rows: Vec<Complex> = data
+        .chunks_exact(w)
+        .flat_map(|row| dft(row, inverse))
+        .collect();
     for x in 0..w {
         let column: Vec<Complex> = (0..h).map(|y| rows[y * w + x]).collect();
         for (y, value) in dft(&column, inverse).into_iter().enumerate() {
@@ -67,7 +73,11 @@ fn filter_separable(data: &[f64], w: usize, h: usize, kernel: &[f64]) -> Vec<f64
                     .enumerate()
                     .map(|(k, weight)| {
                         let d = k as isize - r as isize;
-                        let (sx, sy) = if horizontal { (mirror(x + d, w), y as usize) } else { (x as usize, mirror(y + d, h)) };
+                        let (sx, sy) = if horizontal {
+                            (mirror(x + d, w), y as usize)
+                        } else {
+                            (x as usize, mirror(y + d, h))
+                        };
                         weight * src[sy * w + sx]
                     })
                     .sum()
@@ -79,7 +89,9 @@ fn filter_separable(data: &[f64], w: usize, h: usize, kernel: &[f64]) -> Vec<f64
 
 /// OpenCV's 5-tap Gaussian with sigma 8: nearly flat, as in `StaticSaliencySpectralResidual`.
 fn smoothing_kernel() -> Vec<f64> {
-    let weights: Vec<f64> = (-2..=2).map(|x: i32| (-(x * x) as f64 / (2.0 * 64.0)).exp()).collect();
+    let weights: Vec<f64> = (-2..=2)
+        .map(|x: i32| (-(x * x) as f64 / (2.0 * 64.0)).exp())
+        .collect();
     let total: f64 = weights.iter().sum();
     weights.iter().map(|w| w / total).collect()
 }
@@ -91,10 +103,17 @@ pub fn saliency(image: &RgbImage) -> GrayImage {
     let h = ((image.height() as f64 * w as f64 / image.width() as f64).round() as u32).max(1);
     let small = resize(&grey, w, h, FilterType::Triangle);
     let (w, h) = (w as usize, h as usize);
-    let input: Vec<Complex> = small.as_raw().iter().map(|&v| (v as f64 / 255.0, 0.0)).collect();
+    let input: Vec<Complex> = small
+        .as_raw()
+        .iter()
+        .map(|&v| (v as f64 / 255.0, 0.0))
+        .collect();
     let spectrum = dft2(&input, w, h, false);
     // A tiny floor keeps log finite on an all-zero spectrum line.
-    let log_amplitude: Vec<f64> = spectrum.iter().map(|(re, im)| re.hypot(*im).max(1e-12).ln()).collect();
+    let log_amplitude: Vec<f64> = spectrum
+        .iter()
+        .map(|(re, im)| re.hypot(*im).max(1e-12).ln())
+        .collect();
     let average = filter_separable(&log_amplitude, w, h, &[1.0 / 3.0; 3]);
     let residual: Vec<Complex> = spectrum
         .iter()
@@ -108,10 +127,13 @@ pub fn saliency(image: &RgbImage) -> GrayImage {
     let back = dft2(&residual, w, h, true);
     let energy: Vec<f64> = back.iter().map(|(re, im)| re * re + im * im).collect();
     let smooth = filter_separable(&energy, w, h, &smoothing_kernel());
-    let (lo, hi) = smooth.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let (lo, hi) = smooth
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
     let scale = if hi > lo { 255.0 / (hi - lo) } else { 0.0 };
-    let map: GrayImage =
-        ImageBuffer::from_fn(w as u32, h as u32, |x, y| Luma([((smooth[y as usize * w + x as usize] - lo) * scale).round() as u8]));
+    let map: GrayImage = ImageBuffer::from_fn(w as u32, h as u32, |x, y| {
+        Luma([((smooth[y as usize * w + x as usize] - lo) * scale).round() as u8])
+    });
     resize(&map, image.width(), image.height(), FilterType::Triangle)
 }
 
@@ -125,7 +147,11 @@ pub fn conditional_entropy(map: &GrayImage) -> f64 {
     let mut total = 0u32;
     for y in 1..h.saturating_sub(1) {
         for x in 1..w.saturating_sub(1) {
-            let neighbours: u32 = (y - 1..=y + 1).flat_map(|ny| (x - 1..=x + 1).map(move |nx| (nx, ny))).map(|(nx, ny)| v(nx, ny)).sum::<u32>() - v(x, y);
+            let neighbours: u32 = (y - 1..=y + 1)
+                .flat_map(|ny| (x - 1..=x + 1).map(move |nx| (nx, ny)))
+                .map(|(nx, ny)| v(nx, ny))
+                .sum::<u32>()
+                - v(x, y);
             let context = ((neighbours + 4) / 8) as usize;
             joint[context * 256 + v(x, y) as usize] += 1;
             marginal[context] += 1;
@@ -133,10 +159,14 @@ pub fn conditional_entropy(map: &GrayImage) -> f64 {
         }
     }
     let entropy = |counts: &[u32]| -> f64 {
-        counts.iter().filter(|&&c| c > 0).map(|&c| {
-            let p = c as f64 / total as f64;
-            -p * p.log2()
-        }).sum()
+        counts
+            .iter()
+            .filter(|&&c| c > 0)
+            .map(|&c| {
+                let p = c as f64 / total as f64;
+                -p * p.log2()
+            })
+            .sum()
     };
     entropy(&joint) - entropy(&marginal)
 }
@@ -152,7 +182,9 @@ mod tests {
 
     #[test]
     fn dft_round_trip() {
-        let data: Vec<Complex> = (0..12).map(|i| ((i as f64).sin(), (i as f64 * 0.3).cos())).collect();
+        let data: Vec<Complex> = (0..12)
+            .map(|i| ((i as f64).sin(), (i as f64 * 0.3).cos()))
+            .collect();
         let back = dft(&dft(&data, false), true);
         for (a, b) in data.iter().zip(back) {
             assert!((a.0 - b.0 / 12.0).abs() < 1e-9 && (a.1 - b.1 / 12.0).abs() < 1e-9);
@@ -161,7 +193,10 @@ mod tests {
 
     #[test]
     fn constant_map_is_fully_predictable() {
-        assert_eq!(conditional_entropy(&GrayImage::from_pixel(10, 10, Luma([90]))), 0.0);
+        assert_eq!(
+            conditional_entropy(&GrayImage::from_pixel(10, 10, Luma([90]))),
+            0.0
+        );
     }
 
     #[test]
@@ -179,13 +214,26 @@ mod tests {
     #[test]
     fn one_salient_spot_is_less_complex_than_scattered_detail() {
         // Grey canvas with one bright disc versus a canvas scattered with small discs.
-        let disc = |cx: f64, cy: f64, r: f64| move |x: u32, y: u32| ((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)) < r * r;
-        let focused = RgbImage::from_fn(260, 220, |x, y| image::Rgb(if disc(130.0, 110.0, 25.0)(x, y) { [250, 40, 40] } else { [128; 3] }));
+        let disc = |cx: f64, cy: f64, r: f64| {
+            move |x: u32, y: u32| ((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)) < r * r
+        };
+        let focused = RgbImage::from_fn(260, 220, |x, y| {
+            image::Rgb(if disc(130.0, 110.0, 25.0)(x, y) {
+                [250, 40, 40]
+            } else {
+                [128; 3]
+            })
+        });
         let scattered = RgbImage::from_fn(260, 220, |x, y| {
-            let hit = (0..5).any(|i| (0..4).any(|j| disc(26.0 + 52.0 * i as f64, 27.0 + 55.0 * j as f64, 9.0)(x, y)));
+            let hit = (0..5).any(|i| {
+                (0..4).any(|j| disc(26.0 + 52.0 * i as f64, 27.0 + 55.0 * j as f64, 9.0)(x, y))
+            });
             image::Rgb(if hit { [250, 40, 40] } else { [128; 3] })
         });
-        let (f, s) = (visual_attention_complexity(&focused), visual_attention_complexity(&scattered));
+        let (f, s) = (
+            visual_attention_complexity(&focused),
+            visual_attention_complexity(&scattered),
+        );
         assert!(f < s, "focused {f} scattered {s}");
     }
 }

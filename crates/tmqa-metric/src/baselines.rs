@@ -30,11 +30,19 @@ pub struct Baselines {
 }
 
 pub fn baselines(reference: &RgbImage, distorted: &RgbImage) -> Baselines {
-    Baselines { psnr: psnr(reference, distorted), ssim: ssim(reference, distorted), ms_ssim: ms_ssim(reference, distorted) }
+    Baselines {
+        psnr: psnr(reference, distorted),
+        ssim: ssim(reference, distorted),
+        ms_ssim: ms_ssim(reference, distorted),
+    }
 }
 
 fn assert_same_size(a: &RgbImage, b: &RgbImage) {
-    assert_eq!(a.dimensions(), b.dimensions(), "baselines compare images of one size");
+    assert_eq!(
+        a.dimensions(),
+        b.dimensions(),
+        "baselines compare images of one size"
+    );
 }
 
 /// 10 log10(255^2 / MSE) over all samples.
@@ -54,7 +62,11 @@ pub fn psnr(reference: &RgbImage, distorted: &RgbImage) -> f64 {
 pub fn ssim(reference: &RgbImage, distorted: &RgbImage) -> f64 {
     assert_same_size(reference, distorted);
     let [a, b] = [reference, distorted].map(channels);
-    a.iter().zip(&b).map(|(x, y)| ssim_terms(x, y).0).sum::<f64>() / 3.0
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| ssim_terms(x, y).0)
+        .sum::<f64>()
+        / 3.0
 }
 
 /// Mean MS-SSIM over the three channels.
@@ -93,7 +105,11 @@ struct Plane {
 
 fn channels(image: &RgbImage) -> [Plane; 3] {
     let (width, height) = (image.width() as usize, image.height() as usize);
-    std::array::from_fn(|c| Plane { width, height, data: image.pixels().map(|p| p.0[c] as f64).collect() })
+    std::array::from_fn(|c| Plane {
+        width,
+        height,
+        data: image.pixels().map(|p| p.0[c] as f64).collect(),
+    })
 }
 
 fn gaussian_kernel() -> [f64; 2 * RADIUS + 1] {
@@ -108,7 +124,16 @@ fn gaussian_kernel() -> [f64; 2 * RADIUS + 1] {
 
 impl Plane {
     fn map2(&self, other: &Plane, f: impl Fn(f64, f64) -> f64) -> Plane {
-        Plane { width: self.width, height: self.height, data: self.data.iter().zip(&other.data).map(|(&a, &b)| f(a, b)).collect() }
+        Plane {
+            width: self.width,
+            height: self.height,
+            data: self
+                .data
+                .iter()
+                .zip(&other.data)
+                .map(|(&a, &b)| f(a, b))
+                .collect(),
+        }
     }
 
     /// Separable Gaussian filter over the positions where the window fits ("valid"): the
@@ -121,23 +146,38 @@ impl Plane {
         for y in 0..self.height {
             let line = &self.data[y * self.width..(y + 1) * self.width];
             for x in 0..w {
-                rows[y * w + x] = kernel.iter().zip(&line[x..x + taps]).map(|(k, v)| k * v).sum();
+                rows[y * w + x] = kernel
+                    .iter()
+                    .zip(&line[x..x + taps])
+                    .map(|(k, v)| k * v)
+                    .sum();
             }
         }
         let mut out = vec![0.0; w * h];
         for y in 0..h {
             for x in 0..w {
-                out[y * w + x] = kernel.iter().enumerate().map(|(i, k)| k * rows[(y + i) * w + x]).sum();
+                out[y * w + x] = kernel
+                    .iter()
+                    .enumerate()
+                    .map(|(i, k)| k * rows[(y + i) * w + x])
+                    .sum();
             }
         }
-        Plane { width: w, height: h, data: out }
+        Plane {
+            width: w,
+            height: h,
+            data: out,
+        }
     }
 
     /// 2 x 2 average pooling, stride 2; an odd side gets one zero sample of padding on each
     /// end, counted in the average (torch's `avg_pool2d(padding = side % 2)`).
     fn half(&self) -> Plane {
         let (pad_x, pad_y) = (self.width % 2, self.height % 2);
-        let (w, h) = ((self.width + 2 * pad_x - 2) / 2 + 1, (self.height + 2 * pad_y - 2) / 2 + 1);
+        let (w, h) = (
+            (self.width + 2 * pad_x - 2) / 2 + 1,
+            (self.height + 2 * pad_y - 2) / 2 + 1,
+        );
         let sample = |x: isize, y: isize| {
             if x < 0 || y < 0 || x >= self.width as isize || y >= self.height as isize {
                 0.0
@@ -148,11 +188,24 @@ impl Plane {
         let mut data = Vec::with_capacity(w * h);
         for oy in 0..h {
             for ox in 0..w {
-                let (x0, y0) = ((2 * ox) as isize - pad_x as isize, (2 * oy) as isize - pad_y as isize);
-                data.push((sample(x0, y0) + sample(x0 + 1, y0) + sample(x0, y0 + 1) + sample(x0 + 1, y0 + 1)) / 4.0);
+                let (x0, y0) = (
+                    (2 * ox) as isize - pad_x as isize,
+                    (2 * oy) as isize - pad_y as isize,
+                );
+                data.push(
+                    (sample(x0, y0)
+                        + sample(x0 + 1, y0)
+                        + sample(x0, y0 + 1)
+                        + sample(x0 + 1, y0 + 1))
+                        / 4.0,
+                );
             }
         }
-        Plane { width: w, height: h, data }
+        Plane {
+            width: w,
+            height: h,
+            data,
+        }
     }
 }
 

@@ -70,11 +70,26 @@ pub struct Normalised {
 
 pub fn normalise(set: &[Characteristics]) -> Vec<Normalised> {
     let scale = |pick: fn(&Characteristics) -> f64| {
-        let (lo, hi) = set.iter().map(pick).fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
-        move |c: &Characteristics| if hi > lo { (pick(c) - lo) / (hi - lo) } else { 0.0 }
+        let (lo, hi) = set
+            .iter()
+            .map(pick)
+            .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        move |c: &Characteristics| {
+            if hi > lo {
+                (pick(c) - lo) / (hi - lo)
+            } else {
+                0.0
+            }
+        }
     };
     let (geo, col, vac) = (scale(|c| c.si_geo), scale(|c| c.si_col), scale(|c| c.vac));
-    set.iter().map(|c| Normalised { si_geo: geo(c), si_col: col(c), vac: vac(c) }).collect()
+    set.iter()
+        .map(|c| Normalised {
+            si_geo: geo(c),
+            si_col: col(c),
+            vac: vac(c),
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -82,14 +97,47 @@ mod tests {
     use super::*;
 
     fn with(si_geo: f64, si_col: f64, vac: f64) -> Characteristics {
-        Characteristics { si_geo, si_col, vac, vertices: 0, faces: 0, textures: vec![], texture_pixels: 0 }
+        Characteristics {
+            si_geo,
+            si_col,
+            vac,
+            vertices: 0,
+            faces: 0,
+            textures: vec![],
+            texture_pixels: 0,
+        }
     }
 
     #[test]
     fn normalise_is_min_max_per_measure() {
-        let n = normalise(&[with(10.0, 5.0, 2.0), with(30.0, 5.0, 4.0), with(20.0, 5.0, 3.0)]);
-        assert_eq!(n[0], Normalised { si_geo: 0.0, si_col: 0.0, vac: 0.0 });
-        assert_eq!(n[1], Normalised { si_geo: 1.0, si_col: 0.0, vac: 1.0 });
-        assert_eq!(n[2], Normalised { si_geo: 0.5, si_col: 0.0, vac: 0.5 });
+        let n = normalise(&[
+            with(10.0, 5.0, 2.0),
+            with(30.0, 5.0, 4.0),
+            with(20.0, 5.0, 3.0),
+        ]);
+        assert_eq!(
+            n[0],
+            Normalised {
+                si_geo: 0.0,
+                si_col: 0.0,
+                vac: 0.0
+            }
+        );
+        assert_eq!(
+            n[1],
+            Normalised {
+                si_geo: 1.0,
+                si_col: 0.0,
+                vac: 1.0
+            }
+        );
+        assert_eq!(
+            n[2],
+            Normalised {
+                si_geo: 0.5,
+                si_col: 0.0,
+                vac: 0.5
+            }
+        );
     }
 }

@@ -70,25 +70,47 @@ mod tests {
     }
 
     fn strings(value: &Value) -> Vec<String> {
-        value.as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_owned()).collect()
+        value
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_owned())
+            .collect()
     }
 
     fn numbers(value: &Value) -> Vec<usize> {
-        value.as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect()
+        value
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as usize)
+            .collect()
     }
 
     #[test]
     fn constants_equal_the_contract_file() {
         let c = contract();
-        assert_eq!(c["contract_version"].as_u64(), Some(CONTRACT_VERSION as u64));
+        assert_eq!(
+            c["contract_version"].as_u64(),
+            Some(CONTRACT_VERSION as u64)
+        );
         assert_eq!(c["render"]["width"].as_u64(), Some(RENDER_WIDTH as u64));
         assert_eq!(c["render"]["height"].as_u64(), Some(RENDER_HEIGHT as u64));
         assert_eq!(c["patches"]["size"].as_u64(), Some(PATCH_SIZE as u64));
         assert_eq!(c["patches"]["stride"].as_u64(), Some(PATCH_STRIDE as u64));
         assert_eq!(c["patches"]["min_coverage"].as_f64(), Some(MIN_COVERAGE));
-        assert_eq!(c["patches"]["silhouette_coverage"].as_f64(), Some(SILHOUETTE_COVERAGE));
-        assert_eq!(numbers(&c["accepted_contracts"]), ACCEPTED_CONTRACTS.map(|v| v as usize));
-        assert!(c["patches"]["coverage"].as_str().unwrap().contains(&format!(">= {MASK_THRESHOLD}")));
+        assert_eq!(
+            c["patches"]["silhouette_coverage"].as_f64(),
+            Some(SILHOUETTE_COVERAGE)
+        );
+        assert_eq!(
+            numbers(&c["accepted_contracts"]),
+            ACCEPTED_CONTRACTS.map(|v| v as usize)
+        );
+        assert!(c["patches"]["coverage"]
+            .as_str()
+            .unwrap()
+            .contains(&format!(">= {MASK_THRESHOLD}")));
         assert_eq!(c["score"]["patch_clip"].as_f64(), Some(PATCH_CLIP as f64));
 
         let f = &c["features_graph"];
@@ -115,9 +137,27 @@ mod tests {
         assert_eq!(g["output"], FUSION_OUTPUT);
         assert_eq!(strings(&g["measures"]), crate::measures::MEASURE_NAMES);
 
-        let keys: Vec<&String> = c["metadata_keys"].as_object().unwrap().keys().chain(c["optional_metadata_keys"].as_object().unwrap().keys()).collect();
-        for key in [META_CONTRACT, META_NAME, META_VERSION, META_DESCRIPTION, META_GRAPH, META_TRUNK, META_MIN_COVERAGE, META_MOS_LOGISTIC, META_FUSION_INPUTS] {
-            assert!(keys.iter().any(|k| k.as_str() == key), "{key} missing from the contract");
+        let keys: Vec<&String> = c["metadata_keys"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .chain(c["optional_metadata_keys"].as_object().unwrap().keys())
+            .collect();
+        for key in [
+            META_CONTRACT,
+            META_NAME,
+            META_VERSION,
+            META_DESCRIPTION,
+            META_GRAPH,
+            META_TRUNK,
+            META_MIN_COVERAGE,
+            META_MOS_LOGISTIC,
+            META_FUSION_INPUTS,
+        ] {
+            assert!(
+                keys.iter().any(|k| k.as_str() == key),
+                "{key} missing from the contract"
+            );
         }
     }
 }

@@ -8,12 +8,18 @@ pub enum MetricError {
     Model { path: PathBuf, message: String },
     /// An inference backend that cannot be used (library missing, wrong version, failed run).
     #[error("{backend}: {message}")]
-    Backend { backend: &'static str, message: String },
+    Backend {
+        backend: &'static str,
+        message: String,
+    },
     /// Images or masks that cannot be scored together (sizes differ, no patch kept...).
     #[error("{0}")]
     Input(String),
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("loading a mesh")]
     Mesh(#[from] tmqa_mesh::MeshError),
     #[error("rendering")]

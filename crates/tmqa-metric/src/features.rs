@@ -21,7 +21,10 @@ impl Features {
     pub fn concat(chunks: Vec<Features>) -> Features {
         let mut chunks = chunks.into_iter();
         let Some(mut all) = chunks.next() else {
-            return Features { count: 0, layers: Vec::new() };
+            return Features {
+                count: 0,
+                layers: Vec::new(),
+            };
         };
         for chunk in chunks {
             all.count += chunk.count;
@@ -42,7 +45,10 @@ impl Features {
                 let per = layer.data.len() / self.count.max(1);
                 let mut shape = layer.shape;
                 shape[0] = len;
-                Layer { shape, data: layer.data[start * per..(start + len) * per].to_vec() }
+                Layer {
+                    shape,
+                    data: layer.data[start * per..(start + len) * per].to_vec(),
+                }
             })
             .collect();
         Features { count: len, layers }

@@ -39,7 +39,9 @@ pub fn draw(render: &RgbImage, view: &ViewScore) -> RgbImage {
             return Rgb(base);
         }
         let tint = colour(sum[i] / count[i] as f32);
-        Rgb(std::array::from_fn(|c| (0.45 * base[c] as f32 + 0.55 * tint[c]).round() as u8))
+        Rgb(std::array::from_fn(|c| {
+            (0.45 * base[c] as f32 + 0.55 * tint[c]).round() as u8
+        }))
     })
 }
 
@@ -51,9 +53,21 @@ mod tests {
     #[test]
     fn only_kept_patches_are_tinted() {
         let render = RgbImage::from_pixel(128, 64, Rgb([100, 100, 100]));
-        let view = ViewScore { score: 1.0, patches: vec![Patch { x: 0, y: 0, coverage: 1.0 }], patch_scores: vec![1.0], silhouette_score: None };
+        let view = ViewScore {
+            score: 1.0,
+            patches: vec![Patch {
+                x: 0,
+                y: 0,
+                coverage: 1.0,
+            }],
+            patch_scores: vec![1.0],
+            silhouette_score: None,
+        };
         let out = draw(&render, &view);
-        assert_eq!(out.get_pixel(10, 10).0, [(0.45f32 * 100.0 + 0.55 * 255.0).round() as u8, 45, 45]);
+        assert_eq!(
+            out.get_pixel(10, 10).0,
+            [(0.45f32 * 100.0 + 0.55 * 255.0).round() as u8, 45, 45]
+        );
         assert_eq!(out.get_pixel(100, 10).0, [100, 100, 100]);
     }
 }

@@ -23,8 +23,8 @@
 pub mod attention;
 pub mod backend;
 pub mod baselines;
-pub mod contract;
 pub mod content;
+pub mod contract;
 mod error;
 pub mod features;
 mod fusion;

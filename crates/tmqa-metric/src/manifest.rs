@@ -32,8 +32,15 @@ fn save_png(path: &Path, image: impl Into<image::DynamicImage>) -> Result<()> {
     let image: image::DynamicImage = image.into();
     let mut bytes = Vec::new();
     image
-        .write_with_encoder(PngEncoder::new_with_quality(&mut bytes, CompressionType::Fast, FilterType::Adaptive))
-        .map_err(|e| MetricError::Io { path: path.to_owned(), source: std::io::Error::other(e.to_string()) })?;
+        .write_with_encoder(PngEncoder::new_with_quality(
+            &mut bytes,
+            CompressionType::Fast,
+            FilterType::Adaptive,
+        ))
+        .map_err(|e| MetricError::Io {
+            path: path.to_owned(),
+            source: std::io::Error::other(e.to_string()),
+        })?;
     atomic_write_bytes(path, &bytes).map_err(file_error(path))
 }
 
@@ -51,7 +58,10 @@ pub struct Entry {
 /// The entries of `shard`: contiguous blocks of the manifest (so a shard meets few
 /// references) balanced by cost, the stimulus's faces plus a fixed part.
 pub fn shard_entries(entries: &[Entry], shard: Shard) -> &[Entry] {
-    let costs: Vec<u64> = entries.iter().map(|e| stimulus_cost(e.faces.unwrap_or(0))).collect();
+    let costs: Vec<u64> = entries
+        .iter()
+        .map(|e| stimulus_cost(e.faces.unwrap_or(0)))
+        .collect();
     &entries[shard.range_by_cost(&costs)]
 }
 
@@ -88,20 +98,32 @@ pub struct Summary {
 /// (`;`-separated), and the metric that made the row.
 fn result_header() -> String {
     let measures: Vec<&str> = MEASURE_NAMES.to_vec();
-    format!("stimulus,model,score,view_scores,patches,mos,psnr,ssim,ms_ssim,{},metric", measures.join(","))
+    format!(
+        "stimulus,model,score,view_scores,patches,mos,psnr,ssim,ms_ssim,{},metric",
+        measures.join(",")
+    )
 }
 
 /// Where the results of `shard` of `manifest` are written.
 pub fn results_path(manifest: &Path, shard: Shard) -> PathBuf {
-    let stem = manifest.file_stem().and_then(|s| s.to_str()).unwrap_or("manifest");
+    let stem = manifest
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("manifest");
     manifest.with_file_name(format!("{stem}{}_scores.csv", shard.file_tag()))
 }
 
 /// Holds the lock of a results file, `.tmqa/<results>.lock` beside it.
 fn lock_results(results: &Path) -> Result<FileLock> {
     let dir = folder_of(results).join(".tmqa");
-    std::fs::create_dir_all(&dir).map_err(|source| MetricError::Io { path: dir.clone(), source })?;
-    let name = results.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    std::fs::create_dir_all(&dir).map_err(|source| MetricError::Io {
+        path: dir.clone(),
+        source,
+    })?;
+    let name = results
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let lock = dir.join(format!("{name}.lock"));
     FileLock::acquire(&lock).map_err(file_error(&lock))
 }
@@ -113,7 +135,10 @@ const RENDERS_MARK: &str = ".tmqa/renders";
 /// that holds anything but tmqa's renders is refused, since renders would overwrite
 /// whatever there has their names.
 pub fn prepare_renders_folder(dir: &Path) -> Result<()> {
-    let io = |source| MetricError::Io { path: dir.to_owned(), source };
+    let io = |source| MetricError::Io {
+        path: dir.to_owned(),
+        source,
+    };
     if dir.join(RENDERS_MARK).is_file() {
         return Ok(());
     }
@@ -131,12 +156,17 @@ pub fn prepare_renders_folder(dir: &Path) -> Result<()> {
 /// A file error of `path` (writing, locking, cleaning a folder): the machine's, not the
 /// input's.
 fn file_error(path: &Path) -> impl FnOnce(tmqa_mesh::MeshError) -> MetricError + '_ {
-    move |e| MetricError::Io { path: path.to_owned(), source: std::io::Error::other(e.to_string()) }
+    move |e| MetricError::Io {
+        path: path.to_owned(),
+        source: std::io::Error::other(e.to_string()),
+    }
 }
 
 /// The folder a file is in (`.` for a bare file name).
 fn folder_of(path: &Path) -> &Path {
-    path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
 }
 
 fn bad(path: &Path, message: impl std::fmt::Display) -> MetricError {
@@ -144,7 +174,10 @@ fn bad(path: &Path, message: impl std::fmt::Display) -> MetricError {
 }
 
 fn read(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| MetricError::Io { path: path.to_owned(), source })
+    std::fs::read_to_string(path).map_err(|source| MetricError::Io {
+        path: path.to_owned(),
+        source,
+    })
 }
 
 /// Reads the manifest's `stimulus`, `model` and `path` columns (the others are the
@@ -152,8 +185,18 @@ fn read(path: &Path) -> Result<String> {
 pub fn read_manifest(manifest: &Path) -> Result<Vec<Entry>> {
     let text = read(manifest)?;
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<&str> = lines.next().ok_or_else(|| bad(manifest, "empty manifest"))?.split(',').map(str::trim).collect();
-    let column = |name: &str| header.iter().position(|h| *h == name).ok_or_else(|| bad(manifest, format!("no `{name}` column in the header")));
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| bad(manifest, "empty manifest"))?
+        .split(',')
+        .map(str::trim)
+        .collect();
+    let column = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| bad(manifest, format!("no `{name}` column in the header")))
+    };
     let (stimulus, model, path) = (column("stimulus")?, column("model")?, column("path")?);
     let faces = header.iter().position(|h| *h == "faces");
     let root = manifest.parent().unwrap_or(Path::new("."));
@@ -176,7 +219,12 @@ pub fn read_manifest(manifest: &Path) -> Result<Vec<Entry>> {
 
 /// The reference of `model` in the authors' layout.
 pub fn reference_path(manifest: &Path, model: &str) -> PathBuf {
-    manifest.parent().unwrap_or(Path::new(".")).join(model).join("source").join(format!("{model}.obj"))
+    manifest
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(model)
+        .join("source")
+        .join(format!("{model}.obj"))
 }
 
 /// Result lines already written by an earlier run, in file order; they must come from the
@@ -186,9 +234,20 @@ fn done_rows(results: &Path, metric_id: &str) -> Result<Vec<String>> {
         return Ok(Vec::new());
     }
     let text = read(results)?;
-    let rows: Vec<String> = text.lines().skip(1).filter(|l| !l.is_empty()).map(str::to_owned).collect();
-    if rows.iter().any(|line| !line.ends_with(&format!(",{metric_id}"))) {
-        return Err(bad(results, format!("holds scores of another metric than {metric_id}; move it away to rescore")));
+    let rows: Vec<String> = text
+        .lines()
+        .skip(1)
+        .filter(|l| !l.is_empty())
+        .map(str::to_owned)
+        .collect();
+    if rows
+        .iter()
+        .any(|line| !line.ends_with(&format!(",{metric_id}")))
+    {
+        return Err(bad(
+            results,
+            format!("holds scores of another metric than {metric_id}; move it away to rescore"),
+        ));
     }
     Ok(rows)
 }
@@ -199,7 +258,11 @@ fn results_text(entries: &[Entry], rows: &HashMap<String, String>, kept: &[Strin
     let ours: HashSet<&str> = entries.iter().map(|e| e.stimulus.as_str()).collect();
     let mut text = format!("{}\n", result_header());
     let others = kept.iter().filter(|row| !ours.contains(row_stimulus(row)));
-    for row in entries.iter().filter_map(|e| rows.get(&e.stimulus)).chain(others) {
+    for row in entries
+        .iter()
+        .filter_map(|e| rows.get(&e.stimulus))
+        .chain(others)
+    {
         text.push_str(row);
         text.push('\n');
     }
@@ -218,7 +281,15 @@ struct Done {
 
 /// Empty when not computed; PSNR of identical renders is `inf`.
 fn format_optional(value: Option<f64>) -> String {
-    value.map(|v| if v.is_infinite() { "inf".to_owned() } else { format!("{v:.6}") }).unwrap_or_default()
+    value
+        .map(|v| {
+            if v.is_infinite() {
+                "inf".to_owned()
+            } else {
+                format!("{v:.6}")
+            }
+        })
+        .unwrap_or_default()
 }
 
 /// Scores every stimulus of `manifest` not already in its results file. `progress` is
@@ -234,34 +305,59 @@ pub fn score_manifest(
     let entries = shard_entries(&all_entries, options.shard);
     let results = results_path(manifest, options.shard);
     let _lock = lock_results(&results)?;
-    for dir in [Some(folder_of(&results)), options.save_renders.as_deref()].into_iter().flatten() {
+    for dir in [Some(folder_of(&results)), options.save_renders.as_deref()]
+        .into_iter()
+        .flatten()
+    {
         tmqa_mesh::remove_stray_temporaries(dir).map_err(file_error(dir))?;
     }
     if options.save_renders.is_some() {
         let models: HashSet<&str> = all_entries.iter().map(|e| e.model.as_str()).collect();
-        if let Some(e) = all_entries.iter().find(|e| e.stimulus.strip_suffix("_ref").is_some_and(|m| models.contains(m))) {
-            return Err(bad(manifest, format!("stimulus {} would have the renders of model {}'s reference; rename it", e.stimulus, e.model)));
+        if let Some(e) = all_entries.iter().find(|e| {
+            e.stimulus
+                .strip_suffix("_ref")
+                .is_some_and(|m| models.contains(m))
+        }) {
+            return Err(bad(
+                manifest,
+                format!(
+                    "stimulus {} would have the renders of model {}'s reference; rename it",
+                    e.stimulus, e.model
+                ),
+            ));
         }
     }
     let metric_id = format!("{} {}", metric.model.name, metric.model.version);
     let kept = done_rows(&results, &metric_id)?;
     let ours: HashSet<&str> = entries.iter().map(|e| e.stimulus.as_str()).collect();
-    let rows: HashMap<String, String> = kept.iter().filter(|r| ours.contains(row_stimulus(r))).map(|r| (row_stimulus(r).to_owned(), r.clone())).collect();
+    let rows: HashMap<String, String> = kept
+        .iter()
+        .filter(|r| ours.contains(row_stimulus(r)))
+        .map(|r| (row_stimulus(r).to_owned(), r.clone()))
+        .collect();
     let already_done = rows.len();
-    let done = Mutex::new(Done { rows, saved: Instant::now() });
+    let done = Mutex::new(Done {
+        rows,
+        saved: Instant::now(),
+    });
     let total = entries.len();
     let timings = Mutex::new(Timings::default());
 
     let write = |rows: &HashMap<String, String>| -> Result<()> {
-        atomic_write_bytes(&results, results_text(entries, rows, &kept).as_bytes()).map_err(file_error(&results))
+        atomic_write_bytes(&results, results_text(entries, rows, &kept).as_bytes())
+            .map_err(file_error(&results))
     };
 
-    let models: std::collections::BTreeSet<&str> = entries.iter().map(|e| e.model.as_str()).collect();
+    let models: std::collections::BTreeSet<&str> =
+        entries.iter().map(|e| e.model.as_str()).collect();
     let mut scored = 0;
     for model in models {
         let todo: Vec<&Entry> = {
             let done = done.lock().unwrap();
-            entries.iter().filter(|e| e.model == model && !done.rows.contains_key(&e.stimulus)).collect()
+            entries
+                .iter()
+                .filter(|e| e.model == model && !done.rows.contains_key(&e.stimulus))
+                .collect()
         };
         if todo.is_empty() {
             continue;
@@ -271,11 +367,18 @@ pub fn score_manifest(
             let cameras = cameras(renderer, &reference, options.views, timings)?;
             PreparedReference::new(metric, renderer, &reference, cameras, options.rule, timings)
         };
-        let cached = if options.cache_references { Some(prepare(&mut timings.lock().unwrap())?) } else { None };
+        let cached = if options.cache_references {
+            Some(prepare(&mut timings.lock().unwrap())?)
+        } else {
+            None
+        };
         if let (Some(dir), Some(prepared)) = (&options.save_renders, &cached) {
             for (k, (render, view)) in prepared.renders.iter().zip(&prepared.views).enumerate() {
                 save_png(&dir.join(format!("{model}_ref_v{k}.png")), render.clone())?;
-                save_png(&dir.join(format!("{model}_ref_v{k}_mask.png")), view.mask.to_gray())?;
+                save_png(
+                    &dir.join(format!("{model}_ref_v{k}_mask.png")),
+                    view.mask.to_gray(),
+                )?;
             }
         }
         todo.par_iter().try_for_each(|entry| -> Result<()> {
@@ -289,20 +392,37 @@ pub fn score_manifest(
                     &uncached
                 }
             };
-            let score = prepared.score(metric, renderer, &stimulus, options.with_measures, &mut local)?;
+            let score = prepared.score(
+                metric,
+                renderer,
+                &stimulus,
+                options.with_measures,
+                &mut local,
+            )?;
             if let Some(dir) = &options.save_renders {
                 for (k, render) in score.renders.iter().enumerate() {
-                    save_png(&dir.join(format!("{}_v{k}.png", entry.stimulus)), render.clone())?;
+                    save_png(
+                        &dir.join(format!("{}_v{k}.png", entry.stimulus)),
+                        render.clone(),
+                    )?;
                 }
             }
-            let view_scores: Vec<String> = score.distances.iter().map(|d| format!("{d:.6}")).collect();
+            let view_scores: Vec<String> =
+                score.distances.iter().map(|d| format!("{d:.6}")).collect();
             let patches: usize = score.views.iter().map(|v| v.patches.len()).sum();
             let mean = |pick: fn(&crate::baselines::Baselines) -> Option<f64>| {
-                score.baselines.as_ref().map(|b| b.iter().filter_map(pick).sum::<f64>() / b.len() as f64)
+                score
+                    .baselines
+                    .as_ref()
+                    .map(|b| b.iter().filter_map(pick).sum::<f64>() / b.len() as f64)
             };
             let measures: Vec<String> = (0..MEASURE_NAMES.len())
                 .map(|i| match &score.measures {
-                    Some(views) => views.iter().map(|m| format!("{:.6}", m.values()[i])).collect::<Vec<_>>().join(";"),
+                    Some(views) => views
+                        .iter()
+                        .map(|m| format!("{:.6}", m.values()[i]))
+                        .collect::<Vec<_>>()
+                        .join(";"),
                     None => String::new(),
                 })
                 .collect();
@@ -333,7 +453,13 @@ pub fn score_manifest(
         scored += todo.len();
     }
     write(&done.lock().unwrap().rows)?;
-    Ok(Summary { results, shard: options.shard, scored, already_done, timings: timings.into_inner().unwrap() })
+    Ok(Summary {
+        results,
+        shard: options.shard,
+        scored,
+        already_done,
+        timings: timings.into_inner().unwrap(),
+    })
 }
 
 /// What [`merge_scores`] did.
@@ -353,15 +479,24 @@ pub struct MergeSummary {
 /// shard results.
 pub fn merge_scores(manifest: &Path) -> Result<Option<MergeSummary>> {
     let dir = folder_of(manifest);
-    let stem = manifest.file_stem().and_then(|s| s.to_str()).unwrap_or("manifest");
+    let stem = manifest
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("manifest");
     let files = shard_files(dir, stem, "_scores.csv")?;
-    let Some(count) = files.first().map(|f| f.shard.count) else { return Ok(None) };
+    let Some(count) = files.first().map(|f| f.shard.count) else {
+        return Ok(None);
+    };
     let merged_path = results_path(manifest, Shard::WHOLE);
     let _lock = lock_results(&merged_path)?;
     tmqa_mesh::remove_stray_temporaries(dir).map_err(file_error(dir))?;
     let entries = read_manifest(manifest)?;
     let mut home: HashMap<String, Shard> = HashMap::new();
-    for grid_shard in shard_files(dir, stem, ".csv").unwrap_or_default().into_iter().filter(|f| f.shard.count == count) {
+    for grid_shard in shard_files(dir, stem, ".csv")
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|f| f.shard.count == count)
+    {
         for row in Table::read(&grid_shard.path)?.rows {
             home.insert(row_stimulus(&row).to_owned(), grid_shard.shard);
         }
@@ -369,12 +504,30 @@ pub fn merge_scores(manifest: &Path) -> Result<Option<MergeSummary>> {
     if home.is_empty() {
         for index in 0..count {
             let shard = Shard { index, count };
-            home.extend(shard_entries(&entries, shard).iter().map(|e| (e.stimulus.clone(), shard)));
+            home.extend(
+                shard_entries(&entries, shard)
+                    .iter()
+                    .map(|e| (e.stimulus.clone(), shard)),
+            );
         }
     }
-    let existing = if merged_path.is_file() { Some(Table::read(&merged_path)?) } else { None };
-    let merged = merge_rows(&files, existing, entries.iter().map(|e| e.stimulus.as_str()), |s| home.get(s).copied(), false)?;
-    let metrics: std::collections::BTreeSet<&str> = merged.rows.iter().filter_map(|r| r.rsplit(',').next()).collect();
+    let existing = if merged_path.is_file() {
+        Some(Table::read(&merged_path)?)
+    } else {
+        None
+    };
+    let merged = merge_rows(
+        &files,
+        existing,
+        entries.iter().map(|e| e.stimulus.as_str()),
+        |s| home.get(s).copied(),
+        false,
+    )?;
+    let metrics: std::collections::BTreeSet<&str> = merged
+        .rows
+        .iter()
+        .filter_map(|r| r.rsplit(',').next())
+        .collect();
     if metrics.len() > 1 {
         return Err(MetricError::Input(format!(
             "{}: the shards were scored by different metrics ({}); rescore with one",
@@ -382,10 +535,28 @@ pub fn merge_scores(manifest: &Path) -> Result<Option<MergeSummary>> {
             metrics.into_iter().collect::<Vec<_>>().join(", ")
         )));
     }
-    let by_stimulus: HashMap<&str, &String> = merged.rows.iter().map(|r| (row_stimulus(r), r)).collect();
-    let mut ordered = Table { header: merged.header.clone(), rows: entries.iter().filter_map(|e| by_stimulus.get(e.stimulus.as_str()).map(|r| (*r).clone())).collect() };
+    let by_stimulus: HashMap<&str, &String> =
+        merged.rows.iter().map(|r| (row_stimulus(r), r)).collect();
+    let mut ordered = Table {
+        header: merged.header.clone(),
+        rows: entries
+            .iter()
+            .filter_map(|e| by_stimulus.get(e.stimulus.as_str()).map(|r| (*r).clone()))
+            .collect(),
+    };
     let listed: HashSet<&str> = entries.iter().map(|e| e.stimulus.as_str()).collect();
-    ordered.rows.extend(merged.rows.iter().filter(|r| !listed.contains(row_stimulus(r))).cloned());
-    atomic_write_bytes(&merged_path, ordered.to_csv().as_bytes()).map_err(file_error(&merged_path))?;
-    Ok(Some(MergeSummary { shards: count, stimuli: ordered.rows.len(), merged: merged_path }))
+    ordered.rows.extend(
+        merged
+            .rows
+            .iter()
+            .filter(|r| !listed.contains(row_stimulus(r)))
+            .cloned(),
+    );
+    atomic_write_bytes(&merged_path, ordered.to_csv().as_bytes())
+        .map_err(file_error(&merged_path))?;
+    Ok(Some(MergeSummary {
+        shards: count,
+        stimuli: ordered.rows.len(),
+        merged: merged_path,
+    }))
 }

@@ -13,8 +13,14 @@ use crate::patches::ObjectMask;
 use crate::score::ViewScore;
 
 /// The names a fusion graph's `tmqa.fusion.inputs` may use, in the order of [`Measures::values`].
-pub const MEASURE_NAMES: [&str; 6] =
-    ["patch_distance", "silhouette_patch_distance", "rmse", "one_minus_ssim", "one_minus_ms_ssim", "silhouette_change"];
+pub const MEASURE_NAMES: [&str; 6] = [
+    "patch_distance",
+    "silhouette_patch_distance",
+    "rmse",
+    "one_minus_ssim",
+    "one_minus_ms_ssim",
+    "silhouette_change",
+];
 
 /// The measures of one view of a stimulus.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -33,7 +39,12 @@ pub struct Measures {
 }
 
 impl Measures {
-    pub fn new(view: &ViewScore, baselines: &Baselines, reference_mask: &ObjectMask, stimulus_mask: &ObjectMask) -> Self {
+    pub fn new(
+        view: &ViewScore,
+        baselines: &Baselines,
+        reference_mask: &ObjectMask,
+        stimulus_mask: &ObjectMask,
+    ) -> Self {
         let mse = 255f64.powi(2) / 10f64.powf(baselines.psnr / 10.0);
         Self {
             patch_distance: view.score,
@@ -47,19 +58,38 @@ impl Measures {
 
     /// All measures in [`MEASURE_NAMES`] order.
     pub fn values(&self) -> [f64; 6] {
-        [self.patch_distance, self.silhouette_patch_distance, self.rmse, self.one_minus_ssim, self.one_minus_ms_ssim, self.silhouette_change]
+        [
+            self.patch_distance,
+            self.silhouette_patch_distance,
+            self.rmse,
+            self.one_minus_ssim,
+            self.one_minus_ms_ssim,
+            self.silhouette_change,
+        ]
     }
 
     /// The measures `names` asks for, in that order (names checked when the model loaded).
     pub fn select(&self, names: &[String]) -> Vec<f32> {
         let values = self.values();
-        names.iter().map(|n| values[MEASURE_NAMES.iter().position(|m| m == n).expect("a known measure name")] as f32).collect()
+        names
+            .iter()
+            .map(|n| {
+                values[MEASURE_NAMES
+                    .iter()
+                    .position(|m| m == n)
+                    .expect("a known measure name")] as f32
+            })
+            .collect()
     }
 }
 
 /// 1 - |A and B| / |A or B| of two object masks of one size; 0 when both are empty.
 pub fn silhouette_change(a: &ObjectMask, b: &ObjectMask) -> f64 {
-    assert_eq!((a.width(), a.height()), (b.width(), b.height()), "masks of one render size");
+    assert_eq!(
+        (a.width(), a.height()),
+        (b.width(), b.height()),
+        "masks of one render size"
+    );
     let (mut both, mut either) = (0usize, 0usize);
     for y in 0..a.height() {
         for x in 0..a.width() {
@@ -81,7 +111,9 @@ mod tests {
     use image::{GrayImage, Luma};
 
     fn square(width: u32, x0: u32, x1: u32) -> ObjectMask {
-        ObjectMask::from_gray(&GrayImage::from_fn(width, 4, |x, _| Luma([if (x0..x1).contains(&x) { 255 } else { 0 }])))
+        ObjectMask::from_gray(&GrayImage::from_fn(width, 4, |x, _| {
+            Luma([if (x0..x1).contains(&x) { 255 } else { 0 }])
+        }))
     }
 
     #[test]
@@ -95,22 +127,49 @@ mod tests {
 
     #[test]
     fn identical_views_measure_zero() {
-        let view = ViewScore { score: 0.0, patches: vec![], patch_scores: vec![], silhouette_score: Some(0.0) };
-        let baselines = Baselines { psnr: f64::INFINITY, ssim: 1.0, ms_ssim: Some(1.0) };
+        let view = ViewScore {
+            score: 0.0,
+            patches: vec![],
+            patch_scores: vec![],
+            silhouette_score: Some(0.0),
+        };
+        let baselines = Baselines {
+            psnr: f64::INFINITY,
+            ssim: 1.0,
+            ms_ssim: Some(1.0),
+        };
         let mask = square(8, 2, 6);
-        assert_eq!(Measures::new(&view, &baselines, &mask, &mask).values(), [0.0; 6]);
+        assert_eq!(
+            Measures::new(&view, &baselines, &mask, &mask).values(),
+            [0.0; 6]
+        );
     }
 
     #[test]
     fn rmse_from_psnr() {
         // PSNR 20 dB <=> RMSE = 255 / 10 = 25.5, i.e. 0.1 of the range.
-        let view = ViewScore { score: 0.3, patches: vec![], patch_scores: vec![], silhouette_score: None };
-        let baselines = Baselines { psnr: 20.0, ssim: 0.75, ms_ssim: None };
+        let view = ViewScore {
+            score: 0.3,
+            patches: vec![],
+            patch_scores: vec![],
+            silhouette_score: None,
+        };
+        let baselines = Baselines {
+            psnr: 20.0,
+            ssim: 0.75,
+            ms_ssim: None,
+        };
         let mask = square(8, 0, 8);
         let m = Measures::new(&view, &baselines, &mask, &mask);
         assert!((m.rmse - 0.1).abs() < 1e-12);
-        assert_eq!(m.one_minus_ms_ssim, 0.25, "SSIM stands in for MS-SSIM on small renders");
+        assert_eq!(
+            m.one_minus_ms_ssim, 0.25,
+            "SSIM stands in for MS-SSIM on small renders"
+        );
         assert_eq!(m.silhouette_patch_distance, 0.0);
-        assert_eq!(m.select(&["silhouette_change".into(), "patch_distance".into()]), vec![0.0, 0.3]);
+        assert_eq!(
+            m.select(&["silhouette_change".into(), "patch_distance".into()]),
+            vec![0.0, 0.3]
+        );
     }
 }

@@ -7,12 +7,13 @@ use tract_onnx::pb::{GraphProto, ModelProto};
 use tract_onnx::prelude::Framework;
 
 use crate::contract::{
-    ACCEPTED_CONTRACTS, FEATURE_CHANNELS, FEATURE_SPATIAL, PATCH_SIZE, FEATURES_FILE, FEATURES_INPUT, FEATURE_OUTPUTS, FUSION_FILE, FUSION_INPUT, FUSION_OUTPUT,
-    HEAD_DIST_INPUTS, HEAD_FILE, HEAD_OUTPUT, HEAD_REF_INPUTS, META_CONTRACT, META_DESCRIPTION, META_FUSION_INPUTS,
-    META_GRAPH, META_MIN_COVERAGE, META_MOS_LOGISTIC, META_NAME, META_TRUNK, META_VERSION,
+    ACCEPTED_CONTRACTS, FEATURES_FILE, FEATURES_INPUT, FEATURE_CHANNELS, FEATURE_OUTPUTS,
+    FEATURE_SPATIAL, FUSION_FILE, FUSION_INPUT, FUSION_OUTPUT, HEAD_DIST_INPUTS, HEAD_FILE,
+    HEAD_OUTPUT, HEAD_REF_INPUTS, META_CONTRACT, META_DESCRIPTION, META_FUSION_INPUTS, META_GRAPH,
+    META_MIN_COVERAGE, META_MOS_LOGISTIC, META_NAME, META_TRUNK, META_VERSION, PATCH_SIZE,
 };
-use crate::measures::MEASURE_NAMES;
 use crate::error::{MetricError, Result};
+use crate::measures::MEASURE_NAMES;
 
 /// What the model says about itself (its `tmqa.*` metadata) and where it came from.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -45,7 +46,10 @@ impl MosMapping {
     }
 
     fn parse(text: &str) -> Option<Self> {
-        let values: Vec<f64> = text.split(',').map(|v| v.trim().parse().ok()).collect::<Option<_>>()?;
+        let values: Vec<f64> = text
+            .split(',')
+            .map(|v| v.trim().parse().ok())
+            .collect::<Option<_>>()?;
         let b: [f64; 4] = values.try_into().ok()?;
         // Decreasing in the distance (b1 < b2: far = low MOS) and finite, or it is not a mapping.
         (b.iter().all(|v| v.is_finite()) && b[0] < b[1] && b[3] != 0.0).then_some(Self { b })
@@ -134,19 +138,42 @@ impl OnnxModel {
 
     /// The embedded model `name`, which must be one of [`EMBEDDED`].
     pub fn embedded(name: &str) -> Result<Self> {
-        let m = EMBEDDED.iter().find(|m| m.name == name).ok_or_else(|| MetricError::Model {
-            path: PathBuf::from(name),
-            message: format!("no embedded model of that name: {}", EMBEDDED.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")),
-        })?;
+        let m = EMBEDDED
+            .iter()
+            .find(|m| m.name == name)
+            .ok_or_else(|| MetricError::Model {
+                path: PathBuf::from(name),
+                message: format!(
+                    "no embedded model of that name: {}",
+                    EMBEDDED
+                        .iter()
+                        .map(|m| m.name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            })?;
         let dir = PathBuf::from(format!("embedded:{}", m.name));
-        let fusion = m.fusion.map(|bytes| (dir.join(FUSION_FILE), bytes.to_vec()));
-        Self::from_bytes(dir.join(FEATURES_FILE), m.features.to_vec(), dir.join(HEAD_FILE), m.head.to_vec(), fusion, "embedded")
+        let fusion = m
+            .fusion
+            .map(|bytes| (dir.join(FUSION_FILE), bytes.to_vec()));
+        Self::from_bytes(
+            dir.join(FEATURES_FILE),
+            m.features.to_vec(),
+            dir.join(HEAD_FILE),
+            m.head.to_vec(),
+            fusion,
+            "embedded",
+        )
     }
 
     /// A model directory holding `features.onnx` and `head.onnx`; a path to a file inside
     /// such a directory is accepted too (users tend to point at one of the files).
     pub fn from_path(path: &Path) -> Result<Self> {
-        let dir = if path.is_file() { path.parent().unwrap_or(Path::new(".")) } else { path };
+        let dir = if path.is_file() {
+            path.parent().unwrap_or(Path::new("."))
+        } else {
+            path
+        };
         let read = |file: &str| {
             let p = dir.join(file);
             std::fs::read(&p).map(|bytes| (p.clone(), bytes)).map_err(|source| MetricError::Model {
@@ -156,8 +183,19 @@ impl OnnxModel {
         };
         let (features_path, features) = read(FEATURES_FILE)?;
         let (head_path, head) = read(HEAD_FILE)?;
-        let fusion = if dir.join(FUSION_FILE).exists() { Some(read(FUSION_FILE)?) } else { None };
-        Self::from_bytes(features_path, features, head_path, head, fusion, &dir.display().to_string())
+        let fusion = if dir.join(FUSION_FILE).exists() {
+            Some(read(FUSION_FILE)?)
+        } else {
+            None
+        };
+        Self::from_bytes(
+            features_path,
+            features,
+            head_path,
+            head,
+            fusion,
+            &dir.display().to_string(),
+        )
     }
 
     fn from_bytes(
@@ -172,20 +210,36 @@ impl OnnxModel {
         let head = Graph::parse(head_path, head)?;
         features.expect_io("features", &[FEATURES_INPUT], &FEATURE_OUTPUTS)?;
         features.expect_input_shapes(&[[3, PATCH_SIZE as usize, PATCH_SIZE as usize]])?;
-        let head_inputs: Vec<&str> = HEAD_REF_INPUTS.iter().chain(&HEAD_DIST_INPUTS).copied().collect();
+        let head_inputs: Vec<&str> = HEAD_REF_INPUTS
+            .iter()
+            .chain(&HEAD_DIST_INPUTS)
+            .copied()
+            .collect();
         head.expect_io("head", &head_inputs, &[HEAD_OUTPUT])?;
-        let layer_shapes: Vec<[usize; 3]> = FEATURE_CHANNELS.iter().zip(FEATURE_SPATIAL).map(|(&c, s)| [c, s, s]).collect();
+        let layer_shapes: Vec<[usize; 3]> = FEATURE_CHANNELS
+            .iter()
+            .zip(FEATURE_SPATIAL)
+            .map(|(&c, s)| [c, s, s])
+            .collect();
         head.expect_input_shapes(&[layer_shapes.as_slice(), layer_shapes.as_slice()].concat())?;
         // Without `tmqa.trunk` (every contract 1 model) both graphs carry the model's name and
         // version. With it (contract 2) the head carries the model's identity and names the
         // feature graph it was trained on, so that several models can share one trunk file.
         let head_trunk = head.meta(META_TRUNK).map(str::to_owned);
-        let identity = if head_trunk.is_some() { &head } else { &features };
+        let identity = if head_trunk.is_some() {
+            &head
+        } else {
+            &features
+        };
         let min_coverage = match identity.meta(META_MIN_COVERAGE) {
             None => None,
             Some(text) => match text.trim().parse::<f64>() {
                 Ok(v) if (0.0..=1.0).contains(&v) => Some(v),
-                _ => return Err(identity.error(format!("metadata {META_MIN_COVERAGE} is {text:?}, not a fraction in [0, 1]"))),
+                _ => {
+                    return Err(identity.error(format!(
+                        "metadata {META_MIN_COVERAGE} is {text:?}, not a fraction in [0, 1]"
+                    )))
+                }
             },
         };
         let mos = match identity.meta(META_MOS_LOGISTIC) {
@@ -202,32 +256,62 @@ impl OnnxModel {
             min_coverage,
             mos,
         };
-        let trunk = format!("{} {}", features.required_meta(META_NAME)?, features.required_meta(META_VERSION)?);
+        let trunk = format!(
+            "{} {}",
+            features.required_meta(META_NAME)?,
+            features.required_meta(META_VERSION)?
+        );
         let head_trunk = match head_trunk {
             Some(named) => named,
-            None => format!("{} {}", head.required_meta(META_NAME)?, head.required_meta(META_VERSION)?),
+            None => format!(
+                "{} {}",
+                head.required_meta(META_NAME)?,
+                head.required_meta(META_VERSION)?
+            ),
         };
         if head_trunk != trunk {
-            return Err(head.error(format!("belongs to another feature graph than {} ({trunk}): it names {head_trunk:?}", features.path.display())));
+            return Err(head.error(format!(
+                "belongs to another feature graph than {} ({trunk}): it names {head_trunk:?}",
+                features.path.display()
+            )));
         }
-        let fusion = fusion.map(|(path, bytes)| Graph::parse(path, bytes)).transpose()?;
+        let fusion = fusion
+            .map(|(path, bytes)| Graph::parse(path, bytes))
+            .transpose()?;
         if let Some(graph) = &fusion {
-            if graph.required_meta(META_NAME)? != info.name || graph.required_meta(META_VERSION)? != info.version {
-                return Err(graph.error(format!("belongs to another model than {} ({} {})", head.path.display(), info.name, info.version)));
+            if graph.required_meta(META_NAME)? != info.name
+                || graph.required_meta(META_VERSION)? != info.version
+            {
+                return Err(graph.error(format!(
+                    "belongs to another model than {} ({} {})",
+                    head.path.display(),
+                    info.name,
+                    info.version
+                )));
             }
         }
         let fusion = match fusion {
             None => None,
             Some(graph) => {
                 graph.expect_io("fusion", &[FUSION_INPUT], &[FUSION_OUTPUT])?;
-                let inputs: Vec<String> = graph.required_meta(META_FUSION_INPUTS)?.split(',').map(|n| n.trim().to_owned()).collect();
-                if let Some(unknown) = inputs.iter().find(|n| !MEASURE_NAMES.contains(&n.as_str())) {
+                let inputs: Vec<String> = graph
+                    .required_meta(META_FUSION_INPUTS)?
+                    .split(',')
+                    .map(|n| n.trim().to_owned())
+                    .collect();
+                if let Some(unknown) = inputs.iter().find(|n| !MEASURE_NAMES.contains(&n.as_str()))
+                {
                     return Err(graph.error(format!("fusion input {unknown:?} is not a measure tmqa computes ({MEASURE_NAMES:?})")));
                 }
                 Some((graph, inputs))
             }
         };
-        Ok(Self { info, features, head, fusion })
+        Ok(Self {
+            info,
+            features,
+            head,
+            fusion,
+        })
     }
 }
 
@@ -235,24 +319,41 @@ impl Graph {
     fn parse(path: PathBuf, bytes: Vec<u8>) -> Result<Self> {
         match tract_onnx::onnx().proto_model_for_read(&mut &bytes[..]) {
             Ok(proto) => Ok(Self { path, bytes, proto }),
-            Err(err) => Err(MetricError::Model { path, message: format!("not a readable ONNX model: {err}") }),
+            Err(err) => Err(MetricError::Model {
+                path,
+                message: format!("not a readable ONNX model: {err}"),
+            }),
         }
     }
 
     pub fn error(&self, message: String) -> MetricError {
-        MetricError::Model { path: self.path.clone(), message }
+        MetricError::Model {
+            path: self.path.clone(),
+            message,
+        }
     }
 
     fn graph(&self) -> Result<&GraphProto> {
-        self.proto.graph.as_ref().ok_or_else(|| self.error("has no graph".into()))
+        self.proto
+            .graph
+            .as_ref()
+            .ok_or_else(|| self.error("has no graph".into()))
     }
 
     pub fn meta(&self, key: &str) -> Option<&str> {
-        self.proto.metadata_props.iter().find(|p| p.key == key).map(|p| p.value.as_str())
+        self.proto
+            .metadata_props
+            .iter()
+            .find(|p| p.key == key)
+            .map(|p| p.value.as_str())
     }
 
     fn required_meta(&self, key: &str) -> Result<String> {
-        self.meta(key).map(str::to_owned).ok_or_else(|| self.error(format!("metadata key {key} is missing (not exported by python/train?)")))
+        self.meta(key).map(str::to_owned).ok_or_else(|| {
+            self.error(format!(
+                "metadata key {key} is missing (not exported by python/train?)"
+            ))
+        })
     }
 
     /// Each true input, where the graph declares its shape, must be `[batch, c, h, w]` with the
@@ -263,14 +364,35 @@ impl Graph {
         use tract_onnx::pb::type_proto::Value as Type;
         let graph = self.graph()?;
         let initializers: Vec<&str> = graph.initializer.iter().map(|t| t.name.as_str()).collect();
-        let inputs = graph.input.iter().filter(|v| !initializers.contains(&v.name.as_str()));
+        let inputs = graph
+            .input
+            .iter()
+            .filter(|v| !initializers.contains(&v.name.as_str()));
         for (input, expected) in inputs.zip(shapes) {
-            let Some(Type::TensorType(tensor)) = input.r#type.as_ref().and_then(|t| t.value.as_ref()) else { continue };
+            let Some(Type::TensorType(tensor)) =
+                input.r#type.as_ref().and_then(|t| t.value.as_ref())
+            else {
+                continue;
+            };
             let Some(shape) = &tensor.shape else { continue };
-            let dims: Vec<Option<i64>> = shape.dim.iter().map(|d| match d.value { Some(Dim::DimValue(v)) => Some(v), _ => None }).collect();
-            let matches = dims.len() == 4 && dims[1..].iter().zip(expected).all(|(d, &e)| d.is_none_or(|d| d == e as i64));
+            let dims: Vec<Option<i64>> = shape
+                .dim
+                .iter()
+                .map(|d| match d.value {
+                    Some(Dim::DimValue(v)) => Some(v),
+                    _ => None,
+                })
+                .collect();
+            let matches = dims.len() == 4
+                && dims[1..]
+                    .iter()
+                    .zip(expected)
+                    .all(|(d, &e)| d.is_none_or(|d| d == e as i64));
             if !matches {
-                let shown: Vec<String> = dims.iter().map(|d| d.map_or("?".into(), |v| v.to_string())).collect();
+                let shown: Vec<String> = dims
+                    .iter()
+                    .map(|d| d.map_or("?".into(), |v| v.to_string()))
+                    .collect();
                 return Err(self.error(format!(
                     "input {} has shape [{}]; the contract asks for [N, {}, {}, {}]",
                     input.name,
@@ -290,8 +412,12 @@ impl Graph {
     fn expect_io(&self, kind: &str, inputs: &[&str], outputs: &[&str]) -> Result<()> {
         let graph = self.graph()?;
         let initializers: Vec<&str> = graph.initializer.iter().map(|t| t.name.as_str()).collect();
-        let actual_inputs: Vec<&str> =
-            graph.input.iter().map(|v| v.name.as_str()).filter(|name| !initializers.contains(name)).collect();
+        let actual_inputs: Vec<&str> = graph
+            .input
+            .iter()
+            .map(|v| v.name.as_str())
+            .filter(|name| !initializers.contains(name))
+            .collect();
         let actual_outputs: Vec<&str> = graph.output.iter().map(|v| v.name.as_str()).collect();
         if actual_inputs != inputs || actual_outputs != outputs {
             return Err(self.error(format!(
@@ -300,7 +426,11 @@ impl Graph {
         }
         match self.meta(META_GRAPH) {
             Some(graph) if graph == kind => {}
-            other => return Err(self.error(format!("metadata {META_GRAPH} is {other:?}, expected {kind:?}"))),
+            other => {
+                return Err(self.error(format!(
+                    "metadata {META_GRAPH} is {other:?}, expected {kind:?}"
+                )))
+            }
         }
         match self.meta(META_CONTRACT) {
             Some(version) if ACCEPTED_CONTRACTS.iter().any(|v| v.to_string() == version) => Ok(()),

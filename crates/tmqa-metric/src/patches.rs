@@ -31,7 +31,11 @@ impl ObjectMask {
 
     /// Every pixel is object: plain images scored without a mask.
     pub fn full(width: u32, height: u32) -> Self {
-        Self { width, height, object: vec![true; (width * height) as usize] }
+        Self {
+            width,
+            height,
+            object: vec![true; (width * height) as usize],
+        }
     }
 
     pub fn width(&self) -> u32 {
@@ -44,7 +48,9 @@ impl ObjectMask {
 
     /// The mask as an image: 255 object, 0 background.
     pub fn to_gray(&self) -> GrayImage {
-        GrayImage::from_fn(self.width, self.height, |x, y| image::Luma([if self.is_object(x, y) { 255 } else { 0 }]))
+        GrayImage::from_fn(self.width, self.height, |x, y| {
+            image::Luma([if self.is_object(x, y) { 255 } else { 0 }])
+        })
     }
 
     pub fn is_object(&self, x: u32, y: u32) -> bool {
@@ -56,7 +62,10 @@ impl ObjectMask {
         let inside: usize = (y..y + PATCH_SIZE)
             .map(|row| {
                 let start = (row * self.width + x) as usize;
-                self.object[start..start + PATCH_SIZE as usize].iter().filter(|&&o| o).count()
+                self.object[start..start + PATCH_SIZE as usize]
+                    .iter()
+                    .filter(|&&o| o)
+                    .count()
             })
             .sum();
         inside as f64 / (PATCH_SIZE * PATCH_SIZE) as f64
@@ -72,7 +81,13 @@ pub fn axis_positions(length: u32) -> Vec<u32> {
     }
     let count = (length - PATCH_SIZE) / PATCH_STRIDE + 1;
     (0..count)
-        .map(|k| if k + 1 < count { k * PATCH_STRIDE } else { length - PATCH_SIZE })
+        .map(|k| {
+            if k + 1 < count {
+                k * PATCH_STRIDE
+            } else {
+                length - PATCH_SIZE
+            }
+        })
         .collect()
 }
 
@@ -87,14 +102,21 @@ pub struct Patch {
 /// All grid positions of a `width` x `height` image, row-major (y outer, x inner).
 pub fn grid(width: u32, height: u32) -> Vec<(u32, u32)> {
     let xs = axis_positions(width);
-    axis_positions(height).into_iter().flat_map(|y| xs.iter().map(move |&x| (x, y))).collect()
+    axis_positions(height)
+        .into_iter()
+        .flat_map(|y| xs.iter().map(move |&x| (x, y)))
+        .collect()
 }
 
 /// The grid positions whose coverage in the reference's mask is at least `min_coverage`.
 pub fn select(mask: &ObjectMask, min_coverage: f64) -> Vec<Patch> {
     grid(mask.width, mask.height)
         .into_iter()
-        .map(|(x, y)| Patch { x, y, coverage: mask.coverage(x, y) })
+        .map(|(x, y)| Patch {
+            x,
+            y,
+            coverage: mask.coverage(x, y),
+        })
         .filter(|p| p.coverage >= min_coverage)
         .collect()
 }
@@ -127,11 +149,17 @@ mod tests {
         assert_eq!(xs.len(), 19);
         assert_eq!(&xs[..3], &[0, 32, 64]);
         assert_eq!(xs[17], 544);
-        assert_eq!(xs[18], 586, "last column flush with the right border (centre 618)");
+        assert_eq!(
+            xs[18], 586,
+            "last column flush with the right border (centre 618)"
+        );
         let ys = axis_positions(550);
         assert_eq!(ys.len(), 16);
         assert_eq!(ys[14], 448);
-        assert_eq!(ys[15], 486, "last row flush with the bottom border (centre 518)");
+        assert_eq!(
+            ys[15], 486,
+            "last row flush with the bottom border (centre 518)"
+        );
         assert_eq!(grid(650, 550).len(), 19 * 16);
     }
 
@@ -164,7 +192,9 @@ mod tests {
         assert_eq!(kept.len(), 1);
         assert_eq!((kept[0].x, kept[0].y), (0, 0));
         // 41 columns give 0.6406: dropped at 0.65, kept at 0.6 (the authors' file names).
-        let mask41 = ObjectMask::from_gray(&GrayImage::from_fn(128, 64, |x, _| Luma([if x < 41 { 200 } else { 0 }])));
+        let mask41 = ObjectMask::from_gray(&GrayImage::from_fn(128, 64, |x, _| {
+            Luma([if x < 41 { 200 } else { 0 }])
+        }));
         assert!(select(&mask41, 0.65).is_empty());
         assert_eq!(select(&mask41, 0.6).len(), 1);
     }
@@ -178,7 +208,11 @@ mod tests {
     #[test]
     fn tensor_layout_and_range() {
         let image = RgbImage::from_fn(96, 64, |x, y| image::Rgb([0, 255, ((x + y) % 256) as u8]));
-        let patches = [Patch { x: 32, y: 0, coverage: 1.0 }];
+        let patches = [Patch {
+            x: 32,
+            y: 0,
+            coverage: 1.0,
+        }];
         let t = to_tensor(&image, &patches);
         let plane = 64 * 64;
         assert_eq!(t.len(), 3 * plane);

@@ -47,27 +47,47 @@ impl Metric {
     pub fn load(model: Option<&str>, choice: BackendChoice) -> Result<Self> {
         let model = OnnxModel::load(model)?;
         let (backend, backend_note) = backend::create(&model, choice)?;
-        let fusion = model.fusion.as_ref().map(|(graph, inputs)| Fusion::new(graph, inputs.clone())).transpose()?;
-        Ok(Self { model: model.info, backend, fusion, backend_note })
+        let fusion = model
+            .fusion
+            .as_ref()
+            .map(|(graph, inputs)| Fusion::new(graph, inputs.clone()))
+            .transpose()?;
+        Ok(Self {
+            model: model.info,
+            backend,
+            fusion,
+            backend_note,
+        })
     }
 
     /// The patch rule this metric scores with: the model's coverage threshold unless the user
     /// gave one, and the silhouette band when the fusion graph needs it or `measures` asks.
     pub fn patch_rule(&self, min_coverage: Option<f64>, measures: bool) -> PatchRule {
-        let min_coverage = min_coverage.or(self.model.min_coverage).unwrap_or(MIN_COVERAGE);
+        let min_coverage = min_coverage
+            .or(self.model.min_coverage)
+            .unwrap_or(MIN_COVERAGE);
         let silhouette = measures || self.fusion.is_some();
-        PatchRule { min_coverage, silhouette_floor: silhouette.then_some(SILHOUETTE_COVERAGE) }
+        PatchRule {
+            min_coverage,
+            silhouette_floor: silhouette.then_some(SILHOUETTE_COVERAGE),
+        }
     }
 
     /// Each view's distance: its fused measures with a fusion graph, else its patch score.
-    pub fn view_distances(&self, views: &[ViewScore], measures: Option<&[Measures]>) -> Result<Vec<f64>> {
+    pub fn view_distances(
+        &self,
+        views: &[ViewScore],
+        measures: Option<&[Measures]>,
+    ) -> Result<Vec<f64>> {
         match (&self.fusion, measures) {
             (Some(fusion), Some(measures)) => {
                 let distances = fusion.distances(measures)?;
                 check_distances(&self.model, "fusion", distances.iter().copied())?;
                 Ok(distances)
             }
-            (Some(_), None) => Err(MetricError::Input("this model fuses whole-render measures; score meshes or give --mask".into())),
+            (Some(_), None) => Err(MetricError::Input(
+                "this model fuses whole-render measures; score meshes or give --mask".into(),
+            )),
             (None, _) => Ok(views.iter().map(|v| v.score).collect()),
         }
     }
@@ -77,7 +97,12 @@ impl Metric {
     }
 
     /// Features of `image` at `patches`.
-    pub fn features(&self, image: &RgbImage, patches: &[Patch], timings: &mut Timings) -> Result<Features> {
+    pub fn features(
+        &self,
+        image: &RgbImage,
+        patches: &[Patch],
+        timings: &mut Timings,
+    ) -> Result<Features> {
         let start = Instant::now();
         let tensor = patches::to_tensor(image, patches);
         let cut = Instant::now();
@@ -88,8 +113,16 @@ impl Metric {
     }
 
     /// Raw distance of each patch pair (not clipped).
-    pub fn distances(&self, reference: &Features, distorted: &Features, timings: &mut Timings) -> Result<Vec<f32>> {
-        assert_eq!(reference.count, distorted.count, "patch pairs come from one position list");
+    pub fn distances(
+        &self,
+        reference: &Features,
+        distorted: &Features,
+        timings: &mut Timings,
+    ) -> Result<Vec<f32>> {
+        assert_eq!(
+            reference.count, distorted.count,
+            "patch pairs come from one position list"
+        );
         let start = Instant::now();
         let distances = self.backend.distances(reference, distorted)?;
         timings.inference_s += start.elapsed().as_secs_f64();
@@ -100,7 +133,11 @@ impl Metric {
 
 /// A distance is finite and non-negative by the contract; a model that breaks it would give a
 /// plausible-looking wrong score (NaN clipped to 1, a negative mean), so it is refused.
-fn check_distances(model: &ModelInfo, graph: &str, distances: impl Iterator<Item = f64>) -> Result<()> {
+fn check_distances(
+    model: &ModelInfo,
+    graph: &str,
+    distances: impl Iterator<Item = f64>,
+) -> Result<()> {
     for (i, d) in distances.enumerate() {
         if !d.is_finite() || d < 0.0 {
             return Err(MetricError::Model {
@@ -123,7 +160,10 @@ pub struct PatchRule {
 
 impl PatchRule {
     pub fn scored(min_coverage: f64) -> Self {
-        Self { min_coverage, silhouette_floor: None }
+        Self {
+            min_coverage,
+            silhouette_floor: None,
+        }
     }
 }
 
@@ -139,7 +179,13 @@ pub struct ReferenceView {
 }
 
 impl ReferenceView {
-    pub fn new(metric: &Metric, image: &RgbImage, mask: &ObjectMask, rule: PatchRule, timings: &mut Timings) -> Result<Self> {
+    pub fn new(
+        metric: &Metric,
+        image: &RgbImage,
+        mask: &ObjectMask,
+        rule: PatchRule,
+        timings: &mut Timings,
+    ) -> Result<Self> {
         if (image.width(), image.height()) != (mask.width(), mask.height()) {
             return Err(MetricError::Input(format!(
                 "the mask is {}x{} but the image is {}x{}",
@@ -150,9 +196,12 @@ impl ReferenceView {
             )));
         }
         let start = Instant::now();
-        let floor = rule.silhouette_floor.map_or(rule.min_coverage, |f| f.min(rule.min_coverage));
-        let (patches, silhouette): (Vec<Patch>, Vec<Patch>) =
-            patches::select(mask, floor).into_iter().partition(|p| p.coverage >= rule.min_coverage);
+        let floor = rule
+            .silhouette_floor
+            .map_or(rule.min_coverage, |f| f.min(rule.min_coverage));
+        let (patches, silhouette): (Vec<Patch>, Vec<Patch>) = patches::select(mask, floor)
+            .into_iter()
+            .partition(|p| p.coverage >= rule.min_coverage);
         timings.patches_s += start.elapsed().as_secs_f64();
         if patches.is_empty() {
             return Err(MetricError::Input(format!(
@@ -164,18 +213,38 @@ impl ReferenceView {
         }
         let all: Vec<Patch> = patches.iter().chain(&silhouette).copied().collect();
         let features = metric.features(image, &all, timings)?;
-        Ok(Self { patches, silhouette, features, mask: mask.clone() })
+        Ok(Self {
+            patches,
+            silhouette,
+            features,
+            mask: mask.clone(),
+        })
     }
 
     /// Scores the stimulus render `distorted` (same camera, same size) against this view.
-    pub fn score(&self, metric: &Metric, distorted: &RgbImage, timings: &mut Timings) -> Result<ViewScore> {
-        let all: Vec<Patch> = self.patches.iter().chain(&self.silhouette).copied().collect();
+    pub fn score(
+        &self,
+        metric: &Metric,
+        distorted: &RgbImage,
+        timings: &mut Timings,
+    ) -> Result<ViewScore> {
+        let all: Vec<Patch> = self
+            .patches
+            .iter()
+            .chain(&self.silhouette)
+            .copied()
+            .collect();
         let features = metric.features(distorted, &all, timings)?;
         let raw = metric.distances(&self.features, &features, timings)?;
         let clipped: Vec<f32> = raw.iter().map(|&d| d.min(PATCH_CLIP)).collect();
         let (scored, silhouette) = clipped.split_at(self.patches.len());
         let silhouette_score = (!self.silhouette.is_empty()).then(|| mean(silhouette));
-        Ok(ViewScore { score: mean(scored), patches: self.patches.clone(), patch_scores: scored.to_vec(), silhouette_score })
+        Ok(ViewScore {
+            score: mean(scored),
+            patches: self.patches.clone(),
+            patch_scores: scored.to_vec(),
+            silhouette_score,
+        })
     }
 }
 

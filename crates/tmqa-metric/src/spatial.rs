@@ -22,8 +22,10 @@ fn sobel_magnitude(grey: &GrayImage) -> Vec<f64> {
     let mut out = Vec::with_capacity(w.saturating_sub(2) * h.saturating_sub(2));
     for y in 1..h.saturating_sub(1) {
         for x in 1..w - 1 {
-            let gx = (v(x + 1, y - 1) + 2.0 * v(x + 1, y) + v(x + 1, y + 1)) - (v(x - 1, y - 1) + 2.0 * v(x - 1, y) + v(x - 1, y + 1));
-            let gy = (v(x - 1, y + 1) + 2.0 * v(x, y + 1) + v(x + 1, y + 1)) - (v(x - 1, y - 1) + 2.0 * v(x, y - 1) + v(x + 1, y - 1));
+            let gx = (v(x + 1, y - 1) + 2.0 * v(x + 1, y) + v(x + 1, y + 1))
+                - (v(x - 1, y - 1) + 2.0 * v(x - 1, y) + v(x - 1, y + 1));
+            let gy = (v(x - 1, y + 1) + 2.0 * v(x, y + 1) + v(x + 1, y + 1))
+                - (v(x - 1, y - 1) + 2.0 * v(x, y - 1) + v(x + 1, y - 1));
             out.push(gx.hypot(gy));
         }
     }
@@ -45,13 +47,18 @@ pub fn spatial_information(grey: &GrayImage) -> f64 {
 /// both object and background in `mask`, so the outline (geometry, already in SI_geo) does
 /// not count as colour detail; the rest is as [`spatial_information`].
 pub fn spatial_information_without_silhouette(grey: &GrayImage, mask: &ObjectMask) -> f64 {
-    assert_eq!((grey.width(), grey.height()), (mask.width(), mask.height()), "mask and image of one render");
+    assert_eq!(
+        (grey.width(), grey.height()),
+        (mask.width(), mask.height()),
+        "mask and image of one render"
+    );
     let mut magnitude = sobel_magnitude(grey);
     let w = grey.width() as usize;
     for (i, m) in magnitude.iter_mut().enumerate() {
         let (cx, cy) = ((i % (w - 2)) as u32 + 1, (i / (w - 2)) as u32 + 1);
         let centre = mask.is_object(cx, cy);
-        let straddles = (cy - 1..=cy + 1).any(|y| (cx - 1..=cx + 1).any(|x| mask.is_object(x, y) != centre));
+        let straddles =
+            (cy - 1..=cy + 1).any(|y| (cx - 1..=cx + 1).any(|x| mask.is_object(x, y) != centre));
         if straddles {
             *m = 0.0;
         }
@@ -65,7 +72,10 @@ mod tests {
 
     #[test]
     fn uniform_image_has_no_spatial_information() {
-        assert_eq!(spatial_information(&GrayImage::from_pixel(20, 10, Luma([77]))), 0.0);
+        assert_eq!(
+            spatial_information(&GrayImage::from_pixel(20, 10, Luma([77]))),
+            0.0
+        );
     }
 
     #[test]
@@ -81,21 +91,41 @@ mod tests {
     #[test]
     fn silhouette_edges_do_not_count_as_colour() {
         // A flat object on a differently coloured background: all SI is silhouette.
-        let mask = GrayImage::from_fn(30, 30, |x, y| Luma([if (8..22).contains(&x) && (8..22).contains(&y) { 255 } else { 0 }]));
-        let grey = GrayImage::from_fn(30, 30, |x, y| Luma([if mask.get_pixel(x, y).0[0] > 0 { 200 } else { 40 }]));
+        let mask = GrayImage::from_fn(30, 30, |x, y| {
+            Luma([if (8..22).contains(&x) && (8..22).contains(&y) {
+                255
+            } else {
+                0
+            }])
+        });
+        let grey = GrayImage::from_fn(30, 30, |x, y| {
+            Luma([if mask.get_pixel(x, y).0[0] > 0 {
+                200
+            } else {
+                40
+            }])
+        });
         let mask = ObjectMask::from_gray(&mask);
         assert!(spatial_information(&grey) > 10.0);
         assert_eq!(spatial_information_without_silhouette(&grey, &mask), 0.0);
         // A texture edge inside the object still counts.
         let textured = GrayImage::from_fn(30, 30, |x, y| {
-            Luma([if !mask.is_object(x, y) { 40 } else if x < 15 { 200 } else { 120 }])
+            Luma([if !mask.is_object(x, y) {
+                40
+            } else if x < 15 {
+                200
+            } else {
+                120
+            }])
         });
         assert!(spatial_information_without_silhouette(&textured, &mask) > 10.0);
     }
 
     #[test]
     fn luma_is_bt601() {
-        let image = RgbImage::from_fn(3, 1, |x, _| image::Rgb([[255, 0, 0], [0, 255, 0], [10, 20, 30]][x as usize]));
+        let image = RgbImage::from_fn(3, 1, |x, _| {
+            image::Rgb([[255, 0, 0], [0, 255, 0], [10, 20, 30]][x as usize])
+        });
         assert_eq!(luma(&image).as_raw(), &vec![76, 150, 18]);
     }
 }

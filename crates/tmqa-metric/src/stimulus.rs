@@ -11,8 +11,8 @@ use tmqa_render::{Camera, GpuMesh, RenderError, Renderer, View};
 use crate::baselines::{self, Baselines};
 use crate::contract::{MASK_THRESHOLD, RENDER_HEIGHT, RENDER_WIDTH};
 use crate::error::Result;
-use crate::patches::ObjectMask;
 use crate::measures::Measures;
+use crate::patches::ObjectMask;
 use crate::score::{mean_over_views, Metric, PatchRule, ReferenceView, Timings, ViewScore};
 
 /// Which views of a reference are scored.
@@ -34,11 +34,23 @@ const AUTO_PITCHES: [f32; 2] = [0.0, 30.0];
 const AUTO_DOWNSCALE: u32 = 4;
 
 /// The cameras of `views` for `reference`.
-pub fn cameras(renderer: &Renderer, reference: &Mesh, views: ViewSet, timings: &mut Timings) -> Result<Vec<Camera>> {
+pub fn cameras(
+    renderer: &Renderer,
+    reference: &Mesh,
+    views: ViewSet,
+    timings: &mut Timings,
+) -> Result<Vec<Camera>> {
     Ok(match views {
         ViewSet::Main => vec![Camera::from_reference(reference, View::MAIN)],
-        ViewSet::Around(n) => View::MAIN.around(n.max(1)).into_iter().map(|view| Camera::from_reference(reference, view)).collect(),
-        ViewSet::Auto { candidates } => vec![Camera::from_reference(reference, auto_view(renderer, reference, candidates, timings)?)],
+        ViewSet::Around(n) => View::MAIN
+            .around(n.max(1))
+            .into_iter()
+            .map(|view| Camera::from_reference(reference, view))
+            .collect(),
+        ViewSet::Auto { candidates } => vec![Camera::from_reference(
+            reference,
+            auto_view(renderer, reference, candidates, timings)?,
+        )],
     })
 }
 
@@ -46,17 +58,39 @@ pub fn cameras(renderer: &Renderer, reference: &Mesh, views: ViewSet, timings: &
 /// most colour, geometry and semantic information): of `candidates` yaws around the vertical
 /// axis at each of [`AUTO_PITCHES`], the one where the reference covers the most pixels.
 /// Deterministic: ties go to the earlier candidate, the main view first.
-pub fn auto_view(renderer: &Renderer, reference: &Mesh, candidates: u32, timings: &mut Timings) -> Result<View> {
+pub fn auto_view(
+    renderer: &Renderer,
+    reference: &Mesh,
+    candidates: u32,
+    timings: &mut Timings,
+) -> Result<View> {
     let views: Vec<View> = AUTO_PITCHES
         .iter()
-        .flat_map(|&pitch| View { yaw_degrees: 0.0, pitch_degrees: pitch }.around(candidates.max(1)))
+        .flat_map(|&pitch| {
+            View {
+                yaw_degrees: 0.0,
+                pitch_degrees: pitch,
+            }
+            .around(candidates.max(1))
+        })
         .collect();
-    let cameras: Vec<Camera> = views.iter().map(|&view| Camera::from_reference(reference, view)).collect();
-    let (width, height) = (RENDER_WIDTH / AUTO_DOWNSCALE, RENDER_HEIGHT / AUTO_DOWNSCALE);
+    let cameras: Vec<Camera> = views
+        .iter()
+        .map(|&view| Camera::from_reference(reference, view))
+        .collect();
+    let (width, height) = (
+        RENDER_WIDTH / AUTO_DOWNSCALE,
+        RENDER_HEIGHT / AUTO_DOWNSCALE,
+    );
     let areas = render_views(renderer, reference, &cameras, timings, |gpu, camera| {
-        renderer.render_with_mask(gpu, camera, width, height).map(|(_, mask)| mask.pixels().filter(|p| p.0[0] >= MASK_THRESHOLD).count())
+        renderer
+            .render_with_mask(gpu, camera, width, height)
+            .map(|(_, mask)| mask.pixels().filter(|p| p.0[0] >= MASK_THRESHOLD).count())
     })?;
-    let best = areas.iter().enumerate().fold(0, |best, (i, &area)| if area > areas[best] { i } else { best });
+    let best = areas.iter().enumerate().fold(
+        0,
+        |best, (i, &area)| if area > areas[best] { i } else { best },
+    );
     Ok(views[best])
 }
 
@@ -70,7 +104,10 @@ fn render_views<T>(
 ) -> Result<Vec<T>> {
     let start = Instant::now();
     let gpu = renderer.upload(mesh)?;
-    let images = cameras.iter().map(|camera| draw(&gpu, camera)).collect::<std::result::Result<Vec<_>, _>>()?;
+    let images = cameras
+        .iter()
+        .map(|camera| draw(&gpu, camera))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
     timings.render_s += start.elapsed().as_secs_f64();
     Ok(images)
 }
@@ -100,38 +137,90 @@ pub struct StimulusScore {
 }
 
 impl PreparedReference {
-    pub fn new(metric: &Metric, renderer: &Renderer, reference: &Mesh, cameras: Vec<Camera>, rule: PatchRule, timings: &mut Timings) -> Result<Self> {
+    pub fn new(
+        metric: &Metric,
+        renderer: &Renderer,
+        reference: &Mesh,
+        cameras: Vec<Camera>,
+        rule: PatchRule,
+        timings: &mut Timings,
+    ) -> Result<Self> {
         // The mask comes from the full render's coverage: one pass per view, not two.
-        let renders_and_masks = render_views(renderer, reference, &cameras, timings, |gpu, camera| {
-            renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT)
-        })?;
+        let renders_and_masks =
+            render_views(renderer, reference, &cameras, timings, |gpu, camera| {
+                renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT)
+            })?;
         let mut renders = Vec::with_capacity(cameras.len());
         let mut prepared = Vec::with_capacity(cameras.len());
         for (full, mask) in renders_and_masks {
-            prepared.push(ReferenceView::new(metric, &full, &ObjectMask::from_gray(&mask), rule, timings)?);
+            prepared.push(ReferenceView::new(
+                metric,
+                &full,
+                &ObjectMask::from_gray(&mask),
+                rule,
+                timings,
+            )?);
             renders.push(full);
         }
-        Ok(Self { cameras, renders, views: prepared })
+        Ok(Self {
+            cameras,
+            renders,
+            views: prepared,
+        })
     }
 
     /// Renders `stimulus` with this reference's cameras and scores it; with `with_measures`
     /// also the baselines and whole-render measures of each view (always computed when the
     /// model fuses them).
-    pub fn score(&self, metric: &Metric, renderer: &Renderer, stimulus: &Mesh, with_measures: bool, timings: &mut Timings) -> Result<StimulusScore> {
+    pub fn score(
+        &self,
+        metric: &Metric,
+        renderer: &Renderer,
+        stimulus: &Mesh,
+        with_measures: bool,
+        timings: &mut Timings,
+    ) -> Result<StimulusScore> {
         let (renders, masks): (Vec<RgbImage>, Vec<GrayImage>) =
-            render_views(renderer, stimulus, &self.cameras, timings, |gpu, camera| renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT))?
-                .into_iter()
-                .unzip();
-        let views = self.views.iter().zip(&renders).map(|(view, image)| view.score(metric, image, timings)).collect::<Result<Vec<_>>>()?;
+            render_views(renderer, stimulus, &self.cameras, timings, |gpu, camera| {
+                renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT)
+            })?
+            .into_iter()
+            .unzip();
+        let views = self
+            .views
+            .iter()
+            .zip(&renders)
+            .map(|(view, image)| view.score(metric, image, timings))
+            .collect::<Result<Vec<_>>>()?;
         let need_measures = with_measures || metric.fusion.is_some();
-        let baselines: Option<Vec<Baselines>> =
-            need_measures.then(|| self.renders.iter().zip(&renders).map(|(r, d)| baselines::baselines(r, d)).collect());
+        let baselines: Option<Vec<Baselines>> = need_measures.then(|| {
+            self.renders
+                .iter()
+                .zip(&renders)
+                .map(|(r, d)| baselines::baselines(r, d))
+                .collect()
+        });
         let measures: Option<Vec<Measures>> = baselines.as_ref().map(|baselines| {
             (0..views.len())
-                .map(|k| Measures::new(&views[k], &baselines[k], &self.views[k].mask, &ObjectMask::from_gray(&masks[k])))
+                .map(|k| {
+                    Measures::new(
+                        &views[k],
+                        &baselines[k],
+                        &self.views[k].mask,
+                        &ObjectMask::from_gray(&masks[k]),
+                    )
+                })
                 .collect()
         });
         let distances = metric.view_distances(&views, measures.as_deref())?;
-        Ok(StimulusScore { score: mean_over_views(&distances), distances, views, renders, masks, baselines, measures })
+        Ok(StimulusScore {
+            score: mean_over_views(&distances),
+            distances,
+            views,
+            renders,
+            masks,
+            baselines,
+            measures,
+        })
     }
 }

@@ -21,19 +21,38 @@ fn psnr_ssim_ms_ssim_match_reference_tools() {
     let vectors = common::load_json(&vectors_dir().join("image_metrics.json"));
     for pair in vectors["pairs"].as_array().unwrap() {
         let name = pair["name"].as_str().unwrap();
-        let (a, b) = (load(&format!("{name}_ref.png")), load(&format!("{name}_dist.png")));
+        let (a, b) = (
+            load(&format!("{name}_ref.png")),
+            load(&format!("{name}_dist.png")),
+        );
         let got = baselines::baselines(&a, &b);
         let want = |key: &str| pair[key].as_f64().unwrap();
-        let ms_ssim = got.ms_ssim.expect("vector images are large enough for five scales");
+        let ms_ssim = got
+            .ms_ssim
+            .expect("vector images are large enough for five scales");
         println!(
             "{name}: psnr {:.3e} ssim {:.3e} ms-ssim {:.3e} (abs diffs)",
             (got.psnr - want("psnr")).abs(),
             (got.ssim - want("ssim")).abs(),
             (ms_ssim - want("ms_ssim")).abs()
         );
-        assert!((got.psnr - want("psnr")).abs() < 1e-4, "{name} psnr {} vs {}", got.psnr, want("psnr"));
-        assert!((got.ssim - want("ssim")).abs() < 1e-4, "{name} ssim {} vs {}", got.ssim, want("ssim"));
-        assert!((ms_ssim - want("ms_ssim")).abs() < 1e-4, "{name} ms-ssim {ms_ssim} vs {}", want("ms_ssim"));
+        assert!(
+            (got.psnr - want("psnr")).abs() < 1e-4,
+            "{name} psnr {} vs {}",
+            got.psnr,
+            want("psnr")
+        );
+        assert!(
+            (got.ssim - want("ssim")).abs() < 1e-4,
+            "{name} ssim {} vs {}",
+            got.ssim,
+            want("ssim")
+        );
+        assert!(
+            (ms_ssim - want("ms_ssim")).abs() < 1e-4,
+            "{name} ms-ssim {ms_ssim} vs {}",
+            want("ms_ssim")
+        );
     }
 }
 
@@ -61,7 +80,9 @@ fn si_matches_siti_tools_legacy() {
             let got = spatial_information(&luma(&load(&format!("{name}_{file}.png"))));
             let want = pair[key].as_f64().unwrap();
             let relative = (got - want).abs() / want;
-            println!("{name}_{file}: SI {got:.6} vs siti-tools {want:.6}, relative diff {relative:.1e}");
+            println!(
+                "{name}_{file}: SI {got:.6} vs siti-tools {want:.6}, relative diff {relative:.1e}"
+            );
             assert!(relative <= 1e-6);
         }
     }

@@ -11,9 +11,14 @@ fn wrong_library_is_an_error_and_auto_falls_back() {
     // Set before any ONNX Runtime use in this process; this binary has one test.
     std::env::set_var("ORT_DYLIB_PATH", &fake);
 
-    let err = Metric::load(Some("lpips-alex"), BackendChoice::Ort).err().expect("a text file is not ONNX Runtime");
+    let err = Metric::load(Some("lpips-alex"), BackendChoice::Ort)
+        .err()
+        .expect("a text file is not ONNX Runtime");
     assert!(matches!(err, MetricError::Backend { .. }), "{err}");
-    assert!(err.to_string().contains(&fake.display().to_string()), "names the file: {err}");
+    assert!(
+        err.to_string().contains(&fake.display().to_string()),
+        "names the file: {err}"
+    );
 
     let metric = Metric::load(Some("lpips-alex"), BackendChoice::Auto).unwrap();
     assert_eq!(metric.backend_name(), "tract");
@@ -22,6 +27,11 @@ fn wrong_library_is_an_error_and_auto_falls_back() {
 
     let missing = dir.path().join("missing.so");
     std::env::set_var("ORT_DYLIB_PATH", &missing);
-    let err = tmqa_metric::backend::find_library().unwrap_err().to_string();
-    assert!(err.contains("ORT_DYLIB_PATH") && err.contains("missing.so"), "{err}");
+    let err = tmqa_metric::backend::find_library()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("ORT_DYLIB_PATH") && err.contains("missing.so"),
+        "{err}"
+    );
 }

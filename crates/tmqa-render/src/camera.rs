@@ -22,15 +22,28 @@ pub struct Normalization {
 impl Normalization {
     pub fn of(mesh: &Mesh) -> Self {
         let exponent = mesh.position_exponent();
-        let b = if exponent == 0 { mesh.bounds() } else { mesh.with_positions_scaled(-exponent).bounds() };
-        let radius = if b.radius > 0.0 && b.radius.is_finite() { b.radius } else { 1.0 };
-        Normalization { center: b.center.to_array(), radius, exponent }
+        let b = if exponent == 0 {
+            mesh.bounds()
+        } else {
+            mesh.with_positions_scaled(-exponent).bounds()
+        };
+        let radius = if b.radius > 0.0 && b.radius.is_finite() {
+            b.radius
+        } else {
+            1.0
+        };
+        Normalization {
+            center: b.center.to_array(),
+            radius,
+            exponent,
+        }
     }
 
     /// Object space to the normalised space, for positions given in units of
     /// 2^`positions_exponent` (the rescale the renderer applied to the mesh it draws).
     pub fn matrix_for(&self, positions_exponent: i32) -> Mat4 {
-        let normalize = Mat4::from_scale(Vec3::splat(1.0 / self.radius)) * Mat4::from_translation(-Vec3::from(self.center));
+        let normalize = Mat4::from_scale(Vec3::splat(1.0 / self.radius))
+            * Mat4::from_translation(-Vec3::from(self.center));
         match positions_exponent - self.exponent {
             0 => normalize,
             shift => normalize * Mat4::from_scale(Vec3::splat(2f32.powi(shift))),
@@ -51,12 +64,20 @@ pub struct View {
 }
 
 impl View {
-    pub const MAIN: View = View { yaw_degrees: 0.0, pitch_degrees: 0.0 };
+    pub const MAIN: View = View {
+        yaw_degrees: 0.0,
+        pitch_degrees: 0.0,
+    };
 
     /// `n` views regularly placed around the vertical axis, starting at `self` (n = 4 gives
     /// the paper's view-independent set of cameras).
     pub fn around(self, n: u32) -> Vec<View> {
-        (0..n).map(|k| View { yaw_degrees: self.yaw_degrees + 360.0 * k as f32 / n as f32, ..self }).collect()
+        (0..n)
+            .map(|k| View {
+                yaw_degrees: self.yaw_degrees + 360.0 * k as f32 / n as f32,
+                ..self
+            })
+            .collect()
     }
 }
 
@@ -82,7 +103,12 @@ impl Camera {
         // A unit sphere at distance d subtends asin(1/d); make it fill `sphere_fill` of the
         // vertical field of view.
         let distance = 1.0 / (half_fov * CONDITIONS.sphere_fill).sin();
-        Camera { normalization, view, fov_y_degrees: CONDITIONS.fov_y_degrees, distance }
+        Camera {
+            normalization,
+            view,
+            fov_y_degrees: CONDITIONS.fov_y_degrees,
+            distance,
+        }
     }
 
     pub fn with_view(self, view: View) -> Self {
@@ -92,7 +118,12 @@ impl Camera {
     pub fn eye(&self) -> Vec3 {
         let yaw = self.view.yaw_degrees.to_radians();
         let pitch = self.view.pitch_degrees.clamp(-89.0, 89.0).to_radians();
-        self.distance * Vec3::new(pitch.cos() * yaw.sin(), pitch.sin(), pitch.cos() * yaw.cos())
+        self.distance
+            * Vec3::new(
+                pitch.cos() * yaw.sin(),
+                pitch.sin(),
+                pitch.cos() * yaw.cos(),
+            )
     }
 
     /// Object space to camera space (the normalisation, then the look-at).
@@ -102,15 +133,21 @@ impl Camera {
 
     /// [`Camera::view_from_object`] for positions in units of 2^`positions_exponent`.
     pub(crate) fn view_from_scaled_object(&self, positions_exponent: i32) -> Mat4 {
-        glam::camera::rh::view::look_at_mat4(self.eye(), Vec3::ZERO, Vec3::Y) * self.normalization.matrix_for(positions_exponent)
+        glam::camera::rh::view::look_at_mat4(self.eye(), Vec3::ZERO, Vec3::Y)
+            * self.normalization.matrix_for(positions_exponent)
     }
 
     /// Where the object-space point `p` lands in a `width` x `height` image, in pixels from
     /// the top-left corner (pixel centres at half-integers).
     pub fn pixel_of(&self, p: Vec3, width: u32, height: u32) -> glam::Vec2 {
-        let clip = self.clip_from_view(width as f32 / height as f32) * self.view_from_object() * p.extend(1.0);
+        let clip = self.clip_from_view(width as f32 / height as f32)
+            * self.view_from_object()
+            * p.extend(1.0);
         let ndc = clip.truncate() / clip.w;
-        glam::Vec2::new((ndc.x + 1.0) * 0.5 * width as f32, (1.0 - ndc.y) * 0.5 * height as f32)
+        glam::Vec2::new(
+            (ndc.x + 1.0) * 0.5 * width as f32,
+            (1.0 - ndc.y) * 0.5 * height as f32,
+        )
     }
 
     /// Camera space to clip space (wgpu's 0..1 depth). The clip planes leave room for a
@@ -118,6 +155,11 @@ impl Camera {
     pub fn clip_from_view(&self, aspect: f32) -> Mat4 {
         let near = (self.distance - 2.5).max(0.05);
         // wgpu's NDC is DirectX's: y up, depth in [0, 1].
-        glam::camera::rh::proj::directx::perspective(self.fov_y_degrees.to_radians(), aspect, near, self.distance + 2.5)
+        glam::camera::rh::proj::directx::perspective(
+            self.fov_y_degrees.to_radians(),
+            aspect,
+            near,
+            self.distance + 2.5,
+        )
     }
 }

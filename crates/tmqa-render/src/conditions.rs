@@ -101,6 +101,10 @@ pub(crate) fn srgb_to_linear(v: u8) -> f32 {
 /// Linear [0, 1] to the nearest 8-bit sRGB code.
 pub(crate) fn linear_to_srgb(l: f32) -> u8 {
     let l = l.clamp(0.0, 1.0);
-    let c = if l <= 0.0031308 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
+    let c = if l <= 0.0031308 {
+        l * 12.92
+    } else {
+        1.055 * l.powf(1.0 / 2.4) - 0.055
+    };
     (c * 255.0 + 0.5) as u8
 }

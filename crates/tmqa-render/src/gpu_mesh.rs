@@ -66,16 +66,20 @@ impl Renderer {
         let mut order: Vec<usize> = (0..mesh.triangles.len()).collect();
         order.sort_by_key(|&i| mesh.triangles[i].material);
         let (vertices, indices) = corner_vertices(mesh, &order, &normals);
-        let vertex_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("tmqa vertices"),
-            contents: bytemuck::cast_slice(&vertices),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
-        let index_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("tmqa indices"),
-            contents: bytemuck::cast_slice(&indices),
-            usage: wgpu::BufferUsages::INDEX,
-        });
+        let vertex_buffer = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("tmqa vertices"),
+                contents: bytemuck::cast_slice(&vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+        let index_buffer = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("tmqa indices"),
+                contents: bytemuck::cast_slice(&indices),
+                usage: wgpu::BufferUsages::INDEX,
+            });
 
         // Materials often share one image (the tea set's ten parts): upload each image once.
         let mut views: HashMap<*const image::RgbaImage, wgpu::TextureView> = HashMap::new();
@@ -83,12 +87,22 @@ impl Renderer {
         let mut start = 0usize;
         while start < order.len() {
             let material = mesh.triangles[order[start]].material;
-            let end = start + order[start..].iter().take_while(|&&i| mesh.triangles[i].material == material).count();
+            let end = start
+                + order[start..]
+                    .iter()
+                    .take_while(|&&i| mesh.triangles[i].material == material)
+                    .count();
             let m = &mesh.materials[material as usize];
             let view = match &m.texture {
                 Some(texture) => views
                     .entry(Arc::as_ptr(&texture.image))
-                    .or_insert_with(|| texture_view(&self.device, &self.queue, &fit_device(texture, self.device.limits().max_texture_dimension_2d)))
+                    .or_insert_with(|| {
+                        texture_view(
+                            &self.device,
+                            &self.queue,
+                            &fit_device(texture, self.device.limits().max_texture_dimension_2d),
+                        )
+                    })
                     .clone(),
                 None => self.white_texture.clone(),
             };
@@ -96,36 +110,61 @@ impl Renderer {
                 diffuse: [m.diffuse[0], m.diffuse[1], m.diffuse[2], 1.0],
                 flags: [m.texture.is_some() as u32 as f32, 0.0, 0.0, 0.0],
             };
-            let uniform = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("tmqa material"),
-                contents: bytemuck::bytes_of(&params),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
+            let uniform = self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("tmqa material"),
+                    contents: bytemuck::bytes_of(&params),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
             let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("tmqa material"),
                 layout: &self.material_layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&view) },
-                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: uniform.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::Sampler(&self.sampler),
+                    },
                 ],
             });
-            draws.push(DrawRange { indices: (start as u32 * 3)..(end as u32 * 3), bind_group });
+            draws.push(DrawRange {
+                indices: (start as u32 * 3)..(end as u32 * 3),
+                bind_group,
+            });
             start = end;
         }
-        Ok(GpuMesh { vertex_buffer, index_buffer, draws, triangle_count: mesh.triangles.len(), position_exponent })
+        Ok(GpuMesh {
+            vertex_buffer,
+            index_buffer,
+            draws,
+            triangle_count: mesh.triangles.len(),
+            position_exponent,
+        })
     }
 }
 
 /// The vertex and index streams of `mesh`'s triangles taken in `order`. Sharing vertices
 /// between triangles (instead of three per triangle) divides the vertex work by about six on
 /// a closed mesh.
-fn corner_vertices(mesh: &Mesh, order: &[usize], normals: &[glam::Vec3]) -> (Vec<Vertex>, Vec<u32>) {
+fn corner_vertices(
+    mesh: &Mesh,
+    order: &[usize],
+    normals: &[glam::Vec3],
+) -> (Vec<Vertex>, Vec<u32>) {
     // Most positions have a single UV: remember the first vertex made for each position and
     // only consult the map for the seam corners that differ from it.
     let mut first_vertex = vec![u32::MAX; mesh.positions.len()];
     let mut seam_vertices: HashMap<(u32, u32), u32> = HashMap::new();
-    let mut vertices: Vec<Vertex> = Vec::with_capacity(mesh.positions.len() + mesh.positions.len() / 8);
+    let mut vertices: Vec<Vertex> =
+        Vec::with_capacity(mesh.positions.len() + mesh.positions.len() / 8);
     let mut indices = Vec::with_capacity(order.len() * 3);
     let mut first_uv = vec![u32::MAX; mesh.positions.len()];
     for &i in order {
@@ -159,7 +198,10 @@ fn corner_vertices(mesh: &Mesh, order: &[usize], normals: &[glam::Vec3]) -> (Vec
 /// The texture as the device can hold it: one with a side over the device's limit is
 /// downscaled (Lanczos, aspect kept) with a warning, since rendering it at all beats refusing
 /// a valid mesh; it would be minified by the mipmaps anyway at the paper's image sizes.
-fn fit_device(texture: &tmqa_mesh::Texture, max_side: u32) -> std::borrow::Cow<'_, image::RgbaImage> {
+fn fit_device(
+    texture: &tmqa_mesh::Texture,
+    max_side: u32,
+) -> std::borrow::Cow<'_, image::RgbaImage> {
     let (width, height) = texture.image.dimensions();
     if width <= max_side && height <= max_side {
         return std::borrow::Cow::Borrowed(&texture.image);
@@ -171,15 +213,28 @@ fn fit_device(texture: &tmqa_mesh::Texture, max_side: u32) -> std::borrow::Cow<'
         "warning: {}: texture of {width} x {height} is over the graphics device's limit of {max_side}; downscaled to {new_width} x {new_height}",
         texture.path.display()
     );
-    std::borrow::Cow::Owned(image::imageops::resize(&*texture.image, new_width, new_height, image::imageops::FilterType::Lanczos3))
+    std::borrow::Cow::Owned(image::imageops::resize(
+        &*texture.image,
+        new_width,
+        new_height,
+        image::imageops::FilterType::Lanczos3,
+    ))
 }
 
 /// Uploads an sRGB texture with its full mip chain.
-pub(crate) fn texture_view(device: &wgpu::Device, queue: &wgpu::Queue, image: &image::RgbaImage) -> wgpu::TextureView {
+pub(crate) fn texture_view(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    image: &image::RgbaImage,
+) -> wgpu::TextureView {
     let levels = mip_chain(image.width(), image.height(), image.as_raw());
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("tmqa albedo"),
-        size: wgpu::Extent3d { width: image.width(), height: image.height(), depth_or_array_layers: 1 },
+        size: wgpu::Extent3d {
+            width: image.width(),
+            height: image.height(),
+            depth_or_array_layers: 1,
+        },
         mip_level_count: levels.len() as u32,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
@@ -189,10 +244,23 @@ pub(crate) fn texture_view(device: &wgpu::Device, queue: &wgpu::Queue, image: &i
     });
     for (mip, level) in levels.iter().enumerate() {
         queue.write_texture(
-            wgpu::TexelCopyTextureInfo { texture: &texture, mip_level: mip as u32, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: mip as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
             &level.rgba,
-            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(level.width * 4), rows_per_image: Some(level.height) },
-            wgpu::Extent3d { width: level.width, height: level.height, depth_or_array_layers: 1 },
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(level.width * 4),
+                rows_per_image: Some(level.height),
+            },
+            wgpu::Extent3d {
+                width: level.width,
+                height: level.height,
+                depth_or_array_layers: 1,
+            },
         );
     }
     texture.create_view(&wgpu::TextureViewDescriptor::default())

@@ -68,7 +68,9 @@ impl Renderer {
     /// at the price of aliased silhouettes and texture edges.
     pub fn with_samples(samples: u32) -> Result<Self, RenderError> {
         if samples != 1 && samples != 4 {
-            return Err(RenderError::Request(format!("{samples} MSAA samples: use 1 or 4")));
+            return Err(RenderError::Request(format!(
+                "{samples} MSAA samples: use 1 or 4"
+            )));
         }
         let (adapter, _instance) = [wgpu::Backends::VULKAN, wgpu::Backends::GL]
             .into_iter()
@@ -84,14 +86,20 @@ impl Renderer {
                     compatible_surface: None,
                     apply_limit_buckets: false,
                 };
-                pollster::block_on(instance.request_adapter(&options)).ok().map(|a| (a, instance))
+                pollster::block_on(instance.request_adapter(&options))
+                    .ok()
+                    .map(|a| (a, instance))
             })
-            .ok_or_else(|| RenderError::NoAdapter { tried: "Vulkan, GL".into() })?;
+            .ok_or_else(|| RenderError::NoAdapter {
+                tried: "Vulkan, GL".into(),
+            })?;
         let adapter_info = adapter.get_info();
         let info = AdapterInfo {
             name: adapter_info.name.clone(),
             backend: format!("{:?}", adapter_info.backend),
-            driver: format!("{} {}", adapter_info.driver, adapter_info.driver_info).trim().to_string(),
+            driver: format!("{} {}", adapter_info.driver, adapter_info.driver_info)
+                .trim()
+                .to_string(),
         };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("tmqa"),
@@ -101,13 +109,20 @@ impl Renderer {
         }))
         .map_err(|e| RenderError::Device(format!("{} ({}): {e}", info.name, info.backend)))?;
 
-        let msaa_ok = adapter.get_texture_format_features(COLOR_FORMAT).flags.sample_count_supported(samples);
+        let msaa_ok = adapter
+            .get_texture_format_features(COLOR_FORMAT)
+            .flags
+            .sample_count_supported(samples);
         let sample_count = if msaa_ok { samples } else { 1 };
 
         let uniform_entry = |binding, visibility| wgpu::BindGroupLayoutEntry {
             binding,
             visibility,
-            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
             count: None,
         };
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -159,7 +174,10 @@ impl Renderer {
                 })],
             },
             // No culling: scans are often open and inconsistently wound.
-            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+            primitive: wgpu::PrimitiveState {
+                cull_mode: None,
+                ..Default::default()
+            },
             depth_stencil: Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,
                 depth_write_enabled: Some(true),
@@ -167,7 +185,10 @@ impl Renderer {
                 stencil: Default::default(),
                 bias: Default::default(),
             }),
-            multisample: wgpu::MultisampleState { count: sample_count, ..Default::default() },
+            multisample: wgpu::MultisampleState {
+                count: sample_count,
+                ..Default::default()
+            },
             fragment: Some(wgpu::FragmentState {
                 module: &shader,
                 entry_point: Some("fs_main"),
@@ -187,7 +208,11 @@ impl Renderer {
             mipmap_filter: wgpu::MipmapFilterMode::Linear,
             ..Default::default()
         });
-        let white_texture = texture_view(&device, &queue, &image::RgbaImage::from_pixel(1, 1, image::Rgba([255; 4])));
+        let white_texture = texture_view(
+            &device,
+            &queue,
+            &image::RgbaImage::from_pixel(1, 1, image::Rgba([255; 4])),
+        );
         Ok(Renderer {
             device,
             queue,
@@ -208,16 +233,28 @@ impl Renderer {
 
     /// The conditions this renderer applies: [`CONDITIONS`] with its actual sample count.
     pub fn conditions(&self) -> Conditions {
-        Conditions { msaa_samples: self.sample_count, ..CONDITIONS }
+        Conditions {
+            msaa_samples: self.sample_count,
+            ..CONDITIONS
+        }
     }
 
     /// Renders `mesh` seen by `camera` into an 8-bit sRGB image of `width` x `height`.
-    pub fn render(&self, mesh: &GpuMesh, camera: &Camera, mode: Mode, width: u32, height: u32) -> Result<RgbImage, RenderError> {
+    pub fn render(
+        &self,
+        mesh: &GpuMesh,
+        camera: &Camera,
+        mode: Mode,
+        width: u32,
+        height: u32,
+    ) -> Result<RgbImage, RenderError> {
         let rgba = self.render_rgba(mesh, camera, mode, width, height)?;
         Ok(match mode {
             Mode::Mask => {
                 let mask = object_mask(&rgba);
-                RgbImage::from_fn(width, height, |x, y| image::Rgb([mask.get_pixel(x, y).0[0]; 3]))
+                RgbImage::from_fn(width, height, |x, y| {
+                    image::Rgb([mask.get_pixel(x, y).0[0]; 3])
+                })
             }
             _ => drop_alpha(&rgba),
         })
@@ -226,41 +263,73 @@ impl Renderer {
     /// The [`Mode::Full`] render and the object mask (255 object, 0 background; what
     /// [`Mode::Mask`] renders, in one channel) from one pass: the mask is the resolved
     /// coverage that the alpha channel carries.
-    pub fn render_with_mask(&self, mesh: &GpuMesh, camera: &Camera, width: u32, height: u32) -> Result<(RgbImage, GrayImage), RenderError> {
+    pub fn render_with_mask(
+        &self,
+        mesh: &GpuMesh,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+    ) -> Result<(RgbImage, GrayImage), RenderError> {
         let rgba = self.render_rgba(mesh, camera, Mode::Full, width, height)?;
         Ok((drop_alpha(&rgba), object_mask(&rgba)))
     }
 
     /// The resolved render, with the fraction of each pixel's samples that the object covers
     /// in alpha (the background clears to alpha 0, every fragment writes 1).
-    fn render_rgba(&self, mesh: &GpuMesh, camera: &Camera, mode: Mode, width: u32, height: u32) -> Result<RgbaImage, RenderError> {
+    fn render_rgba(
+        &self,
+        mesh: &GpuMesh,
+        camera: &Camera,
+        mode: Mode,
+        width: u32,
+        height: u32,
+    ) -> Result<RgbaImage, RenderError> {
         if width == 0 || height == 0 || width > 8192 || height > 8192 {
-            return Err(RenderError::Request(format!("image size {width}x{height} is outside 1..8192")));
+            return Err(RenderError::Request(format!(
+                "image size {width}x{height} is outside 1..8192"
+            )));
         }
-        let mut guard = self.targets.lock().map_err(|_| RenderError::Render("render targets poisoned".into()))?;
-        if !guard.as_ref().is_some_and(|t| t.width == width && t.height == height) {
+        let mut guard = self
+            .targets
+            .lock()
+            .map_err(|_| RenderError::Render("render targets poisoned".into()))?;
+        if !guard
+            .as_ref()
+            .is_some_and(|t| t.width == width && t.height == height)
+        {
             *guard = Some(self.create_targets(width, height));
         }
         let targets = guard.as_ref().expect("targets were just created");
 
         let view_from_object = camera.view_from_scaled_object(mesh.position_exponent);
-        let clip_from_object = camera.clip_from_view(width as f32 / height as f32) * view_from_object;
+        let clip_from_object =
+            camera.clip_from_view(width as f32 / height as f32) * view_from_object;
         let [lx, ly, lz] = CONDITIONS.light_direction_view;
         let frame = FrameUniform {
             clip_from_object: clip_from_object.to_cols_array_2d(),
             view_from_object: view_from_object.to_cols_array_2d(),
             light_direction: [lx, ly, lz, 0.0],
-            params: [CONDITIONS.ambient, CONDITIONS.diffuse, mode.shader_id(), 0.0],
+            params: [
+                CONDITIONS.ambient,
+                CONDITIONS.diffuse,
+                mode.shader_id(),
+                0.0,
+            ],
         };
-        let frame_buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("tmqa frame"),
-            contents: bytemuck::bytes_of(&frame),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let frame_buffer = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("tmqa frame"),
+                contents: bytemuck::bytes_of(&frame),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
         let frame_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("tmqa frame"),
             layout: &self.frame_layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame_buffer.as_entire_binding() }],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_buffer.as_entire_binding(),
+            }],
         });
 
         let background = if mode == Mode::Mask {
@@ -270,9 +339,16 @@ impl Renderer {
             wgpu::Color { r, g, b, a: 0.0 }
         };
         let resolve_view = targets.resolve.create_view(&Default::default());
-        let (view, resolve_target) =
-            if self.sample_count > 1 { (&targets.color, Some(&resolve_view)) } else { (&resolve_view, None) };
-        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("tmqa") });
+        let (view, resolve_target) = if self.sample_count > 1 {
+            (&targets.color, Some(&resolve_view))
+        } else {
+            (&resolve_view, None)
+        };
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("tmqa"),
+            });
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("tmqa"),
@@ -280,11 +356,17 @@ impl Renderer {
                     view,
                     depth_slice: None,
                     resolve_target,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(background), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(background),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &targets.depth,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
                     stencil_ops: None,
                 }),
                 timestamp_writes: None,
@@ -304,9 +386,17 @@ impl Renderer {
             targets.resolve.as_image_copy(),
             wgpu::TexelCopyBufferInfo {
                 buffer: &targets.readback,
-                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(targets.padded_row), rows_per_image: Some(height) },
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(targets.padded_row),
+                    rows_per_image: Some(height),
+                },
             },
-            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
         );
         self.queue.submit([encoder.finish()]);
 
@@ -315,14 +405,18 @@ impl Renderer {
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = sender.send(r);
         });
-        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| RenderError::Render(e.to_string()))?;
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Render(e.to_string()))?;
         receiver
             .recv()
             .map_err(|e| RenderError::Render(e.to_string()))?
             .map_err(|e| RenderError::Render(e.to_string()))?;
         let mut image = RgbaImage::new(width, height);
         {
-            let data = slice.get_mapped_range().map_err(|e| RenderError::Render(e.to_string()))?;
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Render(e.to_string()))?;
             for (y, row) in image.chunks_exact_mut(width as usize * 4).enumerate() {
                 row.copy_from_slice(&data[y * targets.padded_row as usize..][..width as usize * 4]);
             }
@@ -332,7 +426,11 @@ impl Renderer {
     }
 
     fn create_targets(&self, width: u32, height: u32) -> Targets {
-        let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
+        let size = wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        };
         let texture = |label, format, sample_count, usage| {
             self.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
@@ -346,17 +444,33 @@ impl Renderer {
             })
         };
         let attachment = wgpu::TextureUsages::RENDER_ATTACHMENT;
-        let color = texture("tmqa color", COLOR_FORMAT, self.sample_count, attachment).create_view(&Default::default());
-        let resolve = texture("tmqa resolve", COLOR_FORMAT, 1, attachment | wgpu::TextureUsages::COPY_SRC);
-        let depth = texture("tmqa depth", DEPTH_FORMAT, self.sample_count, attachment).create_view(&Default::default());
-        let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let color = texture("tmqa color", COLOR_FORMAT, self.sample_count, attachment)
+            .create_view(&Default::default());
+        let resolve = texture(
+            "tmqa resolve",
+            COLOR_FORMAT,
+            1,
+            attachment | wgpu::TextureUsages::COPY_SRC,
+        );
+        let depth = texture("tmqa depth", DEPTH_FORMAT, self.sample_count, attachment)
+            .create_view(&Default::default());
+        let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("tmqa readback"),
             size: padded_row as u64 * height as u64,
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        Targets { width, height, color, resolve, depth, readback, padded_row }
+        Targets {
+            width,
+            height,
+            color,
+            resolve,
+            depth,
+            readback,
+            padded_row,
+        }
     }
 }
 
@@ -370,5 +484,11 @@ fn drop_alpha(rgba: &RgbaImage) -> RgbImage {
 /// 255 where the resolved coverage (alpha, linear even in an sRGB target) reaches
 /// [`Conditions::mask_threshold`], else 0.
 fn object_mask(rgba: &RgbaImage) -> GrayImage {
-    GrayImage::from_fn(rgba.width(), rgba.height(), |x, y| image::Luma([if rgba.get_pixel(x, y).0[3] >= CONDITIONS.mask_threshold { 255 } else { 0 }]))
+    GrayImage::from_fn(rgba.width(), rgba.height(), |x, y| {
+        image::Luma([if rgba.get_pixel(x, y).0[3] >= CONDITIONS.mask_threshold {
+            255
+        } else {
+            0
+        }])
+    })
 }

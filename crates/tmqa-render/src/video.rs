@@ -21,38 +21,90 @@ pub struct VideoEncoder {
 impl VideoEncoder {
     /// Starts ffmpeg for `output` (H.264, yuv420p, `bitrate_kbps`); [`RenderError::NoFfmpeg`]
     /// when it is not installed.
-    pub fn start(output: &Path, width: u32, height: u32, fps: u32, bitrate_kbps: u32) -> Result<VideoEncoder, RenderError> {
+    pub fn start(
+        output: &Path,
+        width: u32,
+        height: u32,
+        fps: u32,
+        bitrate_kbps: u32,
+    ) -> Result<VideoEncoder, RenderError> {
         let partial = output.with_extension("partial.mp4");
         let child = Command::new("ffmpeg")
-            .args(["-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s"])
+            .args([
+                "-y",
+                "-loglevel",
+                "error",
+                "-f",
+                "rawvideo",
+                "-pix_fmt",
+                "rgb24",
+                "-s",
+            ])
             .arg(format!("{width}x{height}"))
-            .args(["-framerate", &fps.to_string(), "-i", "-", "-c:v", "libx264", "-b:v"])
+            .args([
+                "-framerate",
+                &fps.to_string(),
+                "-i",
+                "-",
+                "-c:v",
+                "libx264",
+                "-b:v",
+            ])
             .arg(format!("{bitrate_kbps}k"))
             .args(["-pix_fmt", "yuv420p", "-f", "mp4"])
             .arg(&partial)
             .stdin(Stdio::piped())
             .spawn()
-            .map_err(|e| if e.kind() == std::io::ErrorKind::NotFound { RenderError::NoFfmpeg } else { RenderError::Video(format!("running ffmpeg: {e}")) })?;
-        Ok(VideoEncoder { child, partial, output: output.to_owned(), size: (width, height) })
+            .map_err(|e| {
+                if e.kind() == std::io::ErrorKind::NotFound {
+                    RenderError::NoFfmpeg
+                } else {
+                    RenderError::Video(format!("running ffmpeg: {e}"))
+                }
+            })?;
+        Ok(VideoEncoder {
+            child,
+            partial,
+            output: output.to_owned(),
+            size: (width, height),
+        })
     }
 
     pub fn push(&mut self, frame: &RgbImage) -> Result<(), RenderError> {
         if frame.dimensions() != self.size {
-            return Err(RenderError::Video(format!("a {}x{} frame for a {}x{} video", frame.width(), frame.height(), self.size.0, self.size.1)));
+            return Err(RenderError::Video(format!(
+                "a {}x{} frame for a {}x{} video",
+                frame.width(),
+                frame.height(),
+                self.size.0,
+                self.size.1
+            )));
         }
         let stdin = self.child.stdin.as_mut().expect("stdin is piped");
-        stdin.write_all(frame.as_raw()).map_err(|e| RenderError::Video(format!("writing a frame to ffmpeg for {}: {e}", self.output.display())))
+        stdin.write_all(frame.as_raw()).map_err(|e| {
+            RenderError::Video(format!(
+                "writing a frame to ffmpeg for {}: {e}",
+                self.output.display()
+            ))
+        })
     }
 
     /// Waits for ffmpeg and moves the video to its name.
     pub fn finish(mut self) -> Result<PathBuf, RenderError> {
         drop(self.child.stdin.take());
-        let status = self.child.wait().map_err(|e| RenderError::Video(format!("waiting for ffmpeg: {e}")))?;
+        let status = self
+            .child
+            .wait()
+            .map_err(|e| RenderError::Video(format!("waiting for ffmpeg: {e}")))?;
         if !status.success() {
             let _ = std::fs::remove_file(&self.partial);
-            return Err(RenderError::Video(format!("ffmpeg failed ({status}) encoding {}", self.output.display())));
+            return Err(RenderError::Video(format!(
+                "ffmpeg failed ({status}) encoding {}",
+                self.output.display()
+            )));
         }
-        std::fs::rename(&self.partial, &self.output).map_err(|e| RenderError::Video(format!("writing {}: {e}", self.output.display())))?;
+        std::fs::rename(&self.partial, &self.output)
+            .map_err(|e| RenderError::Video(format!("writing {}: {e}", self.output.display())))?;
         Ok(self.output)
     }
 }

@@ -9,19 +9,36 @@ const H: u32 = 550;
 
 fn srgb_to_linear(v: u8) -> f32 {
     let c = v as f32 / 255.0;
-    if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 fn renderer() -> Renderer {
-    Renderer::new().expect("a Vulkan (Lavapipe) or GL adapter; apt-get install libvulkan1 mesa-vulkan-drivers")
+    Renderer::new()
+        .expect("a Vulkan (Lavapipe) or GL adapter; apt-get install libvulkan1 mesa-vulkan-drivers")
 }
 
-fn render(r: &Renderer, mesh: &Mesh, camera: &Camera, mode: Mode, w: u32, h: u32) -> image::RgbImage {
-    r.render(&r.upload(mesh).unwrap(), camera, mode, w, h).unwrap()
+fn render(
+    r: &Renderer,
+    mesh: &Mesh,
+    camera: &Camera,
+    mode: Mode,
+    w: u32,
+    h: u32,
+) -> image::RgbImage {
+    r.render(&r.upload(mesh).unwrap(), camera, mode, w, h)
+        .unwrap()
 }
 
 fn textured_quad(image: image::RgbaImage) -> Mesh {
-    let material = Material { name: "tex".into(), diffuse: [1.0; 3], texture: Some(procedural::texture("tex", image)) };
+    let material = Material {
+        name: "tex".into(),
+        diffuse: [1.0; 3],
+        texture: Some(procedural::texture("tex", image)),
+    };
     procedural::quad(1.0, 4, material)
 }
 
@@ -53,7 +70,10 @@ fn sphere_intensity_matches_lambert() {
             let pixel = image.get_pixel(px, py).0;
             if disc < 0.0 {
                 if disc < -0.05 {
-                    assert_eq!(pixel, CONDITIONS.background_srgb, "background at ({px}, {py})");
+                    assert_eq!(
+                        pixel, CONDITIONS.background_srgb,
+                        "background at ({px}, {py})"
+                    );
                 }
                 continue;
             }
@@ -63,11 +83,15 @@ fn sphere_intensity_matches_lambert() {
             if normal.dot(-dir) < 0.2 {
                 continue;
             }
-            let expected = albedo * (CONDITIONS.ambient + CONDITIONS.diffuse * normal.dot(light).max(0.0));
+            let expected =
+                albedo * (CONDITIONS.ambient + CONDITIONS.diffuse * normal.dot(light).max(0.0));
             for c in 0..3 {
                 let got = srgb_to_linear(pixel[c]);
                 worst = worst.max((got - expected).abs());
-                assert!((got - expected).abs() < 0.01, "pixel ({px}, {py}) channel {c}: got {got}, expected {expected}");
+                assert!(
+                    (got - expected).abs() < 0.01,
+                    "pixel ({px}, {py}) channel {c}: got {got}, expected {expected}"
+                );
             }
             checked += 1;
         }
@@ -91,7 +115,11 @@ fn texture_lands_unflipped() {
     assert_eq!(at(-0.85, 0.85), [255, 0, 0], "top-left corner is red");
     assert_eq!(at(0.85, -0.85), [0, 255, 0], "bottom-right corner is green");
     assert_eq!(at(0.85, 0.85), [128, 128, 128], "top-right corner is grey");
-    assert_eq!(at(-0.85, -0.85), [128, 128, 128], "bottom-left corner is grey");
+    assert_eq!(
+        at(-0.85, -0.85),
+        [128, 128, 128],
+        "bottom-left corner is grey"
+    );
 }
 
 /// A fine checker seen minified must be filtered through the mip chain to the grey of its
@@ -113,21 +141,36 @@ fn minified_checker_averages_to_grey() {
     }
     let mean = values.iter().sum::<f32>() / values.len() as f32;
     let sd = (values.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / values.len() as f32).sqrt();
-    println!("minified checker over {} px: mean {mean:.1}, sd {sd:.2}", values.len());
+    println!(
+        "minified checker over {} px: mean {mean:.1}, sd {sd:.2}",
+        values.len()
+    );
     assert!(values.len() > 500);
-    assert!((mean - 188.0).abs() < 4.0, "mean {mean} is not the linear-light grey 188");
+    assert!(
+        (mean - 188.0).abs() < 4.0,
+        "mean {mean} is not the linear-light grey 188"
+    );
     assert!(sd < 3.0, "sd {sd}: aliasing");
 }
 
 #[test]
 fn rendering_is_deterministic() {
     let pebble = procedural::textured_pebble(96, 48, 256);
-    let camera = Camera::from_reference(&pebble, View { yaw_degrees: 30.0, pitch_degrees: 20.0 });
+    let camera = Camera::from_reference(
+        &pebble,
+        View {
+            yaw_degrees: 30.0,
+            pitch_degrees: 20.0,
+        },
+    );
     let first = render(&renderer(), &pebble, &camera, Mode::Full, W, H);
     let r = renderer();
     let gpu = r.upload(&pebble).unwrap();
     for _ in 0..3 {
-        assert!(first == r.render(&gpu, &camera, Mode::Full, W, H).unwrap(), "renders differ");
+        assert!(
+            first == r.render(&gpu, &camera, Mode::Full, W, H).unwrap(),
+            "renders differ"
+        );
     }
 }
 
@@ -141,14 +184,28 @@ fn reference_camera_aligns_stimuli() {
     let ref_image = render(&r, &reference, &camera, Mode::Full, W, H);
 
     let mut same = reference.clone();
-    same.materials[0].texture = Some(procedural::texture("copy", (*reference.materials[0].texture.as_ref().unwrap().image).clone()));
-    assert!(ref_image == render(&r, &same, &Camera::from_reference(&reference, View::MAIN), Mode::Full, W, H));
+    same.materials[0].texture = Some(procedural::texture(
+        "copy",
+        (*reference.materials[0].texture.as_ref().unwrap().image).clone(),
+    ));
+    assert!(
+        ref_image
+            == render(
+                &r,
+                &same,
+                &Camera::from_reference(&reference, View::MAIN),
+                Mode::Full,
+                W,
+                H
+            )
+    );
 
     let mut scaled = reference.clone();
     for p in &mut scaled.positions {
         *p *= 1.2;
     }
-    let coverage = |image: &image::RgbImage| image.pixels().filter(|p| p.0[0] == 255).count() as f32;
+    let coverage =
+        |image: &image::RgbImage| image.pixels().filter(|p| p.0[0] == 255).count() as f32;
     let ref_mask = render(&r, &reference, &camera, Mode::Mask, W, H);
     let scaled_mask = render(&r, &scaled, &camera, Mode::Mask, W, H);
     let ratio = coverage(&scaled_mask) / coverage(&ref_mask);
@@ -156,11 +213,28 @@ fn reference_camera_aligns_stimuli() {
     // size covers about 1.49x the pixels at the framing distance.
     let d = camera.distance;
     let expected = ((1.2f32 / d).asin().tan() / (1.0 / d).asin().tan()).powi(2);
-    assert!((ratio - expected).abs() < 0.12, "a 1.2x copy covers {ratio}x the pixels, expected about {expected}x");
+    assert!(
+        (ratio - expected).abs() < 0.12,
+        "a 1.2x copy covers {ratio}x the pixels, expected about {expected}x"
+    );
     // With its own normalisation the scaled copy would look exactly like the reference.
-    let own = render(&r, &scaled, &Camera::from_reference(&scaled, View::MAIN), Mode::Mask, W, H);
-    let differing = own.pixels().zip(ref_mask.pixels()).filter(|(a, b)| a != b).count();
-    assert!(differing < 50, "{differing} mask pixels differ under self-normalisation");
+    let own = render(
+        &r,
+        &scaled,
+        &Camera::from_reference(&scaled, View::MAIN),
+        Mode::Mask,
+        W,
+        H,
+    );
+    let differing = own
+        .pixels()
+        .zip(ref_mask.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        differing < 50,
+        "{differing} mask pixels differ under self-normalisation"
+    );
 }
 
 #[test]
@@ -169,7 +243,11 @@ fn modes_do_what_they_say() {
     let pebble = procedural::textured_pebble(96, 48, 256);
     let camera = Camera::from_reference(&pebble, View::MAIN);
     let mask = render(&r, &pebble, &camera, Mode::Mask, W, H);
-    assert!(mask.pixels().all(|p| p.0 == [0, 0, 0] || p.0 == [255, 255, 255]), "mask is binary");
+    assert!(
+        mask.pixels()
+            .all(|p| p.0 == [0, 0, 0] || p.0 == [255, 255, 255]),
+        "mask is binary"
+    );
     assert_eq!(mask.get_pixel(0, 0).0, [0, 0, 0]);
     assert_eq!(mask.get_pixel(W / 2, H / 2).0, [255, 255, 255]);
     let shading = render(&r, &pebble, &camera, Mode::Shading, W, H);
@@ -177,8 +255,17 @@ fn modes_do_what_they_say() {
     let full = render(&r, &pebble, &camera, Mode::Full, W, H);
     assert_eq!(full.get_pixel(0, 0).0, CONDITIONS.background_srgb);
     // Interior pixels only: on the silhouette MSAA mixes each mode with its background.
-    let inside = |x: u32, y: u32| (x.saturating_sub(2)..=(x + 2).min(W - 1)).all(|xx| (y.saturating_sub(2)..=(y + 2).min(H - 1)).all(|yy| mask.get_pixel(xx, yy).0[0] == 255));
-    let object: Vec<(u32, u32)> = mask.enumerate_pixels().filter(|&(x, y, _)| inside(x, y)).map(|(x, y, _)| (x, y)).step_by(97).collect();
+    let inside = |x: u32, y: u32| {
+        (x.saturating_sub(2)..=(x + 2).min(W - 1)).all(|xx| {
+            (y.saturating_sub(2)..=(y + 2).min(H - 1)).all(|yy| mask.get_pixel(xx, yy).0[0] == 255)
+        })
+    };
+    let object: Vec<(u32, u32)> = mask
+        .enumerate_pixels()
+        .filter(|&(x, y, _)| inside(x, y))
+        .map(|(x, y, _)| (x, y))
+        .step_by(97)
+        .collect();
     assert!(object.len() > 500);
     for &(x, y) in &object {
         let s = shading.get_pixel(x, y).0;
@@ -187,7 +274,10 @@ fn modes_do_what_they_say() {
         for c in 0..3 {
             let expected = srgb_to_linear(albedo.get_pixel(x, y).0[c]) * srgb_to_linear(s[c]);
             let got = srgb_to_linear(full.get_pixel(x, y).0[c]);
-            assert!((got - expected).abs() < 0.02 + 0.05 * expected, "({x}, {y}) c{c}: full {got} vs albedo x shading {expected}");
+            assert!(
+                (got - expected).abs() < 0.02 + 0.05 * expected,
+                "({x}, {y}) c{c}: full {got} vs albedo x shading {expected}"
+            );
         }
     }
 }
@@ -200,7 +290,10 @@ fn views_circle_the_object() {
     let pebble = procedural::textured_pebble(32, 16, 16);
     let camera = Camera::from_reference(&pebble, views[1]);
     let eye = camera.eye();
-    assert!((eye.x - camera.distance).abs() < 1e-4 && eye.z.abs() < 1e-4, "yaw 90 puts the camera on +x: {eye}");
+    assert!(
+        (eye.x - camera.distance).abs() < 1e-4 && eye.z.abs() < 1e-4,
+        "yaw 90 puts the camera on +x: {eye}"
+    );
     // The object centre always projects to the image centre.
     let c = camera.pixel_of(Vec3::from(camera.normalization.center), W, H);
     assert!((c - Vec2::new(W as f32 / 2.0, H as f32 / 2.0)).length() < 1e-3);
@@ -215,5 +308,7 @@ fn render_with_mask_is_the_full_and_mask_renders_in_one_pass() {
     let (full, mask) = r.render_with_mask(&gpu, &camera, W, H).unwrap();
     assert_eq!(full, r.render(&gpu, &camera, Mode::Full, W, H).unwrap());
     let mask_mode = r.render(&gpu, &camera, Mode::Mask, W, H).unwrap();
-    assert!(mask.enumerate_pixels().all(|(x, y, p)| mask_mode.get_pixel(x, y).0 == [p.0[0]; 3]));
+    assert!(mask
+        .enumerate_pixels()
+        .all(|(x, y, p)| mask_mode.get_pixel(x, y).0 == [p.0[0]; 3]));
 }

@@ -30,19 +30,50 @@ fn every_shared_model_renders_in_every_mode() {
         let mesh = load_obj(obj, LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
         let gpu = renderer.upload(&mesh).unwrap();
         let camera = Camera::from_reference(&mesh, View::MAIN);
-        let [full, shading, albedo, mask] = Mode::ALL.map(|mode| (mode, renderer.render(&gpu, &camera, mode, 650, 550).unwrap()));
-        let object: Vec<usize> =
-            mask.1.pixels().enumerate().filter(|(_, p)| p.0[0] == 255).map(|(i, _)| i).collect();
+        let [full, shading, albedo, mask] = Mode::ALL.map(|mode| {
+            (
+                mode,
+                renderer.render(&gpu, &camera, mode, 650, 550).unwrap(),
+            )
+        });
+        let object: Vec<usize> = mask
+            .1
+            .pixels()
+            .enumerate()
+            .filter(|(_, p)| p.0[0] == 255)
+            .map(|(i, _)| i)
+            .collect();
         let coverage = object.len() as f32 / (650.0 * 550.0);
-        assert!((0.005..0.95).contains(&coverage), "{}: mask covers {coverage}", obj.display());
+        assert!(
+            (0.005..0.95).contains(&coverage),
+            "{}: mask covers {coverage}",
+            obj.display()
+        );
         for (mode, image) in [&full, &shading, &albedo] {
             let raw = image.as_raw();
             let background = CONDITIONS.background_srgb;
-            let on_background = object.iter().filter(|&&i| raw[3 * i..3 * i + 3] == background).count();
-            assert!(on_background * 10 < object.len(), "{}: {mode:?} shows background on the object", obj.display());
-            assert_eq!(image.get_pixel(0, 0).0, background, "{}: {mode:?} corner", obj.display());
+            let on_background = object
+                .iter()
+                .filter(|&&i| raw[3 * i..3 * i + 3] == background)
+                .count();
+            assert!(
+                on_background * 10 < object.len(),
+                "{}: {mode:?} shows background on the object",
+                obj.display()
+            );
+            assert_eq!(
+                image.get_pixel(0, 0).0,
+                background,
+                "{}: {mode:?} corner",
+                obj.display()
+            );
         }
-        println!("rendered {} in 4 modes: {} triangles, mask coverage {:.1}%", obj.display(), mesh.triangles.len(), coverage * 100.0);
+        println!(
+            "rendered {} in 4 modes: {} triangles, mask coverage {:.1}%",
+            obj.display(),
+            mesh.triangles.len(),
+            coverage * 100.0
+        );
     }
     println!("ran on {} shared models", objs.len());
 }

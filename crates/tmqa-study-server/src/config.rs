@@ -85,28 +85,46 @@ impl Default for StudyConfig {
 impl Default for Timings {
     fn default() -> Self {
         // Paper section 4.3: 8 s turntable videos; the training scale shown for 5 s.
-        Timings { play_seconds: 8.0, training_scale_seconds: 5.0 }
+        Timings {
+            play_seconds: 8.0,
+            training_scale_seconds: 5.0,
+        }
     }
 }
 
 impl Default for Scale {
     fn default() -> Self {
         Scale {
-            labels: ["Imperceptible", "Perceptible but not annoying", "Slightly annoying", "Annoying", "Very annoying"]
-                .map(String::from),
+            labels: [
+                "Imperceptible",
+                "Perceptible but not annoying",
+                "Slightly annoying",
+                "Annoying",
+                "Very annoying",
+            ]
+            .map(String::from),
         }
     }
 }
 
 impl Default for Checks {
     fn default() -> Self {
-        Checks { min_screen_width: 1920, min_screen_height: 1080, require_zoom_100: true, require_fullscreen: true }
+        Checks {
+            min_screen_width: 1920,
+            min_screen_height: 1080,
+            require_zoom_100: true,
+            require_fullscreen: true,
+        }
     }
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { max_body_bytes: 16 * 1024, requests_per_minute_per_session: 600, requests_per_minute_per_address: 600 }
+        Limits {
+            max_body_bytes: 16 * 1024,
+            requests_per_minute_per_session: 600,
+            requests_per_minute_per_address: 600,
+        }
     }
 }
 
@@ -114,9 +132,13 @@ impl StudyConfig {
     /// Reads a TOML config file; keys left out keep their defaults, unknown keys are errors.
     pub fn read(path: &Path) -> Result<StudyConfig, ServerError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ServerError::Input(format!("{shown}: {e}")))?;
-        let config: StudyConfig = toml::from_str(&text).map_err(|e| ServerError::Input(format!("{shown}: {e}")))?;
-        config.validate().map_err(|message| ServerError::Input(format!("{shown}: {message}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ServerError::Input(format!("{shown}: {e}")))?;
+        let config: StudyConfig =
+            toml::from_str(&text).map_err(|e| ServerError::Input(format!("{shown}: {e}")))?;
+        config
+            .validate()
+            .map_err(|message| ServerError::Input(format!("{shown}: {message}")))?;
         Ok(config)
     }
 
@@ -124,12 +146,25 @@ impl StudyConfig {
         if self.completions_per_playlist == 0 {
             return Err("completions_per_playlist must be at least 1".into());
         }
-        let Timings { play_seconds, training_scale_seconds } = self.timings;
-        if !(play_seconds > 0.0 && play_seconds.is_finite() && training_scale_seconds >= 0.0 && training_scale_seconds.is_finite()) {
+        let Timings {
+            play_seconds,
+            training_scale_seconds,
+        } = self.timings;
+        if !(play_seconds > 0.0
+            && play_seconds.is_finite()
+            && training_scale_seconds >= 0.0
+            && training_scale_seconds.is_finite())
+        {
             return Err("timings must be finite, play_seconds above 0 and training_scale_seconds at least 0".into());
         }
-        if self.limits.max_body_bytes < 256 || self.limits.requests_per_minute_per_session == 0 || self.limits.requests_per_minute_per_address == 0 {
-            return Err("limits: max_body_bytes must be at least 256 and the request rates at least 1".into());
+        if self.limits.max_body_bytes < 256
+            || self.limits.requests_per_minute_per_session == 0
+            || self.limits.requests_per_minute_per_address == 0
+        {
+            return Err(
+                "limits: max_body_bytes must be at least 256 and the request rates at least 1"
+                    .into(),
+            );
         }
         Ok(())
     }
@@ -145,14 +180,22 @@ mod tests {
         assert_eq!(config.completions_per_playlist, 45);
         assert_eq!(config.timings.play_seconds, 8.0);
         assert_eq!(config.timings.training_scale_seconds, 5.0);
-        assert_eq!((config.checks.min_screen_width, config.checks.min_screen_height), (1920, 1080));
+        assert_eq!(
+            (
+                config.checks.min_screen_width,
+                config.checks.min_screen_height
+            ),
+            (1920, 1080)
+        );
         assert_eq!(config.scale.labels[0], "Imperceptible");
         assert_eq!(config.scale.labels[4], "Very annoying");
     }
 
     #[test]
     fn keys_left_out_keep_their_defaults_and_unknown_keys_are_refused() {
-        let config: StudyConfig = toml::from_str("completions_per_playlist = 3\n[timings]\nplay_seconds = 1.5\n").unwrap();
+        let config: StudyConfig =
+            toml::from_str("completions_per_playlist = 3\n[timings]\nplay_seconds = 1.5\n")
+                .unwrap();
         assert_eq!(config.completions_per_playlist, 3);
         assert_eq!(config.timings.play_seconds, 1.5);
         assert_eq!(config.timings.training_scale_seconds, 5.0);
@@ -164,7 +207,13 @@ mod tests {
         let mut config = StudyConfig::default();
         config.timings.play_seconds = 0.0;
         assert!(config.validate().unwrap_err().contains("play_seconds"));
-        let config = StudyConfig { completions_per_playlist: 0, ..StudyConfig::default() };
-        assert!(config.validate().unwrap_err().contains("completions_per_playlist"));
+        let config = StudyConfig {
+            completions_per_playlist: 0,
+            ..StudyConfig::default()
+        };
+        assert!(config
+            .validate()
+            .unwrap_err()
+            .contains("completions_per_playlist"));
     }
 }

@@ -21,7 +21,10 @@ pub enum ServerError {
     #[error("{0}")]
     Input(String),
     #[error("database {path}: {source}")]
-    Database { path: String, source: rusqlite::Error },
+    Database {
+        path: String,
+        source: rusqlite::Error,
+    },
     #[error("{0}")]
     Io(#[from] std::io::Error),
 }

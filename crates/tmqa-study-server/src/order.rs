@@ -21,13 +21,17 @@ pub fn trial_order(trials: &[Trial], participant: &str) -> Vec<usize> {
 }
 
 fn repeats_adjacent(trials: &[Trial], order: &[usize]) -> bool {
-    order.windows(2).any(|pair| pair.iter().all(|&i| trials[i].kind == TrialKind::GuRepeat))
+    order
+        .windows(2)
+        .any(|pair| pair.iter().all(|&i| trials[i].kind == TrialKind::GuRepeat))
 }
 
 /// FNV-1a, 64-bit: a stable hash (unlike std's, fixed across Rust versions) for seeds and
 /// fingerprints.
 pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |hash, &b| (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |hash, &b| {
+        (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 /// Vigna's SplitMix64: small, seedable, and the same sequence on every platform.
@@ -88,7 +92,10 @@ mod tests {
         let mut first_draw_adjacent = 0;
         for participant in 0..2000 {
             let id = format!("participant{participant}");
-            assert!(!repeats_adjacent(&trials, &trial_order(&trials, &id)), "{id}");
+            assert!(
+                !repeats_adjacent(&trials, &trial_order(&trials, &id)),
+                "{id}"
+            );
             // The same shuffle without the rule puts them together about 2 times in 33.
             let mut random = SplitMix64(fnv1a(id.as_bytes()));
             let mut order: Vec<usize> = (0..33).collect();
@@ -97,7 +104,10 @@ mod tests {
             }
             first_draw_adjacent += usize::from(repeats_adjacent(&trials, &order));
         }
-        assert!((60..190).contains(&first_draw_adjacent), "{first_draw_adjacent} of 2000 first draws adjacent");
+        assert!(
+            (60..190).contains(&first_draw_adjacent),
+            "{first_draw_adjacent} of 2000 first draws adjacent"
+        );
     }
 
     #[test]

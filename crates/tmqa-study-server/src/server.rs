@@ -49,13 +49,22 @@ pub struct Study {
 
 impl Study {
     /// Checks that every video the playlist file lists is a file in `videos_dir`.
-    pub fn new(file: PlaylistFile, config: StudyConfig, videos_dir: &Path) -> Result<Study, ServerError> {
+    pub fn new(
+        file: PlaylistFile,
+        config: StudyConfig,
+        videos_dir: &Path,
+    ) -> Result<Study, ServerError> {
         if file.playlists.is_empty() {
-            return Err(ServerError::Input("the playlist file has no playlists".into()));
+            return Err(ServerError::Input(
+                "the playlist file has no playlists".into(),
+            ));
         }
         for video in &file.videos {
             if !videos_dir.join(video).is_file() {
-                return Err(ServerError::Input(format!("{}: video {video} is listed but missing", videos_dir.display())));
+                return Err(ServerError::Input(format!(
+                    "{}: video {video} is listed but missing",
+                    videos_dir.display()
+                )));
             }
         }
         // A rating sooner than play_seconds after its start is refused, so with videos
@@ -66,12 +75,29 @@ impl Study {
                 config.timings.play_seconds, file.video.seconds
             )));
         }
-        let fingerprint = format!("{:016x}", fnv1a(serde_json::to_string(&file).expect("a playlist file serialises").as_bytes()));
-        Ok(Study { videos: file.videos.iter().cloned().collect(), file, config, videos_dir: videos_dir.to_path_buf(), fingerprint })
+        let fingerprint = format!(
+            "{:016x}",
+            fnv1a(
+                serde_json::to_string(&file)
+                    .expect("a playlist file serialises")
+                    .as_bytes()
+            )
+        );
+        Ok(Study {
+            videos: file.videos.iter().cloned().collect(),
+            file,
+            config,
+            videos_dir: videos_dir.to_path_buf(),
+            fingerprint,
+        })
     }
 
     fn playlist(&self, id: &str) -> Option<&[Trial]> {
-        self.file.playlists.iter().find(|p| p.id == id).map(|p| p.trials.as_slice())
+        self.file
+            .playlists
+            .iter()
+            .find(|p| p.id == id)
+            .map(|p| p.trials.as_slice())
     }
 }
 
@@ -83,7 +109,12 @@ pub struct Listening {
 
 /// Serves the study until Ctrl-C or SIGTERM, on a listener bound to `address` (port 0 picks
 /// a free port). `on_listening` is called once the port is open.
-pub fn serve(study: Study, db: &Path, address: SocketAddr, on_listening: impl FnOnce(&Listening)) -> Result<(), ServerError> {
+pub fn serve(
+    study: Study,
+    db: &Path,
+    address: SocketAddr,
+    on_listening: impl FnOnce(&Listening),
+) -> Result<(), ServerError> {
     let store = Store::open(db, &study.fingerprint)?;
     let tokens: HashSet<String> = store.tokens()?.into_iter().collect();
     let app = Arc::new(App {
@@ -94,20 +125,29 @@ pub fn serve(study: Study, db: &Path, address: SocketAddr, on_listening: impl Fn
         limiter: RateLimiter::new(),
         rate_limited: AtomicU64::new(0),
     });
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?;
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(address).await?;
-        on_listening(&Listening { address: listener.local_addr()?, admin_token: app.admin_token.clone() });
+        on_listening(&Listening {
+            address: listener.local_addr()?,
+            admin_token: app.admin_token.clone(),
+        });
         let router = router(app);
-        axum::serve(listener, router.into_make_service_with_connect_info::<SocketAddr>())
-            .with_graceful_shutdown(shutdown_signal())
-            .await?;
+        axum::serve(
+            listener,
+            router.into_make_service_with_connect_info::<SocketAddr>(),
+        )
+        .with_graceful_shutdown(shutdown_signal())
+        .await?;
         Ok(())
     })
 }
 
 async fn shutdown_signal() {
-    let mut terminate = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
+    let mut terminate = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        .expect("SIGTERM handler");
     tokio::select! {
         _ = tokio::signal::ctrl_c() => {}
         _ = terminate.recv() => {}
@@ -126,25 +166,48 @@ struct App {
 
 impl App {
     fn store(&self) -> MutexGuard<'_, Store> {
-        self.store.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+        self.store
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 }
 
 fn router(app: Arc<App>) -> Router {
     Router::new()
-        .route("/", get(|| async { page(INDEX_HTML, "text/html; charset=utf-8") }))
-        .route("/app.js", get(|| async { page(APP_JS, "text/javascript; charset=utf-8") }))
-        .route("/style.css", get(|| async { page(STYLE_CSS, "text/css; charset=utf-8") }))
-        .route("/admin", get(|| async { page(ADMIN_HTML, "text/html; charset=utf-8") }))
-        .route("/admin.js", get(|| async { page(ADMIN_JS, "text/javascript; charset=utf-8") }))
+        .route(
+            "/",
+            get(|| async { page(INDEX_HTML, "text/html; charset=utf-8") }),
+        )
+        .route(
+            "/app.js",
+            get(|| async { page(APP_JS, "text/javascript; charset=utf-8") }),
+        )
+        .route(
+            "/style.css",
+            get(|| async { page(STYLE_CSS, "text/css; charset=utf-8") }),
+        )
+        .route(
+            "/admin",
+            get(|| async { page(ADMIN_HTML, "text/html; charset=utf-8") }),
+        )
+        .route(
+            "/admin.js",
+            get(|| async { page(ADMIN_JS, "text/javascript; charset=utf-8") }),
+        )
         .route("/videos/{*path}", get(video))
         .route("/api/session", post(|s, c, r| api(s, c, r, create_session)))
         .route("/api/state", get(|s, c, r| api(s, c, r, state)))
         .route("/api/checks", post(|s, c, r| api(s, c, r, checks)))
         .route("/api/training", post(|s, c, r| api(s, c, r, training)))
-        .route("/api/trial/start", post(|s, c, r| api(s, c, r, start_trial)))
+        .route(
+            "/api/trial/start",
+            post(|s, c, r| api(s, c, r, start_trial)),
+        )
         .route("/api/rating", post(|s, c, r| api(s, c, r, rating)))
-        .route("/api/admin/progress", get(|s, c, r| api(s, c, r, admin_progress)))
+        .route(
+            "/api/admin/progress",
+            get(|s, c, r| api(s, c, r, admin_progress)),
+        )
         .layer(middleware::from_fn_with_state(app.clone(), bound_rate))
         .with_state(app)
 }
@@ -161,13 +224,19 @@ struct RateLimiter {
 
 impl RateLimiter {
     fn new() -> Self {
-        RateLimiter { started: Instant::now(), window: Mutex::new((0, HashMap::new())) }
+        RateLimiter {
+            started: Instant::now(),
+            window: Mutex::new((0, HashMap::new())),
+        }
     }
 
     /// The key's request count in this minute, this request included.
     fn count(&self, key: &str) -> u32 {
         let minute = self.started.elapsed().as_secs() / 60;
-        let mut window = self.window.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let mut window = self
+            .window
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
         if window.0 != minute {
             *window = (minute, HashMap::new());
         }
@@ -178,22 +247,49 @@ impl RateLimiter {
 }
 
 /// Rate bound and security headers for every request.
-async fn bound_rate(State(app): State<Arc<App>>, ConnectInfo(peer): ConnectInfo<SocketAddr>, request: Request, next: Next) -> Response {
-    let presented = request.headers().get(SESSION_HEADER).and_then(|v| v.to_str().ok());
-    let session = presented.filter(|token| app.tokens.lock().unwrap_or_else(|p| p.into_inner()).contains(*token));
+async fn bound_rate(
+    State(app): State<Arc<App>>,
+    ConnectInfo(peer): ConnectInfo<SocketAddr>,
+    request: Request,
+    next: Next,
+) -> Response {
+    let presented = request
+        .headers()
+        .get(SESSION_HEADER)
+        .and_then(|v| v.to_str().ok());
+    let session = presented.filter(|token| {
+        app.tokens
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .contains(*token)
+    });
     let limits = &app.study.config.limits;
     let (key, limit) = match session {
-        Some(token) => (format!("session {token}"), limits.requests_per_minute_per_session),
-        None => (format!("address {}", peer.ip()), limits.requests_per_minute_per_address),
+        Some(token) => (
+            format!("session {token}"),
+            limits.requests_per_minute_per_session,
+        ),
+        None => (
+            format!("address {}", peer.ip()),
+            limits.requests_per_minute_per_address,
+        ),
     };
     let count = app.limiter.count(&key);
     if count > limit {
         app.rate_limited.fetch_add(1, Ordering::Relaxed);
         // One line per key and minute: logging every refused request would let a flood fill the log.
         if count == limit + 1 {
-            eprintln!("refused: {} {} over {limit} requests a minute from {key}", peer.ip(), request.uri().path());
+            eprintln!(
+                "refused: {} {} over {limit} requests a minute from {key}",
+                peer.ip(),
+                request.uri().path()
+            );
         }
-        return (StatusCode::TOO_MANY_REQUESTS, axum::Json(json!({"error": "too many requests, wait a minute"}))).into_response();
+        return (
+            StatusCode::TOO_MANY_REQUESTS,
+            axum::Json(json!({"error": "too many requests, wait a minute"})),
+        )
+            .into_response();
     }
     let is_api = request.uri().path().starts_with("/api/");
     let mut response = next.run(request).await;
@@ -202,8 +298,14 @@ async fn bound_rate(State(app): State<Arc<App>>, ConnectInfo(peer): ConnectInfo<
         header::CONTENT_SECURITY_POLICY,
         HeaderValue::from_static("default-src 'self'; media-src 'self' blob:; img-src 'self' data:; frame-ancestors 'none'"),
     );
-    headers.insert(header::X_CONTENT_TYPE_OPTIONS, HeaderValue::from_static("nosniff"));
-    headers.insert(header::REFERRER_POLICY, HeaderValue::from_static("no-referrer"));
+    headers.insert(
+        header::X_CONTENT_TYPE_OPTIONS,
+        HeaderValue::from_static("nosniff"),
+    );
+    headers.insert(
+        header::REFERRER_POLICY,
+        HeaderValue::from_static("no-referrer"),
+    );
     if is_api {
         headers.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
     }
@@ -211,13 +313,23 @@ async fn bound_rate(State(app): State<Arc<App>>, ConnectInfo(peer): ConnectInfo<
 }
 
 /// Serves a video only if the playlist file lists it: no other file can be reached.
-async fn video(State(app): State<Arc<App>>, ConnectInfo(peer): ConnectInfo<SocketAddr>, UrlPath(path): UrlPath<String>) -> Response {
+async fn video(
+    State(app): State<Arc<App>>,
+    ConnectInfo(peer): ConnectInfo<SocketAddr>,
+    UrlPath(path): UrlPath<String>,
+) -> Response {
     if !app.study.videos.contains(&path) {
-        let failure = Failure::refused(StatusCode::NOT_FOUND, None, format!("video {path:?} is not one of the study's"));
+        let failure = Failure::refused(
+            StatusCode::NOT_FOUND,
+            None,
+            format!("video {path:?} is not one of the study's"),
+        );
         let app = app.clone();
-        return tokio::task::spawn_blocking(move || respond(&app.store(), peer, "/videos", Err(failure)))
-            .await
-            .unwrap_or_else(|_| StatusCode::INTERNAL_SERVER_ERROR.into_response());
+        return tokio::task::spawn_blocking(move || {
+            respond(&app.store(), peer, "/videos", Err(failure))
+        })
+        .await
+        .unwrap_or_else(|_| StatusCode::INTERNAL_SERVER_ERROR.into_response());
     }
     let opened = async {
         let file = tokio::fs::File::open(app.study.videos_dir.join(&path)).await?;
@@ -244,14 +356,26 @@ async fn video(State(app): State<Arc<App>>, ConnectInfo(peer): ConnectInfo<Socke
 /// Why a request was not carried out.
 enum Failure {
     /// The request broke a rule: answered with `status` and logged as a refusal.
-    Refused { status: StatusCode, participant: Option<String>, reason: String },
+    Refused {
+        status: StatusCode,
+        participant: Option<String>,
+        reason: String,
+    },
     /// The server failed (the database): answered 500.
     Internal(ServerError),
 }
 
 impl Failure {
-    fn refused(status: StatusCode, participant: Option<&Session>, reason: impl Into<String>) -> Failure {
-        Failure::Refused { status, participant: participant.map(|s| s.participant.clone()), reason: reason.into() }
+    fn refused(
+        status: StatusCode,
+        participant: Option<&Session>,
+        reason: impl Into<String>,
+    ) -> Failure {
+        Failure::Refused {
+            status,
+            participant: participant.map(|s| s.participant.clone()),
+            reason: reason.into(),
+        }
     }
 }
 
@@ -272,23 +396,45 @@ struct Call<'a> {
 
 impl Call<'_> {
     fn session(&self) -> Result<Session, Failure> {
-        let token = self.headers.get(SESSION_HEADER).and_then(|v| v.to_str().ok());
+        let token = self
+            .headers
+            .get(SESSION_HEADER)
+            .and_then(|v| v.to_str().ok());
         let Some(token) = token else {
-            return Err(Failure::refused(StatusCode::UNAUTHORIZED, None, "no session token"));
+            return Err(Failure::refused(
+                StatusCode::UNAUTHORIZED,
+                None,
+                "no session token",
+            ));
         };
-        self.store.session(token)?.ok_or_else(|| Failure::refused(StatusCode::UNAUTHORIZED, None, "unknown session token"))
+        self.store.session(token)?.ok_or_else(|| {
+            Failure::refused(StatusCode::UNAUTHORIZED, None, "unknown session token")
+        })
     }
 
-    fn parse<T: serde::de::DeserializeOwned>(&self, session: Option<&Session>) -> Result<T, Failure> {
-        serde_json::from_slice(self.body)
-            .map_err(|e| Failure::refused(StatusCode::BAD_REQUEST, session, format!("malformed request body: {e}")))
+    fn parse<T: serde::de::DeserializeOwned>(
+        &self,
+        session: Option<&Session>,
+    ) -> Result<T, Failure> {
+        serde_json::from_slice(self.body).map_err(|e| {
+            Failure::refused(
+                StatusCode::BAD_REQUEST,
+                session,
+                format!("malformed request body: {e}"),
+            )
+        })
     }
 }
 
 type Handler = fn(&mut Call) -> Result<Value, Failure>;
 
 /// Runs an API handler on a blocking thread with the database, after bounding its body.
-async fn api(State(app): State<Arc<App>>, ConnectInfo(peer): ConnectInfo<SocketAddr>, request: Request, handler: Handler) -> Response {
+async fn api(
+    State(app): State<Arc<App>>,
+    ConnectInfo(peer): ConnectInfo<SocketAddr>,
+    request: Request,
+    handler: Handler,
+) -> Response {
     let route = request.uri().path().to_string();
     let (parts, body) = request.into_parts();
     let body = to_bytes(Body::new(body), app.study.config.limits.max_body_bytes).await;
@@ -296,13 +442,22 @@ async fn api(State(app): State<Arc<App>>, ConnectInfo(peer): ConnectInfo<SocketA
         let mut store = app.store();
         let result = match &body {
             Ok(body) => {
-                let mut call = Call { app: &app, store: &mut store, headers: &parts.headers, body, now_ms: now_ms() };
+                let mut call = Call {
+                    app: &app,
+                    store: &mut store,
+                    headers: &parts.headers,
+                    body,
+                    now_ms: now_ms(),
+                };
                 handler(&mut call)
             }
             Err(_) => Err(Failure::refused(
                 StatusCode::PAYLOAD_TOO_LARGE,
                 None,
-                format!("request body over {} bytes", app.study.config.limits.max_body_bytes),
+                format!(
+                    "request body over {} bytes",
+                    app.study.config.limits.max_body_bytes
+                ),
             )),
         };
         respond(&store, peer, &route, result)
@@ -311,32 +466,59 @@ async fn api(State(app): State<Arc<App>>, ConnectInfo(peer): ConnectInfo<SocketA
     .unwrap_or_else(|_| StatusCode::INTERNAL_SERVER_ERROR.into_response())
 }
 
-fn respond(store: &Store, peer: SocketAddr, route: &str, result: Result<Value, Failure>) -> Response {
+fn respond(
+    store: &Store,
+    peer: SocketAddr,
+    route: &str,
+    result: Result<Value, Failure>,
+) -> Response {
     match result {
         Ok(value) => axum::Json(value).into_response(),
-        Err(Failure::Refused { status, participant, reason }) => {
-            eprintln!("refused: {} {route} {}: {reason}", peer.ip(), participant.as_deref().unwrap_or("-"));
-            if let Err(e) = store.log_refusal(&peer.ip().to_string(), route, participant.as_deref(), &reason, now_ms()) {
+        Err(Failure::Refused {
+            status,
+            participant,
+            reason,
+        }) => {
+            eprintln!(
+                "refused: {} {route} {}: {reason}",
+                peer.ip(),
+                participant.as_deref().unwrap_or("-")
+            );
+            if let Err(e) = store.log_refusal(
+                &peer.ip().to_string(),
+                route,
+                participant.as_deref(),
+                &reason,
+                now_ms(),
+            ) {
                 eprintln!("error: {e}");
             }
             (status, axum::Json(json!({ "error": reason }))).into_response()
         }
         Err(Failure::Internal(e)) => {
             eprintln!("error: {route}: {e}");
-            (StatusCode::INTERNAL_SERVER_ERROR, axum::Json(json!({"error": "internal error"}))).into_response()
+            (
+                StatusCode::INTERNAL_SERVER_ERROR,
+                axum::Json(json!({"error": "internal error"})),
+            )
+                .into_response()
         }
     }
 }
 
 fn random_hex(bytes: usize) -> Result<String, ServerError> {
     let mut buffer = vec![0u8; bytes];
-    getrandom::fill(&mut buffer).map_err(|e| ServerError::Io(std::io::Error::other(e.to_string())))?;
+    getrandom::fill(&mut buffer)
+        .map_err(|e| ServerError::Io(std::io::Error::other(e.to_string())))?;
     Ok(buffer.iter().map(|b| format!("{b:02x}")).collect())
 }
 
 /// A recruiting service's participant id: short, and safe to show and to put in a CSV.
 fn valid_participant_id(id: &str) -> bool {
-    (1..=64).contains(&id.len()) && id.bytes().all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b))
+    (1..=64).contains(&id.len())
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b))
 }
 
 fn create_session(call: &mut Call) -> Result<Value, Failure> {
@@ -348,15 +530,30 @@ fn create_session(call: &mut Call) -> Result<Value, Failure> {
     }
     let arrival: Arrival = call.parse(None)?;
     if !valid_participant_id(&arrival.participant) {
-        return Err(Failure::refused(StatusCode::UNPROCESSABLE_ENTITY, None, "participant id must be 1-64 letters, digits, '-', '_' or '.'"));
+        return Err(Failure::refused(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            None,
+            "participant id must be 1-64 letters, digits, '-', '_' or '.'",
+        ));
     }
     if !arrival.consent {
-        return Err(Failure::refused(StatusCode::UNPROCESSABLE_ENTITY, None, "consent not given"));
+        return Err(Failure::refused(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            None,
+            "consent not given",
+        ));
     }
     let token = random_hex(16)?;
-    match call.store.create_session(&arrival.participant, &token, call.now_ms)? {
+    match call
+        .store
+        .create_session(&arrival.participant, &token, call.now_ms)?
+    {
         Some(_) => {
-            call.app.tokens.lock().unwrap_or_else(|p| p.into_inner()).insert(token.clone());
+            call.app
+                .tokens
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .insert(token.clone());
             Ok(json!({ "token": token }))
         }
         None => Err(Failure::Refused {
@@ -437,34 +634,55 @@ fn checks(call: &mut Call) -> Result<Value, Failure> {
     }
     let session = call.session()?;
     if session.playlist.is_some() {
-        return Ok(json!({"passed": true, "reasons": [], "state": session_state(call.app, &session, None)}));
+        return Ok(
+            json!({"passed": true, "reasons": [], "state": session_state(call.app, &session, None)}),
+        );
     }
     let device: Device = call.parse(Some(&session))?;
     let device_json = serde_json::to_string(&device).expect("device facts serialise");
     let checks = &call.app.study.config.checks;
     let mut reasons = Vec::new();
-    if device.screen_width < checks.min_screen_width || device.screen_height < checks.min_screen_height {
+    if device.screen_width < checks.min_screen_width
+        || device.screen_height < checks.min_screen_height
+    {
         reasons.push(format!(
             "screen {} x {} is smaller than the {} x {} this study needs",
-            device.screen_width, device.screen_height, checks.min_screen_width, checks.min_screen_height
+            device.screen_width,
+            device.screen_height,
+            checks.min_screen_width,
+            checks.min_screen_height
         ));
     }
     if checks.require_zoom_100 && (device.device_pixel_ratio - 1.0).abs() > 0.01 {
-        reasons.push(format!("page zoom is {:.0}%, it must be 100%", device.device_pixel_ratio * 100.0));
+        reasons.push(format!(
+            "page zoom is {:.0}%, it must be 100%",
+            device.device_pixel_ratio * 100.0
+        ));
     }
     if checks.require_fullscreen && !device.fullscreen {
         reasons.push("the page is not in full screen".into());
     }
     if !reasons.is_empty() {
-        call.store.record_rejection(session.id, &reasons.join("; "), &device_json, call.now_ms)?;
+        call.store
+            .record_rejection(session.id, &reasons.join("; "), &device_json, call.now_ms)?;
         return Ok(json!({"passed": false, "reasons": reasons}));
     }
     let Some(playlist) = choose_playlist(call)? else {
-        return Ok(json!({"passed": true, "reasons": [], "state": session_state(call.app, &session, Some(true))}));
+        return Ok(
+            json!({"passed": true, "reasons": [], "state": session_state(call.app, &session, Some(true))}),
+        );
     };
-    let trials = call.app.study.playlist(&playlist).expect("chosen among the study's playlists");
-    let order: Vec<&str> = trial_order(trials, &session.participant).into_iter().map(|i| trials[i].trial.as_str()).collect();
-    call.store.assign(session.id, &playlist, &order, &device_json, call.now_ms)?;
+    let trials = call
+        .app
+        .study
+        .playlist(&playlist)
+        .expect("chosen among the study's playlists");
+    let order: Vec<&str> = trial_order(trials, &session.participant)
+        .into_iter()
+        .map(|i| trials[i].trial.as_str())
+        .collect();
+    call.store
+        .assign(session.id, &playlist, &order, &device_json, call.now_ms)?;
     let session = call.session()?;
     Ok(json!({"passed": true, "reasons": [], "state": session_state(call.app, &session, None)}))
 }
@@ -497,17 +715,25 @@ fn training(call: &mut Call) -> Result<Value, Failure> {
     let session = call.session()?;
     let seen: Seen = call.parse(Some(&session))?;
     if session.playlist.is_none() {
-        return Err(Failure::refused(StatusCode::CONFLICT, Some(&session), "the device checks are not passed yet"));
+        return Err(Failure::refused(
+            StatusCode::CONFLICT,
+            Some(&session),
+            "the device checks are not passed yet",
+        ));
     }
     let pairs = call.app.study.file.training.len();
     if seen.pair != session.training_seen || seen.pair >= pairs {
         return Err(Failure::refused(
             StatusCode::CONFLICT,
             Some(&session),
-            format!("training pair {} out of order (next is {} of {pairs})", seen.pair, session.training_seen),
+            format!(
+                "training pair {} out of order (next is {} of {pairs})",
+                seen.pair, session.training_seen
+            ),
         ));
     }
-    call.store.training_seen(session.id, seen.pair + 1, call.now_ms)?;
+    call.store
+        .training_seen(session.id, seen.pair + 1, call.now_ms)?;
     Ok(json!({"training_seen": seen.pair + 1}))
 }
 
@@ -516,22 +742,43 @@ fn training(call: &mut Call) -> Result<Value, Failure> {
 fn next_trial<'a>(app: &'a App, session: &Session, trial: &str) -> Result<&'a Trial, Failure> {
     let study = &app.study;
     if session.playlist.is_none() || session.training_seen < study.file.training.len() {
-        return Err(Failure::refused(StatusCode::CONFLICT, Some(session), "the checks and training are not finished"));
+        return Err(Failure::refused(
+            StatusCode::CONFLICT,
+            Some(session),
+            "the checks and training are not finished",
+        ));
     }
     let playlist = session.playlist.as_deref().expect("checked above");
-    let found = study.playlist(playlist).and_then(|trials| trials.iter().find(|t| t.trial == trial));
+    let found = study
+        .playlist(playlist)
+        .and_then(|trials| trials.iter().find(|t| t.trial == trial));
     let Some(found) = found else {
-        return Err(Failure::refused(StatusCode::FORBIDDEN, Some(session), format!("trial {trial:?} is not in your playlist")));
+        return Err(Failure::refused(
+            StatusCode::FORBIDDEN,
+            Some(session),
+            format!("trial {trial:?} is not in your playlist"),
+        ));
     };
-    let position = session.trial_order.iter().position(|t| t == trial).expect("the order holds every trial");
+    let position = session
+        .trial_order
+        .iter()
+        .position(|t| t == trial)
+        .expect("the order holds every trial");
     if position < session.rated {
-        return Err(Failure::refused(StatusCode::CONFLICT, Some(session), format!("trial {trial} is already rated")));
+        return Err(Failure::refused(
+            StatusCode::CONFLICT,
+            Some(session),
+            format!("trial {trial} is already rated"),
+        ));
     }
     if position > session.rated {
         return Err(Failure::refused(
             StatusCode::CONFLICT,
             Some(session),
-            format!("trial {trial} is out of order (next is {})", session.trial_order[session.rated]),
+            format!(
+                "trial {trial} is out of order (next is {})",
+                session.trial_order[session.rated]
+            ),
         ));
     }
     Ok(found)
@@ -546,7 +793,8 @@ fn start_trial(call: &mut Call) -> Result<Value, Failure> {
     let session = call.session()?;
     let start: Start = call.parse(Some(&session))?;
     next_trial(call.app, &session, &start.trial)?;
-    call.store.start_trial(&session, &start.trial, call.now_ms)?;
+    call.store
+        .start_trial(&session, &start.trial, call.now_ms)?;
     Ok(json!({"started": start.trial}))
 }
 
@@ -564,20 +812,33 @@ fn rating(call: &mut Call) -> Result<Value, Failure> {
     let session = call.session()?;
     let rate: Rate = call.parse(Some(&session))?;
     if !(1..=5).contains(&rate.score) {
-        return Err(Failure::refused(StatusCode::UNPROCESSABLE_ENTITY, Some(&session), format!("score {} is outside 1..5", rate.score)));
+        return Err(Failure::refused(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some(&session),
+            format!("score {} is outside 1..5", rate.score),
+        ));
     }
     let trial = next_trial(call.app, &session, &rate.trial)?;
     let play_ms = (call.app.study.config.timings.play_seconds * 1000.0) as i64;
     let started_ms = match (&session.current_trial, session.current_started_ms) {
         (Some(current), Some(started)) if *current == rate.trial => started,
-        _ => return Err(Failure::refused(StatusCode::CONFLICT, Some(&session), format!("trial {} was never started", rate.trial))),
+        _ => {
+            return Err(Failure::refused(
+                StatusCode::CONFLICT,
+                Some(&session),
+                format!("trial {} was never started", rate.trial),
+            ))
+        }
     };
     // The server's own clock decides: the videos cannot have ended before play_seconds passed
     // since the trial started. The browser's play times must say the same (5% leeway for its
     // event timing).
     let elapsed = call.now_ms - started_ms;
     let min_played = play_ms * 95 / 100;
-    if elapsed < play_ms || rate.reference_played_ms < min_played || rate.stimulus_played_ms < min_played {
+    if elapsed < play_ms
+        || rate.reference_played_ms < min_played
+        || rate.stimulus_played_ms < min_played
+    {
         return Err(Failure::refused(
             StatusCode::CONFLICT,
             Some(&session),
@@ -588,7 +849,11 @@ fn rating(call: &mut Call) -> Result<Value, Failure> {
         ));
     }
     let last = session.rated + 1 == session.trial_order.len();
-    let code = if last { Some(random_hex(5)?.to_uppercase()) } else { None };
+    let code = if last {
+        Some(random_hex(5)?.to_uppercase())
+    } else {
+        None
+    };
     let stored = NewRating {
         trial: &trial.trial,
         stimulus: &trial.stimulus,
@@ -601,19 +866,35 @@ fn rating(call: &mut Call) -> Result<Value, Failure> {
         fullscreen_exits: rate.fullscreen_exits,
     };
     if !call.store.add_rating(&session, &stored, code.as_deref())? {
-        return Err(Failure::refused(StatusCode::CONFLICT, Some(&session), format!("trial {} is already rated", rate.trial)));
+        return Err(Failure::refused(
+            StatusCode::CONFLICT,
+            Some(&session),
+            format!("trial {} is already rated", rate.trial),
+        ));
     }
-    Ok(json!({"rated": session.rated + 1, "total": session.trial_order.len(), "completion_code": code}))
+    Ok(
+        json!({"rated": session.rated + 1, "total": session.trial_order.len(), "completion_code": code}),
+    )
 }
 
 /// Progress per playlist, completions, check rejections and recent refusals: admin token only.
 fn admin_progress(call: &mut Call) -> Result<Value, Failure> {
-    let presented = call.headers.get(ADMIN_HEADER).and_then(|v| v.to_str().ok()).unwrap_or("");
+    let presented = call
+        .headers
+        .get(ADMIN_HEADER)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
     if !same_secret(presented, &call.app.admin_token) {
-        return Err(Failure::refused(StatusCode::UNAUTHORIZED, None, "admin endpoint without the admin token"));
+        return Err(Failure::refused(
+            StatusCode::UNAUTHORIZED,
+            None,
+            "admin endpoint without the admin token",
+        ));
     }
     let config = &call.app.study.config;
-    let counts = call.store.playlist_counts(call.now_ms - i64::from(config.idle_minutes) * 60_000)?;
+    let counts = call
+        .store
+        .playlist_counts(call.now_ms - i64::from(config.idle_minutes) * 60_000)?;
     let playlists: Vec<Value> = call
         .app
         .study
@@ -625,8 +906,12 @@ fn admin_progress(call: &mut Call) -> Result<Value, Failure> {
             json!({"playlist": p.id, "completed": c.completed, "in_progress": c.in_progress, "target": config.completions_per_playlist})
         })
         .collect();
-    let rejections: Vec<Value> =
-        call.store.rejection_counts()?.into_iter().map(|(reason, count)| json!({"reason": reason, "count": count})).collect();
+    let rejections: Vec<Value> = call
+        .store
+        .rejection_counts()?
+        .into_iter()
+        .map(|(reason, count)| json!({"reason": reason, "count": count}))
+        .collect();
     Ok(json!({
         "playlists": playlists,
         "completions": call.store.completions()?,
@@ -638,5 +923,10 @@ fn admin_progress(call: &mut Call) -> Result<Value, Failure> {
 
 /// Compares secrets in time independent of where they differ.
 fn same_secret(presented: &str, secret: &str) -> bool {
-    presented.len() == secret.len() && presented.bytes().zip(secret.bytes()).fold(0u8, |diff, (a, b)| diff | (a ^ b)) == 0
+    presented.len() == secret.len()
+        && presented
+            .bytes()
+            .zip(secret.bytes())
+            .fold(0u8, |diff, (a, b)| diff | (a ^ b))
+            == 0
 }

@@ -139,20 +139,30 @@ impl Store {
     /// given fingerprint; a database made for another playlist file is refused.
     pub fn open(path: &Path, playlist_fingerprint: &str) -> Result<Store, ServerError> {
         let shown = path.display().to_string();
-        let database = |source| ServerError::Database { path: shown.clone(), source };
+        let database = |source| ServerError::Database {
+            path: shown.clone(),
+            source,
+        };
         let connection = Connection::open(path).map_err(database)?;
         connection
             .execute_batch("PRAGMA journal_mode = WAL; PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 5000;")
             .map_err(database)?;
         connection.execute_batch(SCHEMA).map_err(database)?;
         let stored: Option<String> = connection
-            .query_row("SELECT value FROM meta WHERE key = 'playlist_fingerprint'", [], |row| row.get(0))
+            .query_row(
+                "SELECT value FROM meta WHERE key = 'playlist_fingerprint'",
+                [],
+                |row| row.get(0),
+            )
             .optional()
             .map_err(database)?;
         match stored {
             None => {
                 connection
-                    .execute("INSERT INTO meta (key, value) VALUES ('playlist_fingerprint', ?1)", [playlist_fingerprint])
+                    .execute(
+                        "INSERT INTO meta (key, value) VALUES ('playlist_fingerprint', ?1)",
+                        [playlist_fingerprint],
+                    )
                     .map_err(database)?;
             }
             Some(stored) if stored != playlist_fingerprint => {
@@ -162,22 +172,38 @@ impl Store {
             }
             Some(_) => {}
         }
-        Ok(Store { connection, path: shown })
+        Ok(Store {
+            connection,
+            path: shown,
+        })
     }
 
     fn error(&self, source: rusqlite::Error) -> ServerError {
-        ServerError::Database { path: self.path.clone(), source }
+        ServerError::Database {
+            path: self.path.clone(),
+            source,
+        }
     }
 
     /// Every session token, to tell a live session from a guessed one before the database is asked.
     pub fn tokens(&self) -> Result<Vec<String>, ServerError> {
-        let mut statement = self.connection.prepare("SELECT token FROM sessions").map_err(|e| self.error(e))?;
-        let tokens = statement.query_map([], |row| row.get(0)).and_then(Iterator::collect);
+        let mut statement = self
+            .connection
+            .prepare("SELECT token FROM sessions")
+            .map_err(|e| self.error(e))?;
+        let tokens = statement
+            .query_map([], |row| row.get(0))
+            .and_then(Iterator::collect);
         tokens.map_err(|e| self.error(e))
     }
 
     /// A new session; `None` if the participant already has one.
-    pub fn create_session(&self, participant: &str, token: &str, now_ms: i64) -> Result<Option<Session>, ServerError> {
+    pub fn create_session(
+        &self,
+        participant: &str,
+        token: &str,
+        now_ms: i64,
+    ) -> Result<Option<Session>, ServerError> {
         let inserted = self
             .connection
             .execute(
@@ -219,7 +245,13 @@ impl Store {
         row.map_err(|e| self.error(e))
     }
 
-    pub fn record_rejection(&self, session: i64, reason: &str, device: &str, now_ms: i64) -> Result<(), ServerError> {
+    pub fn record_rejection(
+        &self,
+        session: i64,
+        reason: &str,
+        device: &str,
+        now_ms: i64,
+    ) -> Result<(), ServerError> {
         self.connection
             .execute(
                 "INSERT INTO rejections (session, time_ms, reason, device) VALUES (?1, ?2, ?3, ?4)",
@@ -230,7 +262,10 @@ impl Store {
     }
 
     /// Completed and in-progress (active since `active_since_ms`) sessions per playlist id.
-    pub fn playlist_counts(&self, active_since_ms: i64) -> Result<HashMap<String, PlaylistCounts>, ServerError> {
+    pub fn playlist_counts(
+        &self,
+        active_since_ms: i64,
+    ) -> Result<HashMap<String, PlaylistCounts>, ServerError> {
         let mut statement = self
             .connection
             .prepare(
@@ -240,14 +275,27 @@ impl Store {
             .map_err(|e| self.error(e))?;
         let rows = statement
             .query_map([active_since_ms], |row| {
-                Ok((row.get::<_, String>(0)?, PlaylistCounts { completed: row.get(1)?, in_progress: row.get(2)? }))
+                Ok((
+                    row.get::<_, String>(0)?,
+                    PlaylistCounts {
+                        completed: row.get(1)?,
+                        in_progress: row.get(2)?,
+                    },
+                ))
             })
             .and_then(Iterator::collect);
         rows.map_err(|e| self.error(e))
     }
 
     /// Gives the session its playlist and trial order and stores its device facts.
-    pub fn assign(&self, session: i64, playlist: &str, trial_order: &[&str], device: &str, now_ms: i64) -> Result<(), ServerError> {
+    pub fn assign(
+        &self,
+        session: i64,
+        playlist: &str,
+        trial_order: &[&str],
+        device: &str,
+        now_ms: i64,
+    ) -> Result<(), ServerError> {
         self.connection
             .execute(
                 "UPDATE sessions SET playlist = ?2, trial_order = ?3, device = ?4, last_seen_ms = ?5 WHERE id = ?1 AND playlist IS NULL",
@@ -268,8 +316,17 @@ impl Store {
     }
 
     /// Records that a trial's videos started; a trial started again (after a reload) counts its starts.
-    pub fn start_trial(&self, session: &Session, trial: &str, now_ms: i64) -> Result<(), ServerError> {
-        let starts = if session.current_trial.as_deref() == Some(trial) { session.current_starts + 1 } else { 1 };
+    pub fn start_trial(
+        &self,
+        session: &Session,
+        trial: &str,
+        now_ms: i64,
+    ) -> Result<(), ServerError> {
+        let starts = if session.current_trial.as_deref() == Some(trial) {
+            session.current_starts + 1
+        } else {
+            1
+        };
         self.connection
             .execute(
                 "UPDATE sessions SET current_trial = ?2, current_started_ms = ?3, current_starts = ?4, last_seen_ms = ?3 WHERE id = ?1",
@@ -281,9 +338,17 @@ impl Store {
 
     /// Stores a rating and, with the playlist's last one, the completion, in one transaction.
     /// Returns false (storing nothing) if the trial was already rated.
-    pub fn add_rating(&mut self, session: &Session, rating: &NewRating, completion_code: Option<&str>) -> Result<bool, ServerError> {
+    pub fn add_rating(
+        &mut self,
+        session: &Session,
+        rating: &NewRating,
+        completion_code: Option<&str>,
+    ) -> Result<bool, ServerError> {
         let path = self.path.clone();
-        let database = |source| ServerError::Database { path: path.clone(), source };
+        let database = |source| ServerError::Database {
+            path: path.clone(),
+            source,
+        };
         let transaction = self.connection.transaction().map_err(database)?;
         let inserted = transaction
             .execute(
@@ -320,7 +385,14 @@ impl Store {
         Ok(true)
     }
 
-    pub fn log_refusal(&self, address: &str, route: &str, participant: Option<&str>, reason: &str, now_ms: i64) -> Result<(), ServerError> {
+    pub fn log_refusal(
+        &self,
+        address: &str,
+        route: &str,
+        participant: Option<&str>,
+        reason: &str,
+        now_ms: i64,
+    ) -> Result<(), ServerError> {
         self.connection
             .execute(
                 "INSERT INTO refusals (time_ms, address, route, participant, reason) VALUES (?1, ?2, ?3, ?4, ?5)",
@@ -354,7 +426,9 @@ impl Store {
             .connection
             .prepare("SELECT reason, COUNT(*) FROM rejections GROUP BY reason ORDER BY reason")
             .map_err(|e| self.error(e))?;
-        let rows = statement.query_map([], |row| Ok((row.get(0)?, row.get(1)?))).and_then(Iterator::collect);
+        let rows = statement
+            .query_map([], |row| Ok((row.get(0)?, row.get(1)?)))
+            .and_then(Iterator::collect);
         rows.map_err(|e| self.error(e))
     }
 
@@ -386,13 +460,23 @@ pub fn export_ratings(path: &Path, scope: ExportScope) -> Result<Vec<Rating>, Se
     if !path.is_file() {
         return Err(ServerError::Input(format!("{shown}: no such database")));
     }
-    let database = |source| ServerError::Database { path: shown.clone(), source };
-    let connection = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY).map_err(database)?;
+    let database = |source| ServerError::Database {
+        path: shown.clone(),
+        source,
+    };
+    let connection =
+        Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY).map_err(database)?;
     let has_ratings: bool = connection
-        .query_row("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'ratings'", [], |row| row.get(0))
+        .query_row(
+            "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'ratings'",
+            [],
+            |row| row.get(0),
+        )
         .map_err(database)?;
     if !has_ratings {
-        return Err(ServerError::Input(format!("{shown}: not a tmqa study database (no ratings table)")));
+        return Err(ServerError::Input(format!(
+            "{shown}: not a tmqa study database (no ratings table)"
+        )));
     }
     let mut statement = connection
         .prepare(
@@ -411,7 +495,11 @@ pub fn export_ratings(path: &Path, scope: ExportScope) -> Result<Vec<Rating>, Se
                 trial: row.get(2)?,
                 stimulus: row.get(3)?,
                 kind: TrialKind::parse(&kind).ok_or_else(|| {
-                    rusqlite::Error::FromSqlConversionFailure(4, rusqlite::types::Type::Text, format!("unknown trial kind {kind:?}").into())
+                    rusqlite::Error::FromSqlConversionFailure(
+                        4,
+                        rusqlite::types::Type::Text,
+                        format!("unknown trial kind {kind:?}").into(),
+                    )
                 })?,
                 score: row.get(5)?,
                 time: rfc3339_ms(row.get(6)?),
@@ -431,15 +519,35 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("study.sqlite");
         let store = Store::open(&path, "fingerprint-a").unwrap();
-        let journal: String = store.connection.query_row("PRAGMA journal_mode", [], |row| row.get(0)).unwrap();
-        let synchronous: i64 = store.connection.query_row("PRAGMA synchronous", [], |row| row.get(0)).unwrap();
-        assert_eq!((journal.as_str(), synchronous), ("wal", 2), "WAL with synchronous = FULL (2)");
+        let journal: String = store
+            .connection
+            .query_row("PRAGMA journal_mode", [], |row| row.get(0))
+            .unwrap();
+        let synchronous: i64 = store
+            .connection
+            .query_row("PRAGMA synchronous", [], |row| row.get(0))
+            .unwrap();
+        assert_eq!(
+            (journal.as_str(), synchronous),
+            ("wal", 2),
+            "WAL with synchronous = FULL (2)"
+        );
         assert!(store.create_session("p1", "token1", 0).unwrap().is_some());
-        assert!(store.create_session("p1", "token2", 0).unwrap().is_none(), "one session per participant id");
+        assert!(
+            store.create_session("p1", "token2", 0).unwrap().is_none(),
+            "one session per participant id"
+        );
         drop(store);
-        assert!(Store::open(&path, "fingerprint-a").unwrap().session("token1").unwrap().is_some());
+        assert!(Store::open(&path, "fingerprint-a")
+            .unwrap()
+            .session("token1")
+            .unwrap()
+            .is_some());
         let foreign = Store::open(&path, "fingerprint-b").err().unwrap();
-        assert!(foreign.to_string().contains("another playlist file"), "{foreign}");
+        assert!(
+            foreign.to_string().contains("another playlist file"),
+            "{foreign}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -11,7 +11,15 @@ pub const PLAYLIST_FORMAT: &str = "tmqa-playlists";
 /// The playlist file version this crate writes and reads.
 pub const PLAYLIST_FORMAT_VERSION: u32 = 1;
 /// The ratings CSV's columns, in order. Readers find columns by name and ignore others.
-pub const RATINGS_COLUMNS: [&str; 7] = ["participant", "playlist", "trial", "stimulus", "kind", "score", "time"];
+pub const RATINGS_COLUMNS: [&str; 7] = [
+    "participant",
+    "playlist",
+    "trial",
+    "stimulus",
+    "kind",
+    "score",
+    "time",
+];
 
 /// Everything a study needs: the videos' format, the training pairs and the playlists.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -101,9 +109,14 @@ impl TrialKind {
     }
 
     pub fn parse(text: &str) -> Option<TrialKind> {
-        [TrialKind::Stimulus, TrialKind::GuPoor, TrialKind::GuHigh, TrialKind::GuRepeat]
-            .into_iter()
-            .find(|kind| kind.as_str() == text)
+        [
+            TrialKind::Stimulus,
+            TrialKind::GuPoor,
+            TrialKind::GuHigh,
+            TrialKind::GuRepeat,
+        ]
+        .into_iter()
+        .find(|kind| kind.as_str() == text)
     }
 }
 
@@ -127,7 +140,10 @@ pub enum FormatError {
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
 }
 
 impl PlaylistFile {
@@ -135,25 +151,41 @@ impl PlaylistFile {
     /// every video listed, training levels 1..5, repeated golden units shown exactly twice.
     pub fn validate(&self) -> Result<(), String> {
         if self.format != PLAYLIST_FORMAT {
-            return Err(format!("format is {:?}, expected {PLAYLIST_FORMAT:?}", self.format));
+            return Err(format!(
+                "format is {:?}, expected {PLAYLIST_FORMAT:?}",
+                self.format
+            ));
         }
         if self.version != PLAYLIST_FORMAT_VERSION {
-            return Err(format!("version {} is not supported (this tmqa reads {PLAYLIST_FORMAT_VERSION})", self.version));
+            return Err(format!(
+                "version {} is not supported (this tmqa reads {PLAYLIST_FORMAT_VERSION})",
+                self.version
+            ));
         }
         let videos: HashSet<&str> = self.videos.iter().map(String::as_str).collect();
         let check_video = |video: &str| -> Result<(), String> {
             let path = Path::new(video);
-            if video.is_empty() || path.is_absolute() || path.components().any(|c| !matches!(c, std::path::Component::Normal(_))) {
+            if video.is_empty()
+                || path.is_absolute()
+                || path
+                    .components()
+                    .any(|c| !matches!(c, std::path::Component::Normal(_)))
+            {
                 return Err(format!("video path {video:?} is not a plain relative path"));
             }
             if !videos.contains(video) {
-                return Err(format!("video {video:?} is used but not listed in \"videos\""));
+                return Err(format!(
+                    "video {video:?} is used but not listed in \"videos\""
+                ));
             }
             Ok(())
         };
         for pair in &self.training {
             if !(1..=5).contains(&pair.expected) {
-                return Err(format!("training pair {} expects {}, outside 1..5", pair.stimulus, pair.expected));
+                return Err(format!(
+                    "training pair {} expects {}, outside 1..5",
+                    pair.stimulus, pair.expected
+                ));
             }
             check_video(&pair.reference_video)?;
             check_video(&pair.stimulus_video)?;
@@ -167,17 +199,26 @@ impl PlaylistFile {
             let mut repeats = 0;
             for trial in &playlist.trials {
                 if !trial_ids.insert(trial.trial.as_str()) {
-                    return Err(format!("playlist {}: trial id {:?} appears twice", playlist.id, trial.trial));
+                    return Err(format!(
+                        "playlist {}: trial id {:?} appears twice",
+                        playlist.id, trial.trial
+                    ));
                 }
                 if !(1.0..=5.0).contains(&trial.pseudo_mos) {
-                    return Err(format!("playlist {}: trial {} has pseudo-MOS {} outside 1..5", playlist.id, trial.trial, trial.pseudo_mos));
+                    return Err(format!(
+                        "playlist {}: trial {} has pseudo-MOS {} outside 1..5",
+                        playlist.id, trial.trial, trial.pseudo_mos
+                    ));
                 }
                 check_video(&trial.reference_video)?;
                 check_video(&trial.stimulus_video)?;
                 repeats += usize::from(trial.kind == TrialKind::GuRepeat);
             }
             if repeats != 0 && repeats != 2 {
-                return Err(format!("playlist {}: the repeated golden unit is shown {repeats} times, expected 2", playlist.id));
+                return Err(format!(
+                    "playlist {}: the repeated golden unit is shown {repeats} times, expected 2",
+                    playlist.id
+                ));
             }
         }
         Ok(())
@@ -197,41 +238,59 @@ impl FormatError {
 /// Validates a playlist file and writes it as pretty JSON, atomically.
 pub fn write_playlist_file(path: &Path, file: &PlaylistFile) -> Result<(), FormatError> {
     let shown = path.display().to_string();
-    file.validate().map_err(|message| FormatError::Invalid { path: shown.clone(), message })?;
+    file.validate().map_err(|message| FormatError::Invalid {
+        path: shown.clone(),
+        message,
+    })?;
     let text = serde_json::to_string_pretty(file).expect("a playlist file serialises");
     write_atomically(path, text.as_bytes())
 }
 
 /// Writes `bytes` through a temporary sibling and a rename: no half-written output.
 pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FormatError> {
-    tmqa_mesh::atomic_write_bytes(path, bytes)
-        .map_err(|e| FormatError::Io { path: path.display().to_string(), source: std::io::Error::other(e.to_string()) })
+    tmqa_mesh::atomic_write_bytes(path, bytes).map_err(|e| FormatError::Io {
+        path: path.display().to_string(),
+        source: std::io::Error::other(e.to_string()),
+    })
 }
 
 /// Reads a ratings CSV (columns found by name, see [`RATINGS_COLUMNS`]); scores must be
 /// 1..5 and kinds known.
 pub fn read_ratings(path: &Path) -> Result<Vec<Rating>, FormatError> {
-    crate::table::Table::read_rows(path, RATINGS_COLUMNS, |table, i, [participant, playlist, trial, stimulus, kind, score, time]| {
-        let row = &table.rows[i];
-        let kind_text = row[kind].trim();
-        let parsed_kind = TrialKind::parse(kind_text)
-            .ok_or_else(|| table.invalid(format!("line {}: kind {kind_text:?} is not stimulus, gu_poor, gu_high or gu_repeat", i + 2)))?;
-        let score_text = row[score].trim();
-        let parsed_score = score_text
-            .parse::<u8>()
-            .ok()
-            .filter(|s| (1..=5).contains(s))
-            .ok_or_else(|| table.invalid(format!("line {}: score {score_text:?} is not an integer 1..5", i + 2)))?;
-        Ok(Rating {
-            participant: row[participant].clone(),
-            playlist: row[playlist].clone(),
-            trial: row[trial].clone(),
-            stimulus: row[stimulus].clone(),
-            kind: parsed_kind,
-            score: parsed_score,
-            time: row[time].clone(),
-        })
-    })
+    crate::table::Table::read_rows(
+        path,
+        RATINGS_COLUMNS,
+        |table, i, [participant, playlist, trial, stimulus, kind, score, time]| {
+            let row = &table.rows[i];
+            let kind_text = row[kind].trim();
+            let parsed_kind = TrialKind::parse(kind_text).ok_or_else(|| {
+                table.invalid(format!(
+                    "line {}: kind {kind_text:?} is not stimulus, gu_poor, gu_high or gu_repeat",
+                    i + 2
+                ))
+            })?;
+            let score_text = row[score].trim();
+            let parsed_score = score_text
+                .parse::<u8>()
+                .ok()
+                .filter(|s| (1..=5).contains(s))
+                .ok_or_else(|| {
+                    table.invalid(format!(
+                        "line {}: score {score_text:?} is not an integer 1..5",
+                        i + 2
+                    ))
+                })?;
+            Ok(Rating {
+                participant: row[participant].clone(),
+                playlist: row[playlist].clone(),
+                trial: row[trial].clone(),
+                stimulus: row[stimulus].clone(),
+                kind: parsed_kind,
+                score: parsed_score,
+                time: row[time].clone(),
+            })
+        },
+    )
 }
 
 /// The ratings CSV's text: a header of the [`RATINGS_COLUMNS`], one row per rating (fields
@@ -240,7 +299,15 @@ pub fn ratings_text(ratings: &[Rating]) -> String {
     let mut text = RATINGS_COLUMNS.join(",") + "\n";
     for r in ratings {
         let score = r.score.to_string();
-        text += &crate::table::line([&r.participant, &r.playlist, &r.trial, &r.stimulus, r.kind.as_str(), &score, &r.time]);
+        text += &crate::table::line([
+            &r.participant,
+            &r.playlist,
+            &r.trial,
+            &r.stimulus,
+            r.kind.as_str(),
+            &score,
+            &r.time,
+        ]);
         text.push('\n');
     }
     text
@@ -254,10 +321,18 @@ pub fn write_ratings(path: &Path, ratings: &[Rating]) -> Result<(), FormatError>
 /// Reads and validates a playlist file.
 pub fn read_playlist_file(path: &Path) -> Result<PlaylistFile, FormatError> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| FormatError::Io { path: shown.clone(), source })?;
-    let file: PlaylistFile =
-        serde_json::from_str(&text).map_err(|e| FormatError::Invalid { path: shown.clone(), message: e.to_string() })?;
-    file.validate().map_err(|message| FormatError::Invalid { path: shown, message })?;
+    let text = std::fs::read_to_string(path).map_err(|source| FormatError::Io {
+        path: shown.clone(),
+        source,
+    })?;
+    let file: PlaylistFile = serde_json::from_str(&text).map_err(|e| FormatError::Invalid {
+        path: shown.clone(),
+        message: e.to_string(),
+    })?;
+    file.validate().map_err(|message| FormatError::Invalid {
+        path: shown,
+        message,
+    })?;
     Ok(file)
 }
 
@@ -278,32 +353,52 @@ mod tests {
     }
 
     fn file(trials: Vec<Trial>) -> PlaylistFile {
-        let mut videos: Vec<String> =
-            trials.iter().flat_map(|t| [t.reference_video.clone(), t.stimulus_video.clone()]).collect();
+        let mut videos: Vec<String> = trials
+            .iter()
+            .flat_map(|t| [t.reference_video.clone(), t.stimulus_video.clone()])
+            .collect();
         videos.sort();
         videos.dedup();
         PlaylistFile {
             format: PLAYLIST_FORMAT.into(),
             version: PLAYLIST_FORMAT_VERSION,
-            video: VideoSpec { width: 650, height: 550, fps: 30, seconds: 8.0, bitrate_kbps: 5000 },
+            video: VideoSpec {
+                width: 650,
+                height: 550,
+                fps: 30,
+                seconds: 8.0,
+                bitrate_kbps: 5000,
+            },
             training: vec![],
-            playlists: vec![Playlist { id: "p000".into(), trials }],
+            playlists: vec![Playlist {
+                id: "p000".into(),
+                trials,
+            }],
             videos,
         }
     }
 
     #[test]
     fn a_playlist_file_round_trips_through_json() {
-        let original = file(vec![trial("t00", TrialKind::Stimulus), trial("t01", TrialKind::GuPoor)]);
+        let original = file(vec![
+            trial("t00", TrialKind::Stimulus),
+            trial("t01", TrialKind::GuPoor),
+        ]);
         original.validate().unwrap();
         let text = serde_json::to_string(&original).unwrap();
         assert!(text.contains("\"kind\":\"gu_poor\""));
-        assert_eq!(serde_json::from_str::<PlaylistFile>(&text).unwrap(), original);
+        assert_eq!(
+            serde_json::from_str::<PlaylistFile>(&text).unwrap(),
+            original
+        );
     }
 
     #[test]
     fn duplicate_trial_ids_and_unlisted_videos_are_refused() {
-        let twice = file(vec![trial("t00", TrialKind::Stimulus), trial("t00", TrialKind::Stimulus)]);
+        let twice = file(vec![
+            trial("t00", TrialKind::Stimulus),
+            trial("t00", TrialKind::Stimulus),
+        ]);
         assert!(twice.validate().unwrap_err().contains("appears twice"));
         let mut unlisted = file(vec![trial("t00", TrialKind::Stimulus)]);
         unlisted.videos.pop();
@@ -311,14 +406,23 @@ mod tests {
         let mut escaping = file(vec![trial("t00", TrialKind::Stimulus)]);
         escaping.playlists[0].trials[0].stimulus_video = "../secret.mp4".into();
         escaping.videos.push("../secret.mp4".into());
-        assert!(escaping.validate().unwrap_err().contains("plain relative path"));
+        assert!(escaping
+            .validate()
+            .unwrap_err()
+            .contains("plain relative path"));
     }
 
     #[test]
     fn a_repeated_golden_unit_must_be_shown_exactly_twice() {
-        let once = file(vec![trial("t00", TrialKind::GuRepeat), trial("t01", TrialKind::Stimulus)]);
+        let once = file(vec![
+            trial("t00", TrialKind::GuRepeat),
+            trial("t01", TrialKind::Stimulus),
+        ]);
         assert!(once.validate().unwrap_err().contains("shown 1 times"));
-        let twice = file(vec![trial("t00", TrialKind::GuRepeat), trial("t01", TrialKind::GuRepeat)]);
+        let twice = file(vec![
+            trial("t00", TrialKind::GuRepeat),
+            trial("t01", TrialKind::GuRepeat),
+        ]);
         twice.validate().unwrap();
     }
 
@@ -337,15 +441,28 @@ mod tests {
         };
         write_ratings(&path, std::slice::from_ref(&rating)).unwrap();
         assert_eq!(read_ratings(&path).unwrap(), [rating]);
-        std::fs::write(&path, "participant,playlist,trial,stimulus,kind,score,time\na,p,t,s,stimulus,6,x\n").unwrap();
+        std::fs::write(
+            &path,
+            "participant,playlist,trial,stimulus,kind,score,time\na,p,t,s,stimulus,6,x\n",
+        )
+        .unwrap();
         let err = read_ratings(&path).unwrap_err();
-        assert!(err.to_string().ends_with("ratings.csv: line 2: score \"6\" is not an integer 1..5"), "{err}");
+        assert!(
+            err.to_string()
+                .ends_with("ratings.csv: line 2: score \"6\" is not an integer 1..5"),
+            "{err}"
+        );
         assert!(err.is_bad_input());
     }
 
     #[test]
     fn trial_kinds_parse_their_own_names() {
-        for kind in [TrialKind::Stimulus, TrialKind::GuPoor, TrialKind::GuHigh, TrialKind::GuRepeat] {
+        for kind in [
+            TrialKind::Stimulus,
+            TrialKind::GuPoor,
+            TrialKind::GuHigh,
+            TrialKind::GuRepeat,
+        ] {
             assert_eq!(TrialKind::parse(kind.as_str()), Some(kind));
         }
         assert_eq!(TrialKind::parse("gold"), None);

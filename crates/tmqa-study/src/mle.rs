@@ -61,7 +61,11 @@ pub fn solve(participants: &[&Participant]) -> MleResult {
     let observations: Vec<(usize, usize, f64)> = participants
         .iter()
         .enumerate()
-        .flat_map(|(s, p)| p.scores.iter().map(move |(stimulus, &x)| (stimulus.as_str(), s, x)))
+        .flat_map(|(s, p)| {
+            p.scores
+                .iter()
+                .map(move |(stimulus, &x)| (stimulus.as_str(), s, x))
+        })
         .map(|(stimulus, s, x)| (stimulus_index[stimulus], s, x))
         .collect();
     let (n_e, n_s) = (stimulus_index.len(), participants.len());
@@ -109,7 +113,11 @@ pub fn solve(participants: &[&Participant]) -> MleResult {
         entry.0 += bias[s];
         entry.1 += 1;
     }
-    let shift = |node: usize| bias_sum.get(&group[node]).map_or(0.0, |&(sum, n)| sum / n as f64);
+    let shift = |node: usize| {
+        bias_sum
+            .get(&group[node])
+            .map_or(0.0, |&(sum, n)| sum / n as f64)
+    };
     let mut weight = vec![0.0; n_e];
     for &(e, s, _) in &observations {
         weight[e] += 1.0 / (inconsistency[s] * inconsistency[s]);
@@ -127,7 +135,11 @@ pub fn solve(participants: &[&Participant]) -> MleResult {
         participants: participants
             .iter()
             .enumerate()
-            .map(|(s, p)| MleParticipant { participant: p.id.clone(), bias: bias[s] - shift(n_e + s), inconsistency: inconsistency[s] })
+            .map(|(s, p)| MleParticipant {
+                participant: p.id.clone(),
+                bias: bias[s] - shift(n_e + s),
+                inconsistency: inconsistency[s],
+            })
             .collect(),
         iterations,
     }
@@ -153,12 +165,20 @@ fn groups(observations: &[(usize, usize, f64)], n_e: usize, n_s: usize) -> Vec<u
 
 /// Each participant's residual spread sqrt(mean (x - q_e - b_s)^2): the inconsistency that
 /// maximises the likelihood given q and b.
-fn spread(observations: &[(usize, usize, f64)], quality: &[f64], bias: &[f64], count_s: &[usize]) -> Vec<f64> {
+fn spread(
+    observations: &[(usize, usize, f64)],
+    quality: &[f64],
+    bias: &[f64],
+    count_s: &[usize],
+) -> Vec<f64> {
     let mut sum = vec![0.0; bias.len()];
     for &(e, s, x) in observations {
         sum[s] += (x - quality[e] - bias[s]).powi(2);
     }
-    sum.iter().zip(count_s).map(|(&v, &n)| (v / n as f64).sqrt().max(MIN_INCONSISTENCY)).collect()
+    sum.iter()
+        .zip(count_s)
+        .map(|(&v, &n)| (v / n as f64).sqrt().max(MIN_INCONSISTENCY))
+        .collect()
 }
 
 #[cfg(test)]
@@ -179,7 +199,12 @@ mod tests {
                 scores: truth
                     .iter()
                     .enumerate()
-                    .map(|(e, q)| (format!("e{e:03}"), q + biases[s % 6] + spreads[s % 6] * rng.normal()))
+                    .map(|(e, q)| {
+                        (
+                            format!("e{e:03}"),
+                            q + biases[s % 6] + spreads[s % 6] * rng.normal(),
+                        )
+                    })
                     .collect(),
                 gu_poor: None,
                 gu_high: None,
@@ -188,13 +213,27 @@ mod tests {
             .collect();
         let refs: Vec<&Participant> = participants.iter().collect();
         let result = solve(&refs);
-        let error = result.stimuli.iter().zip(&truth).map(|(r, q)| (r.quality - q).powi(2)).sum::<f64>() / truth.len() as f64;
+        let error = result
+            .stimuli
+            .iter()
+            .zip(&truth)
+            .map(|(r, q)| (r.quality - q).powi(2))
+            .sum::<f64>()
+            / truth.len() as f64;
         assert!(error.sqrt() < 0.1, "rmse {}", error.sqrt());
         for (s, p) in result.participants.iter().enumerate() {
             // Four standard errors of a mean of 200 scores.
             let tolerance = 4.0 * spreads[s % 6] / 200f64.sqrt() + 0.02;
-            assert!((p.bias - biases[s % 6]).abs() < tolerance, "participant {s}: bias {}", p.bias);
-            assert!((p.inconsistency - spreads[s % 6]).abs() < tolerance, "participant {s}: inconsistency {}", p.inconsistency);
+            assert!(
+                (p.bias - biases[s % 6]).abs() < tolerance,
+                "participant {s}: bias {}",
+                p.bias
+            );
+            assert!(
+                (p.inconsistency - spreads[s % 6]).abs() < tolerance,
+                "participant {s}: inconsistency {}",
+                p.inconsistency
+            );
         }
         let mean_bias = result.participants.iter().map(|p| p.bias).sum::<f64>() / 24.0;
         assert!(mean_bias.abs() < 1e-12);
@@ -207,15 +246,25 @@ mod tests {
         let participant = |id: &str, offset: f64, stimuli: &[(&str, f64)]| Participant {
             id: id.into(),
             playlist: "p".into(),
-            scores: stimuli.iter().map(|(s, q)| (s.to_string(), q + offset)).collect(),
+            scores: stimuli
+                .iter()
+                .map(|(s, q)| (s.to_string(), q + offset))
+                .collect(),
             gu_poor: None,
             gu_high: None,
             gu_repeat: vec![],
         };
-        let (a, b) = ([("a1", 2.0), ("a2", 3.0), ("a3", 4.0)], [("b1", 2.0), ("b2", 3.0), ("b3", 4.5)]);
+        let (a, b) = (
+            [("a1", 2.0), ("a2", 3.0), ("a3", 4.0)],
+            [("b1", 2.0), ("b2", 3.0), ("b3", 4.5)],
+        );
         let people = [
-            participant("x", 1.2, &a), participant("y", 1.0, &a), participant("z", 0.8, &a),
-            participant("u", -0.8, &b), participant("v", -1.0, &b), participant("w", -1.2, &b),
+            participant("x", 1.2, &a),
+            participant("y", 1.0, &a),
+            participant("z", 0.8, &a),
+            participant("u", -0.8, &b),
+            participant("v", -1.0, &b),
+            participant("w", -1.2, &b),
         ];
         let result = solve(&people.iter().collect::<Vec<_>>());
         let biases: Vec<f64> = result.participants.iter().map(|p| p.bias).collect();

@@ -49,7 +49,13 @@ pub fn mos_table<'a>(participants: impl IntoIterator<Item = &'a Participant>) ->
         .into_iter()
         .map(|(stimulus, scores)| {
             let (mos, sd, _) = moments(&scores);
-            MosRow { stimulus: stimulus.to_owned(), mos, sd, n: scores.len(), ci: ci95(sd, scores.len()) }
+            MosRow {
+                stimulus: stimulus.to_owned(),
+                mos,
+                sd,
+                n: scores.len(),
+                ci: ci95(sd, scores.len()),
+            }
         })
         .collect()
 }
@@ -60,7 +66,11 @@ pub const MOS_COLUMNS: [&str; 6] = ["stimulus", "MOS", "sd", "freq", "CI", "MOS_
 /// Writes the table as R's `write.csv` wrote the paper's: quoted header and names, numbers
 /// with 15 significant digits.
 pub fn write_mos_table(path: &Path, rows: &[MosRow]) -> Result<(), FormatError> {
-    let mut text = MOS_COLUMNS.iter().map(|c| format!("\"{c}\"")).collect::<Vec<_>>().join(",");
+    let mut text = MOS_COLUMNS
+        .iter()
+        .map(|c| format!("\"{c}\""))
+        .collect::<Vec<_>>()
+        .join(",");
     text.push('\n');
     for row in rows {
         text += &format!(
@@ -78,23 +88,35 @@ pub fn write_mos_table(path: &Path, rows: &[MosRow]) -> Result<(), FormatError> 
 
 /// Reads a MOS table (the paper's or one `tmqa mos` wrote): columns stimulus, MOS, sd, freq, CI.
 pub fn read_mos_table(path: &Path) -> Result<Vec<MosRow>, FormatError> {
-    Table::read_rows(path, ["stimulus", "MOS", "sd", "freq", "CI"], |table, i, [stimulus, mos, sd, n, ci]| {
-        let count = table.number(i, n)?;
-        if count < 1.0 || count.fract() != 0.0 {
-            return Err(table.invalid(format!("line {}: freq {count} is not a positive integer", i + 2)));
-        }
-        Ok(MosRow {
-            stimulus: table.rows[i][stimulus].clone(),
-            mos: table.number(i, mos)?,
-            sd: table.number(i, sd)?,
-            n: count as usize,
-            ci: table.number(i, ci)?,
-        })
-    })
+    Table::read_rows(
+        path,
+        ["stimulus", "MOS", "sd", "freq", "CI"],
+        |table, i, [stimulus, mos, sd, n, ci]| {
+            let count = table.number(i, n)?;
+            if count < 1.0 || count.fract() != 0.0 {
+                return Err(table.invalid(format!(
+                    "line {}: freq {count} is not a positive integer",
+                    i + 2
+                )));
+            }
+            Ok(MosRow {
+                stimulus: table.rows[i][stimulus].clone(),
+                mos: table.number(i, mos)?,
+                sd: table.number(i, sd)?,
+                n: count as usize,
+                ci: table.number(i, ci)?,
+            })
+        },
+    )
 }
 
 /// As the paper's figure of section 4.4: histograms of the raw scores (1..5) and of the MOS (bins of 0.25).
-pub fn plot_histograms(raw_path: &Path, mos_path: &Path, participants: &[&Participant], rows: &[MosRow]) -> Result<(), FormatError> {
+pub fn plot_histograms(
+    raw_path: &Path,
+    mos_path: &Path,
+    participants: &[&Participant],
+    rows: &[MosRow],
+) -> Result<(), FormatError> {
     let mut raw = [0usize; 5];
     for p in participants {
         for &score in p.scores.values() {
@@ -102,7 +124,14 @@ pub fn plot_histograms(raw_path: &Path, mos_path: &Path, participants: &[&Partic
         }
     }
     let top = *raw.iter().max().unwrap_or(&1) as f64 * 1.1;
-    let axes = Axes { x: (0.5, 5.5), y: (0.0, top.max(1.0)), x_label: "raw score", y_label: "ratings", title: "distribution of raw scores", x_ticks: true };
+    let axes = Axes {
+        x: (0.5, 5.5),
+        y: (0.0, top.max(1.0)),
+        x_label: "raw score",
+        y_label: "ratings",
+        title: "distribution of raw scores",
+        x_ticks: true,
+    };
     let mut chart = Chart::new(640, 480, axes);
     for (k, &count) in raw.iter().enumerate() {
         chart.bar(k as f64 + 0.6, k as f64 + 1.4, count as f64, BLUE);
@@ -113,20 +142,39 @@ pub fn plot_histograms(raw_path: &Path, mos_path: &Path, participants: &[&Partic
         bins[(((row.mos - 1.0) / 0.25) as usize).min(15)] += 1;
     }
     let top = *bins.iter().max().unwrap_or(&1) as f64 * 1.1;
-    let axes = Axes { x: (1.0, 5.0), y: (0.0, top.max(1.0)), x_label: "MOS", y_label: "stimuli", title: "distribution of MOS", x_ticks: true };
+    let axes = Axes {
+        x: (1.0, 5.0),
+        y: (0.0, top.max(1.0)),
+        x_label: "MOS",
+        y_label: "stimuli",
+        title: "distribution of MOS",
+        x_ticks: true,
+    };
     let mut chart = Chart::new(640, 480, axes);
     for (k, &count) in bins.iter().enumerate() {
-        chart.bar(1.0 + 0.25 * k as f64, 1.25 + 0.25 * k as f64, count as f64, BLUE);
+        chart.bar(
+            1.0 + 0.25 * k as f64,
+            1.25 + 0.25 * k as f64,
+            count as f64,
+            BLUE,
+        );
     }
     chart.save(mos_path)
 }
 
 /// As the paper's figure of section 4.4: box plots of the stimuli's CIs per source (mean as a circle).
 /// `source_of` names a stimulus' source.
-pub fn plot_ci_boxes(path: &Path, rows: &[MosRow], source_of: impl Fn(&str) -> String) -> Result<(), FormatError> {
+pub fn plot_ci_boxes(
+    path: &Path,
+    rows: &[MosRow],
+    source_of: impl Fn(&str) -> String,
+) -> Result<(), FormatError> {
     let mut by_source: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     for row in rows {
-        by_source.entry(source_of(&row.stimulus)).or_default().push(row.ci);
+        by_source
+            .entry(source_of(&row.stimulus))
+            .or_default()
+            .push(row.ci);
     }
     let top = rows.iter().map(|r| r.ci).fold(0.0, f64::max).max(0.05) * 1.1;
     let names: Vec<String> = by_source.keys().cloned().collect();

@@ -15,30 +15,54 @@ const WHITE: Rgb<u8> = Rgb([255, 255, 255]);
 
 /// Each glyph: 5 rows of 3 pixels, `#` set.
 const GLYPHS: &[(char, [&str; 5])] = &[
-    ('A', [".#.", "#.#", "###", "#.#", "#.#"]), ('B', ["##.", "#.#", "##.", "#.#", "##."]),
-    ('C', [".##", "#..", "#..", "#..", ".##"]), ('D', ["##.", "#.#", "#.#", "#.#", "##."]),
-    ('E', ["###", "#..", "##.", "#..", "###"]), ('F', ["###", "#..", "##.", "#..", "#.."]),
-    ('G', [".##", "#..", "#.#", "#.#", ".##"]), ('H', ["#.#", "#.#", "###", "#.#", "#.#"]),
-    ('I', ["###", ".#.", ".#.", ".#.", "###"]), ('J', ["..#", "..#", "..#", "#.#", ".#."]),
-    ('K', ["#.#", "#.#", "##.", "#.#", "#.#"]), ('L', ["#..", "#..", "#..", "#..", "###"]),
-    ('M', ["#.#", "###", "###", "#.#", "#.#"]), ('N', ["##.", "#.#", "#.#", "#.#", "#.#"]),
-    ('O', [".#.", "#.#", "#.#", "#.#", ".#."]), ('P', ["##.", "#.#", "##.", "#..", "#.."]),
-    ('Q', [".#.", "#.#", "#.#", "##.", ".##"]), ('R', ["##.", "#.#", "##.", "#.#", "#.#"]),
-    ('S', [".##", "#..", ".#.", "..#", "##."]), ('T', ["###", ".#.", ".#.", ".#.", ".#."]),
-    ('U', ["#.#", "#.#", "#.#", "#.#", "###"]), ('V', ["#.#", "#.#", "#.#", "#.#", ".#."]),
-    ('W', ["#.#", "#.#", "###", "###", "#.#"]), ('X', ["#.#", "#.#", ".#.", "#.#", "#.#"]),
-    ('Y', ["#.#", "#.#", ".#.", ".#.", ".#."]), ('Z', ["###", "..#", ".#.", "#..", "###"]),
-    ('0', ["###", "#.#", "#.#", "#.#", "###"]), ('1', [".#.", "##.", ".#.", ".#.", "###"]),
-    ('2', ["##.", "..#", ".#.", "#..", "###"]), ('3', ["##.", "..#", ".#.", "..#", "##."]),
-    ('4', ["#.#", "#.#", "###", "..#", "..#"]), ('5', ["###", "#..", "##.", "..#", "##."]),
-    ('6', [".##", "#..", "###", "#.#", "###"]), ('7', ["###", "..#", ".#.", ".#.", ".#."]),
-    ('8', ["###", "#.#", "###", "#.#", "###"]), ('9', ["###", "#.#", "###", "..#", "##."]),
-    ('.', ["...", "...", "...", "...", ".#."]), ('-', ["...", "...", "###", "...", "..."]),
-    ('(', ["..#", ".#.", ".#.", ".#.", "..#"]), (')', ["#..", ".#.", ".#.", ".#.", "#.."]),
-    ('/', ["..#", "..#", ".#.", "#..", "#.."]), (':', ["...", ".#.", "...", ".#.", "..."]),
-    ('%', ["#.#", "..#", ".#.", "#..", "#.#"]), (',', ["...", "...", "...", ".#.", "#.."]),
-    ('_', ["...", "...", "...", "...", "###"]), ('+', ["...", ".#.", "###", ".#.", "..."]),
-    ('=', ["...", "###", "...", "###", "..."]), ('|', [".#.", ".#.", ".#.", ".#.", ".#."]),
+    ('A', [".#.", "#.#", "###", "#.#", "#.#"]),
+    ('B', ["##.", "#.#", "##.", "#.#", "##."]),
+    ('C', [".##", "#..", "#..", "#..", ".##"]),
+    ('D', ["##.", "#.#", "#.#", "#.#", "##."]),
+    ('E', ["###", "#..", "##.", "#..", "###"]),
+    ('F', ["###", "#..", "##.", "#..", "#.."]),
+    ('G', [".##", "#..", "#.#", "#.#", ".##"]),
+    ('H', ["#.#", "#.#", "###", "#.#", "#.#"]),
+    ('I', ["###", ".#.", ".#.", ".#.", "###"]),
+    ('J', ["..#", "..#", "..#", "#.#", ".#."]),
+    ('K', ["#.#", "#.#", "##.", "#.#", "#.#"]),
+    ('L', ["#..", "#..", "#..", "#..", "###"]),
+    ('M', ["#.#", "###", "###", "#.#", "#.#"]),
+    ('N', ["##.", "#.#", "#.#", "#.#", "#.#"]),
+    ('O', [".#.", "#.#", "#.#", "#.#", ".#."]),
+    ('P', ["##.", "#.#", "##.", "#..", "#.."]),
+    ('Q', [".#.", "#.#", "#.#", "##.", ".##"]),
+    ('R', ["##.", "#.#", "##.", "#.#", "#.#"]),
+    ('S', [".##", "#..", ".#.", "..#", "##."]),
+    ('T', ["###", ".#.", ".#.", ".#.", ".#."]),
+    ('U', ["#.#", "#.#", "#.#", "#.#", "###"]),
+    ('V', ["#.#", "#.#", "#.#", "#.#", ".#."]),
+    ('W', ["#.#", "#.#", "###", "###", "#.#"]),
+    ('X', ["#.#", "#.#", ".#.", "#.#", "#.#"]),
+    ('Y', ["#.#", "#.#", ".#.", ".#.", ".#."]),
+    ('Z', ["###", "..#", ".#.", "#..", "###"]),
+    ('0', ["###", "#.#", "#.#", "#.#", "###"]),
+    ('1', [".#.", "##.", ".#.", ".#.", "###"]),
+    ('2', ["##.", "..#", ".#.", "#..", "###"]),
+    ('3', ["##.", "..#", ".#.", "..#", "##."]),
+    ('4', ["#.#", "#.#", "###", "..#", "..#"]),
+    ('5', ["###", "#..", "##.", "..#", "##."]),
+    ('6', [".##", "#..", "###", "#.#", "###"]),
+    ('7', ["###", "..#", ".#.", ".#.", ".#."]),
+    ('8', ["###", "#.#", "###", "#.#", "###"]),
+    ('9', ["###", "#.#", "###", "..#", "##."]),
+    ('.', ["...", "...", "...", "...", ".#."]),
+    ('-', ["...", "...", "###", "...", "..."]),
+    ('(', ["..#", ".#.", ".#.", ".#.", "..#"]),
+    (')', ["#..", ".#.", ".#.", ".#.", "#.."]),
+    ('/', ["..#", "..#", ".#.", "#..", "#.."]),
+    (':', ["...", ".#.", "...", ".#.", "..."]),
+    ('%', ["#.#", "..#", ".#.", "#..", "#.#"]),
+    (',', ["...", "...", "...", ".#.", "#.."]),
+    ('_', ["...", "...", "...", "...", "###"]),
+    ('+', ["...", ".#.", "###", ".#.", "..."]),
+    ('=', ["...", "###", "...", "###", "..."]),
+    ('|', [".#.", ".#.", ".#.", ".#.", ".#."]),
 ];
 
 /// Pixels per font pixel.
@@ -71,10 +95,30 @@ pub struct Chart {
 impl Chart {
     /// A chart of `width` x `height` pixels.
     pub fn new(width: u32, height: u32, axes: Axes) -> Chart {
-        let Axes { x, y, x_label, y_label, title, x_ticks } = axes;
-        let mut chart = Chart { image: RgbImage::from_pixel(width, height, WHITE), left: 70, top: 56, right: width as i64 - 20, bottom: height as i64 - 56, x, y };
+        let Axes {
+            x,
+            y,
+            x_label,
+            y_label,
+            title,
+            x_ticks,
+        } = axes;
+        let mut chart = Chart {
+            image: RgbImage::from_pixel(width, height, WHITE),
+            left: 70,
+            top: 56,
+            right: width as i64 - 20,
+            bottom: height as i64 - 56,
+            x,
+            y,
+        };
         let centre = (chart.left + chart.right) / 2;
-        chart.text(centre - CHAR_WIDTH * title.len() as i64 / 2, 10, title, DARK);
+        chart.text(
+            centre - CHAR_WIDTH * title.len() as i64 / 2,
+            10,
+            title,
+            DARK,
+        );
         chart.line(chart.left, chart.bottom, chart.right, chart.bottom, DARK);
         chart.line(chart.left, chart.top, chart.left, chart.bottom, DARK);
         if x_ticks {
@@ -82,26 +126,45 @@ impl Chart {
                 let px = chart.px(value);
                 chart.line(px, chart.bottom, px, chart.bottom + 5, DARK);
                 let label = tick_label(value);
-                chart.text(px - CHAR_WIDTH * label.len() as i64 / 2, chart.bottom + 10, &label, DARK);
+                chart.text(
+                    px - CHAR_WIDTH * label.len() as i64 / 2,
+                    chart.bottom + 10,
+                    &label,
+                    DARK,
+                );
             }
         }
         for value in ticks(y) {
             let py = chart.py(value);
             chart.line(chart.left - 5, py, chart.left, py, DARK);
             let label = tick_label(value);
-            chart.text(chart.left - 10 - CHAR_WIDTH * label.len() as i64, py - 5, &label, DARK);
+            chart.text(
+                chart.left - 10 - CHAR_WIDTH * label.len() as i64,
+                py - 5,
+                &label,
+                DARK,
+            );
         }
-        chart.text(centre - CHAR_WIDTH * x_label.len() as i64 / 2, chart.bottom + 34, x_label, DARK);
+        chart.text(
+            centre - CHAR_WIDTH * x_label.len() as i64 / 2,
+            chart.bottom + 34,
+            x_label,
+            DARK,
+        );
         chart.text(8, chart.top - 24, y_label, DARK);
         chart
     }
 
     pub fn px(&self, x: f64) -> i64 {
-        self.left + ((x - self.x.0) / (self.x.1 - self.x.0) * (self.right - self.left) as f64).round() as i64
+        self.left
+            + ((x - self.x.0) / (self.x.1 - self.x.0) * (self.right - self.left) as f64).round()
+                as i64
     }
 
     pub fn py(&self, y: f64) -> i64 {
-        self.bottom - ((y - self.y.0) / (self.y.1 - self.y.0) * (self.bottom - self.top) as f64).round() as i64
+        self.bottom
+            - ((y - self.y.0) / (self.y.1 - self.y.0) * (self.bottom - self.top) as f64).round()
+                as i64
     }
 
     fn set(&mut self, x: i64, y: i64, color: Rgb<u8>) {
@@ -113,7 +176,11 @@ impl Chart {
     pub fn line(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, color: Rgb<u8>) {
         let steps = (x1 - x0).abs().max((y1 - y0).abs()).max(1);
         for k in 0..=steps {
-            self.set(x0 + (x1 - x0) * k / steps, y0 + (y1 - y0) * k / steps, color);
+            self.set(
+                x0 + (x1 - x0) * k / steps,
+                y0 + (y1 - y0) * k / steps,
+                color,
+            );
         }
     }
 
@@ -158,28 +225,43 @@ impl Chart {
         let (mx, my) = (c, self.py(stats.mean));
         for k in 0..32 {
             let t = k as f64 / 32.0 * std::f64::consts::TAU;
-            self.set(mx + (4.0 * t.cos()).round() as i64, my + (4.0 * t.sin()).round() as i64, DARK);
+            self.set(
+                mx + (4.0 * t.cos()).round() as i64,
+                my + (4.0 * t.sin()).round() as i64,
+                DARK,
+            );
         }
     }
 
     /// Names under the x axis at integer positions 0..n, cut to the room each has.
     pub fn category_labels(&mut self, names: &[String]) {
-        let room = ((self.right - self.left) / names.len().max(1) as i64 / CHAR_WIDTH - 1).max(1) as usize;
+        let room =
+            ((self.right - self.left) / names.len().max(1) as i64 / CHAR_WIDTH - 1).max(1) as usize;
         for (k, name) in names.iter().enumerate() {
             let label: String = name.chars().take(room).collect();
             let px = self.px(k as f64);
-            self.text(px - CHAR_WIDTH * label.chars().count() as i64 / 2, self.bottom + 10, &label, DARK);
+            self.text(
+                px - CHAR_WIDTH * label.chars().count() as i64 / 2,
+                self.bottom + 10,
+                &label,
+                DARK,
+            );
         }
     }
 
     pub fn text(&mut self, x: i64, y: i64, text: &str, color: Rgb<u8>) {
         for (k, c) in text.chars().enumerate() {
             let upper = c.to_ascii_uppercase();
-            let Some((_, rows)) = GLYPHS.iter().find(|(g, _)| *g == upper) else { continue };
+            let Some((_, rows)) = GLYPHS.iter().find(|(g, _)| *g == upper) else {
+                continue;
+            };
             for (row, bits) in rows.iter().enumerate() {
                 for (col, bit) in bits.chars().enumerate() {
                     if bit == '#' {
-                        let (gx, gy) = (x + k as i64 * CHAR_WIDTH + col as i64 * SCALE, y + row as i64 * SCALE);
+                        let (gx, gy) = (
+                            x + k as i64 * CHAR_WIDTH + col as i64 * SCALE,
+                            y + row as i64 * SCALE,
+                        );
                         self.fill(gx, gy, gx + SCALE - 1, gy + SCALE - 1, color);
                     }
                 }
@@ -190,8 +272,14 @@ impl Chart {
     pub fn save(&self, path: &Path) -> Result<(), FormatError> {
         let mut bytes = Vec::new();
         self.image
-            .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-            .map_err(|e| FormatError::Io { path: path.display().to_string(), source: std::io::Error::other(e.to_string()) })?;
+            .write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Png,
+            )
+            .map_err(|e| FormatError::Io {
+                path: path.display().to_string(),
+                source: std::io::Error::other(e.to_string()),
+            })?;
         write_atomically(path, &bytes)
     }
 }
@@ -216,7 +304,14 @@ impl BoxStats {
             let (i, t) = (at.floor() as usize, at.fract());
             v[i] + t * (v[(i + 1).min(v.len() - 1)] - v[i])
         };
-        BoxStats { low: v[0], q1: quantile(0.25), median: quantile(0.5), q3: quantile(0.75), high: v[v.len() - 1], mean: v.iter().sum::<f64>() / v.len() as f64 }
+        BoxStats {
+            low: v[0],
+            q1: quantile(0.25),
+            median: quantile(0.5),
+            q3: quantile(0.75),
+            high: v[v.len() - 1],
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+        }
     }
 }
 
@@ -224,7 +319,11 @@ impl BoxStats {
 pub fn ticks((lo, hi): (f64, f64)) -> Vec<f64> {
     let raw = (hi - lo) / 5.0;
     let power = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * power).find(|s| *s >= raw).unwrap_or(10.0 * power);
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * power)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * power);
     let first = (lo / step).ceil() as i64;
     let last = (hi / step + 1e-9).floor() as i64;
     (first..=last).map(|k| k as f64 * step).collect()
@@ -242,19 +341,38 @@ mod tests {
     #[test]
     fn ticks_are_round_and_inside_the_range() {
         assert_eq!(ticks((1.0, 5.0)), [1.0, 2.0, 3.0, 4.0, 5.0]);
-        assert_eq!(ticks((0.0, 0.35)).into_iter().map(tick_label).collect::<Vec<_>>(), ["0", "0.1", "0.2", "0.3"]);
+        assert_eq!(
+            ticks((0.0, 0.35))
+                .into_iter()
+                .map(tick_label)
+                .collect::<Vec<_>>(),
+            ["0", "0.1", "0.2", "0.3"]
+        );
         assert_eq!(tick_label(0.30000000000000004), "0.3");
     }
 
     #[test]
     fn quartiles_interpolate_and_text_sets_pixels() {
         let stats = BoxStats::of(&[4.0, 1.0, 3.0, 2.0, 5.0]);
-        assert_eq!((stats.q1, stats.median, stats.q3, stats.mean), (2.0, 3.0, 4.0, 3.0));
-        let axes = Axes { x: (0.0, 1.0), y: (0.0, 1.0), x_label: "x", y_label: "y", title: "", x_ticks: true };
+        assert_eq!(
+            (stats.q1, stats.median, stats.q3, stats.mean),
+            (2.0, 3.0, 4.0, 3.0)
+        );
+        let axes = Axes {
+            x: (0.0, 1.0),
+            y: (0.0, 1.0),
+            x_label: "x",
+            y_label: "y",
+            title: "",
+            x_ticks: true,
+        };
         let mut chart = Chart::new(200, 150, axes);
         let before = chart.image.pixels().filter(|p| **p == BLUE).count();
         chart.text(80, 60, "MOS", BLUE);
         // M has 12 pixels set, O 8, S 7; each is 2 x 2 image pixels.
-        assert_eq!(chart.image.pixels().filter(|p| **p == BLUE).count() - before, (12 + 8 + 7) * 4);
+        assert_eq!(
+            chart.image.pixels().filter(|p| **p == BLUE).count() - before,
+            (12 + 8 + 7) * 4
+        );
     }
 }

@@ -67,7 +67,10 @@ pub fn participants(ratings: &[Rating]) -> Vec<Participant> {
         }
     }
     for (participant, sums) in order.iter_mut().zip(sums) {
-        participant.scores = sums.into_iter().map(|(s, (sum, n))| (s, sum / n as f64)).collect();
+        participant.scores = sums
+            .into_iter()
+            .map(|(s, (sum, n))| (s, sum / n as f64))
+            .collect();
     }
     order
 }
@@ -104,7 +107,9 @@ impl GoldenRule {
             GoldenRule::HighRatedLow => "GU_high <= 2",
             GoldenRule::RepeatAtLeast3Apart => "|GU_rep1 - GU_rep2| >= 3",
             GoldenRule::PoorAndHighBoth3 => "GU_poor = 3 and GU_high = 3",
-            GoldenRule::OneAt3AndRepeat2Apart => "(GU_high = 3 or GU_poor = 3) and |GU_rep1 - GU_rep2| = 2",
+            GoldenRule::OneAt3AndRepeat2Apart => {
+                "(GU_high = 3 or GU_poor = 3) and |GU_rep1 - GU_rep2| = 2"
+            }
         }
     }
 
@@ -118,14 +123,18 @@ impl GoldenRule {
             GoldenRule::HighRatedLow => p.gu_high.is_some_and(|s| s <= 2),
             GoldenRule::RepeatAtLeast3Apart => repeat_gap.is_some_and(|g| g >= 3),
             GoldenRule::PoorAndHighBoth3 => p.gu_poor == Some(3) && p.gu_high == Some(3),
-            GoldenRule::OneAt3AndRepeat2Apart => (p.gu_high == Some(3) || p.gu_poor == Some(3)) && repeat_gap == Some(2),
+            GoldenRule::OneAt3AndRepeat2Apart => {
+                (p.gu_high == Some(3) || p.gu_poor == Some(3)) && repeat_gap == Some(2)
+            }
         }
     }
 }
 
 /// The first golden-unit rule a participant fails.
 pub fn golden_unit_failure(participant: &Participant) -> Option<GoldenRule> {
-    GOLDEN_RULES.into_iter().find(|rule| rule.fails(participant))
+    GOLDEN_RULES
+        .into_iter()
+        .find(|rule| rule.fails(participant))
 }
 
 /// A participant's BT.500 counts: trials above (`high`) and below (`low`) the range.
@@ -141,7 +150,8 @@ impl Bt500Counts {
     /// |high - low| / (high + low) < 0.3 (paper section 4.4).
     pub fn rejects(&self) -> bool {
         let outside = self.high + self.low;
-        outside as f64 > 0.05 * self.trials as f64 && (self.high.abs_diff(self.low) as f64) < 0.3 * outside as f64
+        outside as f64 > 0.05 * self.trials as f64
+            && (self.high.abs_diff(self.low) as f64) < 0.3 * outside as f64
     }
 }
 
@@ -151,7 +161,11 @@ pub fn moments(scores: &[f64]) -> (f64, f64, f64) {
     let mean = scores.iter().sum::<f64>() / n;
     let m2 = scores.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / n;
     let m4 = scores.iter().map(|s| (s - mean).powi(4)).sum::<f64>() / n;
-    let sd = if scores.len() > 1 { (m2 * n / (n - 1.0)).sqrt() } else { 0.0 };
+    let sd = if scores.len() > 1 {
+        (m2 * n / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
     (mean, sd, if m2 > 0.0 { m4 / (m2 * m2) } else { f64::NAN })
 }
 
@@ -172,13 +186,20 @@ pub fn bt500_counts(participants: &[Participant], mode: Bt500) -> Vec<Bt500Count
                 Bt500::Full if !(2.0..=4.0).contains(&beta2) => 20f64.sqrt(),
                 _ => 2.0,
             };
-            (stimulus, (sd > 0.0).then_some((mean - k * sd, mean + k * sd)))
+            (
+                stimulus,
+                (sd > 0.0).then_some((mean - k * sd, mean + k * sd)),
+            )
         })
         .collect();
     participants
         .iter()
         .map(|p| {
-            let mut counts = Bt500Counts { trials: p.scores.len(), high: 0, low: 0 };
+            let mut counts = Bt500Counts {
+                trials: p.scores.len(),
+                high: 0,
+                low: 0,
+            };
             for (stimulus, &score) in &p.scores {
                 if let Some((low, high)) = ranges[stimulus.as_str()] {
                     counts.high += usize::from(score >= high);
@@ -225,7 +246,11 @@ pub fn screen(participants: &[Participant], bt500: Bt500, golden_units: bool) ->
         .map(|(i, p)| {
             let bt = counts.as_ref().map(|c| c[i]);
             let bt500_rejected = bt.is_some_and(|c| c.rejects());
-            let golden_unit_failed = if golden_units { golden_unit_failure(p) } else { None };
+            let golden_unit_failed = if golden_units {
+                golden_unit_failure(p)
+            } else {
+                None
+            };
             Verdict {
                 participant: p.id.clone(),
                 playlist: p.playlist.clone(),
@@ -238,16 +263,30 @@ pub fn screen(participants: &[Participant], bt500: Bt500, golden_units: bool) ->
         .collect();
     let by_golden_rule = GOLDEN_RULES
         .iter()
-        .map(|&rule| (rule.describe().to_owned(), verdicts.iter().filter(|v| v.golden_unit_failed == Some(rule)).count()))
+        .map(|&rule| {
+            (
+                rule.describe().to_owned(),
+                verdicts
+                    .iter()
+                    .filter(|v| v.golden_unit_failed == Some(rule))
+                    .count(),
+            )
+        })
         .collect();
     ScreeningReport {
         bt500,
         golden_units,
         participants: participants.len(),
         bt500_rejected: verdicts.iter().filter(|v| v.bt500_rejected).count(),
-        golden_unit_rejected: verdicts.iter().filter(|v| v.golden_unit_failed.is_some()).count(),
+        golden_unit_rejected: verdicts
+            .iter()
+            .filter(|v| v.golden_unit_failed.is_some())
+            .count(),
         by_golden_rule,
-        both: verdicts.iter().filter(|v| v.bt500_rejected && v.golden_unit_failed.is_some()).count(),
+        both: verdicts
+            .iter()
+            .filter(|v| v.bt500_rejected && v.golden_unit_failed.is_some())
+            .count(),
         rejected: verdicts.iter().filter(|v| v.rejected).count(),
         verdicts,
     }
@@ -271,12 +310,30 @@ mod tests {
     #[test]
     fn each_golden_rule_fires_exactly_on_its_case() {
         assert_eq!(golden_unit_failure(&participant(1, 5, [3, 3])), None);
-        assert_eq!(golden_unit_failure(&participant(4, 5, [3, 3])), Some(GoldenRule::PoorRatedHigh));
-        assert_eq!(golden_unit_failure(&participant(1, 2, [3, 3])), Some(GoldenRule::HighRatedLow));
-        assert_eq!(golden_unit_failure(&participant(1, 5, [1, 4])), Some(GoldenRule::RepeatAtLeast3Apart));
-        assert_eq!(golden_unit_failure(&participant(3, 3, [3, 4])), Some(GoldenRule::PoorAndHighBoth3));
-        assert_eq!(golden_unit_failure(&participant(3, 5, [2, 4])), Some(GoldenRule::OneAt3AndRepeat2Apart));
-        assert_eq!(golden_unit_failure(&participant(1, 3, [4, 2])), Some(GoldenRule::OneAt3AndRepeat2Apart));
+        assert_eq!(
+            golden_unit_failure(&participant(4, 5, [3, 3])),
+            Some(GoldenRule::PoorRatedHigh)
+        );
+        assert_eq!(
+            golden_unit_failure(&participant(1, 2, [3, 3])),
+            Some(GoldenRule::HighRatedLow)
+        );
+        assert_eq!(
+            golden_unit_failure(&participant(1, 5, [1, 4])),
+            Some(GoldenRule::RepeatAtLeast3Apart)
+        );
+        assert_eq!(
+            golden_unit_failure(&participant(3, 3, [3, 4])),
+            Some(GoldenRule::PoorAndHighBoth3)
+        );
+        assert_eq!(
+            golden_unit_failure(&participant(3, 5, [2, 4])),
+            Some(GoldenRule::OneAt3AndRepeat2Apart)
+        );
+        assert_eq!(
+            golden_unit_failure(&participant(1, 3, [4, 2])),
+            Some(GoldenRule::OneAt3AndRepeat2Apart)
+        );
         // One at 3 with the repeat only 1 apart, or the repeat 2 apart with neither at 3: kept.
         assert_eq!(golden_unit_failure(&participant(3, 5, [2, 3])), None);
         assert_eq!(golden_unit_failure(&participant(2, 4, [2, 4])), None);
@@ -284,10 +341,36 @@ mod tests {
 
     #[test]
     fn bt500_rejects_only_many_and_balanced_outside_trials() {
-        assert!(Bt500Counts { trials: 30, high: 1, low: 1 }.rejects());
-        assert!(!Bt500Counts { trials: 30, high: 1, low: 0 }.rejects(), "1 of 30 is not more than 5%");
-        assert!(!Bt500Counts { trials: 30, high: 3, low: 1 }.rejects(), "|3-1|/4 = 0.5 is not balanced");
-        assert!(Bt500Counts { trials: 30, high: 4, low: 3 }.rejects());
+        assert!(Bt500Counts {
+            trials: 30,
+            high: 1,
+            low: 1
+        }
+        .rejects());
+        assert!(
+            !Bt500Counts {
+                trials: 30,
+                high: 1,
+                low: 0
+            }
+            .rejects(),
+            "1 of 30 is not more than 5%"
+        );
+        assert!(
+            !Bt500Counts {
+                trials: 30,
+                high: 3,
+                low: 1
+            }
+            .rejects(),
+            "|3-1|/4 = 0.5 is not balanced"
+        );
+        assert!(Bt500Counts {
+            trials: 30,
+            high: 4,
+            low: 3
+        }
+        .rejects());
     }
 
     #[test]

@@ -31,9 +31,17 @@ pub enum Mapping {
 impl Mapping {
     pub fn describe(&self) -> String {
         match self {
-            Mapping::Logistic { b, rated } => format!("logistic fitted on {rated} rated stimuli (b = {:.4}, {:.4}, {:.4}, {:.4})", b[0], b[1], b[2], b[3]),
-            Mapping::ModelMos => "the scoring model's own MOS mapping (the scores' mos column)".into(),
-            Mapping::Rank => "rank mapping onto 1..5 (no calibration given), oriented to agree with the pivot".into(),
+            Mapping::Logistic { b, rated } => format!(
+                "logistic fitted on {rated} rated stimuli (b = {:.4}, {:.4}, {:.4}, {:.4})",
+                b[0], b[1], b[2], b[3]
+            ),
+            Mapping::ModelMos => {
+                "the scoring model's own MOS mapping (the scores' mos column)".into()
+            }
+            Mapping::Rank => {
+                "rank mapping onto 1..5 (no calibration given), oriented to agree with the pivot"
+                    .into()
+            }
         }
     }
 }
@@ -64,29 +72,65 @@ pub struct Plane {
 
 fn measure_column(table: &Table, measure: &str) -> Result<Vec<Option<f64>>, FormatError> {
     let column = table.column(measure)?;
-    Ok(table.rows.iter().map(|row| row[column].trim().parse::<f64>().ok().filter(|v| v.is_finite())).collect())
+    Ok(table
+        .rows
+        .iter()
+        .map(|row| {
+            row[column]
+                .trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+        })
+        .collect())
 }
 
 /// Joins a manifest and its scores by stimulus; stimuli without both measures are left out.
 /// `calibrate`: a rated CSV with both measures and `mos` (1..5) to fit the logistics on.
-pub fn load_plane(manifest: &Table, scores: &Table, pivot: &str, other: &str, calibrate: Option<&Table>) -> Result<Plane, FormatError> {
+pub fn load_plane(
+    manifest: &Table,
+    scores: &Table,
+    pivot: &str,
+    other: &str,
+    calibrate: Option<&Table>,
+) -> Result<Plane, FormatError> {
     let (stimulus_m, model_m) = (manifest.column("stimulus")?, manifest.column("model")?);
-    let parameter_columns: Vec<(String, usize)> =
-        PARAMETERS.iter().filter_map(|p| manifest.find(p).map(|c| (p.to_string(), c))).collect();
+    let parameter_columns: Vec<(String, usize)> = PARAMETERS
+        .iter()
+        .filter_map(|p| manifest.find(p).map(|c| (p.to_string(), c)))
+        .collect();
     let stimulus_s = scores.column("stimulus")?;
-    let (pivot_values, other_values) = (measure_column(scores, pivot)?, measure_column(scores, other)?);
-    let model_mos = scores.find("mos").map(|_| measure_column(scores, "mos")).transpose()?;
-    let by_stimulus: HashMap<&str, usize> = scores.rows.iter().enumerate().map(|(i, r)| (r[stimulus_s].as_str(), i)).collect();
+    let (pivot_values, other_values) = (
+        measure_column(scores, pivot)?,
+        measure_column(scores, other)?,
+    );
+    let model_mos = scores
+        .find("mos")
+        .map(|_| measure_column(scores, "mos"))
+        .transpose()?;
+    let by_stimulus: HashMap<&str, usize> = scores
+        .rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (r[stimulus_s].as_str(), i))
+        .collect();
     let mut candidates = Vec::new();
     let mut model_pseudo = Vec::new();
     for row in &manifest.rows {
-        let Some(&i) = by_stimulus.get(row[stimulus_m].as_str()) else { continue };
-        let (Some(p), Some(o)) = (pivot_values[i], other_values[i]) else { continue };
+        let Some(&i) = by_stimulus.get(row[stimulus_m].as_str()) else {
+            continue;
+        };
+        let (Some(p), Some(o)) = (pivot_values[i], other_values[i]) else {
+            continue;
+        };
         model_pseudo.push(model_mos.as_ref().and_then(|m| m[i]));
         candidates.push(Candidate {
             stimulus: row[stimulus_m].clone(),
             model: row[model_m].clone(),
-            levels: parameter_columns.iter().map(|(_, c)| row[*c].trim().to_owned()).collect(),
+            levels: parameter_columns
+                .iter()
+                .map(|(_, c)| row[*c].trim().to_owned())
+                .collect(),
             pivot: p,
             other: o,
             pseudo_mos: 0.0,
@@ -94,13 +138,25 @@ pub fn load_plane(manifest: &Table, scores: &Table, pivot: &str, other: &str, ca
         });
     }
     if candidates.len() < 2 {
-        return Err(scores.invalid(format!("only {} stimuli of {} have both `{pivot}` and `{other}`", candidates.len(), manifest.path.display())));
+        return Err(scores.invalid(format!(
+            "only {} stimuli of {} have both `{pivot}` and `{other}`",
+            candidates.len(),
+            manifest.path.display()
+        )));
     }
     let (pivot_mapping, other_mapping) = match calibrate {
         Some(rated) => {
-            let (x_p, x_o, mos) = (measure_column(rated, pivot)?, measure_column(rated, other)?, measure_column(rated, "mos")?);
+            let (x_p, x_o, mos) = (
+                measure_column(rated, pivot)?,
+                measure_column(rated, other)?,
+                measure_column(rated, "mos")?,
+            );
             let fit = |x: &[Option<f64>]| -> Result<Logistic, FormatError> {
-                let (xs, ys): (Vec<f64>, Vec<f64>) = x.iter().zip(&mos).filter_map(|(a, b)| Some(((*a)?, (*b)?))).unzip();
+                let (xs, ys): (Vec<f64>, Vec<f64>) = x
+                    .iter()
+                    .zip(&mos)
+                    .filter_map(|(a, b)| Some(((*a)?, (*b)?)))
+                    .unzip();
                 if xs.len() < 8 {
                     return Err(rated.invalid(format!("{} rated rows with the measures and `mos`; at least 8 are needed to fit a logistic", xs.len())));
                 }
@@ -111,8 +167,22 @@ pub fn load_plane(manifest: &Table, scores: &Table, pivot: &str, other: &str, ca
                 c.pseudo_mos = lp.eval(c.pivot).clamp(1.0, 5.0);
                 c.pseudo_mos_other = lo.eval(c.other).clamp(1.0, 5.0);
             }
-            let rated_rows = |x: &[Option<f64>]| x.iter().zip(&mos).filter(|(a, b)| a.is_some() && b.is_some()).count();
-            (Mapping::Logistic { b: lp.b, rated: rated_rows(&x_p) }, Mapping::Logistic { b: lo.b, rated: rated_rows(&x_o) })
+            let rated_rows = |x: &[Option<f64>]| {
+                x.iter()
+                    .zip(&mos)
+                    .filter(|(a, b)| a.is_some() && b.is_some())
+                    .count()
+            };
+            (
+                Mapping::Logistic {
+                    b: lp.b,
+                    rated: rated_rows(&x_p),
+                },
+                Mapping::Logistic {
+                    b: lo.b,
+                    rated: rated_rows(&x_o),
+                },
+            )
         }
         None => {
             if model_pseudo.iter().any(Option::is_none) {
@@ -139,10 +209,22 @@ pub fn load_plane(manifest: &Table, scores: &Table, pivot: &str, other: &str, ca
 
 fn rank_map(candidates: &mut [Candidate]) {
     let n = candidates.len();
-    let (mp, mo) = (candidates.iter().map(|c| c.pseudo_mos).sum::<f64>() / n as f64, candidates.iter().map(|c| c.other).sum::<f64>() / n as f64);
-    let agrees = candidates.iter().map(|c| (c.pseudo_mos - mp) * (c.other - mo)).sum::<f64>() >= 0.0;
+    let (mp, mo) = (
+        candidates.iter().map(|c| c.pseudo_mos).sum::<f64>() / n as f64,
+        candidates.iter().map(|c| c.other).sum::<f64>() / n as f64,
+    );
+    let agrees = candidates
+        .iter()
+        .map(|c| (c.pseudo_mos - mp) * (c.other - mo))
+        .sum::<f64>()
+        >= 0.0;
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| candidates[a].other.total_cmp(&candidates[b].other).then(candidates[a].stimulus.cmp(&candidates[b].stimulus)));
+    order.sort_by(|&a, &b| {
+        candidates[a]
+            .other
+            .total_cmp(&candidates[b].other)
+            .then(candidates[a].stimulus.cmp(&candidates[b].stimulus))
+    });
     for (rank, &i) in order.iter().enumerate() {
         let up = 1.0 + 4.0 * rank as f64 / (n - 1) as f64;
         candidates[i].pseudo_mos_other = if agrees { up } else { 6.0 - up };
@@ -179,7 +261,12 @@ fn index_of<'a>(values: impl Iterator<Item = &'a str> + Clone) -> (usize, Vec<us
     let mut unique: Vec<&str> = values.clone().collect();
     unique.sort_unstable();
     unique.dedup();
-    (unique.len(), values.map(|v| unique.binary_search(&v).expect("listed")).collect())
+    (
+        unique.len(),
+        values
+            .map(|v| unique.binary_search(&v).expect("listed"))
+            .collect(),
+    )
 }
 
 impl Tally {
@@ -190,9 +277,12 @@ impl Tally {
         for (i, &source) in source_of.iter().enumerate() {
             of_source[source].push(i);
         }
-        let per_parameter: Vec<(usize, Vec<usize>)> =
-            (0..plane.parameters.len()).map(|k| index_of(candidates.iter().map(move |c| c.levels[k].as_str()))).collect();
-        let level_of = (0..candidates.len()).map(|i| per_parameter.iter().map(|(_, of)| of[i]).collect()).collect();
+        let per_parameter: Vec<(usize, Vec<usize>)> = (0..plane.parameters.len())
+            .map(|k| index_of(candidates.iter().map(move |c| c.levels[k].as_str())))
+            .collect();
+        let level_of = (0..candidates.len())
+            .map(|i| per_parameter.iter().map(|(_, of)| of[i]).collect())
+            .collect();
         let level_counts: Vec<usize> = per_parameter.iter().map(|(count, _)| *count).collect();
         Tally {
             source_of,
@@ -231,8 +321,17 @@ fn distance(c: &Candidate, (pivot, other): Point) -> f64 {
 }
 
 /// The `m` nearest of some candidates to a sample point, as (distance, index).
-fn nearest(candidates: &[Candidate], of: impl Iterator<Item = usize>, target: Point, reach: f64, m: usize) -> Vec<(f64, usize)> {
-    let mut near: Vec<(f64, usize)> = of.map(|i| (distance(&candidates[i], target), i)).filter(|&(d, _)| d <= reach).collect();
+fn nearest(
+    candidates: &[Candidate],
+    of: impl Iterator<Item = usize>,
+    target: Point,
+    reach: f64,
+    m: usize,
+) -> Vec<(f64, usize)> {
+    let mut near: Vec<(f64, usize)> = of
+        .map(|i| (distance(&candidates[i], target), i))
+        .filter(|&(d, _)| d <= reach)
+        .collect();
     if near.len() > m.max(1) {
         near.select_nth_unstable_by(m.max(1) - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         near.truncate(m.max(1));
@@ -244,7 +343,10 @@ fn nearest(candidates: &[Candidate], of: impl Iterator<Item = usize>, target: Po
 pub fn select(plane: &Plane, options: SelectOptions) -> Result<Vec<usize>, String> {
     let n = options.n;
     if n == 0 || n > plane.candidates.len() {
-        return Err(format!("cannot select {n} of {} candidates", plane.candidates.len()));
+        return Err(format!(
+            "cannot select {n} of {} candidates",
+            plane.candidates.len()
+        ));
     }
     let mut tally = Tally::new(plane);
     let (mut chosen, targets) = sample_plane(plane, &mut tally, options)?;
@@ -255,7 +357,11 @@ pub fn select(plane: &Plane, options: SelectOptions) -> Result<Vec<usize>, Strin
 /// The greedy pass: each sample point, in a seeded order, takes of its nearest candidates
 /// that keep the sources equal the one whose levels are the least taken. Returns the choices
 /// and their sample points.
-fn sample_plane(plane: &Plane, tally: &mut Tally, options: SelectOptions) -> Result<(Vec<usize>, Vec<Point>), String> {
+fn sample_plane(
+    plane: &Plane,
+    tally: &mut Tally,
+    options: SelectOptions,
+) -> Result<(Vec<usize>, Vec<Point>), String> {
     let (candidates, n) = (&plane.candidates, options.n);
     let (lo, hi) = pivot_range(candidates);
     // Each source gets n / S stimuli, the first n % S to get there one more: counts equal within 1.
@@ -275,25 +381,54 @@ fn sample_plane(plane: &Plane, tally: &mut Tally, options: SelectOptions) -> Res
             candidates
                 .iter()
                 .filter(|c| (c.pseudo_mos - target_pivot).abs() <= within)
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| (a.min(c.pseudo_mos_other), b.max(c.pseudo_mos_other)))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
+                    (a.min(c.pseudo_mos_other), b.max(c.pseudo_mos_other))
+                })
         };
         // A gap in the pivot's values leaves the band empty: then the other's whole range.
-        let (other_lo, other_hi) = Some(other_range(band)).filter(|r| r.0 <= r.1).unwrap_or_else(|| other_range(f64::INFINITY));
-        let target = (target_pivot, other_lo + (k as f64 * golden).fract() * (other_hi - other_lo));
+        let (other_lo, other_hi) = Some(other_range(band))
+            .filter(|r| r.0 <= r.1)
+            .unwrap_or_else(|| other_range(f64::INFINITY));
+        let target = (
+            target_pivot,
+            other_lo + (k as f64 * golden).fract() * (other_hi - other_lo),
+        );
         let full_sources = tally.per_source.iter().filter(|&&c| c > base).count();
         let eligible = (0..candidates.len()).filter(|&i| {
             let count = tally.per_source[tally.source_of[i]];
             !tally.taken[i] && (count < base || (count == base && full_sources < extra))
         });
-        let near = nearest(candidates, eligible, target, f64::INFINITY, options.neighbours);
+        let near = nearest(
+            candidates,
+            eligible,
+            target,
+            f64::INFINITY,
+            options.neighbours,
+        );
         // Balance: the share of its level's fair count each parameter level already has.
         let balance = |i: usize| -> f64 {
-            tally.level_of[i].iter().enumerate().map(|(p, &level)| tally.per_level[p][level] as f64 * tally.level_counts[p] as f64 / n as f64).sum()
+            tally.level_of[i]
+                .iter()
+                .enumerate()
+                .map(|(p, &level)| {
+                    tally.per_level[p][level] as f64 * tally.level_counts[p] as f64 / n as f64
+                })
+                .sum()
         };
         let &(_, best) = near
             .iter()
-            .min_by(|a, b| balance(a.1).total_cmp(&balance(b.1)).then(a.0.total_cmp(&b.0)).then(a.1.cmp(&b.1)))
-            .ok_or_else(|| format!("no candidate left that keeps the sources balanced after {} of {n} stimuli", chosen.len()))?;
+            .min_by(|a, b| {
+                balance(a.1)
+                    .total_cmp(&balance(b.1))
+                    .then(a.0.total_cmp(&b.0))
+                    .then(a.1.cmp(&b.1))
+            })
+            .ok_or_else(|| {
+                format!(
+                    "no candidate left that keeps the sources balanced after {} of {n} stimuli",
+                    chosen.len()
+                )
+            })?;
         tally.take(best);
         chosen.push(best);
         targets.push(target);
@@ -306,33 +441,57 @@ fn sample_plane(plane: &Plane, tally: &mut Tally, options: SelectOptions) -> Res
 /// neighbours, when that evens the levels out, corrects the early choices. A swap may move a
 /// choice at most twice as far from its point, and along the pivot no farther than it was or
 /// one point spacing, so the pivot's coverage stays as it was.
-fn even_levels(plane: &Plane, tally: &mut Tally, chosen: &mut [usize], targets: &[Point], neighbours: usize) {
+fn even_levels(
+    plane: &Plane,
+    tally: &mut Tally,
+    chosen: &mut [usize],
+    targets: &[Point],
+    neighbours: usize,
+) {
     let (candidates, n) = (&plane.candidates, chosen.len());
     let (lo, hi) = pivot_range(candidates);
     let spacing = (hi - lo) / n as f64;
-    let fair: Vec<f64> = tally.level_counts.iter().map(|&l| n as f64 / l as f64).collect();
+    let fair: Vec<f64> = tally
+        .level_counts
+        .iter()
+        .map(|&l| n as f64 / l as f64)
+        .collect();
     for _ in 0..4 {
         let mut improved = false;
         for (slot, &target) in targets.iter().enumerate() {
             let current = chosen[slot];
             let reach = (2.0 * distance(&candidates[current], target)).max(PIVOT_WEIGHT * spacing);
-            let pivot_reach = (candidates[current].pseudo_mos - target.0).abs().max(spacing);
+            let pivot_reach = (candidates[current].pseudo_mos - target.0)
+                .abs()
+                .max(spacing);
             let same_source = tally.of_source[tally.source_of[current]]
                 .iter()
                 .copied()
-                .filter(|&i| !tally.taken[i] && (candidates[i].pseudo_mos - target.0).abs() <= pivot_reach);
+                .filter(|&i| {
+                    !tally.taken[i] && (candidates[i].pseudo_mos - target.0).abs() <= pivot_reach
+                });
             let near = nearest(candidates, same_source, target, reach, neighbours);
             // The change in sum over levels of (count - fair)^2 / fair if `current` gave way to `i`.
             let gain = |i: usize| -> f64 {
                 (0..fair.len())
                     .filter(|&p| tally.level_of[i][p] != tally.level_of[current][p])
                     .map(|p| {
-                        let (out, inn) = (tally.per_level[p][tally.level_of[current][p]] as f64, tally.per_level[p][tally.level_of[i][p]] as f64);
-                        ((out - 1.0 - fair[p]).powi(2) - (out - fair[p]).powi(2) + (inn + 1.0 - fair[p]).powi(2) - (inn - fair[p]).powi(2)) / fair[p]
+                        let (out, inn) = (
+                            tally.per_level[p][tally.level_of[current][p]] as f64,
+                            tally.per_level[p][tally.level_of[i][p]] as f64,
+                        );
+                        ((out - 1.0 - fair[p]).powi(2) - (out - fair[p]).powi(2)
+                            + (inn + 1.0 - fair[p]).powi(2)
+                            - (inn - fair[p]).powi(2))
+                            / fair[p]
                     })
                     .sum()
             };
-            let Some(&(_, better)) = near.iter().filter(|c| gain(c.1) < -1e-9).min_by(|a, b| gain(a.1).total_cmp(&gain(b.1)).then(a.1.cmp(&b.1))) else {
+            let Some(&(_, better)) = near
+                .iter()
+                .filter(|c| gain(c.1) < -1e-9)
+                .min_by(|a, b| gain(a.1).total_cmp(&gain(b.1)).then(a.1.cmp(&b.1)))
+            else {
                 continue;
             };
             tally.release(current);
@@ -347,7 +506,11 @@ fn even_levels(plane: &Plane, tally: &mut Tally, chosen: &mut [usize], targets: 
 }
 
 fn pivot_range(candidates: &[Candidate]) -> (f64, f64) {
-    candidates.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| (a.min(c.pseudo_mos), b.max(c.pseudo_mos)))
+    candidates
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
+            (a.min(c.pseudo_mos), b.max(c.pseudo_mos))
+        })
 }
 
 /// The checks of a selection: per-source counts, per-level counts and their largest
@@ -368,10 +531,21 @@ pub struct Balance {
 
 pub fn balance(plane: &Plane, selected: &[usize]) -> Balance {
     let n = selected.len();
-    let mut per_source: BTreeMap<String, usize> = plane.candidates.iter().map(|c| (c.model.clone(), 0)).collect();
+    let mut per_source: BTreeMap<String, usize> = plane
+        .candidates
+        .iter()
+        .map(|c| (c.model.clone(), 0))
+        .collect();
     let mut per_level: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
     for (k, p) in plane.parameters.iter().enumerate() {
-        per_level.insert(p.clone(), plane.candidates.iter().map(|c| (c.levels[k].clone(), 0)).collect());
+        per_level.insert(
+            p.clone(),
+            plane
+                .candidates
+                .iter()
+                .map(|c| (c.levels[k].clone(), 0))
+                .collect(),
+        );
     }
     let (lo, hi) = pivot_range(&plane.candidates);
     let mut pivot_bins = vec![0usize; 5];
@@ -380,18 +554,35 @@ pub fn balance(plane: &Plane, selected: &[usize]) -> Balance {
         let c = &plane.candidates[i];
         *per_source.get_mut(&c.model).expect("listed") += 1;
         for (k, p) in plane.parameters.iter().enumerate() {
-            *per_level.get_mut(p).expect("listed").get_mut(&c.levels[k]).expect("listed") += 1;
+            *per_level
+                .get_mut(p)
+                .expect("listed")
+                .get_mut(&c.levels[k])
+                .expect("listed") += 1;
         }
         pivot_bins[(((c.pseudo_mos - lo) / (hi - lo) * 5.0) as usize).min(4)] += 1;
         disagreeing += usize::from((c.pseudo_mos - c.pseudo_mos_other).abs() > 0.5);
     }
     let deviation = |counts: &mut dyn Iterator<Item = (usize, usize)>| -> f64 {
-        counts.map(|(count, of)| (count as f64 * of as f64 / n as f64 - 1.0).abs()).fold(0.0, f64::max)
+        counts
+            .map(|(count, of)| (count as f64 * of as f64 / n as f64 - 1.0).abs())
+            .fold(0.0, f64::max)
     };
-    let worst_level_deviation =
-        deviation(&mut per_level.values().flat_map(|levels| levels.values().map(move |&c| (c, levels.len()))));
+    let worst_level_deviation = deviation(
+        &mut per_level
+            .values()
+            .flat_map(|levels| levels.values().map(move |&c| (c, levels.len()))),
+    );
     let worst_bin_deviation = deviation(&mut pivot_bins.iter().map(|&c| (c, 5)));
-    Balance { n, per_source, per_level, worst_level_deviation, pivot_bins, worst_bin_deviation, disagreeing }
+    Balance {
+        n,
+        per_source,
+        per_level,
+        worst_level_deviation,
+        pivot_bins,
+        worst_bin_deviation,
+        disagreeing,
+    }
 }
 
 /// Writes every candidate with its measures, pseudo-MOS and a `selected` flag (1 for the
@@ -403,7 +594,13 @@ pub fn write_selection(path: &Path, plane: &Plane, selected: &[usize]) -> Result
     }
     let mut header = vec!["stimulus".to_owned(), "model".to_owned()];
     header.extend(plane.parameters.iter().cloned());
-    header.extend([plane.pivot_measure.clone(), plane.other_measure.clone(), "pseudo_mos".into(), "pseudo_mos_other".into(), "selected".into()]);
+    header.extend([
+        plane.pivot_measure.clone(),
+        plane.other_measure.clone(),
+        "pseudo_mos".into(),
+        "pseudo_mos_other".into(),
+        "selected".into(),
+    ]);
     let mut text = line(&header) + "\n";
     for (c, &f) in plane.candidates.iter().zip(&flag) {
         let mut fields = vec![c.stimulus.clone(), c.model.clone()];
@@ -426,11 +623,27 @@ pub fn write_selection(path: &Path, plane: &Plane, selected: &[usize]) -> Result
 /// rounded out to half points.
 pub fn plot_plane(path: &Path, plane: &Plane, selected: &[usize]) -> Result<(), FormatError> {
     let range = |value: fn(&Candidate) -> f64| {
-        let (lo, hi) = plane.candidates.iter().map(value).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-        ((lo * 2.0).floor() / 2.0, ((hi * 2.0).ceil() / 2.0).max((lo * 2.0).floor() / 2.0 + 0.5))
+        let (lo, hi) = plane
+            .candidates
+            .iter()
+            .map(value)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        (
+            (lo * 2.0).floor() / 2.0,
+            ((hi * 2.0).ceil() / 2.0).max((lo * 2.0).floor() / 2.0 + 0.5),
+        )
     };
-    let (x_label, y_label) = (format!("pseudo-MOS of {} (pivot)", plane.pivot_measure), format!("pseudo-MOS of {}", plane.other_measure));
-    let title = format!("{} of {} stimuli selected", selected.len(), plane.candidates.len());
+    let (x_label, y_label) = (
+        format!("pseudo-MOS of {} (pivot)", plane.pivot_measure),
+        format!("pseudo-MOS of {}", plane.other_measure),
+    );
+    let title = format!(
+        "{} of {} stimuli selected",
+        selected.len(),
+        plane.candidates.len()
+    );
     let axes = crate::plot::Axes {
         x: range(|c| c.pseudo_mos),
         y: range(|c| c.pseudo_mos_other),
@@ -461,25 +674,43 @@ pub struct SelectionRow {
 }
 
 pub fn read_selection(path: &Path) -> Result<Vec<SelectionRow>, FormatError> {
-    let columns = ["stimulus", "model", "pseudo_mos", "pseudo_mos_other", "selected"];
-    Table::read_rows(path, columns, |table, i, [stimulus, model, pm, pmo, selected]| {
-        let pseudo_mos = table.number(i, pm)?;
-        if !(1.0..=5.0).contains(&pseudo_mos) {
-            return Err(table.invalid(format!("line {}: pseudo_mos {pseudo_mos} is outside 1..5", i + 2)));
-        }
-        let flag = match table.rows[i][selected].trim() {
-            "1" => true,
-            "0" => false,
-            other => return Err(table.invalid(format!("line {}: selected is {other:?}, expected 0 or 1", i + 2))),
-        };
-        Ok(SelectionRow {
-            stimulus: table.rows[i][stimulus].clone(),
-            model: table.rows[i][model].clone(),
-            pseudo_mos,
-            pseudo_mos_other: table.number(i, pmo)?,
-            selected: flag,
-        })
-    })
+    let columns = [
+        "stimulus",
+        "model",
+        "pseudo_mos",
+        "pseudo_mos_other",
+        "selected",
+    ];
+    Table::read_rows(
+        path,
+        columns,
+        |table, i, [stimulus, model, pm, pmo, selected]| {
+            let pseudo_mos = table.number(i, pm)?;
+            if !(1.0..=5.0).contains(&pseudo_mos) {
+                return Err(table.invalid(format!(
+                    "line {}: pseudo_mos {pseudo_mos} is outside 1..5",
+                    i + 2
+                )));
+            }
+            let flag = match table.rows[i][selected].trim() {
+                "1" => true,
+                "0" => false,
+                other => {
+                    return Err(table.invalid(format!(
+                        "line {}: selected is {other:?}, expected 0 or 1",
+                        i + 2
+                    )))
+                }
+            };
+            Ok(SelectionRow {
+                stimulus: table.rows[i][stimulus].clone(),
+                model: table.rows[i][model].clone(),
+                pseudo_mos,
+                pseudo_mos_other: table.number(i, pmo)?,
+                selected: flag,
+            })
+        },
+    )
 }
 
 #[cfg(test)]
@@ -497,8 +728,13 @@ pub(crate) mod tests {
                     for tq in [10, 25, 50, 75, 90] {
                         let geometry = (lod - 1) as f64 / 4.0 + (11 - qp) as f64 / 4.0;
                         let texture = (90 - tq) as f64 / 80.0;
-                        let pseudo_mos = (5.0 - 1.2 * geometry - 1.0 * texture + 0.2 * rng.normal()).clamp(1.0, 5.0);
-                        let other = (5.0 - 0.6 * geometry - 2.0 * texture + 0.3 * s as f64 / 5.0 + 0.3 * rng.normal()).clamp(1.0, 5.0);
+                        let pseudo_mos = (5.0 - 1.2 * geometry - 1.0 * texture
+                            + 0.2 * rng.normal())
+                        .clamp(1.0, 5.0);
+                        let other = (5.0 - 0.6 * geometry - 2.0 * texture
+                            + 0.3 * s as f64 / 5.0
+                            + 0.3 * rng.normal())
+                        .clamp(1.0, 5.0);
                         candidates.push(Candidate {
                             stimulus: format!("m{s}_L{lod}_qp{qp}_Q{tq}"),
                             model: format!("m{s}"),
@@ -525,29 +761,51 @@ pub(crate) mod tests {
     #[test]
     fn a_selection_is_balanced_deterministic_and_more_challenging_than_chance() {
         let plane = synthetic_plane();
-        let options = SelectOptions { n: 90, seed: 5, neighbours: 12 };
+        let options = SelectOptions {
+            n: 90,
+            seed: 5,
+            neighbours: 12,
+        };
         let chosen = select(&plane, options).unwrap();
-        assert_eq!(chosen, select(&plane, options).unwrap(), "same seed, same selection");
+        assert_eq!(
+            chosen,
+            select(&plane, options).unwrap(),
+            "same seed, same selection"
+        );
         let mut unique = chosen.clone();
         unique.sort_unstable();
         unique.dedup();
         assert_eq!(unique.len(), 90);
         let b = balance(&plane, &chosen);
-        assert!(b.per_source.values().all(|&c| c == 15), "{:?}", b.per_source);
+        assert!(
+            b.per_source.values().all(|&c| c == 15),
+            "{:?}",
+            b.per_source
+        );
         assert!(b.worst_level_deviation <= 0.15, "{b:?}");
         assert!(b.worst_bin_deviation <= 0.25, "{b:?}");
         let mut rng = Rng::new(1);
         let mut all: Vec<usize> = (0..plane.candidates.len()).collect();
         rng.shuffle(&mut all);
         let random = balance(&plane, &all[..90]);
-        assert!(b.disagreeing > random.disagreeing, "selected {} vs random {}", b.disagreeing, random.disagreeing);
+        assert!(
+            b.disagreeing > random.disagreeing,
+            "selected {} vs random {}",
+            b.disagreeing,
+            random.disagreeing
+        );
     }
 
     #[test]
     fn calibration_maps_both_measures_through_fitted_logistics() {
-        let truth = Logistic { b: [1.0, 5.0, 0.2, 0.05] };
-        let (mut manifest, mut scores, mut rated) =
-            ("stimulus,model,lod,path\n".to_owned(), "stimulus,score,ms_ssim\n".to_owned(), "score,ms_ssim,mos\n".to_owned());
+        let truth = Logistic {
+            b: [1.0, 5.0, 0.2, 0.05],
+        };
+        let (mut manifest, mut scores, mut rated) = (
+            "stimulus,model,lod,path\n".to_owned(),
+            "stimulus,score,ms_ssim\n".to_owned(),
+            "score,ms_ssim,mos\n".to_owned(),
+        );
         for k in 0..40 {
             let distance = k as f64 / 100.0;
             manifest += &format!("s{k},m{},{},x\n", k % 2, k % 4);
@@ -555,24 +813,51 @@ pub(crate) mod tests {
             rated += &format!("{distance},{},{}\n", 1.0 - distance, truth.eval(distance));
         }
         let table = |text: &str| Table::parse(Path::new("t.csv"), text).unwrap();
-        let plane = load_plane(&table(&manifest), &table(&scores), "score", "ms_ssim", Some(&table(&rated))).unwrap();
+        let plane = load_plane(
+            &table(&manifest),
+            &table(&scores),
+            "score",
+            "ms_ssim",
+            Some(&table(&rated)),
+        )
+        .unwrap();
         assert_eq!(plane.candidates.len(), 40);
         assert_eq!(plane.parameters, ["lod"]);
-        assert!(matches!(plane.pivot_mapping, Mapping::Logistic { rated: 40, .. }));
+        assert!(matches!(
+            plane.pivot_mapping,
+            Mapping::Logistic { rated: 40, .. }
+        ));
         for c in &plane.candidates {
             // ms_ssim = 1 - score here, so both pseudo-MOS are the same function of the score.
             assert!((c.pseudo_mos - truth.eval(c.pivot)).abs() < 1e-3, "{c:?}");
-            assert!((c.pseudo_mos_other - truth.eval(c.pivot)).abs() < 1e-3, "{c:?}");
+            assert!(
+                (c.pseudo_mos_other - truth.eval(c.pivot)).abs() < 1e-3,
+                "{c:?}"
+            );
         }
-        let without = load_plane(&table(&manifest), &table(&scores), "score", "ms_ssim", None).unwrap_err();
-        assert!(without.to_string().contains("give --calibrate"), "{without}");
+        let without =
+            load_plane(&table(&manifest), &table(&scores), "score", "ms_ssim", None).unwrap_err();
+        assert!(
+            without.to_string().contains("give --calibrate"),
+            "{without}"
+        );
     }
 
     #[test]
     fn seven_of_three_sources_are_split_3_2_2() {
         let mut plane = synthetic_plane();
-        plane.candidates.retain(|c| ["m0", "m1", "m2"].contains(&c.model.as_str()));
-        let chosen = select(&plane, SelectOptions { n: 7, seed: 1, neighbours: 8 }).unwrap();
+        plane
+            .candidates
+            .retain(|c| ["m0", "m1", "m2"].contains(&c.model.as_str()));
+        let chosen = select(
+            &plane,
+            SelectOptions {
+                n: 7,
+                seed: 1,
+                neighbours: 8,
+            },
+        )
+        .unwrap();
         let mut counts: Vec<usize> = balance(&plane, &chosen).per_source.into_values().collect();
         counts.sort_unstable();
         assert_eq!(counts, [2, 2, 3]);

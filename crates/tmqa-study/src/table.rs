@@ -15,33 +15,66 @@ pub struct Table {
 
 impl Table {
     pub fn read(path: &Path) -> Result<Table, FormatError> {
-        let text = std::fs::read_to_string(path).map_err(|source| FormatError::Io { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| FormatError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
         Table::parse(path, &text)
     }
 
     pub fn parse(path: &Path, text: &str) -> Result<Table, FormatError> {
-        let invalid = |message: String| FormatError::Invalid { path: path.display().to_string(), message };
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-        let (_, header_line) = lines.next().ok_or_else(|| invalid("empty file, expected a header line".into()))?;
-        let header: Vec<String> = split_fields(header_line).map_err(|m| invalid(format!("line 1: {m}")))?.into_iter().map(|h| h.trim().to_owned()).collect();
+        let invalid = |message: String| FormatError::Invalid {
+            path: path.display().to_string(),
+            message,
+        };
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
+        let (_, header_line) = lines
+            .next()
+            .ok_or_else(|| invalid("empty file, expected a header line".into()))?;
+        let header: Vec<String> = split_fields(header_line)
+            .map_err(|m| invalid(format!("line 1: {m}")))?
+            .into_iter()
+            .map(|h| h.trim().to_owned())
+            .collect();
         let mut rows = Vec::new();
         for (index, line) in lines {
-            let fields = split_fields(line).map_err(|m| invalid(format!("line {}: {m}", index + 1)))?;
+            let fields =
+                split_fields(line).map_err(|m| invalid(format!("line {}: {m}", index + 1)))?;
             if fields.len() != header.len() {
-                return Err(invalid(format!("line {} has {} fields, the header {}", index + 1, fields.len(), header.len())));
+                return Err(invalid(format!(
+                    "line {} has {} fields, the header {}",
+                    index + 1,
+                    fields.len(),
+                    header.len()
+                )));
             }
             rows.push(fields);
         }
-        Ok(Table { path: path.to_owned(), header, rows })
+        Ok(Table {
+            path: path.to_owned(),
+            header,
+            rows,
+        })
     }
 
     pub fn invalid(&self, message: impl std::fmt::Display) -> FormatError {
-        FormatError::Invalid { path: self.path.display().to_string(), message: message.to_string() }
+        FormatError::Invalid {
+            path: self.path.display().to_string(),
+            message: message.to_string(),
+        }
     }
 
     /// The index of a column that must exist.
     pub fn column(&self, name: &str) -> Result<usize, FormatError> {
-        self.find(name).ok_or_else(|| self.invalid(format!("no `{name}` column (columns: {})", self.header.join(", "))))
+        self.find(name).ok_or_else(|| {
+            self.invalid(format!(
+                "no `{name}` column (columns: {})",
+                self.header.join(", ")
+            ))
+        })
     }
 
     /// The indices of several columns that must exist.
@@ -62,7 +95,9 @@ impl Table {
     ) -> Result<Vec<T>, FormatError> {
         let table = Table::read(path)?;
         let columns = table.columns(names)?;
-        (0..table.rows.len()).map(|i| row(&table, i, columns)).collect()
+        (0..table.rows.len())
+            .map(|i| row(&table, i, columns))
+            .collect()
     }
 
     pub fn find(&self, name: &str) -> Option<usize> {
@@ -72,9 +107,17 @@ impl Table {
     /// A number in row `row` (0-based, below the header), column `column`.
     pub fn number(&self, row: usize, column: usize) -> Result<f64, FormatError> {
         let text = self.rows[row][column].trim();
-        text.parse::<f64>().ok().filter(|v| !v.is_nan()).ok_or_else(|| {
-            self.invalid(format!("line {}: `{}` is {:?}, not a number", row + 2, self.header[column], text))
-        })
+        text.parse::<f64>()
+            .ok()
+            .filter(|v| !v.is_nan())
+            .ok_or_else(|| {
+                self.invalid(format!(
+                    "line {}: `{}` is {:?}, not a number",
+                    row + 2,
+                    self.header[column],
+                    text
+                ))
+            })
     }
 }
 
@@ -122,7 +165,11 @@ pub fn field(text: &str) -> String {
 
 /// One CSV line from its fields (without the line break).
 pub fn line<S: AsRef<str>>(fields: impl IntoIterator<Item = S>) -> String {
-    fields.into_iter().map(|f| field(f.as_ref())).collect::<Vec<_>>().join(",")
+    fields
+        .into_iter()
+        .map(|f| field(f.as_ref()))
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 #[cfg(test)]
@@ -131,19 +178,39 @@ mod tests {
 
     #[test]
     fn quoted_fields_and_doubled_quotes_are_read() {
-        let table = Table::parse(Path::new("t.csv"), "\"a\",b\n\"x, y\",\"say \"\"hi\"\"\"\n1,2\r\n").unwrap();
+        let table = Table::parse(
+            Path::new("t.csv"),
+            "\"a\",b\n\"x, y\",\"say \"\"hi\"\"\"\n1,2\r\n",
+        )
+        .unwrap();
         assert_eq!(table.header, ["a", "b"]);
-        assert_eq!(table.rows, [vec!["x, y".to_owned(), "say \"hi\"".to_owned()], vec!["1".to_owned(), "2".to_owned()]]);
+        assert_eq!(
+            table.rows,
+            [
+                vec!["x, y".to_owned(), "say \"hi\"".to_owned()],
+                vec!["1".to_owned(), "2".to_owned()]
+            ]
+        );
         assert_eq!(line(["x, y", "say \"hi\""]), "\"x, y\",\"say \"\"hi\"\"\"");
     }
 
     #[test]
     fn short_rows_and_missing_columns_name_the_file_and_line() {
-        let err = Table::parse(Path::new("r.csv"), "a,b\n1\n").unwrap_err().to_string();
+        let err = Table::parse(Path::new("r.csv"), "a,b\n1\n")
+            .unwrap_err()
+            .to_string();
         assert_eq!(err, "r.csv: line 2 has 1 fields, the header 2");
         let table = Table::parse(Path::new("r.csv"), "a,b\n1,x\n").unwrap();
-        assert!(table.column("c").unwrap_err().to_string().contains("no `c` column"));
-        assert!(table.number(0, 1).unwrap_err().to_string().contains("line 2: `b` is \"x\", not a number"));
+        assert!(table
+            .column("c")
+            .unwrap_err()
+            .to_string()
+            .contains("no `c` column"));
+        assert!(table
+            .number(0, 1)
+            .unwrap_err()
+            .to_string()
+            .contains("line 2: `b` is \"x\", not a number"));
         assert_eq!(table.number(0, 0).unwrap(), 1.0);
     }
 }

@@ -10,11 +10,15 @@ use tmqa_study::screening::participants;
 use tmqa_study::{Rating, TrialKind};
 
 fn paper_table() -> Option<PathBuf> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/tmqa/TMQ_MOS_raw.csv");
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/tmqa/TMQ_MOS_raw.csv");
     if path.is_file() {
         Some(path)
     } else {
-        println!("skipped: {} not found (../shared is not here)", path.display());
+        println!(
+            "skipped: {} not found (../shared is not here)",
+            path.display()
+        );
         None
     }
 }
@@ -47,8 +51,13 @@ fn the_ci_column_is_1_96_sd_over_root_n() {
     let Some(path) = paper_table() else { return };
     let rows = read_mos_table(&path).unwrap();
     assert_eq!(rows.len(), 3000);
-    let worst = rows.iter().map(|r| (ci95(r.sd, r.n) - r.ci).abs()).fold(0.0, f64::max);
-    println!("TMQ_MOS_raw.csv: 3000 CIs recomputed from sd and freq, largest difference {worst:.2e}");
+    let worst = rows
+        .iter()
+        .map(|r| (ci95(r.sd, r.n) - r.ci).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "TMQ_MOS_raw.csv: 3000 CIs recomputed from sd and freq, largest difference {worst:.2e}"
+    );
     assert!(worst < 1e-9);
     assert!(rows.iter().all(|r| (38..=45).contains(&r.n)));
 }
@@ -61,8 +70,10 @@ fn ratings_with_the_tables_statistics_give_back_its_mos_sd_and_ci() {
     for row in &paper {
         let n = row.n as i64;
         let sum = (row.mos * n as f64).round() as i64;
-        let squares = (row.sd * row.sd * (n - 1) as f64 + (sum * sum) as f64 / n as f64).round() as i64;
-        let counts = counts_with(n, sum, squares).unwrap_or_else(|| panic!("{}: no integer ratings have its MOS and sd", row.stimulus));
+        let squares =
+            (row.sd * row.sd * (n - 1) as f64 + (sum * sum) as f64 / n as f64).round() as i64;
+        let counts = counts_with(n, sum, squares)
+            .unwrap_or_else(|| panic!("{}: no integer ratings have its MOS and sd", row.stimulus));
         let mut rater = 0;
         for (score, &count) in (1..=5u8).zip(&counts) {
             for _ in 0..count {
@@ -84,12 +95,16 @@ fn ratings_with_the_tables_statistics_give_back_its_mos_sd_and_ci() {
     write_mos_table(&written, &mos_table(&participants(&ratings))).unwrap();
     let ours = read_mos_table(&written).unwrap();
     assert_eq!(ours.len(), paper.len());
-    let by_name: std::collections::HashMap<&str, &tmqa_study::mos::MosRow> = ours.iter().map(|r| (r.stimulus.as_str(), r)).collect();
+    let by_name: std::collections::HashMap<&str, &tmqa_study::mos::MosRow> =
+        ours.iter().map(|r| (r.stimulus.as_str(), r)).collect();
     let mut worst: f64 = 0.0;
     for b in &paper {
         let a = by_name[b.stimulus.as_str()];
         assert_eq!(a.n, b.n);
-        worst = worst.max((a.mos - b.mos).abs()).max((a.sd - b.sd).abs()).max((a.ci - b.ci).abs());
+        worst = worst
+            .max((a.mos - b.mos).abs())
+            .max((a.sd - b.sd).abs())
+            .max((a.ci - b.ci).abs());
     }
     println!("TMQ_MOS_raw.csv: MOS, sd and CI of 3000 stimuli from integer ratings, largest difference {worst:.2e}");
     assert!(worst < 1e-9);

@@ -36,21 +36,36 @@ fn simulate(seed: u64) -> Study {
     let mut ratings = Vec::new();
     let mut truth = std::collections::HashMap::new();
     let mut outliers = std::collections::HashSet::new();
-    let kinds = [Rater::Random, Rater::Inverted, Rater::Constant(3), Rater::Constant(5), Rater::GoldenFailure];
+    let kinds = [
+        Rater::Random,
+        Rater::Inverted,
+        Rater::Constant(3),
+        Rater::Constant(5),
+        Rater::GoldenFailure,
+    ];
     for p in 0..playlists {
         let playlist = format!("p{p:03}");
-        let stimuli: Vec<(String, f64)> = (0..size).map(|k| (format!("{playlist}_s{k:02}"), 1.3 + 3.4 * rng.uniform())).collect();
+        let stimuli: Vec<(String, f64)> = (0..size)
+            .map(|k| (format!("{playlist}_s{k:02}"), 1.3 + 3.4 * rng.uniform()))
+            .collect();
         truth.extend(stimuli.iter().cloned());
         for r in 0..raters {
             let participant = format!("{playlist}_r{r:02}");
-            let rater = if rng.uniform() < 0.05 { kinds[rng.below(kinds.len())] } else { Rater::Honest };
+            let rater = if rng.uniform() < 0.05 {
+                kinds[rng.below(kinds.len())]
+            } else {
+                Rater::Honest
+            };
             if rater != Rater::Honest {
                 outliers.insert(participant.clone());
             }
             let bias = 0.3 * rng.normal();
             let spread = 0.3 + 0.2 * rng.uniform();
             let honest = |q: f64, rng: &mut Rng| to_scale(q + bias + spread * rng.normal());
-            let mut trials: Vec<(String, TrialKind, f64)> = stimuli.iter().map(|(s, q)| (s.clone(), TrialKind::Stimulus, *q)).collect();
+            let mut trials: Vec<(String, TrialKind, f64)> = stimuli
+                .iter()
+                .map(|(s, q)| (s.clone(), TrialKind::Stimulus, *q))
+                .collect();
             trials[0].1 = TrialKind::GuRepeat;
             trials.push((trials[0].0.clone(), TrialKind::GuRepeat, trials[0].2));
             trials.push((format!("{playlist}_poor"), TrialKind::GuPoor, 1.1));
@@ -82,11 +97,20 @@ fn simulate(seed: u64) -> Study {
             }
         }
     }
-    Study { ratings, truth, outliers }
+    Study {
+        ratings,
+        truth,
+        outliers,
+    }
 }
 
 fn rmse(rows: &[mos::MosRow], truth: &std::collections::HashMap<String, f64>) -> f64 {
-    (rows.iter().map(|r| (r.mos - truth[&r.stimulus]).powi(2)).sum::<f64>() / rows.len() as f64).sqrt()
+    (rows
+        .iter()
+        .map(|r| (r.mos - truth[&r.stimulus]).powi(2))
+        .sum::<f64>()
+        / rows.len() as f64)
+        .sqrt()
 }
 
 #[test]
@@ -95,9 +119,17 @@ fn screening_finds_the_injected_outliers_and_spares_honest_participants() {
         let study = simulate(seed);
         let people = participants(&study.ratings);
         let report = screen(&people, bt500, true);
-        let rejected: std::collections::HashSet<&str> =
-            report.verdicts.iter().filter(|v| v.rejected).map(|v| v.participant.as_str()).collect();
-        let found = study.outliers.iter().filter(|o| rejected.contains(o.as_str())).count();
+        let rejected: std::collections::HashSet<&str> = report
+            .verdicts
+            .iter()
+            .filter(|v| v.rejected)
+            .map(|v| v.participant.as_str())
+            .collect();
+        let found = study
+            .outliers
+            .iter()
+            .filter(|o| rejected.contains(o.as_str()))
+            .count();
         let honest = people.len() - study.outliers.len();
         let honest_rejected = rejected.len() - found;
         println!(
@@ -109,13 +141,29 @@ fn screening_finds_the_injected_outliers_and_spares_honest_participants() {
             report.golden_unit_rejected,
             report.both
         );
-        assert!(study.outliers.len() >= 15, "the simulation injects about 5% outliers");
-        assert!(found as f64 >= 0.9 * study.outliers.len() as f64, "found {found} of {}", study.outliers.len());
-        assert!(honest_rejected as f64 <= 0.02 * honest as f64, "{honest_rejected} honest participants rejected");
-        assert_eq!(report.by_golden_rule.iter().map(|(_, n)| n).sum::<usize>(), report.golden_unit_rejected);
+        assert!(
+            study.outliers.len() >= 15,
+            "the simulation injects about 5% outliers"
+        );
+        assert!(
+            found as f64 >= 0.9 * study.outliers.len() as f64,
+            "found {found} of {}",
+            study.outliers.len()
+        );
+        assert!(
+            honest_rejected as f64 <= 0.02 * honest as f64,
+            "{honest_rejected} honest participants rejected"
+        );
+        assert_eq!(
+            report.by_golden_rule.iter().map(|(_, n)| n).sum::<usize>(),
+            report.golden_unit_rejected
+        );
 
         let before = rmse(&mos::mos_table(&people), &study.truth);
-        let kept: Vec<_> = people.iter().filter(|p| !rejected.contains(p.id.as_str())).collect();
+        let kept: Vec<_> = people
+            .iter()
+            .filter(|p| !rejected.contains(p.id.as_str()))
+            .collect();
         let after = rmse(&mos::mos_table(kept.iter().copied()), &study.truth);
         println!("  MOS RMSE against the truth: {before:.4} before screening, {after:.4} after");
         assert!(after < before);
@@ -127,11 +175,22 @@ fn the_mle_subject_model_estimates_quality_at_least_as_well_as_the_mos_of_honest
     let study = simulate(4);
     let people = participants(&study.ratings);
     let report = screen(&people, Bt500::Summary, true);
-    let kept: Vec<_> = people.iter().zip(&report.verdicts).filter(|(_, v)| !v.rejected).map(|(p, _)| p).collect();
+    let kept: Vec<_> = people
+        .iter()
+        .zip(&report.verdicts)
+        .filter(|(_, v)| !v.rejected)
+        .map(|(p, _)| p)
+        .collect();
     let table = mos::mos_table(kept.iter().copied());
     let mle = tmqa_study::mle::solve(&kept);
     assert_eq!(mle.stimuli.len(), table.len());
-    let mle_rmse = (mle.stimuli.iter().map(|s| (s.quality - study.truth[&s.stimulus]).powi(2)).sum::<f64>() / table.len() as f64).sqrt();
+    let mle_rmse = (mle
+        .stimuli
+        .iter()
+        .map(|s| (s.quality - study.truth[&s.stimulus]).powi(2))
+        .sum::<f64>()
+        / table.len() as f64)
+        .sqrt();
     let mos_rmse = rmse(&table, &study.truth);
     println!("RMSE against the truth: MOS {mos_rmse:.4}, MLE {mle_rmse:.4}");
     assert!(mle_rmse < mos_rmse + 0.01);

@@ -15,7 +15,13 @@ pub fn load_mesh(path: &Path, use_kd: bool) -> anyhow::Result<Mesh> {
     if path == Path::new(BUILTIN_PEBBLE) {
         return Ok(tmqa_mesh::procedural::textured_pebble(256, 128, 1024));
     }
-    let options = LoadOptions { missing_texture: if use_kd { MissingTexture::UseKd } else { MissingTexture::Error } };
+    let options = LoadOptions {
+        missing_texture: if use_kd {
+            MissingTexture::UseKd
+        } else {
+            MissingTexture::Error
+        },
+    };
     Ok(tmqa_mesh::load_mesh(path, options)?)
 }
 
@@ -25,12 +31,16 @@ pub fn write_png(path: &Path, image: &image::RgbImage) -> anyhow::Result<()> {
     image
         .write_to(&mut Cursor::new(&mut bytes), image::ImageFormat::Png)
         .with_context(|| format!("encoding {}", path.display()))?;
-    tmqa_mesh::atomic_write_bytes(path, &bytes).with_context(|| format!("writing {}", path.display()))?;
+    tmqa_mesh::atomic_write_bytes(path, &bytes)
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
 /// `dir/stem<suffix>.ext` for an output path `dir/stem.ext`.
 pub fn with_suffix(path: &Path, suffix: &str, ext: &str) -> PathBuf {
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
     path.with_file_name(format!("{stem}{suffix}.{ext}"))
 }

@@ -46,8 +46,9 @@ pub struct Args {
 /// Kubernetes Indexed Job's), else the whole; a malformed task environment is bad usage.
 pub fn scheduler_shard(given: Option<Shard>, shards: Option<usize>) -> Shard {
     given.unwrap_or_else(|| {
-        Shard::from_environment(shards, |name| std::env::var(name).ok())
-            .unwrap_or_else(|e| clap::Error::raw(clap::error::ErrorKind::ValueValidation, format!("{e}\n")).exit())
+        Shard::from_environment(shards, |name| std::env::var(name).ok()).unwrap_or_else(|e| {
+            clap::Error::raw(clap::error::ErrorKind::ValueValidation, format!("{e}\n")).exit()
+        })
     })
 }
 
@@ -66,9 +67,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(Source { name, mesh })
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("creating {}", args.output.display()))?;
     let bar = progress::bar(stimuli_in_shard(&sources, &levels, shard) as u64, "stimuli");
-    let summary = generate(&sources, &args.output, &levels, shard, &|n| bar.inc(n as u64)).map_err(distort_error)?;
+    let summary = generate(&sources, &args.output, &levels, shard, &|n| {
+        bar.inc(n as u64)
+    })
+    .map_err(distort_error)?;
     bar.finish_and_clear();
     eprintln!(
         "{} stimuli complete ({} meshes made, {} already there; {} texture folders made); manifest {}",

@@ -4,7 +4,9 @@ use std::path::{Path, PathBuf};
 
 use tmqa_distort::dataset::{MeshRecord, StimulusRecord};
 use tmqa_distort::stimulus::Stimulus;
-use tmqa_distort::{DistortError, Distortion, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
+use tmqa_distort::{
+    DistortError, Distortion, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
+};
 
 use super::common;
 use super::outputs::Inputs;
@@ -41,23 +43,52 @@ pub struct Args {
 }
 
 fn model_name_arg(value: &str) -> Result<String, String> {
-    tmqa_distort::check_model_name(value).map(|()| value.to_string()).map_err(str::to_string)
+    tmqa_distort::check_model_name(value)
+        .map(|()| value.to_string())
+        .map_err(str::to_string)
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let model = args.name.clone().unwrap_or_else(|| model_name(&args.source));
+    let model = args
+        .name
+        .clone()
+        .unwrap_or_else(|| model_name(&args.source));
     if let Err(allowed) = tmqa_distort::check_model_name(&model) {
-        return Err(anyhow::anyhow!("the model name '{model}' taken from {} {allowed}; give one with --name", args.source.display()).context(Usage));
+        return Err(anyhow::anyhow!(
+            "the model name '{model}' taken from {} {allowed}; give one with --name",
+            args.source.display()
+        )
+        .context(Usage));
     }
     let mesh = common::load_mesh(&args.source, false)?;
-    let distortion = Distortion { lod: args.lod, qp: args.qp, qt: args.qt, ts: args.ts, tq: args.tq };
-    let stimulus = Stimulus::make(&mesh, &model, distortion).map_err(|e| distort_error(anyhow::Error::new(e).context(format!("distorting {}", args.source.display()))))?;
+    let distortion = Distortion {
+        lod: args.lod,
+        qp: args.qp,
+        qt: args.qt,
+        ts: args.ts,
+        tq: args.tq,
+    };
+    let stimulus = Stimulus::make(&mesh, &model, distortion).map_err(|e| {
+        distort_error(
+            anyhow::Error::new(e).context(format!("distorting {}", args.source.display())),
+        )
+    })?;
     let mut inputs = Inputs::new([args.source.as_path()]);
     inputs.add_mesh(&mesh);
     inputs.check_all(stimulus.files(&args.output).iter().map(PathBuf::as_path))?;
     let obj = stimulus.write(&args.output).map_err(distort_error)?;
-    let mesh_record = MeshRecord { faces: stimulus.mesh.faces(), vertices: stimulus.mesh.vertices(), mesh_bytes: stimulus.mesh.draco_bytes };
-    let record = StimulusRecord::new(&model, distortion, mesh_record, stimulus.texture_bytes(), obj.display().to_string());
+    let mesh_record = MeshRecord {
+        faces: stimulus.mesh.faces(),
+        vertices: stimulus.mesh.vertices(),
+        mesh_bytes: stimulus.mesh.draco_bytes,
+    };
+    let record = StimulusRecord::new(
+        &model,
+        distortion,
+        mesh_record,
+        stimulus.texture_bytes(),
+        obj.display().to_string(),
+    );
     if args.json {
         println!("{}", serde_json::to_string(&record)?);
     } else {
@@ -73,7 +104,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             level(record.tq.map(|v| v.to_string()))
         );
         println!("faces      {}  vertices {}", record.faces, record.vertices);
-        println!("mesh       {} bytes (Draco, compression level 7)", record.mesh_bytes);
+        println!(
+            "mesh       {} bytes (Draco, compression level 7)",
+            record.mesh_bytes
+        );
         println!("texture    {} bytes", record.texture_bytes);
         println!("total      {} bytes", record.total_bytes);
     }
@@ -82,14 +116,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// The model name of a source file: its stem (`model.obj` gives `model`).
 pub fn model_name(path: &Path) -> String {
-    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into())
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "model".into())
 }
 
 /// Marks the distortion errors that the user's input caused (exit code 3). Takes the error
 /// with any context the caller added (such as the source it was distorting).
 pub fn distort_error(err: impl Into<anyhow::Error>) -> anyhow::Error {
     let err = err.into();
-    let bad_input = err.chain().any(|cause| cause.downcast_ref::<DistortError>().is_some_and(DistortError::is_bad_input));
+    let bad_input = err.chain().any(|cause| {
+        cause
+            .downcast_ref::<DistortError>()
+            .is_some_and(DistortError::is_bad_input)
+    });
     if bad_input {
         err.context(BadInput)
     } else {

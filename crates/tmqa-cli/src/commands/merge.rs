@@ -23,26 +23,48 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !args.root.is_dir() {
-        return Err(anyhow::anyhow!("{}: no such dataset root", args.root.display()).context(BadInput));
+        return Err(
+            anyhow::anyhow!("{}: no such dataset root", args.root.display()).context(BadInput),
+        );
     }
     let manifests = merge_manifests(&args.root).map_err(distort_error)?;
     let manifest = args.root.join("manifest.csv");
-    let scores = if manifest.is_file() { merge_scores(&manifest)? } else { None };
+    let scores = if manifest.is_file() {
+        merge_scores(&manifest)?
+    } else {
+        None
+    };
     if manifests.is_none() && scores.is_none() && !manifest.is_file() {
         return Err(anyhow::anyhow!("{}: no shard outputs to merge (manifest_shard<i>of<n>.csv, manifest_shard<i>of<n>_scores.csv)", args.root.display()).context(BadInput));
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&json!({"manifest": manifests, "scores": scores}))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({"manifest": manifests, "scores": scores}))?
+        );
         return Ok(());
     }
     if manifests.is_none() && scores.is_none() {
-        println!("nothing to merge: {} is whole (made and scored in one piece)", manifest.display());
+        println!(
+            "nothing to merge: {} is whole (made and scored in one piece)",
+            manifest.display()
+        );
     }
     if let Some(m) = &manifests {
-        println!("merged {} grid shards: {} stimuli in {}", m.shards, m.stimuli, m.merged.display());
+        println!(
+            "merged {} grid shards: {} stimuli in {}",
+            m.shards,
+            m.stimuli,
+            m.merged.display()
+        );
     }
     if let Some(s) = &scores {
-        println!("merged {} score shards: {} scored stimuli in {}", s.shards, s.stimuli, s.merged.display());
+        println!(
+            "merged {} score shards: {} scored stimuli in {}",
+            s.shards,
+            s.stimuli,
+            s.merged.display()
+        );
     }
     Ok(())
 }

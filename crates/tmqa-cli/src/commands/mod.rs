@@ -11,5 +11,5 @@ pub mod progress;
 pub mod render;
 pub mod score;
 pub mod select;
-pub mod videos;
 pub mod study;
+pub mod videos;

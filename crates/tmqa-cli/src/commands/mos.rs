@@ -27,11 +27,13 @@ enum Method {
 }
 
 #[derive(clap::Args)]
-#[command(after_help = "Screening (paper section 4.4): a participant is rejected by ITU-R BT.500-13 (more than 5% of \
+#[command(
+    after_help = "Screening (paper section 4.4): a participant is rejected by ITU-R BT.500-13 (more than 5% of \
 their trials outside the stimulus' mean +- 2 sd, evenly spread: |high - low| / (high + low) < 0.3) or by the golden \
 units (GU_poor >= 4; GU_high <= 2; |GU_rep1 - GU_rep2| >= 3; GU_poor = GU_high = 3; GU_high or GU_poor = 3 with \
 |GU_rep1 - GU_rep2| = 2). The MOS table has the columns of the paper's TMQ_MOS_raw.csv (stimulus, MOS, sd, freq, \
-CI = 1.96 sd / sqrt(freq)) and MOS_norm = (5 - MOS) / 4.\n\nExample:\n  tmqa mos ratings.csv -o mos.csv --plots figures/")]
+CI = 1.96 sd / sqrt(freq)) and MOS_norm = (5 - MOS) / 4.\n\nExample:\n  tmqa mos ratings.csv -o mos.csv --plots figures/"
+)]
 pub struct Args {
     /// The ratings CSV (participant, playlist, trial, stimulus, kind, score, time)
     ratings: PathBuf,
@@ -58,7 +60,11 @@ pub struct Args {
 
 /// The source of a stimulus named `<source>_simpL..` as `tmqa dataset` (and the paper) name them.
 fn source_of(stimulus: &str) -> String {
-    stimulus.split("_simpL").next().unwrap_or(stimulus).to_owned()
+    stimulus
+        .split("_simpL")
+        .next()
+        .unwrap_or(stimulus)
+        .to_owned()
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -70,14 +76,37 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Bt500Arg::Off => Bt500::Off,
     };
     let report = screen(&people, bt500, !args.no_golden_units);
-    let kept: Vec<_> = people.iter().zip(&report.verdicts).filter(|(_, v)| !v.rejected).map(|(p, _)| p).collect();
+    let kept: Vec<_> = people
+        .iter()
+        .zip(&report.verdicts)
+        .filter(|(_, v)| !v.rejected)
+        .map(|(p, _)| p)
+        .collect();
     let rows = mos_table(kept.iter().copied());
-    let report_path = args.report.clone().unwrap_or_else(|| with_suffix(&args.output, "_screening"));
+    let report_path = args
+        .report
+        .clone()
+        .unwrap_or_else(|| with_suffix(&args.output, "_screening"));
     let mut text = "participant,playlist,bt500_trials,bt500_high,bt500_low,bt500_rejected,golden_unit_failed,rejected\n".to_owned();
     for v in &report.verdicts {
-        let (trials, high, low) = v.bt500.map(|c| (c.trials.to_string(), c.high.to_string(), c.low.to_string())).unwrap_or_default();
-        let rule = v.golden_unit_failed.map(|r| r.describe().to_owned()).unwrap_or_default();
-        text += &line([&v.participant, &v.playlist, &trials, &high, &low, &u8::from(v.bt500_rejected).to_string(), &rule, &u8::from(v.rejected).to_string()]);
+        let (trials, high, low) = v
+            .bt500
+            .map(|c| (c.trials.to_string(), c.high.to_string(), c.low.to_string()))
+            .unwrap_or_default();
+        let rule = v
+            .golden_unit_failed
+            .map(|r| r.describe().to_owned())
+            .unwrap_or_default();
+        text += &line([
+            &v.participant,
+            &v.playlist,
+            &trials,
+            &high,
+            &low,
+            &u8::from(v.bt500_rejected).to_string(),
+            &rule,
+            &u8::from(v.rejected).to_string(),
+        ]);
         text.push('\n');
     }
     tmqa_mesh::atomic_write_bytes(&report_path, text.as_bytes())?;
@@ -85,23 +114,45 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     match &mle {
         None => write_mos_table(&args.output, &rows)?,
         Some(result) => {
-            let mut table = "\"stimulus\",\"MOS\",\"std_error\",\"freq\",\"CI\",\"MOS_norm\"\n".to_owned();
+            let mut table =
+                "\"stimulus\",\"MOS\",\"std_error\",\"freq\",\"CI\",\"MOS_norm\"\n".to_owned();
             for s in &result.stimuli {
                 let ci = 1.96 * s.std_error;
-                table += &format!("\"{}\",{},{},{},{},{}\n", s.stimulus, significant15(s.quality), significant15(s.std_error), s.n, significant15(ci), significant15((5.0 - s.quality) / 4.0));
+                table += &format!(
+                    "\"{}\",{},{},{},{},{}\n",
+                    s.stimulus,
+                    significant15(s.quality),
+                    significant15(s.std_error),
+                    s.n,
+                    significant15(ci),
+                    significant15((5.0 - s.quality) / 4.0)
+                );
             }
             tmqa_mesh::atomic_write_bytes(&args.output, table.as_bytes())?;
             let mut subjects = "participant,bias,inconsistency\n".to_owned();
             for p in &result.participants {
-                subjects += &line([p.participant.clone(), significant15(p.bias), significant15(p.inconsistency)]);
+                subjects += &line([
+                    p.participant.clone(),
+                    significant15(p.bias),
+                    significant15(p.inconsistency),
+                ]);
                 subjects.push('\n');
             }
-            tmqa_mesh::atomic_write_bytes(&with_suffix(&args.output, "_participants"), subjects.as_bytes())?;
+            tmqa_mesh::atomic_write_bytes(
+                &with_suffix(&args.output, "_participants"),
+                subjects.as_bytes(),
+            )?;
         }
     }
     if let Some(dir) = &args.plots {
-        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
-        plot_histograms(&dir.join("raw_scores.png"), &dir.join("mos.png"), &kept, &rows)?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+        plot_histograms(
+            &dir.join("raw_scores.png"),
+            &dir.join("mos.png"),
+            &kept,
+            &rows,
+        )?;
         plot_ci_boxes(&dir.join("ci_per_source.png"), &rows, source_of)?;
     }
     let mean_ci = rows.iter().map(|r| r.ci).sum::<f64>() / rows.len().max(1) as f64;
@@ -113,14 +164,32 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(());
     }
-    println!("{} participants, {} ratings", report.participants, ratings.len());
-    println!("BT.500-13 ({:?}): {} rejected", report.bt500, report.bt500_rejected);
+    println!(
+        "{} participants, {} ratings",
+        report.participants,
+        ratings.len()
+    );
+    println!(
+        "BT.500-13 ({:?}): {} rejected",
+        report.bt500, report.bt500_rejected
+    );
     println!("golden units: {} rejected", report.golden_unit_rejected);
     for (rule, count) in &report.by_golden_rule {
         println!("  {count:>5}  {rule}");
     }
-    println!("both: {}; rejected in all: {} of {} ({:.1}%)", report.both, report.rejected, report.participants, 100.0 * report.rejected as f64 / report.participants.max(1) as f64);
-    println!("MOS of {} stimuli ({}), mean CI {mean_ci:.3} -> {}", rows.len(), if mle.is_some() { "MLE" } else { "mean" }, args.output.display());
+    println!(
+        "both: {}; rejected in all: {} of {} ({:.1}%)",
+        report.both,
+        report.rejected,
+        report.participants,
+        100.0 * report.rejected as f64 / report.participants.max(1) as f64
+    );
+    println!(
+        "MOS of {} stimuli ({}), mean CI {mean_ci:.3} -> {}",
+        rows.len(),
+        if mle.is_some() { "MLE" } else { "mean" },
+        args.output.display()
+    );
     Ok(())
 }
 

@@ -18,7 +18,9 @@ pub struct Inputs {
 impl Inputs {
     pub fn new<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Self {
         let mut inputs = Inputs::default();
-        inputs.files.extend(paths.into_iter().map(Path::to_path_buf));
+        inputs
+            .files
+            .extend(paths.into_iter().map(Path::to_path_buf));
         inputs
     }
 
@@ -29,8 +31,12 @@ impl Inputs {
     /// Refuses `output` if it is one of the inputs (the same file, by any path or hard link)
     /// or exists and is not a regular file (a folder, a device such as /dev/full).
     pub fn check(&self, output: &Path) -> anyhow::Result<()> {
-        let refuse = |why: String| Err(anyhow!("{}: {why}; not writing there", output.display()).context(Usage));
-        let Ok(meta) = std::fs::metadata(output) else { return Ok(()) };
+        let refuse = |why: String| {
+            Err(anyhow!("{}: {why}; not writing there", output.display()).context(Usage))
+        };
+        let Ok(meta) = std::fs::metadata(output) else {
+            return Ok(());
+        };
         if !meta.is_file() {
             return refuse("exists and is not a regular file".into());
         }
@@ -41,7 +47,9 @@ impl Inputs {
     }
 
     pub fn check_all<'a>(&self, outputs: impl IntoIterator<Item = &'a Path>) -> anyhow::Result<()> {
-        outputs.into_iter().try_for_each(|output| self.check(output))
+        outputs
+            .into_iter()
+            .try_for_each(|output| self.check(output))
     }
 }
 
@@ -53,5 +61,6 @@ fn same_file(input: &Path, output: &std::fs::Metadata) -> bool {
 
 #[cfg(not(unix))]
 fn same_file(input: &Path, output: &std::fs::Metadata) -> bool {
-    std::fs::metadata(input).is_ok_and(|m| m.len() == output.len() && m.modified().ok() == output.modified().ok())
+    std::fs::metadata(input)
+        .is_ok_and(|m| m.len() == output.len() && m.modified().ok() == output.modified().ok())
 }

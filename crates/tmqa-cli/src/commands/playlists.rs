@@ -11,11 +11,13 @@ use tmqa_study::write_playlist_file;
 use crate::exit::BadInput;
 
 #[derive(clap::Args)]
-#[command(after_help = "Each playlist gets one stimulus of every pseudo-MOS stratum (so all span the whole range \
+#[command(
+    after_help = "Each playlist gets one stimulus of every pseudo-MOS stratum (so all span the whole range \
 with nearly the same distribution), each source at most twice (or ceil(size / sources) times when there are too \
 few sources), and 3 golden units: a very poor and a very high quality stimulus from outside the selection, and \
 one of its stimuli shown twice, never back to back. 5 training pairs of one source, outside the selection, one \
-per DSIS level, come first. The file format: docs/study-formats.md.\n\nExample:\n  tmqa playlists selection.csv -o playlists.json")]
+per DSIS level, come first. The file format: docs/study-formats.md.\n\nExample:\n  tmqa playlists selection.csv -o playlists.json"
+)]
 pub struct Args {
     /// The selection CSV of `tmqa select`
     selection: PathBuf,
@@ -37,18 +39,39 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let rows = read_selection(&args.selection)?;
-    let options = PlaylistOptions { size: args.size as usize, seed: args.seed, video: PAPER_VIDEO, training_source: args.training_source.clone() };
+    let options = PlaylistOptions {
+        size: args.size as usize,
+        seed: args.seed,
+        video: PAPER_VIDEO,
+        training_source: args.training_source.clone(),
+    };
     let (file, report) = build(&rows, &options)
         .map_err(|e| anyhow::anyhow!("{}: {e}", args.selection.display()))
         .context(BadInput)?;
     write_playlist_file(&args.output, &file)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"output": args.output, "videos": file.videos.len(), "report": report}))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"output": args.output, "videos": file.videos.len(), "report": report})
+            )?
+        );
         return Ok(());
     }
-    println!("{} playlists -> {} ({} videos)", report.playlists, args.output.display(), file.videos.len());
-    println!("most stimuli of one source in a playlist: {} (limit {})", report.most_per_source, report.source_limit);
-    println!("largest Kolmogorov-Smirnov distance of a playlist's pseudo-MOS to the selection's: {:.4}", report.largest_ks);
+    println!(
+        "{} playlists -> {} ({} videos)",
+        report.playlists,
+        args.output.display(),
+        file.videos.len()
+    );
+    println!(
+        "most stimuli of one source in a playlist: {} (limit {})",
+        report.most_per_source, report.source_limit
+    );
+    println!(
+        "largest Kolmogorov-Smirnov distance of a playlist's pseudo-MOS to the selection's: {:.4}",
+        report.largest_ks
+    );
     println!("training pairs from {}", report.training_source);
     Ok(())
 }

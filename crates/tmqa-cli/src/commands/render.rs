@@ -7,7 +7,9 @@ use anyhow::Context;
 use clap::builder::TypedValueParser;
 use clap::ValueEnum;
 use serde::Serialize;
-use tmqa_render::{render_turntable, Camera, Conditions, Mode, Normalization, Renderer, VideoEncoder, View};
+use tmqa_render::{
+    render_turntable, Camera, Conditions, Mode, Normalization, Renderer, VideoEncoder, View,
+};
 
 use super::common::{load_mesh, with_suffix, write_png};
 use super::outputs::Inputs;
@@ -33,7 +35,9 @@ impl From<ModeArg> for Mode {
 }
 
 #[derive(clap::Args)]
-#[command(after_help = "Examples:\n  tmqa render ref.obj -o ref.png\n  tmqa render dist.obj --reference ref.obj -o dist.png\n  tmqa render ref.obj --views 4 -o views.png      # views_v0.png .. views_v3.png\n  tmqa render ref.obj --turntable 240 -o turn.png # turn_0000.png .. and turn.mp4 (ffmpeg)")]
+#[command(
+    after_help = "Examples:\n  tmqa render ref.obj -o ref.png\n  tmqa render dist.obj --reference ref.obj -o dist.png\n  tmqa render ref.obj --views 4 -o views.png      # views_v0.png .. views_v3.png\n  tmqa render ref.obj --turntable 240 -o turn.png # turn_0000.png .. and turn.mp4 (ffmpeg)"
+)]
 pub struct Args {
     /// Mesh to render (OBJ with MTL and textures), or builtin:pebble for the built-in model
     pub mesh: PathBuf,
@@ -97,7 +101,9 @@ fn pitch_degrees(value: &str) -> Result<f32, String> {
     if (-89.0..=89.0).contains(&degrees) {
         Ok(degrees)
     } else {
-        Err(format!("{value} is outside -89..89 degrees (at +-90 the camera's up vector is undefined)"))
+        Err(format!(
+            "{value} is outside -89..89 degrees (at +-90 the camera's up vector is undefined)"
+        ))
     }
 }
 
@@ -159,13 +165,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let clock = Instant::now();
     let gpu_mesh = renderer.upload(&mesh)?;
     timings.upload_s = clock.elapsed().as_secs_f64();
-    let start = View { yaw_degrees: args.yaw, pitch_degrees: args.pitch };
-    let (views, names): (Vec<View>, Vec<PathBuf>) = match (args.turntable, args.views) {
-        (Some(frames), _) => start.around(frames).into_iter().enumerate().map(|(k, v)| (v, with_suffix(&args.output, &format!("_{k:04}"), "png"))).unzip(),
-        (None, 1) => (vec![start], vec![args.output.clone()]),
-        (None, n) => start.around(n).into_iter().enumerate().map(|(k, v)| (v, with_suffix(&args.output, &format!("_v{k}"), "png"))).unzip(),
+    let start = View {
+        yaw_degrees: args.yaw,
+        pitch_degrees: args.pitch,
     };
-    inputs.check_all(names.iter().map(PathBuf::as_path).chain([sidecar_path.as_path()]))?;
+    let (views, names): (Vec<View>, Vec<PathBuf>) = match (args.turntable, args.views) {
+        (Some(frames), _) => start
+            .around(frames)
+            .into_iter()
+            .enumerate()
+            .map(|(k, v)| (v, with_suffix(&args.output, &format!("_{k:04}"), "png")))
+            .unzip(),
+        (None, 1) => (vec![start], vec![args.output.clone()]),
+        (None, n) => start
+            .around(n)
+            .into_iter()
+            .enumerate()
+            .map(|(k, v)| (v, with_suffix(&args.output, &format!("_v{k}"), "png")))
+            .unzip(),
+    };
+    inputs.check_all(
+        names
+            .iter()
+            .map(PathBuf::as_path)
+            .chain([sidecar_path.as_path()]),
+    )?;
     if args.turntable.is_some() {
         inputs.check(&with_suffix(&args.output, "", "mp4"))?;
     }
@@ -176,24 +200,42 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mode = Mode::from(args.mode);
     let progress = (views.len() > 8).then(|| super::progress::bar(views.len() as u64, "rendering"));
     let mut encoder = match args.turntable {
-        Some(_) => start_video(&with_suffix(&args.output, "", "mp4"), args.width, args.height)?,
+        Some(_) => start_video(
+            &with_suffix(&args.output, "", "mp4"),
+            args.width,
+            args.height,
+        )?,
         None => None,
     };
     let mut frames = Vec::with_capacity(views.len());
     let mut clock = Instant::now();
-    render_turntable(&renderer, &gpu_mesh, normalization, &views, mode, (args.width, args.height), |k, camera, image| {
-        let render_s = clock.elapsed().as_secs_f64();
-        if let Some(video) = encoder.as_mut() {
-            video.push(&image)?;
-        }
-        write_png(&names[k], &image).map_err(|e| tmqa_render::RenderError::Render(format!("{e:#}")))?;
-        frames.push(Frame { image: names[k].clone(), eye: camera.eye().to_array(), camera, render_s });
-        if let Some(p) = &progress {
-            p.inc(1);
-        }
-        clock = Instant::now();
-        Ok(())
-    })?;
+    render_turntable(
+        &renderer,
+        &gpu_mesh,
+        normalization,
+        &views,
+        mode,
+        (args.width, args.height),
+        |k, camera, image| {
+            let render_s = clock.elapsed().as_secs_f64();
+            if let Some(video) = encoder.as_mut() {
+                video.push(&image)?;
+            }
+            write_png(&names[k], &image)
+                .map_err(|e| tmqa_render::RenderError::Render(format!("{e:#}")))?;
+            frames.push(Frame {
+                image: names[k].clone(),
+                eye: camera.eye().to_array(),
+                camera,
+                render_s,
+            });
+            if let Some(p) = &progress {
+                p.inc(1);
+            }
+            clock = Instant::now();
+            Ok(())
+        },
+    )?;
     if let Some(p) = progress {
         p.finish_and_clear();
     }
@@ -224,12 +266,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// The sidecar's name is derived, not given: a `.json` already there that is not an earlier
 /// render's sidecar is someone's file, and is not replaced.
 fn check_sidecar_is_ours(path: &Path) -> anyhow::Result<()> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
-    let ours = serde_json::from_str::<serde_json::Value>(&text).is_ok_and(|v| v.get("tmqa_version").is_some() && v.get("frames").is_some());
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let ours = serde_json::from_str::<serde_json::Value>(&text)
+        .is_ok_and(|v| v.get("tmqa_version").is_some() && v.get("frames").is_some());
     if ours {
         Ok(())
     } else {
-        Err(anyhow::anyhow!("{}: exists and is not a tmqa render sidecar; not replacing it (choose another -o)", path.display()).context(Usage))
+        Err(anyhow::anyhow!(
+            "{}: exists and is not a tmqa render sidecar; not replacing it (choose another -o)",
+            path.display()
+        )
+        .context(Usage))
     }
 }
 

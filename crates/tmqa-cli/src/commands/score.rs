@@ -22,12 +22,14 @@ use crate::commands::progress;
 use crate::exit::{BadInput, Usage};
 
 #[derive(ClapArgs)]
-#[command(after_help = "The score is a distance: 0 = identical, higher = worse. With a model that maps it \
+#[command(
+    after_help = "The score is a distance: 0 = identical, higher = worse. With a model that maps it \
 (tmqa-fused and graphics-lpips do), MOS is the predicted mean opinion score on the 1..5 impairment scale \
 (5 imperceptible .. 1 very annoying), printed with its ITU-R BT.500 label. Embedded models (--model NAME; model \
 cards in the README): tmqa-fused (the default: LPIPS-Alex and whole-render measures fused by a head trained on \
 the TMQA scores), graphics-lpips (the paper's network, trained here), lpips-alex (LPIPS v0.1, the old default). \
---model DIR runs any model exported by python/train.")]
+--model DIR runs any model exported by python/train."
+)]
 pub struct Args {
     /// Reference and distorted mesh (OBJ or glTF; builtin:pebble for the demo model), or images with --images
     #[arg(num_args = 0..=2, value_names = ["REF", "DIST"])]
@@ -106,8 +108,14 @@ fn model_name(value: &str) -> Result<String, String> {
     if EMBEDDED.iter().any(|m| m.name == value) || Path::new(value).exists() {
         Ok(value.to_owned())
     } else {
-        let names: Vec<String> = EMBEDDED.iter().map(|m| format!("{} ({})", m.name, m.summary)).collect();
-        Err(format!("no embedded model {value:?} and no such model directory; embedded: {}", names.join("; ")))
+        let names: Vec<String> = EMBEDDED
+            .iter()
+            .map(|m| format!("{} ({})", m.name, m.summary))
+            .collect();
+        Err(format!(
+            "no embedded model {value:?} and no such model directory; embedded: {}",
+            names.join("; ")
+        ))
     }
 }
 
@@ -116,7 +124,9 @@ impl Args {
         match (self.views, self.view) {
             (Some(n), _) => ViewSet::Around(n),
             (None, ViewChoice::Main) => ViewSet::Main,
-            (None, ViewChoice::Auto) => ViewSet::Auto { candidates: AUTO_VIEW_CANDIDATES },
+            (None, ViewChoice::Auto) => ViewSet::Auto {
+                candidates: AUTO_VIEW_CANDIDATES,
+            },
         }
     }
 }
@@ -126,14 +136,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     match (&args.manifest, args.inputs.as_slice()) {
         (Some(path), _) => score_manifest(&load_metric(&args)?, path, &args),
         (None, [reference, distorted]) if args.images => {
-            let inputs = Inputs::new([reference, distorted].into_iter().chain(&args.mask).map(PathBuf::as_path));
+            let inputs = Inputs::new(
+                [reference, distorted]
+                    .into_iter()
+                    .chain(&args.mask)
+                    .map(PathBuf::as_path),
+            );
             inputs.check_all(args.heatmap.as_deref())?;
             score_images(&load_metric(&args)?, reference, distorted, &args, setup)
         }
         (None, [reference, distorted]) => score_meshes(reference, distorted, &args),
         (None, given) => {
-            let what = if given.is_empty() { "no inputs" } else { "only REF: the distorted mesh or image (DIST) is missing" };
-            Err(anyhow::anyhow!("{what}; give REF and DIST, or --manifest MANIFEST.csv (see tmqa score --help)").context(Usage))
+            let what = if given.is_empty() {
+                "no inputs"
+            } else {
+                "only REF: the distorted mesh or image (DIST) is missing"
+            };
+            Err(anyhow::anyhow!(
+                "{what}; give REF and DIST, or --manifest MANIFEST.csv (see tmqa score --help)"
+            )
+            .context(Usage))
         }
     }
 }
@@ -147,7 +169,8 @@ fn load_metric(args: &Args) -> anyhow::Result<Metric> {
 }
 
 fn load_image(path: &Path) -> anyhow::Result<image::DynamicImage> {
-    tmqa_mesh::read_image(path, MAX_SCORED_IMAGE_PIXELS).map_err(|e| anyhow::anyhow!("cannot read image {}: {e}", path.display()).context(BadInput))
+    tmqa_mesh::read_image(path, MAX_SCORED_IMAGE_PIXELS)
+        .map_err(|e| anyhow::anyhow!("cannot read image {}: {e}", path.display()).context(BadInput))
 }
 
 /// A mask image as object coverage: its alpha channel when it has one (as the Python side
@@ -155,16 +178,27 @@ fn load_image(path: &Path) -> anyhow::Result<image::DynamicImage> {
 fn mask_gray(mask: &image::DynamicImage) -> image::GrayImage {
     if mask.color().has_alpha() {
         let rgba = mask.to_rgba8();
-        image::GrayImage::from_fn(rgba.width(), rgba.height(), |x, y| image::Luma([rgba.get_pixel(x, y)[3]]))
+        image::GrayImage::from_fn(rgba.width(), rgba.height(), |x, y| {
+            image::Luma([rgba.get_pixel(x, y)[3]])
+        })
     } else {
         mask.to_luma8()
     }
 }
 
-fn score_images(metric: &Metric, reference: &Path, distorted: &Path, args: &Args, setup: Instant) -> anyhow::Result<()> {
+fn score_images(
+    metric: &Metric,
+    reference: &Path,
+    distorted: &Path,
+    args: &Args,
+    setup: Instant,
+) -> anyhow::Result<()> {
     let setup_s = setup.elapsed().as_secs_f64();
     let load = Instant::now();
-    let (reference_image, distorted_image) = (load_image(reference)?.to_rgb8(), load_image(distorted)?.to_rgb8());
+    let (reference_image, distorted_image) = (
+        load_image(reference)?.to_rgb8(),
+        load_image(distorted)?.to_rgb8(),
+    );
     if reference_image.dimensions() != distorted_image.dimensions() {
         return Err(anyhow::anyhow!(
             "{} is {:?} but {} is {:?}: images must have one size",
@@ -197,13 +231,28 @@ fn score_images(metric: &Metric, reference: &Path, distorted: &Path, args: &Args
     let view = ReferenceView::new(metric, &reference_image, &mask, rule, &mut timings)?;
     let scored = view.score(metric, &distorted_image, &mut timings)?;
     let need_measures = args.metrics || metric.fusion.is_some();
-    let baselines = need_measures.then(|| vec![baselines::baselines(&reference_image, &distorted_image)]);
+    let baselines =
+        need_measures.then(|| vec![baselines::baselines(&reference_image, &distorted_image)]);
     // Without meshes there is no stimulus mask: the reference's stands in, so the silhouette
     // change is 0 and only the patches see the silhouette.
-    let measures = baselines.as_ref().map(|b| vec![Measures::new(&scored, &b[0], &mask, &mask)]);
+    let measures = baselines
+        .as_ref()
+        .map(|b| vec![Measures::new(&scored, &b[0], &mask, &mask)]);
     let distances = metric.view_distances(std::slice::from_ref(&scored), measures.as_deref())?;
-    let scored = Scored { distances, views: vec![scored], baselines, measures };
-    report(metric, &scored, &[distorted_image], args, json!({"setup_s": setup_s, "load_s": load_s}), timings)
+    let scored = Scored {
+        distances,
+        views: vec![scored],
+        baselines,
+        measures,
+    };
+    report(
+        metric,
+        &scored,
+        &[distorted_image],
+        args,
+        json!({"setup_s": setup_s, "load_s": load_s}),
+        timings,
+    )
 }
 
 /// The two meshes load, each on its own thread, while the model and the graphics device
@@ -219,9 +268,14 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
         let setup = Instant::now();
         let started = load_metric(args).and_then(|metric| Ok((metric, Renderer::new()?)));
         let setup_s = setup.elapsed().as_secs_f64();
-        (setup_s, started, loads.map(|load| load.join().expect("mesh loading does not panic")))
+        (
+            setup_s,
+            started,
+            loads.map(|load| load.join().expect("mesh loading does not panic")),
+        )
     });
-    let ((reference_mesh, reference_s), (distorted_mesh, distorted_s)) = (reference_load?, distorted_load?);
+    let ((reference_mesh, reference_s), (distorted_mesh, distorted_s)) =
+        (reference_load?, distorted_load?);
     let mut inputs = Inputs::new([reference, distorted]);
     inputs.add_mesh(&reference_mesh);
     inputs.add_mesh(&distorted_mesh);
@@ -231,11 +285,36 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
     let mut timings = Timings::default();
     let cameras = cameras(&renderer, &reference_mesh, args.view_set(), &mut timings)?;
     let rule = metric.patch_rule(args.min_coverage, args.metrics);
-    let prepared = PreparedReference::new(&metric, &renderer, &reference_mesh, cameras, rule, &mut timings)?;
-    let s = prepared.score(&metric, &renderer, &distorted_mesh, args.metrics, &mut timings)?;
+    let prepared = PreparedReference::new(
+        &metric,
+        &renderer,
+        &reference_mesh,
+        cameras,
+        rule,
+        &mut timings,
+    )?;
+    let s = prepared.score(
+        &metric,
+        &renderer,
+        &distorted_mesh,
+        args.metrics,
+        &mut timings,
+    )?;
     let views_json = json!(prepared.cameras.iter().map(|c| c.view).collect::<Vec<_>>());
-    let scored = Scored { distances: s.distances, views: s.views, baselines: s.baselines, measures: s.measures };
-    report(&metric, &scored, &s.renders, args, json!({"setup_s": setup_s, "load_s": load_s, "cameras": views_json}), timings)
+    let scored = Scored {
+        distances: s.distances,
+        views: s.views,
+        baselines: s.baselines,
+        measures: s.measures,
+    };
+    report(
+        &metric,
+        &scored,
+        &s.renders,
+        args,
+        json!({"setup_s": setup_s, "load_s": load_s, "cameras": views_json}),
+        timings,
+    )
 }
 
 /// What a scoring run produced, per view.
@@ -246,7 +325,14 @@ struct Scored {
     measures: Option<Vec<Measures>>,
 }
 
-fn report(metric: &Metric, scored: &Scored, renders: &[image::RgbImage], args: &Args, mut times: serde_json::Value, timings: Timings) -> anyhow::Result<()> {
+fn report(
+    metric: &Metric,
+    scored: &Scored,
+    renders: &[image::RgbImage],
+    args: &Args,
+    mut times: serde_json::Value,
+    timings: Timings,
+) -> anyhow::Result<()> {
     let score = tmqa_metric::score::mean_over_views(&scored.distances);
     let views = &scored.views;
     if let Some(out) = &args.heatmap {
@@ -266,7 +352,12 @@ fn report(metric: &Metric, scored: &Scored, renders: &[image::RgbImage], args: &
             .iter()
             .enumerate()
             .map(|(k, v)| {
-                let patches: Vec<_> = v.patches.iter().zip(&v.patch_scores).map(|(p, s)| json!({"x": p.x, "y": p.y, "coverage": p.coverage, "score": s})).collect();
+                let patches: Vec<_> = v
+                    .patches
+                    .iter()
+                    .zip(&v.patch_scores)
+                    .map(|(p, s)| json!({"x": p.x, "y": p.y, "coverage": p.coverage, "score": s}))
+                    .collect();
                 json!({
                     "score": scored.distances[k],
                     "patch_score": v.score,
@@ -293,17 +384,33 @@ fn report(metric: &Metric, scored: &Scored, renders: &[image::RgbImage], args: &
     }
     println!("score {score:.4}");
     match mos {
-        Some(mos) => println!("mos   {mos:.2} ({}; predicted on the 1..5 impairment scale)", impairment_label(mos)),
+        Some(mos) => println!(
+            "mos   {mos:.2} ({}; predicted on the 1..5 impairment scale)",
+            impairment_label(mos)
+        ),
         None => println!("mos   n/a (the model has no MOS mapping)"),
     }
-    println!("model {} {} ({}), backend {}", model.name, model.version, model.source, metric.backend_name());
+    println!(
+        "model {} {} ({}), backend {}",
+        model.name,
+        model.version,
+        model.source,
+        metric.backend_name()
+    );
     println!("      {}", model.description);
     for (k, v) in views.iter().enumerate() {
-        println!("view {k}: {:.4} over {} patches", scored.distances[k], v.patches.len());
+        println!(
+            "view {k}: {:.4} over {} patches",
+            scored.distances[k],
+            v.patches.len()
+        );
     }
     for (k, b) in scored.baselines.iter().flatten().enumerate() {
         let ms = b.ms_ssim.map_or("n/a".to_owned(), |v| format!("{v:.4}"));
-        println!("view {k}: PSNR {:.2} dB, SSIM {:.4}, MS-SSIM {ms}", b.psnr, b.ssim);
+        println!(
+            "view {k}: PSNR {:.2} dB, SSIM {:.4}, MS-SSIM {ms}",
+            b.psnr, b.ssim
+        );
     }
     Ok(())
 }
@@ -315,7 +422,9 @@ fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<(
     let shard = scheduler_shard(args.shard, args.shards);
     if let Some(dir) = &args.save_renders {
         match manifest::prepare_renders_folder(dir) {
-            Err(e @ tmqa_metric::MetricError::Input(_)) => return Err(anyhow::anyhow!("--save-renders {e}").context(Usage)),
+            Err(e @ tmqa_metric::MetricError::Input(_)) => {
+                return Err(anyhow::anyhow!("--save-renders {e}").context(Usage))
+            }
             other => other?,
         }
     }
@@ -337,7 +446,12 @@ fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<(
     bar.finish_and_clear();
     let wall_s = start.elapsed().as_secs_f64();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&json!({"summary": summary, "wall_s": wall_s, "model": metric.model, "backend": metric.backend_name()}))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &json!({"summary": summary, "wall_s": wall_s, "model": metric.model, "backend": metric.backend_name()})
+            )?
+        );
     } else {
         println!(
             "scored {} stimuli ({} already done) in {wall_s:.1} s with {} {} on {}: {}",

@@ -10,11 +10,13 @@ use tmqa_study::table::Table;
 use crate::exit::BadInput;
 
 #[derive(clap::Args)]
-#[command(after_help = "Each measure becomes a pseudo-MOS (1..5): with --calibrate, by a logistic fitted on the \
+#[command(
+    after_help = "Each measure becomes a pseudo-MOS (1..5): with --calibrate, by a logistic fitted on the \
 rated CSV (the paper calibrated on another rated dataset); without it, the pivot by the scoring model's own MOS \
 mapping (the scores' mos column) and the other by its rank. The plane of the two is sampled regularly, uniformly \
 over the pivot's range; each sample point takes, of its nearest candidates, the one that keeps sources (equal \
-within 1) and every level of every parameter balanced.\n\nExample:\n  tmqa score --manifest data/manifest.csv --metrics\n  tmqa select --manifest data/manifest.csv --n 300 -o selection.csv   # + selection.png")]
+within 1) and every level of every parameter balanced.\n\nExample:\n  tmqa score --manifest data/manifest.csv --metrics\n  tmqa select --manifest data/manifest.csv --n 300 -o selection.csv   # + selection.png"
+)]
 pub struct Args {
     /// The `tmqa dataset` manifest
     #[arg(long)]
@@ -51,15 +53,26 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let scores_path = args.scores.clone().unwrap_or_else(|| tmqa_metric::manifest::results_path(&args.manifest, tmqa_distort::shard::Shard::WHOLE));
+    let scores_path = args.scores.clone().unwrap_or_else(|| {
+        tmqa_metric::manifest::results_path(&args.manifest, tmqa_distort::shard::Shard::WHOLE)
+    });
     let manifest = Table::read(&args.manifest)?;
     let scores = Table::read(&scores_path)?;
     let rated = args.calibrate.as_deref().map(Table::read).transpose()?;
     let plane = load_plane(&manifest, &scores, &args.pivot, &args.other, rated.as_ref())?;
-    let options = SelectOptions { n: args.n, seed: args.seed, neighbours: args.neighbours as usize };
-    let chosen = select(&plane, options).map_err(anyhow::Error::msg).context(BadInput)?;
+    let options = SelectOptions {
+        n: args.n,
+        seed: args.seed,
+        neighbours: args.neighbours as usize,
+    };
+    let chosen = select(&plane, options)
+        .map_err(anyhow::Error::msg)
+        .context(BadInput)?;
     write_selection(&args.output, &plane, &chosen)?;
-    let plot = args.plot.clone().unwrap_or_else(|| args.output.with_extension("png"));
+    let plot = args
+        .plot
+        .clone()
+        .unwrap_or_else(|| args.output.with_extension("png"));
     plot_plane(&plot, &plane, &chosen)?;
     let checks = balance(&plane, &chosen);
     if args.json {
@@ -72,13 +85,42 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(());
     }
-    println!("pivot {}: {}", plane.pivot_measure, plane.pivot_mapping.describe());
-    println!("other {}: {}", plane.other_measure, plane.other_mapping.describe());
-    println!("selected {} of {} stimuli -> {} (plane: {})", chosen.len(), plane.candidates.len(), args.output.display(), plot.display());
+    println!(
+        "pivot {}: {}",
+        plane.pivot_measure,
+        plane.pivot_mapping.describe()
+    );
+    println!(
+        "other {}: {}",
+        plane.other_measure,
+        plane.other_mapping.describe()
+    );
+    println!(
+        "selected {} of {} stimuli -> {} (plane: {})",
+        chosen.len(),
+        plane.candidates.len(),
+        args.output.display(),
+        plot.display()
+    );
     let counts: Vec<usize> = checks.per_source.values().copied().collect();
-    println!("per source: {} to {} ({} sources)", counts.iter().min().unwrap_or(&0), counts.iter().max().unwrap_or(&0), counts.len());
-    println!("parameter levels: largest deviation from uniform {:.1}%", 100.0 * checks.worst_level_deviation);
-    println!("pivot pseudo-MOS in 5 bins: {:?} (largest deviation {:.1}%)", checks.pivot_bins, 100.0 * checks.worst_bin_deviation);
-    println!("measures disagree (|pseudo-MOS difference| > 0.5) on {} stimuli", checks.disagreeing);
+    println!(
+        "per source: {} to {} ({} sources)",
+        counts.iter().min().unwrap_or(&0),
+        counts.iter().max().unwrap_or(&0),
+        counts.len()
+    );
+    println!(
+        "parameter levels: largest deviation from uniform {:.1}%",
+        100.0 * checks.worst_level_deviation
+    );
+    println!(
+        "pivot pseudo-MOS in 5 bins: {:?} (largest deviation {:.1}%)",
+        checks.pivot_bins,
+        100.0 * checks.worst_bin_deviation
+    );
+    println!(
+        "measures disagree (|pseudo-MOS difference| > 0.5) on {} stimuli",
+        checks.disagreeing
+    );
     Ok(())
 }

@@ -25,9 +25,11 @@ enum StudyCommand {
 }
 
 #[derive(ClapArgs)]
-#[command(after_help = "Participants arrive at http://HOST:PORT/?PROLIFIC_PID=<id> (the recruiting service fills in the id). \
+#[command(
+    after_help = "Participants arrive at http://HOST:PORT/?PROLIFIC_PID=<id> (the recruiting service fills in the id). \
 The admin page's address, with a token made at each start, is printed on start. Put a TLS reverse proxy in front for a public \
-study. Every acknowledged rating is on disk (SQLite WAL, synchronous FULL); restarting on the same --db resumes the study.")]
+study. Every acknowledged rating is on disk (SQLite WAL, synchronous FULL); restarting on the same --db resumes the study."
+)]
 pub struct ServeArgs {
     /// The playlist file (written by `tmqa playlists`)
     #[arg(value_name = "PLAYLISTS.json")]
@@ -90,26 +92,41 @@ fn run_serve(args: ServeArgs) -> anyhow::Result<()> {
         config.completions_per_playlist
     );
     let study = Study::new(file, config, &args.videos).map_err(server_error)?;
-    serve(study, &args.db, SocketAddr::new(args.host, args.port), |listening| {
-        let url = format!("http://{}", listening.address);
-        println!("tmqa study: {summary}, database {}", args.db.display());
-        println!("participants: {url}/?PROLIFIC_PID=<participant id>");
-        println!("admin page: {url}/admin#{}", listening.admin_token);
-        println!("listening on {url}");
-    })
+    serve(
+        study,
+        &args.db,
+        SocketAddr::new(args.host, args.port),
+        |listening| {
+            let url = format!("http://{}", listening.address);
+            println!("tmqa study: {summary}, database {}", args.db.display());
+            println!("participants: {url}/?PROLIFIC_PID=<participant id>");
+            println!("admin page: {url}/admin#{}", listening.admin_token);
+            println!("listening on {url}");
+        },
+    )
     .map_err(server_error)
 }
 
 fn run_export(args: ExportArgs) -> anyhow::Result<()> {
-    let scope = if args.all { ExportScope::All } else { ExportScope::Completed };
+    let scope = if args.all {
+        ExportScope::All
+    } else {
+        ExportScope::Completed
+    };
     let ratings = export_ratings(&args.db, scope).map_err(server_error)?;
     let csv = tmqa_study::ratings_text(&ratings);
     match &args.output {
         Some(path) => {
             super::outputs::Inputs::new([args.db.as_path()]).check(path)?;
             tmqa_mesh::atomic_write_bytes(path, csv.as_bytes())?;
-            let participants: std::collections::HashSet<&str> = ratings.iter().map(|r| r.participant.as_str()).collect();
-            eprintln!("wrote {} ratings of {} participants to {}", ratings.len(), participants.len(), path.display());
+            let participants: std::collections::HashSet<&str> =
+                ratings.iter().map(|r| r.participant.as_str()).collect();
+            eprintln!(
+                "wrote {} ratings of {} participants to {}",
+                ratings.len(),
+                participants.len(),
+                path.display()
+            );
         }
         None => print!("{csv}"),
     }

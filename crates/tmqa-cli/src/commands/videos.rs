@@ -13,10 +13,12 @@ use super::progress;
 use crate::exit::BadInput;
 
 #[derive(clap::Args)]
-#[command(after_help = "Videos go to <videos>/<source>/<stimulus>.mp4 and <videos>/<source>/reference.mp4, in the \
+#[command(
+    after_help = "Videos go to <videos>/<source>/<stimulus>.mp4 and <videos>/<source>/reference.mp4, in the \
 format the playlist file gives (the paper's: 650 x 550, 30 fps, 8 s, H.264 at 5 Mbps), rendered as \
 `tmqa render --turntable`: a full turn, the camera and normalisation of the source. Needs ffmpeg.\n\nExample:\n  \
-tmqa videos playlists.json --manifest data/manifest.csv -o videos/")]
+tmqa videos playlists.json --manifest data/manifest.csv -o videos/"
+)]
 pub struct Args {
     /// The playlist file of `tmqa playlists`
     playlists: PathBuf,
@@ -38,21 +40,36 @@ pub struct Args {
 }
 
 /// Where a listed video's mesh and its reference are.
-fn meshes_of(video: &str, manifest: &Path, stimuli: &std::collections::HashMap<String, PathBuf>) -> anyhow::Result<(PathBuf, PathBuf)> {
-    let (source, file) = video.split_once('/').filter(|(_, f)| !f.contains('/')).with_context(|| format!("video {video:?} is not <source>/<name>.mp4"))?;
-    let name = file.strip_suffix(".mp4").with_context(|| format!("video {video:?} is not an .mp4"))?;
+fn meshes_of(
+    video: &str,
+    manifest: &Path,
+    stimuli: &std::collections::HashMap<String, PathBuf>,
+) -> anyhow::Result<(PathBuf, PathBuf)> {
+    let (source, file) = video
+        .split_once('/')
+        .filter(|(_, f)| !f.contains('/'))
+        .with_context(|| format!("video {video:?} is not <source>/<name>.mp4"))?;
+    let name = file
+        .strip_suffix(".mp4")
+        .with_context(|| format!("video {video:?} is not an .mp4"))?;
     let reference = reference_path(manifest, source);
     let mesh = if name == "reference" {
         reference.clone()
     } else {
-        stimuli.get(name).cloned().with_context(|| format!("stimulus {name} is not in {}", manifest.display()))?
+        stimuli
+            .get(name)
+            .cloned()
+            .with_context(|| format!("stimulus {name} is not in {}", manifest.display()))?
     };
     Ok((mesh, reference))
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let file = tmqa_study::read_playlist_file(&args.playlists)?;
-    let stimuli: std::collections::HashMap<String, PathBuf> = read_manifest(&args.manifest)?.into_iter().map(|e| (e.stimulus, e.path)).collect();
+    let stimuli: std::collections::HashMap<String, PathBuf> = read_manifest(&args.manifest)?
+        .into_iter()
+        .map(|e| (e.stimulus, e.path))
+        .collect();
     let jobs: Vec<(PathBuf, PathBuf, PathBuf)> = file
         .videos
         .iter()
@@ -61,29 +78,62 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok((args.output.join(video), mesh, reference))
         })
         .collect::<anyhow::Result<_>>()?;
-    let todo: Vec<_> = jobs.into_iter().filter(|(out, _, _)| !out.is_file()).collect();
+    let todo: Vec<_> = jobs
+        .into_iter()
+        .filter(|(out, _, _)| !out.is_file())
+        .collect();
     let already = file.videos.len() - todo.len();
-    let frames = args.frames.unwrap_or((file.video.fps as f64 * file.video.seconds).round() as u32).max(1);
+    let frames = args
+        .frames
+        .unwrap_or((file.video.fps as f64 * file.video.seconds).round() as u32)
+        .max(1);
     let renderer = Renderer::with_samples(args.msaa)?;
-    let views = View { yaw_degrees: 0.0, pitch_degrees: 0.0 }.around(frames);
+    let views = View {
+        yaw_degrees: 0.0,
+        pitch_degrees: 0.0,
+    }
+    .around(frames);
     let bar = progress::bar(todo.len() as u64, "videos");
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.jobs as usize).build()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs as usize)
+        .build()?;
     pool.install(|| {
-        todo.par_iter().try_for_each(|(out, mesh_path, reference_path)| -> anyhow::Result<()> {
-            let mesh = load_mesh(mesh_path, false).with_context(|| format!("loading {}", mesh_path.display()))?;
-            let normalization = Normalization::of(&load_mesh(reference_path, true)?);
-            let gpu = renderer.upload(&mesh)?;
-            if let Some(dir) = out.parent() {
-                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            }
-            let mut encoder = VideoEncoder::start(out, file.video.width, file.video.height, file.video.fps, file.video.bitrate_kbps)?;
-            render_turntable(&renderer, &gpu, normalization, &views, Mode::Full, (file.video.width, file.video.height), |_, _, image| encoder.push(&image))?;
-            encoder.finish()?;
-            bar.inc(1);
-            Ok(())
-        })
+        todo.par_iter()
+            .try_for_each(|(out, mesh_path, reference_path)| -> anyhow::Result<()> {
+                let mesh = load_mesh(mesh_path, false)
+                    .with_context(|| format!("loading {}", mesh_path.display()))?;
+                let normalization = Normalization::of(&load_mesh(reference_path, true)?);
+                let gpu = renderer.upload(&mesh)?;
+                if let Some(dir) = out.parent() {
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("creating {}", dir.display()))?;
+                }
+                let mut encoder = VideoEncoder::start(
+                    out,
+                    file.video.width,
+                    file.video.height,
+                    file.video.fps,
+                    file.video.bitrate_kbps,
+                )?;
+                render_turntable(
+                    &renderer,
+                    &gpu,
+                    normalization,
+                    &views,
+                    Mode::Full,
+                    (file.video.width, file.video.height),
+                    |_, _, image| encoder.push(&image),
+                )?;
+                encoder.finish()?;
+                bar.inc(1);
+                Ok(())
+            })
     })?;
     bar.finish_and_clear();
-    println!("{} videos written, {already} already there -> {}", todo.len(), args.output.display());
+    println!(
+        "{} videos written, {already} already there -> {}",
+        todo.len(),
+        args.output.display()
+    );
     Ok(())
 }

@@ -19,15 +19,28 @@ use crate::fixture::{Fixture, Server};
 #[test]
 fn a_participant_completes_the_study_in_headless_chromium() {
     let deps = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/browser-deps");
-    let installed = Command::new("bash").arg(&deps).stdout(Stdio::null()).status().is_ok_and(|s| s.success());
+    let installed = Command::new("bash")
+        .arg(&deps)
+        .stdout(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
     if !installed {
-        println!("skipped: chromium and chromium-driver could not be installed (scripts/browser-deps)");
+        println!(
+            "skipped: chromium and chromium-driver could not be installed (scripts/browser-deps)"
+        );
         return;
     }
-    let fixture = Fixture::new(1, "[timings]\nplay_seconds = 1.0\ntraining_scale_seconds = 0.5\n");
+    let fixture = Fixture::new(
+        1,
+        "[timings]\nplay_seconds = 1.0\ntraining_scale_seconds = 0.5\n",
+    );
     let server = Server::start(&fixture);
     let shots = std::env::var_os("TMQA_STUDY_SCREENSHOTS")
-        .map(|dir| Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(dir))
+        .map(|dir| {
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../..")
+                .join(dir)
+        })
         .unwrap_or_else(|| fixture.dir.path().join("screenshots"));
     std::fs::create_dir_all(&shots).unwrap();
     let driver = ChromeDriver::start();
@@ -40,7 +53,13 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     small.click_when_visible("#checks-run");
     small.wait_visible("#failed");
     let reasons = small.script("return document.getElementById('failed-reasons').textContent");
-    assert!(reasons.as_str().unwrap().contains("1366 x 768 is smaller than the 1920 x 1080"), "{reasons}");
+    assert!(
+        reasons
+            .as_str()
+            .unwrap()
+            .contains("1366 x 768 is smaller than the 1920 x 1080"),
+        "{reasons}"
+    );
     small.screenshot(&shots.join("4-device-check-failed.png"));
     drop(small);
 
@@ -55,7 +74,10 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     browser.click_when_visible("#checks-run");
     browser.wait_visible("#instructions");
     browser.wait_visible("#start");
-    assert_eq!(browser.script("return document.getElementById('preload').value"), json!(1));
+    assert_eq!(
+        browser.script("return document.getElementById('preload').value"),
+        json!(1)
+    );
     browser.screenshot(&shots.join("3-instructions-preloaded.png"));
     browser.watch_scale();
     browser.click_when_visible("#start");
@@ -64,12 +86,19 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     browser.wait_until("document.getElementById('player-caption').textContent === 'Training pair 1 of 5' && !document.getElementById('player').hidden");
     browser.screenshot(&shots.join("5-training-pair.png"));
     browser.wait_until("document.querySelector('#scale-buttons .expected') !== null && !document.getElementById('scale').hidden");
-    assert_eq!(browser.script("return document.querySelector('#scale-buttons .expected').dataset.score"), json!("5"));
+    assert_eq!(
+        browser.script("return document.querySelector('#scale-buttons .expected').dataset.score"),
+        json!("5")
+    );
     browser.screenshot(&shots.join("6-training-scale.png"));
 
     // The test: rate pairs; the scale only appears once both videos ended, without them
     // (`watch_scale` records any showing of the scale while a video has not ended).
-    assert_eq!(browser.script("return document.querySelectorAll('video[controls]').length"), json!(0), "no replay controls");
+    assert_eq!(
+        browser.script("return document.querySelectorAll('video[controls]').length"),
+        json!(0),
+        "no replay controls"
+    );
     let mut rated = 0;
     let rate_next = |rated: &mut usize, shoot: bool| {
         let caption = format!("Pair {} of 33", *rated + 1);
@@ -78,7 +107,10 @@ fn a_participant_completes_the_study_in_headless_chromium() {
             browser.screenshot(&shots.join("7-test-pair.png"));
         }
         browser.wait_until(&format!("!document.getElementById('scale').hidden && document.querySelector('#scale-buttons button:not([disabled])') !== null && document.getElementById('scale-caption').textContent === '{caption}'"));
-        assert_eq!(browser.script("return document.getElementById('player').hidden"), json!(true));
+        assert_eq!(
+            browser.script("return document.getElementById('player').hidden"),
+            json!(true)
+        );
         if shoot {
             browser.screenshot(&shots.join("8-test-scale.png"));
         }
@@ -96,10 +128,15 @@ fn a_participant_completes_the_study_in_headless_chromium() {
         "document.exitFullscreen()",
     );
     browser.wait_visible("#paused");
-    assert_eq!(browser.script("return document.getElementById('video-reference').paused"), json!(true));
+    assert_eq!(
+        browser.script("return document.getElementById('video-reference').paused"),
+        json!(true)
+    );
     browser.screenshot(&shots.join("9-paused-out-of-full-screen.png"));
     browser.click_when_visible("#paused-return");
-    browser.wait_until("document.getElementById('paused').hidden && document.fullscreenElement !== null");
+    browser.wait_until(
+        "document.getElementById('paused').hidden && document.fullscreenElement !== null",
+    );
     rate_next(&mut rated, false);
 
     // A reload resumes at the next pair, after preloading again.
@@ -117,8 +154,13 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     browser.screenshot(&shots.join("10-completion-code.png"));
 
     // The server agrees: one completion with that code, 33 ratings, the videos fully played.
-    let (_, admin) = server.client().get_admin("/api/admin/progress", &server.admin_token);
-    assert_eq!(admin["completions"][0]["participant"], "browser-participant");
+    let (_, admin) = server
+        .client()
+        .get_admin("/api/admin/progress", &server.admin_token);
+    assert_eq!(
+        admin["completions"][0]["participant"],
+        "browser-participant"
+    );
     assert_eq!(admin["completions"][0]["completion_code"], code);
     assert_eq!(admin["rejections"][0]["count"], 1);
     let rows = fixture.export();
@@ -129,7 +171,11 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     browser.goto(&format!("{}/admin#{}", server.url, server.admin_token));
     browser.wait_until("document.querySelectorAll('#admin-completions tbody tr').length === 1");
     browser.screenshot(&shots.join("11-admin.png"));
-    println!("browser test: 33 pairs rated in headless Chromium, completion code {}, screenshots in {}", code.as_str().unwrap(), shots.display());
+    println!(
+        "browser test: 33 pairs rated in headless Chromium, completion code {}, screenshots in {}",
+        code.as_str().unwrap(),
+        shots.display()
+    );
 }
 
 /// chromedriver on a free port, stopped when dropped.
@@ -141,13 +187,37 @@ struct ChromeDriver {
 
 impl ChromeDriver {
     fn start() -> ChromeDriver {
-        let port = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-        let child = Command::new("chromedriver").arg(format!("--port={port}")).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-        let config = ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(60))).build();
-        let driver = ChromeDriver { child, url: format!("http://127.0.0.1:{port}"), agent: config.into() };
+        let port = TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let child = Command::new("chromedriver")
+            .arg(format!("--port={port}"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let config = ureq::Agent::config_builder()
+            .http_status_as_error(false)
+            .timeout_global(Some(Duration::from_secs(60)))
+            .build();
+        let driver = ChromeDriver {
+            child,
+            url: format!("http://127.0.0.1:{port}"),
+            agent: config.into(),
+        };
         let started = Instant::now();
-        while driver.agent.get(format!("{}/status", driver.url)).call().is_err() {
-            assert!(started.elapsed() < Duration::from_secs(20), "chromedriver did not start");
+        while driver
+            .agent
+            .get(format!("{}/status", driver.url))
+            .call()
+            .is_err()
+        {
+            assert!(
+                started.elapsed() < Duration::from_secs(20),
+                "chromedriver did not start"
+            );
             std::thread::sleep(Duration::from_millis(100));
         }
         driver
@@ -172,9 +242,21 @@ impl ChromeDriver {
             "timeouts": {"script": 90000},
             "goog:chromeOptions": {"binary": "/usr/bin/chromium", "args": args}
         }}});
-        let response = request(&self.agent, "POST", &format!("{}/session", self.url), Some(&capabilities));
-        let id = response["sessionId"].as_str().unwrap_or_else(|| panic!("no WebDriver session: {response}")).to_string();
-        Browser { driver: self, url: format!("{}/session/{id}", self.url), _profile: profile }
+        let response = request(
+            &self.agent,
+            "POST",
+            &format!("{}/session", self.url),
+            Some(&capabilities),
+        );
+        let id = response["sessionId"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no WebDriver session: {response}"))
+            .to_string();
+        Browser {
+            driver: self,
+            url: format!("{}/session/{id}", self.url),
+            _profile: profile,
+        }
     }
 }
 
@@ -189,7 +271,10 @@ fn request(agent: &ureq::Agent, method: &str, url: &str, body: Option<&Value>) -
     let response = match method {
         "GET" => agent.get(url).call(),
         "DELETE" => agent.delete(url).call(),
-        _ => agent.post(url).header("content-type", "application/json").send(body.unwrap_or(&json!({})).to_string()),
+        _ => agent
+            .post(url)
+            .header("content-type", "application/json")
+            .send(body.unwrap_or(&json!({})).to_string()),
     };
     let text = response.unwrap().body_mut().read_to_string().unwrap();
     let value: Value = serde_json::from_str(&text).unwrap();
@@ -205,7 +290,12 @@ struct Browser<'a> {
 
 impl Browser<'_> {
     fn command(&self, method: &str, path: &str, body: Option<&Value>) -> Value {
-        let value = request(&self.driver.agent, method, &format!("{}{path}", self.url), body);
+        let value = request(
+            &self.driver.agent,
+            method,
+            &format!("{}{path}", self.url),
+            body,
+        );
         if let Some(error) = value.get("error") {
             panic!("WebDriver {method} {path}: {error} {}", value["message"]);
         }
@@ -217,7 +307,11 @@ impl Browser<'_> {
     }
 
     fn script(&self, script: &str) -> Value {
-        self.command("POST", "/execute/sync", Some(&json!({"script": script, "args": []})))
+        self.command(
+            "POST",
+            "/execute/sync",
+            Some(&json!({"script": script, "args": []})),
+        )
     }
 
     /// Waits, inside the page (no round trips, so a one-second video cannot slip by), for
@@ -228,7 +322,12 @@ impl Browser<'_> {
              const check = () => {{ if ({condition}) {{ {action}; done(true); }} else if (performance.now() - started > 60000) done(false); else setTimeout(check, 5); }};
              check();"
         );
-        if self.command("POST", "/execute/async", Some(&json!({"script": script, "args": []}))) != json!(true) {
+        if self.command(
+            "POST",
+            "/execute/async",
+            Some(&json!({"script": script, "args": []})),
+        ) != json!(true)
+        {
             let page = self.script("return document.querySelector('main > section:not([hidden])')?.id + ': ' + document.body.innerText");
             panic!("timed out waiting for {condition}; page shows {page}");
         }
@@ -260,8 +359,17 @@ impl Browser<'_> {
     }
 
     fn click(&self, css: &str) {
-        let element = self.command("POST", "/element", Some(&json!({"using": "css selector", "value": css})));
-        let id = element.as_object().and_then(|o| o.values().next()).and_then(Value::as_str).unwrap().to_string();
+        let element = self.command(
+            "POST",
+            "/element",
+            Some(&json!({"using": "css selector", "value": css})),
+        );
+        let id = element
+            .as_object()
+            .and_then(|o| o.values().next())
+            .and_then(Value::as_str)
+            .unwrap()
+            .to_string();
         self.command("POST", &format!("/element/{id}/click"), None);
     }
 
@@ -292,11 +400,18 @@ fn base64_decode(text: &str) -> Vec<u8> {
         b'/' => 63,
         _ => panic!("not base64: {c}"),
     };
-    let digits: Vec<u8> = text.bytes().filter(|&c| c != b'=' && !c.is_ascii_whitespace()).map(value).collect();
+    let digits: Vec<u8> = text
+        .bytes()
+        .filter(|&c| c != b'=' && !c.is_ascii_whitespace())
+        .map(value)
+        .collect();
     digits
         .chunks(4)
         .flat_map(|chunk| {
-            let bits = chunk.iter().enumerate().fold(0u32, |acc, (i, &d)| acc | u32::from(d) << (18 - 6 * i));
+            let bits = chunk
+                .iter()
+                .enumerate()
+                .fold(0u32, |acc, (i, &d)| acc | u32::from(d) << (18 - 6 * i));
             let bytes = bits.to_be_bytes();
             bytes[1..chunk.len()].to_vec()
         })

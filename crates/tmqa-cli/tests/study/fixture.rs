@@ -8,7 +8,10 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::Duration;
 
 use serde_json::{json, Value};
-use tmqa_study::{Playlist, PlaylistFile, TrainingPair, Trial, TrialKind, VideoSpec, PLAYLIST_FORMAT, PLAYLIST_FORMAT_VERSION};
+use tmqa_study::{
+    Playlist, PlaylistFile, TrainingPair, Trial, TrialKind, VideoSpec, PLAYLIST_FORMAT,
+    PLAYLIST_FORMAT_VERSION,
+};
 
 pub struct Fixture {
     pub dir: tempfile::TempDir,
@@ -16,7 +19,13 @@ pub struct Fixture {
 }
 
 /// The 650 x 550 turntable size of paper section 4.2, one second long.
-const VIDEO: VideoSpec = VideoSpec { width: 650, height: 550, fps: 30, seconds: 1.0, bitrate_kbps: 500 };
+const VIDEO: VideoSpec = VideoSpec {
+    width: 650,
+    height: 550,
+    fps: 30,
+    seconds: 1.0,
+    bitrate_kbps: 500,
+};
 
 impl Fixture {
     /// `playlists` playlists of 33 trials (29 stimuli, a poor and a high golden unit, a
@@ -48,16 +57,31 @@ impl Fixture {
                 expected: 5 - i as u8,
             })
             .collect();
-        let playlists: Vec<Playlist> =
-            (0..playlists).map(|p| Playlist { id: format!("p{p:03}"), trials: (0..33).map(|i| trial(p, i)).collect() }).collect();
+        let playlists: Vec<Playlist> = (0..playlists)
+            .map(|p| Playlist {
+                id: format!("p{p:03}"),
+                trials: (0..33).map(|i| trial(p, i)).collect(),
+            })
+            .collect();
         let mut videos: Vec<String> = training
             .iter()
             .flat_map(|t| [t.reference_video.clone(), t.stimulus_video.clone()])
-            .chain(playlists.iter().flat_map(|p| p.trials.iter().flat_map(|t| [t.reference_video.clone(), t.stimulus_video.clone()])))
+            .chain(playlists.iter().flat_map(|p| {
+                p.trials
+                    .iter()
+                    .flat_map(|t| [t.reference_video.clone(), t.stimulus_video.clone()])
+            }))
             .collect();
         videos.sort();
         videos.dedup();
-        let file = PlaylistFile { format: PLAYLIST_FORMAT.into(), version: PLAYLIST_FORMAT_VERSION, video: VIDEO, training, playlists, videos };
+        let file = PlaylistFile {
+            format: PLAYLIST_FORMAT.into(),
+            version: PLAYLIST_FORMAT_VERSION,
+            video: VIDEO,
+            training,
+            playlists,
+            videos,
+        };
         file.validate().unwrap();
 
         // Two encodings (a sharp reference, a blurred stimulus), copied to every listed path.
@@ -65,8 +89,13 @@ impl Fixture {
             let path = dir.path().join(name);
             let status = Command::new("ffmpeg")
                 .args(["-loglevel", "error", "-y", "-f", "lavfi", "-i"])
-                .arg(format!("testsrc=size={}x{}:rate={}:duration={}", VIDEO.width, VIDEO.height, VIDEO.fps, VIDEO.seconds))
-                .args(["-vf", filter, "-c:v", "libx264", "-pix_fmt", "yuv420p", "-b:v", "500k"])
+                .arg(format!(
+                    "testsrc=size={}x{}:rate={}:duration={}",
+                    VIDEO.width, VIDEO.height, VIDEO.fps, VIDEO.seconds
+                ))
+                .args([
+                    "-vf", filter, "-c:v", "libx264", "-pix_fmt", "yuv420p", "-b:v", "500k",
+                ])
                 .arg(&path)
                 .status()
                 .expect("ffmpeg runs (bash scripts/system-deps installs it)");
@@ -78,11 +107,23 @@ impl Fixture {
         for video in &file.videos {
             let path = dir.path().join("videos").join(video);
             std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-            std::fs::copy(if video.ends_with("reference.mp4") { &sharp } else { &blurred }, path).unwrap();
+            std::fs::copy(
+                if video.ends_with("reference.mp4") {
+                    &sharp
+                } else {
+                    &blurred
+                },
+                path,
+            )
+            .unwrap();
         }
         // A file in the videos folder that the study does not list: it must not be served.
         std::fs::write(dir.path().join("videos/secret.txt"), "not a study video").unwrap();
-        std::fs::write(dir.path().join("playlists.json"), serde_json::to_string_pretty(&file).unwrap()).unwrap();
+        std::fs::write(
+            dir.path().join("playlists.json"),
+            serde_json::to_string_pretty(&file).unwrap(),
+        )
+        .unwrap();
         std::fs::write(dir.path().join("study.toml"), config).unwrap();
         Fixture { dir, file }
     }
@@ -113,7 +154,11 @@ impl Fixture {
     }
 
     pub fn run_export(&self, args: &[&str]) -> Output {
-        Command::new(env!("CARGO_BIN_EXE_tmqa")).args(["study", "export"]).args(args).output().unwrap()
+        Command::new(env!("CARGO_BIN_EXE_tmqa"))
+            .args(["study", "export"])
+            .args(args)
+            .output()
+            .unwrap()
     }
 
     /// `tmqa study export` of the completed participants, as rows by column name.
@@ -132,12 +177,24 @@ impl Fixture {
         let mut args = vec!["--db", db.to_str().unwrap(), "-o", output.to_str().unwrap()];
         args.extend(extra);
         let result = self.run_export(&args);
-        assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+        assert!(
+            result.status.success(),
+            "{}",
+            String::from_utf8_lossy(&result.stderr)
+        );
         let text = std::fs::read_to_string(&output).unwrap();
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
         assert_eq!(header, tmqa_study::RATINGS_COLUMNS);
-        lines.map(|line| header.iter().map(|h| h.to_string()).zip(line.split(',').map(String::from)).collect()).collect()
+        lines
+            .map(|line| {
+                header
+                    .iter()
+                    .map(|h| h.to_string())
+                    .zip(line.split(',').map(String::from))
+                    .collect()
+            })
+            .collect()
     }
 }
 
@@ -151,7 +208,13 @@ pub struct Server {
 
 impl Server {
     pub fn start(fixture: &Fixture) -> Server {
-        let stderr = fixture.dir.path().join(format!("server-{}.log", std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos()));
+        let stderr = fixture.dir.path().join(format!(
+            "server-{}.log",
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap()
+                .as_nanos()
+        ));
         let mut child = fixture
             .serve_command()
             .stdout(Stdio::piped())
@@ -162,7 +225,10 @@ impl Server {
         let (mut url, mut admin_token) = (None, None);
         while url.is_none() {
             let Some(line) = lines.next() else {
-                panic!("the server stopped: {}", std::fs::read_to_string(&stderr).unwrap());
+                panic!(
+                    "the server stopped: {}",
+                    std::fs::read_to_string(&stderr).unwrap()
+                );
             };
             let line = line.unwrap();
             if let Some(rest) = line.strip_prefix("admin page: ") {
@@ -172,12 +238,23 @@ impl Server {
         }
         // Keep reading so the server never blocks on a full pipe.
         std::thread::spawn(move || lines.for_each(drop));
-        Server { child, url: url.unwrap(), admin_token: admin_token.expect("the admin token is printed"), stderr }
+        Server {
+            child,
+            url: url.unwrap(),
+            admin_token: admin_token.expect("the admin token is printed"),
+            stderr,
+        }
     }
 
     pub fn client(&self) -> Client {
-        let config = ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(60))).build();
-        Client { agent: config.into(), base: self.url.clone() }
+        let config = ureq::Agent::config_builder()
+            .http_status_as_error(false)
+            .timeout_global(Some(Duration::from_secs(60)))
+            .build();
+        Client {
+            agent: config.into(),
+            base: self.url.clone(),
+        }
     }
 
     pub fn stderr(&self) -> String {
@@ -209,12 +286,22 @@ pub struct Client {
     base: String,
 }
 
-fn answer(response: Result<ureq::http::Response<ureq::Body>, ureq::Error>) -> Result<(u16, Value), String> {
+fn answer(
+    response: Result<ureq::http::Response<ureq::Body>, ureq::Error>,
+) -> Result<(u16, Value), String> {
     let mut response = response.map_err(|e| e.to_string())?;
     let status = response.status().as_u16();
     // Videos come back as bytes, everything else as JSON.
-    let bytes = response.body_mut().with_config().limit(64 << 20).read_to_vec().map_err(|e| e.to_string())?;
-    Ok((status, serde_json::from_slice(&bytes).unwrap_or(Value::Null)))
+    let bytes = response
+        .body_mut()
+        .with_config()
+        .limit(64 << 20)
+        .read_to_vec()
+        .map_err(|e| e.to_string())?;
+    Ok((
+        status,
+        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
+    ))
 }
 
 impl Client {
@@ -226,8 +313,16 @@ impl Client {
         answer(request.call())
     }
 
-    fn try_post(&self, path: &str, token: Option<&str>, body: &str) -> Result<(u16, Value), String> {
-        let mut request = self.agent.post(format!("{}{path}", self.base)).header("content-type", "application/json");
+    fn try_post(
+        &self,
+        path: &str,
+        token: Option<&str>,
+        body: &str,
+    ) -> Result<(u16, Value), String> {
+        let mut request = self
+            .agent
+            .post(format!("{}{path}", self.base))
+            .header("content-type", "application/json");
         if let Some(token) = token {
             request = request.header("x-session", token);
         }
@@ -239,7 +334,8 @@ impl Client {
     }
 
     pub fn get_admin(&self, path: &str, admin_token: &str) -> (u16, Value) {
-        self.try_get(path, Some(("x-admin-token", admin_token))).unwrap()
+        self.try_get(path, Some(("x-admin-token", admin_token)))
+            .unwrap()
     }
 
     pub fn post(&self, path: &str, token: Option<&str>, body: &Value) -> (u16, Value) {
@@ -252,7 +348,11 @@ impl Client {
 
     /// A consenting participant's new session token.
     pub fn new_session(&self, participant: &str) -> String {
-        let (status, body) = self.post("/api/session", None, &json!({"participant": participant, "consent": true}));
+        let (status, body) = self.post(
+            "/api/session",
+            None,
+            &json!({"participant": participant, "consent": true}),
+        );
         assert_eq!(status, 200, "{body}");
         body["token"].as_str().unwrap().to_string()
     }
@@ -260,9 +360,17 @@ impl Client {
     /// Passes the device checks and watches the training; returns the session's state.
     pub fn pass_checks_and_training(&self, token: &str, training: usize) -> Value {
         let (status, checked) = self.post("/api/checks", Some(token), &device_ok());
-        assert_eq!((status, &checked["passed"]), (200, &json!(true)), "{checked}");
+        assert_eq!(
+            (status, &checked["passed"]),
+            (200, &json!(true)),
+            "{checked}"
+        );
         for pair in 0..training {
-            assert_eq!(self.post("/api/training", Some(token), &json!({"pair": pair})).0, 200);
+            assert_eq!(
+                self.post("/api/training", Some(token), &json!({"pair": pair}))
+                    .0,
+                200
+            );
         }
         let (_, state) = self.get("/api/state", Some(token));
         assert_eq!(state["stage"], "test");
@@ -287,18 +395,28 @@ impl Client {
         };
         let mut state = ok(self.try_get("/api/state", Some(("x-session", token))))?;
         if state["stage"] == "checks" {
-            state = ok(self.try_post("/api/checks", Some(token), &device_ok().to_string()))?["state"].clone();
+            state = ok(self.try_post("/api/checks", Some(token), &device_ok().to_string()))?
+                ["state"]
+                .clone();
         }
         let seen = state["training_seen"].as_u64().unwrap() as usize;
         for pair in seen..training {
-            ok(self.try_post("/api/training", Some(token), &json!({"pair": pair}).to_string()))?;
+            ok(self.try_post(
+                "/api/training",
+                Some(token),
+                &json!({"pair": pair}).to_string(),
+            ))?;
         }
         let play = Duration::from_secs_f64(state["play_seconds"].as_f64().unwrap());
         let played_ms = play.as_millis() as u64;
         let trials = state["trials"].as_array().unwrap();
         for trial in &trials[state["rated"].as_u64().unwrap() as usize..] {
             let id = trial["trial"].as_str().unwrap();
-            ok(self.try_post("/api/trial/start", Some(token), &json!({"trial": id}).to_string()))?;
+            ok(self.try_post(
+                "/api/trial/start",
+                Some(token),
+                &json!({"trial": id}).to_string(),
+            ))?;
             std::thread::sleep(play);
             let score = score_of(participant, id);
             let body = json!({"trial": id, "score": score, "reference_played_ms": played_ms, "stimulus_played_ms": played_ms});
@@ -310,12 +428,16 @@ impl Client {
                 return Ok(());
             }
         }
-        Err(format!("{participant}: no completion code after the last pair"))
+        Err(format!(
+            "{participant}: no completion code after the last pair"
+        ))
     }
 }
 
 /// A simulated participant's score of a trial: fixed by the two names, spread over 1..5.
 pub fn score_of(participant: &str, trial: &str) -> i64 {
-    let hash = format!("{participant}/{trial}").bytes().fold(0u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
+    let hash = format!("{participant}/{trial}")
+        .bytes()
+        .fold(0u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
     (hash % 5) as i64 + 1
 }

@@ -10,8 +10,8 @@ use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
-use serde_json::{json, Value};
 use fixture::{Fixture, Server};
+use serde_json::{json, Value};
 
 #[test]
 fn every_forbidden_request_is_refused_and_logged() {
@@ -20,15 +20,47 @@ fn every_forbidden_request_is_refused_and_logged() {
     let client = server.client();
 
     // Arrival: a participant id the server would not store, no consent, a second session.
-    assert_eq!(client.post("/api/session", None, &json!({"participant": "a b/../c", "consent": true})).0, 422);
-    assert_eq!(client.post("/api/session", None, &json!({"participant": "alice", "consent": false})).0, 422);
+    assert_eq!(
+        client
+            .post(
+                "/api/session",
+                None,
+                &json!({"participant": "a b/../c", "consent": true})
+            )
+            .0,
+        422
+    );
+    assert_eq!(
+        client
+            .post(
+                "/api/session",
+                None,
+                &json!({"participant": "alice", "consent": false})
+            )
+            .0,
+        422
+    );
     let alice = client.new_session("alice");
-    assert_eq!(client.post("/api/session", None, &json!({"participant": "alice", "consent": true})).0, 409);
+    assert_eq!(
+        client
+            .post(
+                "/api/session",
+                None,
+                &json!({"participant": "alice", "consent": true})
+            )
+            .0,
+        409
+    );
     let bob = client.new_session("bob");
 
     // A participant only reads their own session, and only with its token.
     assert_eq!(client.get("/api/state", None).0, 401);
-    assert_eq!(client.get("/api/state", Some("0123456789abcdef0123456789abcdef")).0, 401);
+    assert_eq!(
+        client
+            .get("/api/state", Some("0123456789abcdef0123456789abcdef"))
+            .0,
+        401
+    );
     assert_eq!(client.get("/api/state", Some(&bob)).1["participant"], "bob");
 
     // A failing device gets its reasons and no playlist.
@@ -39,18 +71,39 @@ fn every_forbidden_request_is_refused_and_logged() {
     );
     assert_eq!(status, 200);
     assert_eq!(small["passed"], false);
-    let reasons: Vec<&str> = small["reasons"].as_array().unwrap().iter().map(|r| r.as_str().unwrap()).collect();
+    let reasons: Vec<&str> = small["reasons"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_str().unwrap())
+        .collect();
     assert_eq!(reasons.len(), 3, "{reasons:?}");
-    assert!(reasons[0].contains("1366 x 768") && reasons[1].contains("125%") && reasons[2].contains("full screen"));
+    assert!(
+        reasons[0].contains("1366 x 768")
+            && reasons[1].contains("125%")
+            && reasons[2].contains("full screen")
+    );
     assert_eq!(client.get("/api/state", Some(&alice)).1["stage"], "checks");
 
     // Rating before the checks and training are done.
     let first_trial = fixture.file.playlists[0].trials[0].trial.clone();
-    let (status, refused) = client.post("/api/trial/start", Some(&alice), &json!({"trial": first_trial}));
-    assert_eq!((status, refused["error"].as_str().unwrap()), (409, "the checks and training are not finished"));
+    let (status, refused) = client.post(
+        "/api/trial/start",
+        Some(&alice),
+        &json!({"trial": first_trial}),
+    );
+    assert_eq!(
+        (status, refused["error"].as_str().unwrap()),
+        (409, "the checks and training are not finished")
+    );
 
     let state = client.pass_checks_and_training(&alice, fixture.file.training.len());
-    let order: Vec<String> = state["trials"].as_array().unwrap().iter().map(|t| t["trial"].as_str().unwrap().to_string()).collect();
+    let order: Vec<String> = state["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["trial"].as_str().unwrap().to_string())
+        .collect();
     let rate = |trial: &str, score: i64| {
         client.post(
             "/api/rating",
@@ -58,46 +111,109 @@ fn every_forbidden_request_is_refused_and_logged() {
             &json!({"trial": trial, "score": score, "reference_played_ms": 300, "stimulus_played_ms": 300}),
         )
     };
-    let error = |response: (u16, Value)| (response.0, response.1["error"].as_str().unwrap_or("").to_string());
+    let error = |response: (u16, Value)| {
+        (
+            response.0,
+            response.1["error"].as_str().unwrap_or("").to_string(),
+        )
+    };
 
     // A pair that is not in the playlist, one out of order, one never started.
-    assert_eq!(error(rate("t99", 3)), (403, "trial \"t99\" is not in your playlist".into()));
-    assert_eq!(client.post("/api/trial/start", Some(&alice), &json!({"trial": order[1]})).0, 409);
+    assert_eq!(
+        error(rate("t99", 3)),
+        (403, "trial \"t99\" is not in your playlist".into())
+    );
+    assert_eq!(
+        client
+            .post(
+                "/api/trial/start",
+                Some(&alice),
+                &json!({"trial": order[1]})
+            )
+            .0,
+        409
+    );
     assert!(error(rate(&order[0], 3)).1.contains("never started"));
     // Too early: the videos cannot have ended yet.
-    assert_eq!(client.post("/api/trial/start", Some(&alice), &json!({"trial": order[0]})).0, 200);
+    assert_eq!(
+        client
+            .post(
+                "/api/trial/start",
+                Some(&alice),
+                &json!({"trial": order[0]})
+            )
+            .0,
+        200
+    );
     let early = error(rate(&order[0], 3));
     assert_eq!(early.0, 409);
-    assert!(early.1.starts_with("rating sent before both videos ended"), "{}", early.1);
+    assert!(
+        early.1.starts_with("rating sent before both videos ended"),
+        "{}",
+        early.1
+    );
     std::thread::sleep(Duration::from_millis(350));
     // The browser saying the videos played only briefly is refused too.
     let short = client.post("/api/rating", Some(&alice), &json!({"trial": order[0], "score": 3, "reference_played_ms": 300, "stimulus_played_ms": 100}));
-    assert!(error(short).1.starts_with("rating sent before both videos ended"));
+    assert!(error(short)
+        .1
+        .starts_with("rating sent before both videos ended"));
     // Scores outside 1..5.
-    assert_eq!(error(rate(&order[0], 0)), (422, "score 0 is outside 1..5".into()));
-    assert_eq!(error(rate(&order[0], 6)), (422, "score 6 is outside 1..5".into()));
+    assert_eq!(
+        error(rate(&order[0], 0)),
+        (422, "score 0 is outside 1..5".into())
+    );
+    assert_eq!(
+        error(rate(&order[0], 6)),
+        (422, "score 6 is outside 1..5".into())
+    );
     // Now a valid rating, then a second one of the same pair.
     assert_eq!(rate(&order[0], 4).0, 200);
-    assert_eq!(error(rate(&order[0], 2)), (409, format!("trial {} is already rated", order[0])));
+    assert_eq!(
+        error(rate(&order[0], 2)),
+        (409, format!("trial {} is already rated", order[0]))
+    );
     // Bob cannot rate for Alice: his session has no playlist yet, and tokens are per session.
     assert_eq!(client.post("/api/rating", Some(&bob), &json!({"trial": order[1], "score": 3, "reference_played_ms": 300, "stimulus_played_ms": 300})).0, 409);
 
     // Malformed and oversized bodies.
-    assert_eq!(client.post_text("/api/rating", Some(&alice), "{\"trial\": ").0, 400);
-    assert_eq!(client.post_text("/api/rating", Some(&alice), &format!("{{\"trial\": \"{}\"}}", "x".repeat(20_000))).0, 413);
+    assert_eq!(
+        client
+            .post_text("/api/rating", Some(&alice), "{\"trial\": ")
+            .0,
+        400
+    );
+    assert_eq!(
+        client
+            .post_text(
+                "/api/rating",
+                Some(&alice),
+                &format!("{{\"trial\": \"{}\"}}", "x".repeat(20_000))
+            )
+            .0,
+        413
+    );
 
     // Videos: listed ones only, nothing else in or outside the folder.
     let listed = &fixture.file.videos[0];
     assert_eq!(client.get(&format!("/videos/{listed}"), None).0, 200);
     assert_eq!(client.get("/videos/secret.txt", None).0, 404);
-    assert_eq!(client.get("/videos/m/..%2F..%2Fplaylists.json", None).0, 404);
+    assert_eq!(
+        client.get("/videos/m/..%2F..%2Fplaylists.json", None).0,
+        404
+    );
 
     // Admin: only with the token; its page lists every refusal above.
     assert_eq!(client.get("/api/admin/progress", None).0, 401);
     assert_eq!(client.get_admin("/api/admin/progress", "wrong").0, 401);
     let (status, admin) = client.get_admin("/api/admin/progress", &server.admin_token);
     assert_eq!(status, 200);
-    let logged: Vec<&str> = admin["refusals"].as_array().unwrap().iter().map(|r| r["reason"].as_str().unwrap()).collect();
+    let logged: Vec<&str> = admin["refusals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["reason"].as_str().unwrap())
+        .collect();
     for expected in [
         "participant id must be",
         "consent not given",
@@ -114,11 +230,16 @@ fn every_forbidden_request_is_refused_and_logged() {
         "is not one of the study's",
         "admin endpoint without the admin token",
     ] {
-        assert!(logged.iter().any(|r| r.contains(expected)), "{expected:?} not logged: {logged:?}");
+        assert!(
+            logged.iter().any(|r| r.contains(expected)),
+            "{expected:?} not logged: {logged:?}"
+        );
     }
     assert_eq!(admin["rejections"][0]["count"], 1);
     assert_eq!(admin["playlists"][0]["in_progress"], 1);
-    assert!(server.stderr().contains("refused: 127.0.0.1 /api/rating alice: score 0 is outside 1..5"));
+    assert!(server
+        .stderr()
+        .contains("refused: 127.0.0.1 /api/rating alice: score 0 is outside 1..5"));
 }
 
 #[test]
@@ -127,14 +248,26 @@ fn request_rates_are_bounded_per_session_and_per_address() {
     let server = Server::start(&fixture);
     let client = server.client();
     let token = client.new_session("carol");
-    let statuses: Vec<u16> = (0..12).map(|_| client.get("/api/state", Some(&token)).0).collect();
-    assert_eq!(statuses.iter().filter(|&&s| s == 200).count(), 10, "{statuses:?}");
+    let statuses: Vec<u16> = (0..12)
+        .map(|_| client.get("/api/state", Some(&token)).0)
+        .collect();
+    assert_eq!(
+        statuses.iter().filter(|&&s| s == 200).count(),
+        10,
+        "{statuses:?}"
+    );
     assert_eq!(&statuses[10..], &[429, 429]);
     // Requests without a session count against the address: the session creation above and 14 more pass.
     let statuses: Vec<u16> = (0..16).map(|_| client.get("/api/state", None).0).collect();
-    assert_eq!(statuses.iter().filter(|&&s| s == 401).count(), 14, "{statuses:?}");
+    assert_eq!(
+        statuses.iter().filter(|&&s| s == 401).count(),
+        14,
+        "{statuses:?}"
+    );
     assert!(statuses[14..].iter().all(|&s| s == 429));
-    assert!(server.stderr().contains("over 10 requests a minute from session"));
+    assert!(server
+        .stderr()
+        .contains("over 10 requests a minute from session"));
 }
 
 /// One simulated participant's acknowledged ratings: trial id to score.
@@ -155,7 +288,13 @@ fn two_hundred_participants_at_once_lose_no_rating() {
                     let token = client.new_session(&participant);
                     let mut acknowledged = Acknowledged::new();
                     let mut latencies = Vec::new();
-                    let done = client.run_participant(&participant, &token, training, &mut acknowledged, &mut |l| latencies.push(l));
+                    let done = client.run_participant(
+                        &participant,
+                        &token,
+                        training,
+                        &mut acknowledged,
+                        &mut |l| latencies.push(l),
+                    );
                     assert_eq!(done, Ok(()), "{participant}");
                     (participant, acknowledged, latencies)
                 })
@@ -165,7 +304,8 @@ fn two_hundred_participants_at_once_lose_no_rating() {
     });
     let mut latencies: Vec<Duration> = results.iter().flat_map(|r| r.2.iter().copied()).collect();
     latencies.sort();
-    let percentile = |p: f64| latencies[((latencies.len() as f64 * p).ceil() as usize).min(latencies.len()) - 1];
+    let percentile =
+        |p: f64| latencies[((latencies.len() as f64 * p).ceil() as usize).min(latencies.len()) - 1];
     println!(
         "load test: {PARTICIPANTS} participants, {} ratings; rating request latency p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms",
         latencies.len(),
@@ -175,21 +315,39 @@ fn two_hundred_participants_at_once_lose_no_rating() {
     );
 
     // Balanced to within one completion: 200 participants over 4 playlists of 50.
-    let (_, admin) = server.client().get_admin("/api/admin/progress", &server.admin_token);
-    let completed: Vec<u64> = admin["playlists"].as_array().unwrap().iter().map(|p| p["completed"].as_u64().unwrap()).collect();
+    let (_, admin) = server
+        .client()
+        .get_admin("/api/admin/progress", &server.admin_token);
+    let completed: Vec<u64> = admin["playlists"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["completed"].as_u64().unwrap())
+        .collect();
     assert_eq!(completed.iter().sum::<u64>(), PARTICIPANTS as u64);
-    assert!(completed.iter().max().unwrap() - completed.iter().min().unwrap() <= 1, "{completed:?}");
+    assert!(
+        completed.iter().max().unwrap() - completed.iter().min().unwrap() <= 1,
+        "{completed:?}"
+    );
     assert_eq!(admin["completions"].as_array().unwrap().len(), PARTICIPANTS);
 
     // The export holds exactly the acknowledged ratings: none lost, none twice.
     let exported = fixture.export();
     assert_eq!(exported.len(), PARTICIPANTS * 33);
     let mut seen = HashSet::new();
-    let by_participant: HashMap<&str, &Acknowledged> = results.iter().map(|r| (r.0.as_str(), &r.1)).collect();
+    let by_participant: HashMap<&str, &Acknowledged> =
+        results.iter().map(|r| (r.0.as_str(), &r.1)).collect();
     for row in &exported {
-        assert!(seen.insert((row["participant"].clone(), row["trial"].clone())), "duplicate {row:?}");
+        assert!(
+            seen.insert((row["participant"].clone(), row["trial"].clone())),
+            "duplicate {row:?}"
+        );
         let score: i64 = row["score"].parse().unwrap();
-        assert_eq!(by_participant[row["participant"].as_str()].get(&row["trial"]), Some(&score), "{row:?}");
+        assert_eq!(
+            by_participant[row["participant"].as_str()].get(&row["trial"]),
+            Some(&score),
+            "{row:?}"
+        );
     }
 }
 
@@ -223,20 +381,31 @@ fn a_killed_server_keeps_every_acknowledged_rating_and_participants_resume() {
                     let mut count = |_| {
                         ratings.fetch_add(1, Ordering::SeqCst);
                     };
-                    let outcome = client.run_participant(participant, token, training, &mut acknowledged, &mut count);
+                    let outcome = client.run_participant(
+                        participant,
+                        token,
+                        training,
+                        &mut acknowledged,
+                        &mut count,
+                    );
                     assert!(outcome.is_err(), "{participant} finished before the kill");
                     acknowledged
                 })
             })
             .collect();
-        while ratings.load(Ordering::SeqCst) < KILL_AFTER && !handles.iter().all(|h| h.is_finished()) {
+        while ratings.load(Ordering::SeqCst) < KILL_AFTER
+            && !handles.iter().all(|h| h.is_finished())
+        {
             std::thread::sleep(Duration::from_millis(5));
         }
         server.kill_9();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
     let before: usize = acknowledged.iter().map(HashMap::len).sum();
-    assert!(before >= KILL_AFTER, "{before} ratings acknowledged before the kill");
+    assert!(
+        before >= KILL_AFTER,
+        "{before} ratings acknowledged before the kill"
+    );
 
     // Restarted on the same database: every acknowledged rating is there, each participant
     // resumes at their next pair (a rating in flight at the kill may have been stored unacknowledged).
@@ -247,33 +416,71 @@ fn a_killed_server_keeps_every_acknowledged_rating_and_participants_resume() {
         let (status, state) = client.get("/api/state", Some(token));
         assert_eq!(status, 200, "{participant}");
         let rated = state["rated"].as_u64().unwrap() as usize;
-        assert!(rated == acked.len() || rated == acked.len() + 1, "{participant}: {rated} stored, {} acknowledged", acked.len());
+        assert!(
+            rated == acked.len() || rated == acked.len() + 1,
+            "{participant}: {rated} stored, {} acknowledged",
+            acked.len()
+        );
         resumed.push(rated);
     }
-    let after_restart: HashMap<(String, String), i64> =
-        fixture.export_all().into_iter().map(|r| ((r["participant"].clone(), r["trial"].clone()), r["score"].parse().unwrap())).collect();
+    let after_restart: HashMap<(String, String), i64> = fixture
+        .export_all()
+        .into_iter()
+        .map(|r| {
+            (
+                (r["participant"].clone(), r["trial"].clone()),
+                r["score"].parse().unwrap(),
+            )
+        })
+        .collect();
     for ((participant, _), acked) in participants.iter().zip(&acknowledged) {
         for (trial, score) in acked {
-            assert_eq!(after_restart.get(&(participant.clone(), trial.clone())), Some(score), "{participant} {trial} lost");
+            assert_eq!(
+                after_restart.get(&(participant.clone(), trial.clone())),
+                Some(score),
+                "{participant} {trial} lost"
+            );
         }
     }
-    let unacknowledged = resumed.iter().zip(&acknowledged).filter(|(rated, acked)| **rated > acked.len()).count();
+    let unacknowledged = resumed
+        .iter()
+        .zip(&acknowledged)
+        .filter(|(rated, acked)| **rated > acked.len())
+        .count();
 
     // And they finish their playlists.
     std::thread::scope(|scope| {
         for ((participant, token), acked) in participants.iter().zip(&acknowledged) {
             let client = server.client();
             let mut acked = acked.clone();
-            scope.spawn(move || assert_eq!(client.run_participant(participant, token, training, &mut acked, &mut |_| ()), Ok(())));
+            scope.spawn(move || {
+                assert_eq!(
+                    client.run_participant(participant, token, training, &mut acked, &mut |_| ()),
+                    Ok(())
+                )
+            });
         }
     });
     let exported = fixture.export();
     assert_eq!(exported.len(), PARTICIPANTS * 33);
-    let unique: HashSet<(&str, &str)> = exported.iter().map(|r| (r["participant"].as_str(), r["trial"].as_str())).collect();
+    let unique: HashSet<(&str, &str)> = exported
+        .iter()
+        .map(|r| (r["participant"].as_str(), r["trial"].as_str()))
+        .collect();
     assert_eq!(unique.len(), exported.len());
-    let (_, admin) = server.client().get_admin("/api/admin/progress", &server.admin_token);
-    let completed: Vec<u64> = admin["playlists"].as_array().unwrap().iter().map(|p| p["completed"].as_u64().unwrap()).collect();
-    assert!(completed.iter().max().unwrap() - completed.iter().min().unwrap() <= 1, "{completed:?}");
+    let (_, admin) = server
+        .client()
+        .get_admin("/api/admin/progress", &server.admin_token);
+    let completed: Vec<u64> = admin["playlists"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["completed"].as_u64().unwrap())
+        .collect();
+    assert!(
+        completed.iter().max().unwrap() - completed.iter().min().unwrap() <= 1,
+        "{completed:?}"
+    );
     println!(
         "crash test: {PARTICIPANTS} participants, {before} ratings acknowledged before kill -9, all present after the restart \
          ({unacknowledged} more stored whose answer the kill cut off); every participant resumed and finished"
@@ -287,7 +494,16 @@ fn export_writes_the_ratings_csv_of_completed_participants() {
     let client = server.client();
     let finished = client.new_session("finished");
     let mut acknowledged = Acknowledged::new();
-    assert_eq!(client.run_participant("finished", &finished, fixture.file.training.len(), &mut acknowledged, &mut |_| ()), Ok(()));
+    assert_eq!(
+        client.run_participant(
+            "finished",
+            &finished,
+            fixture.file.training.len(),
+            &mut acknowledged,
+            &mut |_| ()
+        ),
+        Ok(())
+    );
     let partial = client.new_session("partial");
     client.pass_checks_and_training(&partial, fixture.file.training.len());
 
@@ -295,20 +511,42 @@ fn export_writes_the_ratings_csv_of_completed_participants() {
     assert_eq!(rows.len(), 33);
     let playlist = &fixture.file.playlists[0];
     for row in &rows {
-        let trial = playlist.trials.iter().find(|t| t.trial == row["trial"]).unwrap();
-        assert_eq!((row["participant"].as_str(), row["playlist"].as_str()), ("finished", playlist.id.as_str()));
-        assert_eq!((row["stimulus"].as_str(), row["kind"].as_str()), (trial.stimulus.as_str(), trial.kind.as_str()));
-        assert_eq!(row["score"].parse::<i64>().unwrap(), acknowledged[&row["trial"]]);
-        assert!(row["time"].ends_with('Z') && row["time"].len() == 24, "{}", row["time"]);
+        let trial = playlist
+            .trials
+            .iter()
+            .find(|t| t.trial == row["trial"])
+            .unwrap();
+        assert_eq!(
+            (row["participant"].as_str(), row["playlist"].as_str()),
+            ("finished", playlist.id.as_str())
+        );
+        assert_eq!(
+            (row["stimulus"].as_str(), row["kind"].as_str()),
+            (trial.stimulus.as_str(), trial.kind.as_str())
+        );
+        assert_eq!(
+            row["score"].parse::<i64>().unwrap(),
+            acknowledged[&row["trial"]]
+        );
+        assert!(
+            row["time"].ends_with('Z') && row["time"].len() == 24,
+            "{}",
+            row["time"]
+        );
     }
     // The rows follow the participant's showing order, which is the seeded shuffle.
     let shown: Vec<&str> = rows.iter().map(|r| r["trial"].as_str()).collect();
-    let expected: Vec<&str> =
-        tmqa_study_server::trial_order(&playlist.trials, "finished").into_iter().map(|i| playlist.trials[i].trial.as_str()).collect();
+    let expected: Vec<&str> = tmqa_study_server::trial_order(&playlist.trials, "finished")
+        .into_iter()
+        .map(|i| playlist.trials[i].trial.as_str())
+        .collect();
     assert_eq!(shown, expected);
 
     // A database that is not there, or not a study's, is bad input (exit code 3).
-    let missing = fixture.run_export(&["--db", fixture.dir.path().join("none.sqlite").to_str().unwrap()]);
+    let missing = fixture.run_export(&[
+        "--db",
+        fixture.dir.path().join("none.sqlite").to_str().unwrap(),
+    ]);
     assert_eq!(missing.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("none.sqlite: no such database"));
     // The database is an input: the export never overwrites it.
@@ -320,14 +558,41 @@ fn export_writes_the_ratings_csv_of_completed_participants() {
 
     // What `export` writes is what `tmqa mos` reads: one MOS row per rated stimulus.
     let ratings = fixture.dir.path().join("ratings.csv");
-    let exported = fixture.run_export(&["--db", db.to_str().unwrap(), "-o", ratings.to_str().unwrap()]);
-    assert_eq!(exported.status.code(), Some(0), "{}", String::from_utf8_lossy(&exported.stderr));
+    let exported = fixture.run_export(&[
+        "--db",
+        db.to_str().unwrap(),
+        "-o",
+        ratings.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        exported.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&exported.stderr)
+    );
     let mos = fixture.dir.path().join("mos.csv");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_tmqa")).args(["mos", ratings.to_str().unwrap(), "-o", mos.to_str().unwrap()]).output().unwrap();
-    assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_tmqa"))
+        .args([
+            "mos",
+            ratings.to_str().unwrap(),
+            "-o",
+            mos.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let table = std::fs::read_to_string(&mos).unwrap();
     for row in rows.iter().filter(|r| r["kind"] == "stimulus") {
-        assert!(table.contains(&format!("\"{}\"", row["stimulus"])) || table.contains(&row["stimulus"]), "{} not in {table}", row["stimulus"]);
+        assert!(
+            table.contains(&format!("\"{}\"", row["stimulus"])) || table.contains(&row["stimulus"]),
+            "{} not in {table}",
+            row["stimulus"]
+        );
     }
     assert!(table.lines().next().unwrap().contains("MOS"), "{table}");
 }
@@ -338,20 +603,30 @@ fn serve_refuses_a_missing_video_impossible_timings_and_a_foreign_database() {
     let fixture = Fixture::new(1, "");
     let output = fixture.run_serve(&[]);
     assert_eq!(output.status.code(), Some(3));
-    assert!(String::from_utf8_lossy(&output.stderr).contains("play_seconds 8 is longer than the videos (1 s in the playlist file)"));
+    assert!(String::from_utf8_lossy(&output.stderr)
+        .contains("play_seconds 8 is longer than the videos (1 s in the playlist file)"));
 
     let fixture = Fixture::new(1, "[timings]\nplay_seconds = 1.0\n");
     std::fs::remove_file(fixture.videos().join(&fixture.file.videos[1])).unwrap();
     let output = fixture.run_serve(&[]);
     assert_eq!(output.status.code(), Some(3));
-    assert!(String::from_utf8_lossy(&output.stderr).contains("is listed but missing"), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        String::from_utf8_lossy(&output.stderr).contains("is listed but missing"),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
 
     let fixture = Fixture::new(1, "[timings]\nplay_seconds = 1.0\n");
     drop(Server::start(&fixture));
     let mut other = fixture.file.clone();
     other.playlists[0].id = "another".into();
-    std::fs::write(fixture.dir.path().join("playlists.json"), serde_json::to_string(&other).unwrap()).unwrap();
+    std::fs::write(
+        fixture.dir.path().join("playlists.json"),
+        serde_json::to_string(&other).unwrap(),
+    )
+    .unwrap();
     let output = fixture.run_serve(&[]);
     assert_eq!(output.status.code(), Some(3));
-    assert!(String::from_utf8_lossy(&output.stderr).contains("belongs to a study with another playlist file"));
+    assert!(String::from_utf8_lossy(&output.stderr)
+        .contains("belongs to a study with another playlist file"));
 }

@@ -84,7 +84,10 @@ impl Ord for Candidate {
     /// Reversed, so that `BinaryHeap` (a max-heap) pops the cheapest edge first, and among
     /// equal costs the one with the smallest vertex indices.
     fn cmp(&self, other: &Self) -> Ordering {
-        other.cost.total_cmp(&self.cost).then_with(|| (other.a, other.b).cmp(&(self.a, self.b)))
+        other
+            .cost
+            .total_cmp(&self.cost)
+            .then_with(|| (other.a, other.b).cmp(&(self.a, self.b)))
     }
 }
 
@@ -181,7 +184,12 @@ impl<'t> Levels<'t> {
     fn new(targets: &'t [usize]) -> Self {
         let mut order: Vec<usize> = (0..targets.len()).collect();
         order.sort_by_key(|&i| std::cmp::Reverse(targets[i]));
-        Levels { targets, order, next: 0, meshes: vec![None; targets.len()] }
+        Levels {
+            targets,
+            order,
+            next: 0,
+            meshes: vec![None; targets.len()],
+        }
     }
 
     fn done(&self) -> bool {
@@ -204,7 +212,10 @@ impl<'t> Levels<'t> {
                 self.meshes[i] = Some(last.clone());
             }
         }
-        self.meshes.into_iter().map(|m| m.expect("every level snapshotted")).collect()
+        self.meshes
+            .into_iter()
+            .map(|m| m.expect("every level snapshotted"))
+            .collect()
     }
 }
 
@@ -246,7 +257,11 @@ impl<'m> Decimator<'m> {
         let centre = bounds.center.as_dvec3();
         let diagonal = (bounds.max - bounds.min).as_dvec3().length();
         let scale = if diagonal > 0.0 { diagonal } else { 1.0 };
-        let position: Vec<DVec3> = source.positions.iter().map(|p| (p.as_dvec3() - centre) / scale).collect();
+        let position: Vec<DVec3> = source
+            .positions
+            .iter()
+            .map(|p| (p.as_dvec3() - centre) / scale)
+            .collect();
 
         let mut wedge_ids: HashMap<(u32, u32, u32), u32> = HashMap::new();
         let mut wedge_source_uv = Vec::new();
@@ -259,10 +274,12 @@ impl<'m> Decimator<'m> {
                 continue;
             }
             let wedges = std::array::from_fn(|c| {
-                *wedge_ids.entry((t.position[c], t.uv[c], t.material)).or_insert_with(|| {
-                    wedge_source_uv.push(t.uv[c]);
-                    wedge_source_uv.len() as u32 - 1
-                })
+                *wedge_ids
+                    .entry((t.position[c], t.uv[c], t.material))
+                    .or_insert_with(|| {
+                        wedge_source_uv.push(t.uv[c]);
+                        wedge_source_uv.len() as u32 - 1
+                    })
             });
             face_vertices.push(t.position);
             face_wedges.push(wedges);
@@ -270,18 +287,35 @@ impl<'m> Decimator<'m> {
         }
         let face_count = face_vertices.len();
 
-        let (surface_area, uv_area) = face_vertices.iter().zip(&face_wedges).fold((0.0, 0.0), |(s, u), (v, w)| {
-            let [a, b, c] = v.map(|i| position[i as usize]);
-            let [ta, tb, tc] = w.map(|i| source.uvs[wedge_source_uv[i as usize] as usize].as_dvec2());
-            (s + 0.5 * (b - a).cross(c - a).length(), u + 0.5 * (tb - ta).perp_dot(tc - ta).abs())
-        });
-        let uv_scale = UV_WEIGHT * if uv_area > 0.0 { (surface_area / uv_area).sqrt() } else { 1.0 };
-        let wedge_uv: Vec<DVec2> = wedge_source_uv.iter().map(|&i| source.uvs[i as usize].as_dvec2() * uv_scale).collect();
+        let (surface_area, uv_area) =
+            face_vertices
+                .iter()
+                .zip(&face_wedges)
+                .fold((0.0, 0.0), |(s, u), (v, w)| {
+                    let [a, b, c] = v.map(|i| position[i as usize]);
+                    let [ta, tb, tc] =
+                        w.map(|i| source.uvs[wedge_source_uv[i as usize] as usize].as_dvec2());
+                    (
+                        s + 0.5 * (b - a).cross(c - a).length(),
+                        u + 0.5 * (tb - ta).perp_dot(tc - ta).abs(),
+                    )
+                });
+        let uv_scale = UV_WEIGHT
+            * if uv_area > 0.0 {
+                (surface_area / uv_area).sqrt()
+            } else {
+                1.0
+            };
+        let wedge_uv: Vec<DVec2> = wedge_source_uv
+            .iter()
+            .map(|&i| source.uvs[i as usize].as_dvec2() * uv_scale)
+            .collect();
 
         let mut wedge_quadric = vec![Quadric5::default(); wedge_uv.len()];
         let mut vertex_faces = vec![Vec::new(); position.len()];
         for (f, (v, w)) in face_vertices.iter().zip(&face_wedges).enumerate() {
-            let corners = std::array::from_fn(|c| (position[v[c] as usize], wedge_uv[w[c] as usize]));
+            let corners =
+                std::array::from_fn(|c| (position[v[c] as usize], wedge_uv[w[c] as usize]));
             let [a, b, c] = corners.map(|(p, _)| p);
             let quadric = Quadric5::triangle(corners, 0.5 * (b - a).cross(c - a).length());
             for c in 0..3 {
@@ -314,14 +348,21 @@ impl<'m> Decimator<'m> {
             face_count,
         };
         decimator.classify_vertices();
-        decimator.face_shape = (0..face_count as u32).map(|f| decimator.current_shape(f)).collect();
+        decimator.face_shape = (0..face_count as u32)
+            .map(|f| decimator.current_shape(f))
+            .collect();
         decimator
     }
 
     /// Every edge of the live faces, as (a, b, face) with a < b, sorted.
     fn edges(&self) -> Vec<(u32, u32, u32)> {
         let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(3 * self.face_count);
-        for (f, v) in self.face_vertices.iter().enumerate().filter(|&(f, _)| self.face_alive[f]) {
+        for (f, v) in self
+            .face_vertices
+            .iter()
+            .enumerate()
+            .filter(|&(f, _)| self.face_alive[f])
+        {
             for c in 0..3 {
                 let (a, b) = (v[c], v[(c + 1) % 3]);
                 edges.push((a.min(b), a.max(b), f as u32));
@@ -363,8 +404,14 @@ impl<'m> Decimator<'m> {
             let (pa, pb) = (self.position[a as usize], self.position[b as usize]);
             let along = pb - pa;
             for &(_, _, f) in group {
-                let Some(perpendicular) = along.cross(self.face_normal(f)).try_normalize() else { continue };
-                let weight = if group.len() == 1 { BORDER_WEIGHT } else { SEAM_WEIGHT };
+                let Some(perpendicular) = along.cross(self.face_normal(f)).try_normalize() else {
+                    continue;
+                };
+                let weight = if group.len() == 1 {
+                    BORDER_WEIGHT
+                } else {
+                    SEAM_WEIGHT
+                };
                 let plane = Quadric3::plane(perpendicular, pa, weight * along.length_squared());
                 self.curve_quadric[a as usize] += plane;
                 self.curve_quadric[b as usize] += plane;
@@ -387,7 +434,10 @@ impl<'m> Decimator<'m> {
 
     fn wedge_at(&self, face: u32, vertex: u32) -> u32 {
         let f = face as usize;
-        let c = self.face_vertices[f].iter().position(|&v| v == vertex).expect("vertex of the face");
+        let c = self.face_vertices[f]
+            .iter()
+            .position(|&v| v == vertex)
+            .expect("vertex of the face");
         self.face_wedges[f][c]
     }
 
@@ -418,11 +468,16 @@ impl<'m> Decimator<'m> {
                 if !self.is_current(&entry) {
                     continue;
                 }
-                let Some(plan) = self.evaluate(entry.a, entry.b, &mut scratch) else { continue };
+                let Some(plan) = self.evaluate(entry.a, entry.b, &mut scratch) else {
+                    continue;
+                };
                 // The neighbourhood may have changed since the entry was pushed; a collapse
                 // that became dearer waits for its turn again.
                 if plan.cost > entry.cost * (1.0 + 1e-9) {
-                    heap.push(Candidate { cost: plan.cost, ..entry });
+                    heap.push(Candidate {
+                        cost: plan.cost,
+                        ..entry
+                    });
                     continue;
                 }
                 let survivor = self.execute(entry.a, entry.b, plan, &scratch);
@@ -443,7 +498,10 @@ impl<'m> Decimator<'m> {
     /// Whether neither end of the entry's edge has changed since it was evaluated.
     fn is_current(&self, entry: &Candidate) -> bool {
         let (a, b) = (entry.a as usize, entry.b as usize);
-        self.kind[a] != Kind::Removed && self.kind[b] != Kind::Removed && self.version[a] == entry.version_a && self.version[b] == entry.version_b
+        self.kind[a] != Kind::Removed
+            && self.kind[b] != Kind::Removed
+            && self.version[a] == entry.version_a
+            && self.version[b] == entry.version_b
     }
 
     /// Every currently valid collapse.
@@ -452,7 +510,9 @@ impl<'m> Decimator<'m> {
         edges.dedup_by_key(|e| (e.0, e.1));
         let candidates: Vec<Candidate> = edges
             .par_iter()
-            .map_init(Scratch::default, |scratch, &(a, b, _)| self.candidate(a, b, scratch))
+            .map_init(Scratch::default, |scratch, &(a, b, _)| {
+                self.candidate(a, b, scratch)
+            })
             .flatten_iter()
             .collect();
         BinaryHeap::from(candidates)
@@ -461,7 +521,13 @@ impl<'m> Decimator<'m> {
     fn candidate(&self, a: u32, b: u32, scratch: &mut Scratch) -> Option<Candidate> {
         let (a, b) = (a.min(b), a.max(b));
         let plan = self.evaluate(a, b, scratch)?;
-        Some(Candidate { cost: plan.cost, a, b, version_a: self.version[a as usize], version_b: self.version[b as usize] })
+        Some(Candidate {
+            cost: plan.cost,
+            a,
+            b,
+            version_a: self.version[a as usize],
+            version_b: self.version[b as usize],
+        })
     }
 
     fn push_edges_of(&self, vertex: u32, heap: &mut BinaryHeap<Candidate>, scratch: &mut Scratch) {
@@ -479,7 +545,11 @@ impl<'m> Decimator<'m> {
     fn collect_neighbours(&self, vertex: u32, out: &mut Vec<u32>) {
         out.clear();
         for &f in &self.vertex_faces[vertex as usize] {
-            out.extend(self.face_vertices[f as usize].iter().filter(|&&v| v != vertex));
+            out.extend(
+                self.face_vertices[f as usize]
+                    .iter()
+                    .filter(|&&v| v != vertex),
+            );
         }
         out.sort_unstable();
         out.dedup();
@@ -498,7 +568,8 @@ impl<'m> Decimator<'m> {
     /// diagonal instead of 2.0e-3 and changed nefertiti's texture PSNR by 0.3 dB at most.
     fn evaluate(&self, a: u32, b: u32, s: &mut Scratch) -> Option<Plan> {
         self.topology_allows(a, b, s)?;
-        let locked_end = self.kind[a as usize] == Kind::Locked || self.kind[b as usize] == Kind::Locked;
+        let locked_end =
+            self.kind[a as usize] == Kind::Locked || self.kind[b as usize] == Kind::Locked;
         if !locked_end {
             return self.place(a, b, false, s);
         }
@@ -538,7 +609,11 @@ impl<'m> Decimator<'m> {
         if s.edge_faces.is_empty() {
             return None;
         }
-        s.ring_faces.extend(self.vertex_faces[b as usize].iter().filter(|&&f| !self.face_vertices[f as usize].contains(&a)));
+        s.ring_faces.extend(
+            self.vertex_faces[b as usize]
+                .iter()
+                .filter(|&&f| !self.face_vertices[f as usize].contains(&a)),
+        );
 
         let constrained = match s.edge_faces[..] {
             [f, g] => self.corners_differ(f, g, a, b),
@@ -579,7 +654,8 @@ impl<'m> Decimator<'m> {
         };
         s.folded_faces.clear();
         s.merged_keys.clear();
-        s.merged_keys.extend(s.ring_faces.iter().map(|&f| sorted(merged(f))));
+        s.merged_keys
+            .extend(s.ring_faces.iter().map(|&f| sorted(merged(f))));
         let mut i = 0;
         while i < s.ring_faces.len() {
             let key = s.merged_keys[i];
@@ -603,7 +679,10 @@ impl<'m> Decimator<'m> {
             .iter()
             .map(|&f| {
                 let [p, q, r] = self.face_vertices[f as usize].map(|v| self.position[v as usize]);
-                let longest_squared = (q - p).length_squared().max((r - q).length_squared()).max((p - r).length_squared());
+                let longest_squared = (q - p)
+                    .length_squared()
+                    .max((r - q).length_squared())
+                    .max((p - r).length_squared());
                 FOLD_WEIGHT * 0.5 * (q - p).cross(r - p).length() * longest_squared
             })
             .sum();
@@ -616,15 +695,26 @@ impl<'m> Decimator<'m> {
     fn place(&self, a: u32, b: u32, move_locked: bool, s: &mut Scratch) -> Option<Plan> {
         let (kind_a, kind_b) = (self.kind[a as usize], self.kind[b as usize]);
         // A curve vertex stays on its curve when a free vertex collapses into it.
-        let curve_with_free = matches!((kind_a, kind_b), (Kind::Curve, Kind::Free) | (Kind::Free, Kind::Curve));
-        let fixed = |k: Kind| k == Kind::Pinned || (k == Kind::Locked && !move_locked) || (curve_with_free && k == Kind::Curve);
+        let curve_with_free = matches!(
+            (kind_a, kind_b),
+            (Kind::Curve, Kind::Free) | (Kind::Free, Kind::Curve)
+        );
+        let fixed = |k: Kind| {
+            k == Kind::Pinned
+                || (k == Kind::Locked && !move_locked)
+                || (curve_with_free && k == Kind::Curve)
+        };
         let locked = match (fixed(kind_a), fixed(kind_b)) {
             (false, false) => {
                 self.group_wedges(a, b, None, s)?;
                 None
             }
-            (true, false) => Some(a).filter(|&v| self.group_wedges(a, b, Some(v), s).is_some())?.into(),
-            (false, true) => Some(b).filter(|&v| self.group_wedges(a, b, Some(v), s).is_some())?.into(),
+            (true, false) => Some(a)
+                .filter(|&v| self.group_wedges(a, b, Some(v), s).is_some())?
+                .into(),
+            (false, true) => Some(b)
+                .filter(|&v| self.group_wedges(a, b, Some(v), s).is_some())?
+                .into(),
             (true, true) => {
                 // Two locked ends (at most one pinned): one moves into the other, which keeps
                 // its position and UVs; b into a is tried first, for a deterministic choice.
@@ -633,7 +723,11 @@ impl<'m> Decimator<'m> {
                     (_, Kind::Pinned) => &[b],
                     _ => &[a, b],
                 };
-                Some(kept.iter().copied().find(|&v| self.group_wedges(a, b, Some(v), s).is_some())?)
+                Some(
+                    kept.iter()
+                        .copied()
+                        .find(|&v| self.group_wedges(a, b, Some(v), s).is_some())?,
+                )
             }
         };
 
@@ -643,28 +737,49 @@ impl<'m> Decimator<'m> {
             Some(v) => {
                 let p = self.position[v as usize];
                 self.solve_uvs(p, s);
-                let error = curve.eval(p) + s.groups.iter().map(|g| g.quadric.eval(p, g.uv)).sum::<f64>();
+                let error = curve.eval(p)
+                    + s.groups
+                        .iter()
+                        .map(|g| g.quadric.eval(p, g.uv))
+                        .sum::<f64>();
                 (p, error, self.ring_quality(a, b, p, s)?)
             }
             None => {
-                let reduced = s.groups.iter().fold(curve, |q, g| q + g.quadric.eliminate_uv(g.uv));
+                let reduced = s
+                    .groups
+                    .iter()
+                    .fold(curve, |q, g| q + g.quadric.eliminate_uv(g.uv));
                 let midpoint = (pa + pb) * 0.5;
-                let mut candidates = [reduced.regularised_minimum(midpoint).unwrap_or(midpoint), pa, pb, midpoint]
-                    .map(|p| (reduced.eval(p), p));
+                let mut candidates = [
+                    reduced.regularised_minimum(midpoint).unwrap_or(midpoint),
+                    pa,
+                    pb,
+                    midpoint,
+                ]
+                .map(|p| (reduced.eval(p), p));
                 candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
                 // The error with the UVs actually chosen: the reduced quadric assumes every UV
                 // free, but UVs held to a chart's outline only slide along it.
                 candidates.into_iter().find_map(|(_, p)| {
                     self.solve_uvs(p, s);
-                    let error = curve.eval(p) + s.groups.iter().map(|g| g.quadric.eval(p, g.uv)).sum::<f64>();
+                    let error = curve.eval(p)
+                        + s.groups
+                            .iter()
+                            .map(|g| g.quadric.eval(p, g.uv))
+                            .sum::<f64>();
                     Some((p, error, self.ring_quality(a, b, p, s)?))
                 })?
             }
         };
         let length = (pb - pa).length_squared();
         let error = error + s.fold_error;
-        let cost = (error.max(0.0) + LENGTH_TIE_BREAK * length * length) * QUALITY_THRESHOLD / quality.min(QUALITY_THRESHOLD);
-        Some(Plan { cost, position, locked })
+        let cost = (error.max(0.0) + LENGTH_TIE_BREAK * length * length) * QUALITY_THRESHOLD
+            / quality.min(QUALITY_THRESHOLD);
+        Some(Plan {
+            cost,
+            position,
+            locked,
+        })
     }
 
     /// Groups the wedges of a and b into the wedges of the merged vertex: wedges that meet
@@ -685,8 +800,17 @@ impl<'m> Decimator<'m> {
             }
         }
         for &f in &s.edge_faces {
-            let group_of = |w: u32, slots: &[WedgeSlot]| slots.iter().find(|slot| slot.wedge == w).expect("wedge of the ring").group;
-            let (ga, gb) = (group_of(self.wedge_at(f, a), &s.slots), group_of(self.wedge_at(f, b), &s.slots));
+            let group_of = |w: u32, slots: &[WedgeSlot]| {
+                slots
+                    .iter()
+                    .find(|slot| slot.wedge == w)
+                    .expect("wedge of the ring")
+                    .group
+            };
+            let (ga, gb) = (
+                group_of(self.wedge_at(f, a), &s.slots),
+                group_of(self.wedge_at(f, b), &s.slots),
+            );
             let (keep, merge) = (ga.min(gb), ga.max(gb));
             for slot in s.slots.iter_mut().filter(|slot| slot.group == merge) {
                 slot.group = keep;
@@ -700,7 +824,11 @@ impl<'m> Decimator<'m> {
             let wedge_quadric = &self.wedge_quadric[slot.wedge as usize];
             if s.group_index[slot.group] == usize::MAX {
                 s.group_index[slot.group] = s.groups.len();
-                s.groups.push(WedgeGroup { quadric: *wedge_quadric, representative: u32::MAX, ..Default::default() });
+                s.groups.push(WedgeGroup {
+                    quadric: *wedge_quadric,
+                    representative: u32::MAX,
+                    ..Default::default()
+                });
             } else {
                 s.groups[s.group_index[slot.group]].quadric += wedge_quadric;
             }
@@ -726,7 +854,12 @@ impl<'m> Decimator<'m> {
             }
             // With a locked end, a group without its wedge holds a wedge of the moving end
             // that nothing continues: its chart would be dragged to the locked position.
-            let on_side = |on_a: bool| s.slots.iter().filter(|slot| slot.group == g && slot.on_a == on_a).count();
+            let on_side = |on_a: bool| {
+                s.slots
+                    .iter()
+                    .filter(|slot| slot.group == g && slot.on_a == on_a)
+                    .count()
+            };
             if locked.is_some() || on_side(true) > 1 || on_side(false) > 1 {
                 return None;
             }
@@ -739,13 +872,18 @@ impl<'m> Decimator<'m> {
             let (first, second, third) = (members.next(), members.next(), members.next());
             if let (true, Some(x), Some(y), None) = (s.along_curve, first, second, third) {
                 // Two wedges merging along a seam: the merged UV stays between them, on the outline.
-                let (ux, uy) = (self.wedge_uv[x.wedge as usize], self.wedge_uv[y.wedge as usize]);
+                let (ux, uy) = (
+                    self.wedge_uv[x.wedge as usize],
+                    self.wedge_uv[y.wedge as usize],
+                );
                 let group = &mut s.groups[g];
                 group.on_outline = true;
                 group.outline = [Some(ux), Some(uy)];
                 continue;
             }
-            let (Some(&slot), None) = (first, second) else { continue };
+            let (Some(&slot), None) = (first, second) else {
+                continue;
+            };
             let vertex = if slot.on_a { a } else { b };
             let outline = self.outline_neighbours(vertex, slot.wedge, [a, b], &mut s.wedge_corners);
             let group = &mut s.groups[g];
@@ -759,7 +897,13 @@ impl<'m> Decimator<'m> {
     /// outline, ignoring the collapsing ones. An edge from `vertex` is on the outline when
     /// only one of the faces using `wedge` has it (the face across uses another wedge, or
     /// there is none).
-    fn outline_neighbours(&self, vertex: u32, wedge: u32, collapsing: [u32; 2], corners: &mut Vec<(u32, u32)>) -> [Option<DVec2>; 2] {
+    fn outline_neighbours(
+        &self,
+        vertex: u32,
+        wedge: u32,
+        collapsing: [u32; 2],
+        corners: &mut Vec<(u32, u32)>,
+    ) -> [Option<DVec2>; 2] {
         corners.clear();
         for &f in &self.vertex_faces[vertex as usize] {
             let (vertices, wedges) = (self.face_vertices[f as usize], self.face_wedges[f as usize]);
@@ -770,7 +914,10 @@ impl<'m> Decimator<'m> {
         let mut found = [None; 2];
         let mut count = 0;
         for &(other, other_wedge) in corners.iter() {
-            if count == 2 || collapsing.contains(&other) || corners.iter().filter(|(v, _)| *v == other).count() != 1 {
+            if count == 2
+                || collapsing.contains(&other)
+                || corners.iter().filter(|(v, _)| *v == other).count() != 1
+            {
                 continue;
             }
             found[count] = Some(self.wedge_uv[other_wedge as usize]);
@@ -797,7 +944,19 @@ impl<'m> Decimator<'m> {
             } else {
                 let quadric = &group.quadric;
                 let along = |to: &DVec2| quadric.best_uv_on_segment(p, own, *to);
-                group.outline.iter().flatten().map(along).fold((quadric.eval(p, own), own), |best, next| if next.0 < best.0 { next } else { best }).1
+                group
+                    .outline
+                    .iter()
+                    .flatten()
+                    .map(along)
+                    .fold((quadric.eval(p, own), own), |best, next| {
+                        if next.0 < best.0 {
+                            next
+                        } else {
+                            best
+                        }
+                    })
+                    .1
             };
         }
     }
@@ -814,13 +973,19 @@ impl<'m> Decimator<'m> {
             for c in 0..3 {
                 if v[c] == a || v[c] == b {
                     new[c] = p;
-                    let slot = s.slots.iter().find(|slot| slot.wedge == w[c]).expect("wedge of the ring");
+                    let slot = s
+                        .slots
+                        .iter()
+                        .find(|slot| slot.wedge == w[c])
+                        .expect("wedge of the ring");
                     new_uv[c] = s.groups[slot.group].uv;
                 }
             }
             let before = self.face_shape[f as usize];
             let new_normal = (new[1] - new[0]).cross(new[2] - new[0]);
-            let squared_edges = (new[1] - new[0]).length_squared() + (new[2] - new[1]).length_squared() + (new[0] - new[2]).length_squared();
+            let squared_edges = (new[1] - new[0]).length_squared()
+                + (new[2] - new[1]).length_squared()
+                + (new[0] - new[2]).length_squared();
             let quality = 2.0 * 3f64.sqrt() * new_normal.length() / squared_edges;
             // NaN: all three corners at one point.
             if quality.is_nan() || quality <= DEGENERATE_QUALITY {
@@ -832,7 +997,9 @@ impl<'m> Decimator<'m> {
                 }
             }
             let new_uv_area = (new_uv[1] - new_uv[0]).perp_dot(new_uv[2] - new_uv[0]);
-            if before.uv_area.abs() > 1e-6 * before.normal_length && before.uv_area * new_uv_area <= 0.0 {
+            if before.uv_area.abs() > 1e-6 * before.normal_length
+                && before.uv_area * new_uv_area <= 0.0
+            {
                 return None;
             }
             worst = worst.min(quality);
@@ -845,7 +1012,11 @@ impl<'m> Decimator<'m> {
         let [p0, p1, p2] = self.face_vertices[face as usize].map(|v| self.position[v as usize]);
         let [t0, t1, t2] = self.face_wedges[face as usize].map(|w| self.wedge_uv[w as usize]);
         let normal = (p1 - p0).cross(p2 - p0);
-        FaceShape { unit_normal: normal.try_normalize(), normal_length: normal.length(), uv_area: (t1 - t0).perp_dot(t2 - t0) }
+        FaceShape {
+            unit_normal: normal.try_normalize(),
+            normal_length: normal.length(),
+            uv_area: (t1 - t0).perp_dot(t2 - t0),
+        }
     }
 
     /// Performs the collapse that `s` describes; returns the surviving vertex.
@@ -878,7 +1049,11 @@ impl<'m> Decimator<'m> {
                 let v = self.face_vertices[f][c];
                 if v == a || v == b {
                     self.face_vertices[f][c] = survivor;
-                    let slot = s.slots.iter().find(|slot| slot.wedge == self.face_wedges[f][c]).expect("wedge of the ring");
+                    let slot = s
+                        .slots
+                        .iter()
+                        .find(|slot| slot.wedge == self.face_wedges[f][c])
+                        .expect("wedge of the ring");
                     self.face_wedges[f][c] = s.groups[slot.group].representative;
                 }
             }
@@ -892,7 +1067,11 @@ impl<'m> Decimator<'m> {
         self.curve_quadric[sv] += removed_curve;
         let merged = self.kind[sv].max(self.kind[rv]);
         // A pinched chart leaves the merged vertex on both curves: a junction.
-        self.kind[sv] = if s.chart_pinch { merged.max(Kind::Locked) } else { merged };
+        self.kind[sv] = if s.chart_pinch {
+            merged.max(Kind::Locked)
+        } else {
+            merged
+        };
         self.kind[rv] = Kind::Removed;
         self.on_border[sv] |= self.on_border[rv];
         self.version[sv] += 1;
@@ -902,17 +1081,29 @@ impl<'m> Decimator<'m> {
     /// The current mesh, compacted, with smooth normals. Untouched positions and UVs are the
     /// source's values bit for bit.
     fn snapshot(&self) -> Mesh {
-        let mut mesh = Mesh { materials: self.source.materials.clone(), ..Default::default() };
+        let mut mesh = Mesh {
+            materials: self.source.materials.clone(),
+            ..Default::default()
+        };
         let mut position_index = vec![u32::MAX; self.position.len()];
         let mut wedge_index = vec![u32::MAX; self.wedge_uv.len()];
         let mut source_uv_index = vec![u32::MAX; self.source.uvs.len()];
         for f in (0..self.face_vertices.len()).filter(|&f| self.face_alive[f]) {
-            let mut triangle = Triangle { position: [0; 3], uv: [0; 3], normal: [0; 3], material: self.face_material[f] };
+            let mut triangle = Triangle {
+                position: [0; 3],
+                uv: [0; 3],
+                normal: [0; 3],
+                material: self.face_material[f],
+            };
             for c in 0..3 {
                 let v = self.face_vertices[f][c] as usize;
                 if position_index[v] == u32::MAX {
                     position_index[v] = mesh.positions.len() as u32;
-                    mesh.positions.push(if self.moved[v] { (self.position[v] * self.scale + self.centre).as_vec3() } else { self.source.positions[v] });
+                    mesh.positions.push(if self.moved[v] {
+                        (self.position[v] * self.scale + self.centre).as_vec3()
+                    } else {
+                        self.source.positions[v]
+                    });
                 }
                 let w = self.face_wedges[f][c] as usize;
                 if wedge_index[w] == u32::MAX {

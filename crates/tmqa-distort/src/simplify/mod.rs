@@ -106,5 +106,7 @@ pub fn simplify_progressive(mesh: &Mesh, targets: &[usize]) -> Vec<Mesh> {
 
 /// Simplifies `mesh` to `target` faces (see [`simplify_progressive`]).
 pub fn simplify(mesh: &Mesh, target: usize) -> Mesh {
-    simplify_progressive(mesh, &[target]).pop().expect("one target gives one mesh")
+    simplify_progressive(mesh, &[target])
+        .pop()
+        .expect("one target gives one mesh")
 }

@@ -20,7 +20,11 @@ pub(crate) struct Quadric3 {
 /// The zero quadric (glam's matrices default to the identity, hence no derive).
 impl Default for Quadric3 {
     fn default() -> Self {
-        Quadric3 { a: DMat3::ZERO, b: DVec3::ZERO, c: 0.0 }
+        Quadric3 {
+            a: DMat3::ZERO,
+            b: DVec3::ZERO,
+            c: 0.0,
+        }
     }
 }
 
@@ -28,7 +32,11 @@ impl Quadric3 {
     /// `weight` times the squared distance to the plane through `point` with unit `normal`.
     pub(crate) fn plane(normal: DVec3, point: DVec3, weight: f64) -> Self {
         let d = -normal.dot(point);
-        Quadric3 { a: outer3(normal, normal) * weight, b: normal * (d * weight), c: d * d * weight }
+        Quadric3 {
+            a: outer3(normal, normal) * weight,
+            b: normal * (d * weight),
+            c: d * d * weight,
+        }
     }
 
     pub(crate) fn eval(&self, p: DVec3) -> f64 {
@@ -57,7 +65,11 @@ impl Quadric3 {
 impl std::ops::Add for Quadric3 {
     type Output = Self;
     fn add(self, o: Self) -> Self {
-        Quadric3 { a: self.a + o.a, b: self.b + o.b, c: self.c + o.c }
+        Quadric3 {
+            a: self.a + o.a,
+            b: self.b + o.b,
+            c: self.c + o.c,
+        }
     }
 }
 
@@ -83,7 +95,15 @@ pub(crate) struct Quadric5 {
 /// The zero quadric.
 impl Default for Quadric5 {
     fn default() -> Self {
-        Quadric5 { a: DMat3::ZERO, b_u: DVec3::ZERO, b_v: DVec3::ZERO, c_tt: DMat2::ZERO, b_p: DVec3::ZERO, b_t: DVec2::ZERO, c: 0.0 }
+        Quadric5 {
+            a: DMat3::ZERO,
+            b_u: DVec3::ZERO,
+            b_v: DVec3::ZERO,
+            c_tt: DMat2::ZERO,
+            b_p: DVec3::ZERO,
+            b_t: DVec2::ZERO,
+            c: 0.0,
+        }
     }
 }
 
@@ -111,12 +131,15 @@ impl Quadric5 {
         }
         let e2 = e2.map(|x| x / len2);
         // A = I - e1 e1ᵀ - e2 e2ᵀ, b = (p·e1) e1 + (p·e2) e2 - p, c = p·p - (p·e1)² - (p·e2)².
-        let a = |i: usize, j: usize| weight * ((i == j) as u8 as f64 - e1[i] * e1[j] - e2[i] * e2[j]);
+        let a =
+            |i: usize, j: usize| weight * ((i == j) as u8 as f64 - e1[i] * e1[j] - e2[i] * e2[j]);
         let (pe1, pe2) = (dot(&p, &e1), dot(&p, &e2));
         let b: [f64; 5] = std::array::from_fn(|i| weight * (pe1 * e1[i] + pe2 * e2[i] - p[i]));
         let c = weight * (dot(&p, &p) - pe1 * pe1 - pe2 * pe2);
         Quadric5 {
-            a: DMat3::from_cols_array_2d(&std::array::from_fn(|j| std::array::from_fn(|i| a(i, j)))),
+            a: DMat3::from_cols_array_2d(&std::array::from_fn(|j| {
+                std::array::from_fn(|i| a(i, j))
+            })),
             b_u: DVec3::new(a(0, 3), a(1, 3), a(2, 3)),
             b_v: DVec3::new(a(0, 4), a(1, 4), a(2, 4)),
             c_tt: DMat2::from_cols_array(&[a(3, 3), a(4, 3), a(3, 4), a(4, 4)]),
@@ -128,7 +151,12 @@ impl Quadric5 {
 
     pub(crate) fn eval(&self, p: DVec3, t: DVec2) -> f64 {
         let bt = self.b_u * t.x + self.b_v * t.y;
-        p.dot(self.a * p) + 2.0 * p.dot(bt) + t.dot(self.c_tt * t) + 2.0 * self.b_p.dot(p) + 2.0 * self.b_t.dot(t) + self.c
+        p.dot(self.a * p)
+            + 2.0 * p.dot(bt)
+            + t.dot(self.c_tt * t)
+            + 2.0 * self.b_p.dot(p)
+            + 2.0 * self.b_t.dot(t)
+            + self.c
     }
 
     /// The point of the UV segment from `from` to `to` minimising `Q(p, ·)`, and its error.
@@ -142,7 +170,13 @@ impl Quadric5 {
         let d = to - from;
         let curvature = d.dot(self.c_tt * d);
         let half_slope = d.dot(self.c_tt * from) + g.dot(d);
-        let s = if curvature > 0.0 { (-half_slope / curvature).clamp(0.0, 1.0) } else if at(to) < at(from) { 1.0 } else { 0.0 };
+        let s = if curvature > 0.0 {
+            (-half_slope / curvature).clamp(0.0, 1.0)
+        } else if at(to) < at(from) {
+            1.0
+        } else {
+            0.0
+        };
         let uv = from + d * s;
         (at(uv), uv)
     }
@@ -173,7 +207,11 @@ impl Quadric5 {
                 let bc_v = self.b_u * inv.y_axis.x + self.b_v * inv.y_axis.y;
                 let bcbt = outer3(bc_u, self.b_u) + outer3(bc_v, self.b_v);
                 let bcb = bc_u * self.b_t.x + bc_v * self.b_t.y;
-                Quadric3 { a: self.a - bcbt, b: self.b_p - bcb, c: self.c - self.b_t.dot(inv * self.b_t) }
+                Quadric3 {
+                    a: self.a - bcbt,
+                    b: self.b_p - bcb,
+                    c: self.c - self.b_t.dot(inv * self.b_t),
+                }
             }
             None => self.fix_uv(fixed_uv),
         }
@@ -182,7 +220,11 @@ impl Quadric5 {
     /// `Q(p, t)` with `t` fixed, as a quadric in `p`.
     pub(crate) fn fix_uv(&self, t: DVec2) -> Quadric3 {
         let bt = self.b_u * t.x + self.b_v * t.y;
-        Quadric3 { a: self.a, b: self.b_p + bt, c: t.dot(self.c_tt * t) + 2.0 * self.b_t.dot(t) + self.c }
+        Quadric3 {
+            a: self.a,
+            b: self.b_p + bt,
+            c: t.dot(self.c_tt * t) + 2.0 * self.b_t.dot(t) + self.c,
+        }
     }
 }
 
@@ -222,7 +264,11 @@ mod tests {
     fn triangle_quadric_vanishes_on_its_plane_and_measures_distance_off_it() {
         let q = Quadric5::triangle(corners(), 1.0);
         // A point of the 5D plane: position (0.4, 0.2, 0) has uv (0.2, 0.1).
-        assert!(q.eval(DVec3::new(0.4, 0.2, 0.0), DVec2::new(0.2, 0.1)).abs() < 1e-12);
+        assert!(
+            q.eval(DVec3::new(0.4, 0.2, 0.0), DVec2::new(0.2, 0.1))
+                .abs()
+                < 1e-12
+        );
         // Off the surface by 0.3 along z, uv consistent: squared distance 0.09.
         assert!((q.eval(DVec3::new(0.4, 0.2, 0.3), DVec2::new(0.2, 0.1)) - 0.09).abs() < 1e-12);
         // The optimal uv of an in-plane point is its parametric uv.
@@ -234,7 +280,11 @@ mod tests {
     /// on neither, so that no (position, UV) has zero error.
     fn two_triangles_and_a_point_off_them() -> (Quadric5, DVec3) {
         let [c0, c1, c2] = corners();
-        let tilted = [(c0.0, c0.1), (c1.0 + DVec3::Z * 0.2, c1.1), (c2.0, c2.1 + DVec2::X * 0.1)];
+        let tilted = [
+            (c0.0, c0.1),
+            (c1.0 + DVec3::Z * 0.2, c1.1),
+            (c2.0, c2.1 + DVec2::X * 0.1),
+        ];
         let mut q = Quadric5::triangle(corners(), 1.0);
         q += &Quadric5::triangle(tilted, 2.0);
         (q, DVec3::new(0.3, 0.1, 0.05))
@@ -245,13 +295,29 @@ mod tests {
         let (q, p) = two_triangles_and_a_point_off_them();
         // A segment through the free optimum, one that stops short of it, one beside it.
         let optimum = q.optimal_uv(p, DVec2::ZERO);
-        for (from, to) in [(optimum - DVec2::new(0.2, 0.1), optimum + DVec2::new(0.3, 0.15)), (DVec2::ZERO, optimum * 0.5), (DVec2::new(0.0, 0.4), DVec2::new(0.4, 0.4))] {
+        for (from, to) in [
+            (
+                optimum - DVec2::new(0.2, 0.1),
+                optimum + DVec2::new(0.3, 0.15),
+            ),
+            (DVec2::ZERO, optimum * 0.5),
+            (DVec2::new(0.0, 0.4), DVec2::new(0.4, 0.4)),
+        ] {
             let (error, uv) = q.best_uv_on_segment(p, from, to);
             assert!((error - q.eval(p, uv)).abs() < 1e-12);
-            let sampled = (0..=1000).map(|i| q.eval(p, from + (to - from) * (i as f64 / 1000.0))).fold(f64::INFINITY, f64::min);
-            assert!(error <= sampled + 1e-12 && error >= sampled - 1e-6, "{from} {to}: {error} vs sampled {sampled}");
+            let sampled = (0..=1000)
+                .map(|i| q.eval(p, from + (to - from) * (i as f64 / 1000.0)))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                error <= sampled + 1e-12 && error >= sampled - 1e-6,
+                "{from} {to}: {error} vs sampled {sampled}"
+            );
         }
-        let (error, uv) = q.best_uv_on_segment(p, optimum - DVec2::new(0.2, 0.1), optimum + DVec2::new(0.3, 0.15));
+        let (error, uv) = q.best_uv_on_segment(
+            p,
+            optimum - DVec2::new(0.2, 0.1),
+            optimum + DVec2::new(0.3, 0.15),
+        );
         assert!((uv - optimum).length() < 1e-9 && (error - q.eval(p, optimum)).abs() < 1e-12);
     }
 
@@ -274,7 +340,8 @@ mod tests {
     }
 
     #[test]
-    fn plane_quadric_is_squared_distance_and_regularised_minimum_stays_at_anchor_in_flat_directions() {
+    fn plane_quadric_is_squared_distance_and_regularised_minimum_stays_at_anchor_in_flat_directions(
+    ) {
         let q = Quadric3::plane(DVec3::Z, DVec3::new(0.0, 0.0, 1.0), 2.0);
         assert!((q.eval(DVec3::new(5.0, -3.0, 4.0)) - 18.0).abs() < 1e-12);
         let anchor = DVec3::new(0.5, 0.25, 3.0);

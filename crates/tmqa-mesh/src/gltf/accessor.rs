@@ -24,7 +24,13 @@ impl Views<'_> {
         self.buffers
             .get(view.buffer().index())
             .and_then(|b| b.get(view.offset()..view.offset() + view.length()))
-            .ok_or_else(|| format!("bufferView {} has no data in buffer {}", view.index(), view.buffer().index()))
+            .ok_or_else(|| {
+                format!(
+                    "bufferView {} has no data in buffer {}",
+                    view.index(),
+                    view.buffer().index()
+                )
+            })
     }
 }
 
@@ -44,7 +50,9 @@ pub(super) fn read(accessor: &::gltf::Accessor, views: &Views) -> Result<Vec<f64
         let stride = view.stride().unwrap_or(accessor.size());
         for (element, out) in values.chunks_exact_mut(components).enumerate() {
             let start = accessor.offset() + element * stride;
-            let element_bytes = bytes.get(start..start + accessor.size()).ok_or_else(|| format!("{name}: element {element} lies outside its bufferView"))?;
+            let element_bytes = bytes
+                .get(start..start + accessor.size())
+                .ok_or_else(|| format!("{name}: element {element} lies outside its bufferView"))?;
             for (c, value) in out.iter_mut().enumerate() {
                 *value = component(&element_bytes[c * component_size..], data_type, normalized);
             }
@@ -63,14 +71,23 @@ pub(super) fn read(accessor: &::gltf::Accessor, views: &Views) -> Result<Vec<f64
         let element_size = accessor.size();
         for k in 0..count {
             let at = indices.offset() + k * index_type.size();
-            let index = index_bytes.get(at..at + index_type.size()).map(|b| component(b, index_type, false) as usize).ok_or_else(|| format!("{name}: sparse index {k} lies outside its bufferView"))?;
+            let index = index_bytes
+                .get(at..at + index_type.size())
+                .map(|b| component(b, index_type, false) as usize)
+                .ok_or_else(|| format!("{name}: sparse index {k} lies outside its bufferView"))?;
             if index >= accessor.count() {
-                return Err(format!("{name}: sparse index {index} is not below the accessor's count {}", accessor.count()));
+                return Err(format!(
+                    "{name}: sparse index {index} is not below the accessor's count {}",
+                    accessor.count()
+                ));
             }
             let start = sparse.values().offset() + k * element_size;
-            let element_bytes = value_bytes.get(start..start + element_size).ok_or_else(|| format!("{name}: sparse value {k} lies outside its bufferView"))?;
+            let element_bytes = value_bytes
+                .get(start..start + element_size)
+                .ok_or_else(|| format!("{name}: sparse value {k} lies outside its bufferView"))?;
             for c in 0..components {
-                values[index * components + c] = component(&element_bytes[c * component_size..], data_type, normalized);
+                values[index * components + c] =
+                    component(&element_bytes[c * component_size..], data_type, normalized);
             }
         }
     }
@@ -82,19 +99,35 @@ fn component(bytes: &[u8], data_type: DataType, normalized: bool) -> f64 {
     match data_type {
         DataType::I8 => {
             let c = f64::from(bytes[0] as i8);
-            if normalized { (c / 127.0).max(-1.0) } else { c }
+            if normalized {
+                (c / 127.0).max(-1.0)
+            } else {
+                c
+            }
         }
         DataType::U8 => {
             let c = f64::from(bytes[0]);
-            if normalized { c / 255.0 } else { c }
+            if normalized {
+                c / 255.0
+            } else {
+                c
+            }
         }
         DataType::I16 => {
             let c = f64::from(i16::from_le_bytes([bytes[0], bytes[1]]));
-            if normalized { (c / 32767.0).max(-1.0) } else { c }
+            if normalized {
+                (c / 32767.0).max(-1.0)
+            } else {
+                c
+            }
         }
         DataType::U16 => {
             let c = f64::from(u16::from_le_bytes([bytes[0], bytes[1]]));
-            if normalized { c / 65535.0 } else { c }
+            if normalized {
+                c / 65535.0
+            } else {
+                c
+            }
         }
         DataType::U32 => f64::from(u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]])),
         DataType::F32 => f64::from(f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]])),

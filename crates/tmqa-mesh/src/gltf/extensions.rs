@@ -12,11 +12,21 @@ pub(super) const QUANTIZATION: &str = "KHR_mesh_quantization";
 const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
 
 /// Extensions that change the geometry or the mapping and are read by this loader.
-const READ: [&str; 5] = [super::DRACO_EXTENSION, QUANTIZATION, super::meshopt::EXTENSIONS[0], super::meshopt::EXTENSIONS[1], TEXTURE_TRANSFORM];
+const READ: [&str; 5] = [
+    super::DRACO_EXTENSION,
+    QUANTIZATION,
+    super::meshopt::EXTENSIONS[0],
+    super::meshopt::EXTENSIONS[1],
+    TEXTURE_TRANSFORM,
+];
 
 /// Extensions that change neither the triangles nor how the base colour texture maps on them.
 fn changes_shading_only(name: &str) -> bool {
-    let exact = ["KHR_lights_punctual", "KHR_xmp_json_ld", "EXT_lights_image_based"];
+    let exact = [
+        "KHR_lights_punctual",
+        "KHR_xmp_json_ld",
+        "EXT_lights_image_based",
+    ];
     // KHR_materials_pbrSpecularGlossiness replaces the base colour with a diffuse texture;
     // files that use it keep a metallic-roughness fallback, which is what is read.
     name.starts_with("KHR_materials_") || exact.contains(&name)
@@ -51,7 +61,12 @@ pub(super) struct UvMapping {
 }
 
 impl UvMapping {
-    const IDENTITY: UvMapping = UvMapping { set: 0, offset: [0.0; 2], rotation: 0.0, scale: [1.0; 2] };
+    const IDENTITY: UvMapping = UvMapping {
+        set: 0,
+        offset: [0.0; 2],
+        rotation: 0.0,
+        scale: [1.0; 2],
+    };
 
     /// `KHR_texture_transform`: uv' = T * R * S * uv with S = diag(scale),
     /// R = [[cos r, sin r], [-sin r, cos r]] and T the offset (the extension's matrices).
@@ -59,22 +74,37 @@ impl UvMapping {
         if self.offset == [0.0; 2] && self.rotation == 0.0 && self.scale == [1.0; 2] {
             return uv;
         }
-        let (u, v) = (f64::from(uv[0]) * self.scale[0], f64::from(uv[1]) * self.scale[1]);
+        let (u, v) = (
+            f64::from(uv[0]) * self.scale[0],
+            f64::from(uv[1]) * self.scale[1],
+        );
         let (sin, cos) = self.rotation.sin_cos();
-        [(cos * u + sin * v + self.offset[0]) as f32, (-sin * u + cos * v + self.offset[1]) as f32]
+        [
+            (cos * u + sin * v + self.offset[0]) as f32,
+            (-sin * u + cos * v + self.offset[1]) as f32,
+        ]
     }
 }
 
 /// The base colour texture's mapping of a material (set 0, untransformed without a texture).
 pub(super) fn base_colour_mapping(material: ::gltf::Material) -> Result<UvMapping, String> {
-    let Some(info) = material.pbr_metallic_roughness().base_color_texture() else { return Ok(UvMapping::IDENTITY) };
+    let Some(info) = material.pbr_metallic_roughness().base_color_texture() else {
+        return Ok(UvMapping::IDENTITY);
+    };
     let name = match material.index() {
         Some(i) => format!("material {i}"),
         None => "the default material".into(),
     };
-    let mut mapping = UvMapping { set: info.tex_coord(), ..UvMapping::IDENTITY };
-    let Some(transform) = info.extension_value(TEXTURE_TRANSFORM) else { return Ok(mapping) };
-    let bad = |field: &str| format!("{name}: the base colour texture's {TEXTURE_TRANSFORM} has an invalid {field}");
+    let mut mapping = UvMapping {
+        set: info.tex_coord(),
+        ..UvMapping::IDENTITY
+    };
+    let Some(transform) = info.extension_value(TEXTURE_TRANSFORM) else {
+        return Ok(mapping);
+    };
+    let bad = |field: &str| {
+        format!("{name}: the base colour texture's {TEXTURE_TRANSFORM} has an invalid {field}")
+    };
     let pair = |field: &str, default: [f64; 2]| -> Result<[f64; 2], String> {
         match transform.get(field) {
             None => Ok(default),
@@ -89,10 +119,16 @@ pub(super) fn base_colour_mapping(material: ::gltf::Material) -> Result<UvMappin
     mapping.scale = pair("scale", [1.0; 2])?;
     mapping.rotation = match transform.get("rotation") {
         None => 0.0,
-        Some(r) => r.as_f64().filter(|r| r.is_finite()).ok_or_else(|| bad("rotation"))?,
+        Some(r) => r
+            .as_f64()
+            .filter(|r| r.is_finite())
+            .ok_or_else(|| bad("rotation"))?,
     };
     if let Some(set) = transform.get("texCoord") {
-        mapping.set = set.as_u64().and_then(|s| u32::try_from(s).ok()).ok_or_else(|| bad("texCoord"))?;
+        mapping.set = set
+            .as_u64()
+            .and_then(|s| u32::try_from(s).ok())
+            .ok_or_else(|| bad("texCoord"))?;
     }
     Ok(mapping)
 }

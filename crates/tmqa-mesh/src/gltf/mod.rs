@@ -36,17 +36,26 @@ const DRACO_EXTENSION: &str = "KHR_draco_mesh_compression";
 /// Loads a `.gltf` or `.glb` file; `options` says what an unreadable texture does.
 pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
-    let parse = |message: String| MeshError::Parse { path: path.into(), line: None, message };
+    let parse = |message: String| MeshError::Parse {
+        path: path.into(),
+        line: None,
+        message,
+    };
     if bytes.is_empty() {
         return Err(parse("the file is empty".into()));
     }
-    let is_glb = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    let is_glb = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
     if is_glb && !bytes.starts_with(b"glTF") {
-        return Err(parse("not a binary glTF: the file does not start with the magic bytes 'glTF'".into()));
+        return Err(parse(
+            "not a binary glTF: the file does not start with the magic bytes 'glTF'".into(),
+        ));
     }
     // Parsed without the crate's validation, which rejects the Draco extension it does not
     // know; `validate` runs the same rules and skips only that one.
-    let gltf = ::gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| parse(format!("not a valid glTF file: {e}")))?;
+    let gltf = ::gltf::Gltf::from_slice_without_validation(&bytes)
+        .map_err(|e| parse(format!("not a valid glTF file: {e}")))?;
     // Extensions first: an unsupported one can make a file that is valid with it look broken
     // without it (EXT_texture_webp's textures have no core `source`).
     for note in extensions::check_used(&gltf).map_err(parse)? {
@@ -63,8 +72,13 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
         })
         .collect();
     validate::check_buffers(&gltf, &buffers, &buffer_names).map_err(parse)?;
-    let views = Views { buffers: &buffers, decoded: meshopt::decode_views(&gltf, &buffers).map_err(parse)? };
-    let quantized = gltf.extensions_used().any(|e| e == extensions::QUANTIZATION);
+    let views = Views {
+        buffers: &buffers,
+        decoded: meshopt::decode_views(&gltf, &buffers).map_err(parse)?,
+    };
+    let quantized = gltf
+        .extensions_used()
+        .any(|e| e == extensions::QUANTIZATION);
     let buffer_files: Vec<PathBuf> = gltf
         .buffers()
         .filter_map(|b| match b.source() {
@@ -73,14 +87,19 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
         })
         .collect();
     let mut builder = Builder::default();
-    let scene = gltf.default_scene().or_else(|| gltf.scenes().next()).ok_or_else(|| parse("has no scene".into()))?;
+    let scene = gltf
+        .default_scene()
+        .or_else(|| gltf.scenes().next())
+        .ok_or_else(|| parse("has no scene".into()))?;
     let mut stack: Vec<(::gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
     while let Some((node, parent)) = stack.pop() {
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if let Some(mesh) = node.mesh() {
             for primitive in mesh.primitives() {
-                let mapping = extensions::base_colour_mapping(primitive.material()).map_err(parse)?;
-                let corners = read_primitive(&gltf, &primitive, &views, &mapping, quantized).map_err(parse)?;
+                let mapping =
+                    extensions::base_colour_mapping(primitive.material()).map_err(parse)?;
+                let corners = read_primitive(&gltf, &primitive, &views, &mapping, quantized)
+                    .map_err(parse)?;
                 builder.add(corners, &world, primitive.material().index());
             }
         }
@@ -89,14 +108,24 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     let materials = load_materials(path, dir, &gltf, &buffers, &builder.materials_used, options)?;
     let mut mesh = builder.finish(materials);
     if mesh.triangles.is_empty() {
-        return Err(MeshError::Empty { path: path.into(), message: "no triangles in the scene".into() });
+        return Err(MeshError::Empty {
+            path: path.into(),
+            message: "no triangles in the scene".into(),
+        });
     }
     mesh.compute_smooth_normals();
     mesh.validate().map_err(parse)?;
-    mesh.check_has_area().map_err(|message| MeshError::Empty { path: path.into(), message })?;
+    mesh.check_has_area().map_err(|message| MeshError::Empty {
+        path: path.into(),
+        message,
+    })?;
     mesh.source_files = std::iter::once(path.to_path_buf())
         .chain(buffer_files)
-        .chain(mesh.materials.iter().filter_map(|m| m.texture.as_ref().map(|t| t.path.clone())))
+        .chain(
+            mesh.materials
+                .iter()
+                .filter_map(|m| m.texture.as_ref().map(|t| t.path.clone())),
+        )
         .collect();
     Ok(mesh)
 }
@@ -122,12 +151,19 @@ fn load_buffers(path: &Path, dir: &Path, gltf: &::gltf::Gltf) -> Result<Vec<Vec<
 /// climbs out of the folder is refused, so that a file handed to tmqa cannot make it read
 /// (and score as geometry) files elsewhere on the machine.
 fn read_uri(path: &Path, dir: &Path, uri: &str) -> Result<Vec<u8>, MeshError> {
-    let refuse = |message: String| MeshError::Parse { path: path.into(), line: None, message };
+    let refuse = |message: String| MeshError::Parse {
+        path: path.into(),
+        line: None,
+        message,
+    };
     if uri.starts_with("data:") {
-        return Err(refuse("embedded data URIs are not supported; use a .glb".into()));
+        return Err(refuse(
+            "embedded data URIs are not supported; use a .glb".into(),
+        ));
     }
     let relative = percent_decode(uri);
-    if uri.contains("://") || Path::new(&relative).is_absolute() || climbs_out(Path::new(&relative)) {
+    if uri.contains("://") || Path::new(&relative).is_absolute() || climbs_out(Path::new(&relative))
+    {
         return Err(refuse(format!("the uri '{uri}' points outside the glTF's folder; only files beside it or below it are read")));
     }
     let file = dir.join(relative);
@@ -155,7 +191,10 @@ fn percent_decode(uri: &str) -> String {
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;
     while i < bytes.len() {
-        let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok()).and_then(|h| u8::from_str_radix(h, 16).ok());
+        let hex = bytes
+            .get(i + 1..i + 3)
+            .and_then(|h| std::str::from_utf8(h).ok())
+            .and_then(|h| u8::from_str_radix(h, 16).ok());
         match (bytes[i], hex) {
             (b'%', Some(byte)) => {
                 out.push(byte);
@@ -179,9 +218,18 @@ struct Corners {
     triangles: Vec<[u32; 3]>,
 }
 
-fn read_primitive(gltf: &::gltf::Gltf, primitive: &::gltf::Primitive, views: &Views, mapping: &UvMapping, quantized: bool) -> Result<Corners, String> {
+fn read_primitive(
+    gltf: &::gltf::Gltf,
+    primitive: &::gltf::Primitive,
+    views: &Views,
+    mapping: &UvMapping,
+    quantized: bool,
+) -> Result<Corners, String> {
     if primitive.mode() != ::gltf::mesh::Mode::Triangles {
-        return Err(format!("primitive mode {:?} is not supported (only triangles)", primitive.mode()));
+        return Err(format!(
+            "primitive mode {:?} is not supported (only triangles)",
+            primitive.mode()
+        ));
     }
     let mut corners = match primitive.extension_value(DRACO_EXTENSION) {
         Some(draco) => read_draco_primitive(gltf, draco, views.buffers, mapping.set)?,
@@ -193,49 +241,109 @@ fn read_primitive(gltf: &::gltf::Gltf, primitive: &::gltf::Primitive, views: &Vi
     Ok(corners)
 }
 
-fn read_accessors(primitive: &::gltf::Primitive, views: &Views, uv_set: u32, quantized: bool) -> Result<Corners, String> {
-    let position = primitive.get(&::gltf::Semantic::Positions).ok_or("a primitive has no POSITION attribute")?;
+fn read_accessors(
+    primitive: &::gltf::Primitive,
+    views: &Views,
+    uv_set: u32,
+    quantized: bool,
+) -> Result<Corners, String> {
+    let position = primitive
+        .get(&::gltf::Semantic::Positions)
+        .ok_or("a primitive has no POSITION attribute")?;
     validate::check_accessor(&position, &Layout::POSITION, quantized)?;
-    let positions: Vec<[f32; 3]> = accessor::read(&position, views)?.chunks_exact(3).map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect();
+    let positions: Vec<[f32; 3]> = accessor::read(&position, views)?
+        .chunks_exact(3)
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect();
     let uvs = match primitive.get(&::gltf::Semantic::TexCoords(uv_set)) {
         Some(uv) => {
             validate::check_accessor(&uv, &Layout::texcoord(uv_set), quantized)?;
-            Some(accessor::read(&uv, views)?.chunks_exact(2).map(|t| [t[0] as f32, t[1] as f32]).collect::<Vec<_>>())
+            Some(
+                accessor::read(&uv, views)?
+                    .chunks_exact(2)
+                    .map(|t| [t[0] as f32, t[1] as f32])
+                    .collect::<Vec<_>>(),
+            )
         }
         None => None,
     };
     let indices: Vec<u32> = match primitive.indices() {
         Some(indices) => {
             validate::check_accessor(&indices, &Layout::INDICES, quantized)?;
-            accessor::read(&indices, views)?.into_iter().map(|i| i as u32).collect()
+            accessor::read(&indices, views)?
+                .into_iter()
+                .map(|i| i as u32)
+                .collect()
         }
         None => (0..positions.len() as u32).collect(),
     };
     if let Some(&i) = indices.iter().find(|&&i| i as usize >= positions.len()) {
-        return Err(format!("a primitive's index {i} refers to a vertex that does not exist (it has {})", positions.len()));
+        return Err(format!(
+            "a primitive's index {i} refers to a vertex that does not exist (it has {})",
+            positions.len()
+        ));
     }
     if uvs.as_ref().is_some_and(|u| u.len() != positions.len()) {
         return Err("a primitive's texture coordinates do not match its vertices in number".into());
     }
-    Ok(Corners { positions, uvs, triangles: indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() })
+    Ok(Corners {
+        positions,
+        uvs,
+        triangles: indices
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect(),
+    })
 }
 
 #[cfg(feature = "draco")]
-fn read_draco_primitive(gltf: &::gltf::Gltf, extension: &::gltf::json::Value, buffers: &[Vec<u8>], uv_set: u32) -> Result<Corners, String> {
-    let view_index = extension.get("bufferView").and_then(|v| v.as_u64()).ok_or("the Draco extension has no bufferView")? as usize;
-    let view = gltf.views().nth(view_index).ok_or("the Draco extension's bufferView does not exist")?;
-    let data = buffers.get(view.buffer().index()).and_then(|b| b.get(view.offset()..view.offset() + view.length())).ok_or("the Draco bufferView lies outside its buffer")?;
-    let attribute = |name: &str| extension.get("attributes").and_then(|a| a.get(name)).and_then(|v| v.as_u64()).map(|v| v as u32);
-    let ids = tmqa_draco::AttributeIds { position: attribute("POSITION"), uv: attribute(&format!("TEXCOORD_{uv_set}")) };
+fn read_draco_primitive(
+    gltf: &::gltf::Gltf,
+    extension: &::gltf::json::Value,
+    buffers: &[Vec<u8>],
+    uv_set: u32,
+) -> Result<Corners, String> {
+    let view_index = extension
+        .get("bufferView")
+        .and_then(|v| v.as_u64())
+        .ok_or("the Draco extension has no bufferView")? as usize;
+    let view = gltf
+        .views()
+        .nth(view_index)
+        .ok_or("the Draco extension's bufferView does not exist")?;
+    let data = buffers
+        .get(view.buffer().index())
+        .and_then(|b| b.get(view.offset()..view.offset() + view.length()))
+        .ok_or("the Draco bufferView lies outside its buffer")?;
+    let attribute = |name: &str| {
+        extension
+            .get("attributes")
+            .and_then(|a| a.get(name))
+            .and_then(|v| v.as_u64())
+            .map(|v| v as u32)
+    };
+    let ids = tmqa_draco::AttributeIds {
+        position: attribute("POSITION"),
+        uv: attribute(&format!("TEXCOORD_{uv_set}")),
+    };
     let decoded = tmqa_draco::decode(data, ids).map_err(|e| e.to_string())?;
     // Without the UV set in the extension there are no texture coordinates, even if the
     // stream happens to hold some.
     let uvs = if ids.uv.is_some() { decoded.uvs } else { None };
-    Ok(Corners { positions: decoded.positions, uvs, triangles: decoded.faces })
+    Ok(Corners {
+        positions: decoded.positions,
+        uvs,
+        triangles: decoded.faces,
+    })
 }
 
 #[cfg(not(feature = "draco"))]
-fn read_draco_primitive(_: &::gltf::Gltf, _: &::gltf::json::Value, _: &[Vec<u8>], _: u32) -> Result<Corners, String> {
+fn read_draco_primitive(
+    _: &::gltf::Gltf,
+    _: &::gltf::json::Value,
+    _: &[Vec<u8>],
+    _: u32,
+) -> Result<Corners, String> {
     Err("the file is Draco-compressed and tmqa-mesh was built without its `draco` feature".into())
 }
 
@@ -258,31 +366,49 @@ impl Builder {
                 self.materials_used.len() - 1
             }
         } as u32;
-        let positions: Vec<u32> = corners.positions.iter().map(|p| self.position(world.transform_point3(Vec3::from_array(*p)))).collect();
+        let positions: Vec<u32> = corners
+            .positions
+            .iter()
+            .map(|p| self.position(world.transform_point3(Vec3::from_array(*p))))
+            .collect();
         let uvs: Vec<u32> = match &corners.uvs {
-            Some(uvs) => uvs.iter().map(|t| self.uv(Vec2::new(t[0], 1.0 - t[1]))).collect(),
+            Some(uvs) => uvs
+                .iter()
+                .map(|t| self.uv(Vec2::new(t[0], 1.0 - t[1])))
+                .collect(),
             None => vec![self.uv(Vec2::ZERO); corners.positions.len()],
         };
         for t in &corners.triangles {
             let position = t.map(|i| positions[i as usize]);
-            self.mesh.triangles.push(Triangle { position, uv: t.map(|i| uvs[i as usize]), normal: position, material: material_id });
+            self.mesh.triangles.push(Triangle {
+                position,
+                uv: t.map(|i| uvs[i as usize]),
+                normal: position,
+                material: material_id,
+            });
         }
     }
 
     fn position(&mut self, p: Vec3) -> u32 {
         let positions = &mut self.mesh.positions;
-        *self.position_ids.entry(p.to_array().map(f32::to_bits)).or_insert_with(|| {
-            positions.push(p);
-            positions.len() as u32 - 1
-        })
+        *self
+            .position_ids
+            .entry(p.to_array().map(f32::to_bits))
+            .or_insert_with(|| {
+                positions.push(p);
+                positions.len() as u32 - 1
+            })
     }
 
     fn uv(&mut self, t: Vec2) -> u32 {
         let uvs = &mut self.mesh.uvs;
-        *self.uv_ids.entry(t.to_array().map(f32::to_bits)).or_insert_with(|| {
-            uvs.push(t);
-            uvs.len() as u32 - 1
-        })
+        *self
+            .uv_ids
+            .entry(t.to_array().map(f32::to_bits))
+            .or_insert_with(|| {
+                uvs.push(t);
+                uvs.len() as u32 - 1
+            })
     }
 
     fn finish(mut self, materials: Vec<Material>) -> Mesh {
@@ -295,7 +421,14 @@ impl Builder {
 }
 
 /// Our materials, in the order of `used`: base colour factor and texture of each.
-fn load_materials(path: &Path, dir: &Path, gltf: &::gltf::Gltf, buffers: &[Vec<u8>], used: &[Option<usize>], options: LoadOptions) -> Result<Vec<Material>, MeshError> {
+fn load_materials(
+    path: &Path,
+    dir: &Path,
+    gltf: &::gltf::Gltf,
+    buffers: &[Vec<u8>],
+    used: &[Option<usize>],
+    options: LoadOptions,
+) -> Result<Vec<Material>, MeshError> {
     let mut images: HashMap<usize, Texture> = HashMap::new();
     used.iter()
         .map(|&index| {
@@ -331,20 +464,32 @@ fn load_materials(path: &Path, dir: &Path, gltf: &::gltf::Gltf, buffers: &[Vec<u
 /// The file an image came from, or `<gltf>#image<i>` for an embedded one.
 fn image_path(path: &Path, dir: &Path, image: &::gltf::Image) -> PathBuf {
     match image.source() {
-        ::gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => dir.join(percent_decode(uri)),
+        ::gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+            dir.join(percent_decode(uri))
+        }
         _ => PathBuf::from(format!("{}#image{}", path.display(), image.index())),
     }
 }
 
-fn load_image(path: &Path, dir: &Path, image: &::gltf::Image, buffers: &[Vec<u8>]) -> Result<Texture, String> {
+fn load_image(
+    path: &Path,
+    dir: &Path,
+    image: &::gltf::Image,
+    buffers: &[Vec<u8>],
+) -> Result<Texture, String> {
     let bytes: Vec<u8> = match image.source() {
         ::gltf::image::Source::View { view, .. } => buffers
             .get(view.buffer().index())
             .and_then(|b| b.get(view.offset()..view.offset() + view.length()))
             .ok_or("the image's bufferView lies outside its buffer")?
             .to_vec(),
-        ::gltf::image::Source::Uri { uri, .. } => read_uri(path, dir, uri).map_err(|e| e.to_string())?,
+        ::gltf::image::Source::Uri { uri, .. } => {
+            read_uri(path, dir, uri).map_err(|e| e.to_string())?
+        }
     };
     let decoded = crate::decode_image(&bytes, crate::MAX_TEXTURE_PIXELS)?;
-    Ok(Texture { path: image_path(path, dir, image), image: Arc::new(decoded.into_rgba8()) })
+    Ok(Texture {
+        path: image_path(path, dir, image),
+        image: Arc::new(decoded.into_rgba8()),
+    })
 }

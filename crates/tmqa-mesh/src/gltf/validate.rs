@@ -22,9 +22,16 @@ pub(super) fn check_document(gltf: &Gltf, draco_extension: &str) -> Result<(), S
         // Required extensions are checked by the loader, which knows Draco. POSITION's
         // min/max are required by the specification but never read here (tmqa computes the
         // bounds it uses); exporters that leave them out still make readable files.
-        let unread_bounds = path.contains("\"POSITION\"]") && (path.ends_with(".min") || path.ends_with(".max"));
-        let draco_accessor = uses_draco && error == JsonError::Missing && path.starts_with("accessors[") && path.ends_with(".bufferView");
-        if (error == JsonError::Unsupported && path.starts_with("extensionsRequired")) || unread_bounds || draco_accessor {
+        let unread_bounds =
+            path.contains("\"POSITION\"]") && (path.ends_with(".min") || path.ends_with(".max"));
+        let draco_accessor = uses_draco
+            && error == JsonError::Missing
+            && path.starts_with("accessors[")
+            && path.ends_with(".bufferView");
+        if (error == JsonError::Unsupported && path.starts_with("extensionsRequired"))
+            || unread_bounds
+            || draco_accessor
+        {
             return;
         }
         let what = match error {
@@ -37,7 +44,11 @@ pub(super) fn check_document(gltf: &Gltf, draco_extension: &str) -> Result<(), S
         problems.push(format!("{path} {what}"));
     });
     if let Some(first) = problems.first() {
-        let more = if problems.len() > 1 { format!(" (and {} more problems)", problems.len() - 1) } else { String::new() };
+        let more = if problems.len() > 1 {
+            format!(" (and {} more problems)", problems.len() - 1)
+        } else {
+            String::new()
+        };
         return Err(format!("invalid glTF: {first}{more}"));
     }
     check_images(root)?;
@@ -50,9 +61,21 @@ fn check_images(root: &::gltf::json::Root) -> Result<(), String> {
     for (index, image) in root.images.iter().enumerate() {
         match (&image.uri, &image.buffer_view, &image.mime_type) {
             (Some(_), None, _) | (None, Some(_), Some(_)) => {}
-            (None, None, _) => return Err(format!("invalid glTF: images[{index}] has neither a uri nor a bufferView")),
-            (Some(_), Some(_), _) => return Err(format!("invalid glTF: images[{index}] has both a uri and a bufferView")),
-            (None, Some(_), None) => return Err(format!("invalid glTF: images[{index}] is in a bufferView but has no mimeType")),
+            (None, None, _) => {
+                return Err(format!(
+                    "invalid glTF: images[{index}] has neither a uri nor a bufferView"
+                ))
+            }
+            (Some(_), Some(_), _) => {
+                return Err(format!(
+                    "invalid glTF: images[{index}] has both a uri and a bufferView"
+                ))
+            }
+            (None, Some(_), None) => {
+                return Err(format!(
+                    "invalid glTF: images[{index}] is in a bufferView but has no mimeType"
+                ))
+            }
         }
     }
     Ok(())
@@ -88,7 +111,9 @@ fn check_hierarchy(root: &::gltf::json::Root) -> Result<(), String> {
         for child in node.children.iter().flatten() {
             let child = child.value();
             if child == index {
-                return Err(format!("invalid glTF: node {index} is its own child (a cycle in the node hierarchy)"));
+                return Err(format!(
+                    "invalid glTF: node {index} is its own child (a cycle in the node hierarchy)"
+                ));
             }
             if let Some(other) = parent[child].replace(index) {
                 return Err(format!("invalid glTF: node {child} is a child of both node {other} and node {index}; nodes must form trees"));
@@ -107,17 +132,29 @@ fn check_hierarchy(root: &::gltf::json::Root) -> Result<(), String> {
         }
     }
     for (index, node) in root.nodes.iter().enumerate() {
-        let transform = node.matrix.iter().flatten().chain(node.translation.iter().flatten()).chain(node.scale.iter().flatten()).copied();
+        let transform = node
+            .matrix
+            .iter()
+            .flatten()
+            .chain(node.translation.iter().flatten())
+            .chain(node.scale.iter().flatten())
+            .copied();
         let rotation = node.rotation.iter().flat_map(|r| r.0);
         if transform.chain(rotation).any(|v| !v.is_finite()) {
-            return Err(format!("invalid glTF: node {index}'s transform is not finite"));
+            return Err(format!(
+                "invalid glTF: node {index}'s transform is not finite"
+            ));
         }
     }
     Ok(())
 }
 
 /// Buffers hold at least their `byteLength`; buffer views lie inside their buffer.
-pub(super) fn check_buffers(gltf: &Gltf, buffers: &[Vec<u8>], names: &[String]) -> Result<(), String> {
+pub(super) fn check_buffers(
+    gltf: &Gltf,
+    buffers: &[Vec<u8>],
+    names: &[String],
+) -> Result<(), String> {
     for (buffer, data) in gltf.buffers().zip(buffers) {
         if data.len() < buffer.length() && !super::meshopt::is_fallback(&buffer) {
             return Err(format!(
@@ -143,7 +180,10 @@ pub(super) fn check_buffers(gltf: &Gltf, buffers: &[Vec<u8>], names: &[String]) 
         }
         if let Some(stride) = view.stride() {
             if !(4..=252).contains(&stride) || stride % 4 != 0 {
-                return Err(format!("bufferView {} has byteStride {stride}; glTF allows multiples of 4 in 4..252", view.index()));
+                return Err(format!(
+                    "bufferView {} has byteStride {stride}; glTF allows multiples of 4 in 4..252",
+                    view.index()
+                ));
             }
         }
     }
@@ -172,12 +212,21 @@ impl Layout {
         what: "POSITION",
         dimensions: ::gltf::accessor::Dimensions::Vec3,
         core: &[(DataType::F32, Normalized::Either)],
-        quantized: &[(DataType::I8, Normalized::Either), (DataType::U8, Normalized::Either), (DataType::I16, Normalized::Either), (DataType::U16, Normalized::Either)],
+        quantized: &[
+            (DataType::I8, Normalized::Either),
+            (DataType::U8, Normalized::Either),
+            (DataType::I16, Normalized::Either),
+            (DataType::U16, Normalized::Either),
+        ],
     };
     pub const INDICES: Layout = Layout {
         what: "indices",
         dimensions: ::gltf::accessor::Dimensions::Scalar,
-        core: &[(DataType::U8, Normalized::No), (DataType::U16, Normalized::No), (DataType::U32, Normalized::No)],
+        core: &[
+            (DataType::U8, Normalized::No),
+            (DataType::U16, Normalized::No),
+            (DataType::U32, Normalized::No),
+        ],
         quantized: &[],
     };
 
@@ -186,8 +235,17 @@ impl Layout {
         Layout {
             what: NAMES.get(set as usize).copied().unwrap_or("TEXCOORD_n"),
             dimensions: ::gltf::accessor::Dimensions::Vec2,
-            core: &[(DataType::F32, Normalized::Either), (DataType::U8, Normalized::Yes), (DataType::U16, Normalized::Yes)],
-            quantized: &[(DataType::I8, Normalized::Either), (DataType::I16, Normalized::Either), (DataType::U8, Normalized::No), (DataType::U16, Normalized::No)],
+            core: &[
+                (DataType::F32, Normalized::Either),
+                (DataType::U8, Normalized::Yes),
+                (DataType::U16, Normalized::Yes),
+            ],
+            quantized: &[
+                (DataType::I8, Normalized::Either),
+                (DataType::I16, Normalized::Either),
+                (DataType::U8, Normalized::No),
+                (DataType::U16, Normalized::No),
+            ],
         }
     }
 }
@@ -199,16 +257,38 @@ const MAX_VIEWLESS_COUNT: usize = 1 << 26;
 /// An accessor a primitive reads: of an allowed type (the quantized ones only when the file
 /// declares `KHR_mesh_quantization`), with at least one element, its elements inside its
 /// buffer view (sparse substitutions are bounds-checked as they are read).
-pub(super) fn check_accessor(accessor: &::gltf::Accessor, layout: &Layout, quantized: bool) -> Result<(), String> {
-    let (data_type, dimensions, normalized) = (accessor.data_type(), accessor.dimensions(), accessor.normalized());
+pub(super) fn check_accessor(
+    accessor: &::gltf::Accessor,
+    layout: &Layout,
+    quantized: bool,
+) -> Result<(), String> {
+    let (data_type, dimensions, normalized) = (
+        accessor.data_type(),
+        accessor.dimensions(),
+        accessor.normalized(),
+    );
     let name = format!("{} accessor {}", layout.what, accessor.index());
     let fits = |types: &[(DataType, Normalized)]| {
-        types.iter().any(|&(t, n)| t == data_type && (n == Normalized::Either || (n == Normalized::Yes) == normalized))
+        types.iter().any(|&(t, n)| {
+            t == data_type && (n == Normalized::Either || (n == Normalized::Yes) == normalized)
+        })
     };
-    let described = format!("{data_type:?} {dimensions:?}{}", if normalized { " normalized" } else { "" });
-    if dimensions != layout.dimensions || !(fits(layout.core) || quantized && fits(layout.quantized)) {
-        let only_quantized = if dimensions == layout.dimensions && fits(layout.quantized) { " without KHR_mesh_quantization" } else { "" };
-        return Err(format!("{name} is {described}, which glTF does not allow for {}{only_quantized}", layout.what));
+    let described = format!(
+        "{data_type:?} {dimensions:?}{}",
+        if normalized { " normalized" } else { "" }
+    );
+    if dimensions != layout.dimensions
+        || !(fits(layout.core) || quantized && fits(layout.quantized))
+    {
+        let only_quantized = if dimensions == layout.dimensions && fits(layout.quantized) {
+            " without KHR_mesh_quantization"
+        } else {
+            ""
+        };
+        return Err(format!(
+            "{name} is {described}, which glTF does not allow for {}{only_quantized}",
+            layout.what
+        ));
     }
     if accessor.count() == 0 {
         return Err(format!("{name} has count 0"));
@@ -218,16 +298,24 @@ pub(super) fn check_accessor(accessor: &::gltf::Accessor, layout: &Layout, quant
             return Err(format!("{name} has no bufferView (no data)"));
         }
         if accessor.count() > MAX_VIEWLESS_COUNT {
-            return Err(format!("{name} has no bufferView and {} elements, more than the {MAX_VIEWLESS_COUNT} read", accessor.count()));
+            return Err(format!(
+                "{name} has no bufferView and {} elements, more than the {MAX_VIEWLESS_COUNT} read",
+                accessor.count()
+            ));
         }
         return Ok(());
     };
     let size = accessor.size();
     let stride = view.stride().unwrap_or(size);
     if stride < size {
-        return Err(format!("{name}: bufferView {} has byteStride {stride}, less than an element's {size} bytes", view.index()));
+        return Err(format!(
+            "{name}: bufferView {} has byteStride {stride}, less than an element's {size} bytes",
+            view.index()
+        ));
     }
-    let end = (accessor.count() - 1).checked_mul(stride).and_then(|s| s.checked_add(accessor.offset() + size));
+    let end = (accessor.count() - 1)
+        .checked_mul(stride)
+        .and_then(|s| s.checked_add(accessor.offset() + size));
     if end.is_none_or(|end| end > view.length()) {
         return Err(format!(
             "{name}: {} elements from byte {} run past the end of bufferView {} ({} bytes)",

@@ -47,7 +47,10 @@ pub trait Backend: Send + Sync {
 
 /// Builds the chosen backend for `model`. With `Auto` a missing or unusable ONNX Runtime is
 /// not an error: tract is used and the reason is returned as a note for the user.
-pub fn create(model: &OnnxModel, choice: BackendChoice) -> Result<(Box<dyn Backend>, Option<String>)> {
+pub fn create(
+    model: &OnnxModel,
+    choice: BackendChoice,
+) -> Result<(Box<dyn Backend>, Option<String>)> {
     match choice {
         BackendChoice::Tract => Ok((Box::new(TractBackend::new(model)?), None)),
         BackendChoice::Ort => Ok((Box::new(OrtBackend::new(model)?), None)),

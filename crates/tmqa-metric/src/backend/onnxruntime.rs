@@ -11,7 +11,9 @@ use ort::session::{builder::GraphOptimizationLevel, Session};
 use ort::value::TensorRef;
 
 use super::Backend;
-use crate::contract::{FEATURES_INPUT, FEATURE_OUTPUTS, HEAD_DIST_INPUTS, HEAD_OUTPUT, HEAD_REF_INPUTS, PATCH_SIZE};
+use crate::contract::{
+    FEATURES_INPUT, FEATURE_OUTPUTS, HEAD_DIST_INPUTS, HEAD_OUTPUT, HEAD_REF_INPUTS, PATCH_SIZE,
+};
 use crate::error::{MetricError, Result};
 use crate::features::{Features, Layer};
 use crate::model::{Graph, OnnxModel};
@@ -20,7 +22,10 @@ use crate::model::{Graph, OnnxModel};
 pub const DYLIB_ENV: &str = "ORT_DYLIB_PATH";
 
 fn backend_error(message: impl std::fmt::Display) -> MetricError {
-    MetricError::Backend { backend: "onnxruntime", message: message.to_string() }
+    MetricError::Backend {
+        backend: "onnxruntime",
+        message: message.to_string(),
+    }
 }
 
 /// Where `libonnxruntime.so*` is looked for, in order: `$ORT_DYLIB_PATH` (only there when it
@@ -34,22 +39,33 @@ pub fn find_library() -> Result<PathBuf> {
         return if path.is_file() {
             Ok(path)
         } else {
-            Err(backend_error(format!("{DYLIB_ENV}={} is not a file", path.display())))
+            Err(backend_error(format!(
+                "{DYLIB_ENV}={} is not a file",
+                path.display()
+            )))
         };
     }
     let mut dirs: Vec<PathBuf> = Vec::new();
-    if let Some(exe_dir) = std::env::current_exe().ok().and_then(|exe| exe.parent().map(Path::to_path_buf)) {
+    if let Some(exe_dir) = std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.parent().map(Path::to_path_buf))
+    {
         dirs.push(exe_dir);
     }
     let home = std::env::var_os("HOME").map(PathBuf::from);
-    let project_venv = std::env::var_os("TMQA_VENV").map(PathBuf::from).or_else(|| home.as_ref().map(|h| h.join(".venvs/tmqa")));
+    let project_venv = std::env::var_os("TMQA_VENV")
+        .map(PathBuf::from)
+        .or_else(|| home.as_ref().map(|h| h.join(".venvs/tmqa")));
     let site_packages_roots = [
         std::env::var_os("VIRTUAL_ENV").map(|v| PathBuf::from(v).join("lib")),
         project_venv.map(|v| v.join("lib")),
         home.map(|h| h.join(".local/lib")),
     ];
     for lib in site_packages_roots.into_iter().flatten() {
-        for python in read_dir_sorted(&lib).into_iter().filter(|p| file_name_starts(p, "python3")) {
+        for python in read_dir_sorted(&lib)
+            .into_iter()
+            .filter(|p| file_name_starts(p, "python3"))
+        {
             dirs.push(python.join("site-packages/onnxruntime/capi"));
         }
     }
@@ -66,13 +82,17 @@ pub fn find_library() -> Result<PathBuf> {
 }
 
 fn read_dir_sorted(dir: &Path) -> Vec<PathBuf> {
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir).map(|rd| rd.flatten().map(|e| e.path()).collect()).unwrap_or_default();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| rd.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
     entries.sort();
     entries
 }
 
 fn file_name_starts(path: &Path, prefix: &str) -> bool {
-    path.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(prefix))
+    path.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with(prefix))
 }
 
 /// The loaded library: its environment (which sessions are created in) and version.
@@ -91,15 +111,35 @@ fn runtime() -> Result<&'static Runtime> {
             other => other.to_string(),
         })?;
         let cannot = |e: &dyn std::fmt::Display| format!("cannot use {}: {e}", path.display());
-        let environment = ort::init_from(&path).map_err(|e| cannot(&e))?.with_name("tmqa").build().map_err(|e| cannot(&e))?;
+        let environment = ort::init_from(&path)
+            .map_err(|e| cannot(&e))?
+            .with_name("tmqa")
+            .build()
+            .map_err(|e| cannot(&e))?;
         // The release branch in the build info names the version; a wheel's file name
         // (libonnxruntime.so.1.32.0) does too when the build info does not.
-        let from_info = ort::info().split(',').find_map(|part| part.trim().strip_prefix("git-branch=rel-").map(str::to_owned));
-        let from_name = path.file_name().and_then(|n| n.to_str()).and_then(|n| n.strip_prefix("libonnxruntime.so.")).map(str::to_owned);
-        let version = from_info.or(from_name).unwrap_or_else(|| "(unknown version)".to_owned());
-        Ok(Runtime { environment, version })
+        let from_info = ort::info().split(',').find_map(|part| {
+            part.trim()
+                .strip_prefix("git-branch=rel-")
+                .map(str::to_owned)
+        });
+        let from_name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_prefix("libonnxruntime.so."))
+            .map(str::to_owned);
+        let version = from_info
+            .or(from_name)
+            .unwrap_or_else(|| "(unknown version)".to_owned());
+        Ok(Runtime {
+            environment,
+            version,
+        })
     });
-    loaded.as_ref().map_err(|message| MetricError::Backend { backend: "onnxruntime", message: message.clone() })
+    loaded.as_ref().map_err(|message| MetricError::Backend {
+        backend: "onnxruntime",
+        message: message.clone(),
+    })
 }
 
 pub struct OrtBackend {
@@ -144,20 +184,31 @@ impl Backend for OrtBackend {
 
     fn features(&self, patches: &[f32], count: usize) -> Result<Features> {
         let side = PATCH_SIZE as usize;
-        let input = TensorRef::from_array_view(([count, 3, side, side], patches)).map_err(backend_error)?;
-        let mut session = self.features.lock().expect("a panicking run poisoned the session");
-        let outputs = session.run(ort::inputs![FEATURES_INPUT => input]).map_err(backend_error)?;
+        let input =
+            TensorRef::from_array_view(([count, 3, side, side], patches)).map_err(backend_error)?;
+        let mut session = self
+            .features
+            .lock()
+            .expect("a panicking run poisoned the session");
+        let outputs = session
+            .run(ort::inputs![FEATURES_INPUT => input])
+            .map_err(backend_error)?;
         let layers = FEATURE_OUTPUTS
             .iter()
             .map(|&name| {
-                let (shape, data) = outputs[name].try_extract_tensor::<f32>().map_err(backend_error)?;
+                let (shape, data) = outputs[name]
+                    .try_extract_tensor::<f32>()
+                    .map_err(backend_error)?;
                 let shape: [usize; 4] = shape
                     .iter()
                     .map(|&d| d as usize)
                     .collect::<Vec<_>>()
                     .try_into()
                     .map_err(|_| backend_error(format!("{name} of shape {shape:?} is not NCHW")))?;
-                Ok(Layer { shape, data: data.to_vec() })
+                Ok(Layer {
+                    shape,
+                    data: data.to_vec(),
+                })
             })
             .collect::<Result<_>>()?;
         Ok(Features { count, layers })
@@ -169,13 +220,19 @@ impl Backend for OrtBackend {
         let inputs = names
             .zip(layers)
             .map(|(&name, layer)| {
-                let tensor = TensorRef::from_array_view((layer.shape, layer.data.as_slice())).map_err(backend_error)?;
+                let tensor = TensorRef::from_array_view((layer.shape, layer.data.as_slice()))
+                    .map_err(backend_error)?;
                 Ok((name, tensor))
             })
             .collect::<Result<Vec<_>>>()?;
-        let mut session = self.head.lock().expect("a panicking run poisoned the session");
+        let mut session = self
+            .head
+            .lock()
+            .expect("a panicking run poisoned the session");
         let outputs = session.run(inputs).map_err(backend_error)?;
-        let (_, data) = outputs[HEAD_OUTPUT].try_extract_tensor::<f32>().map_err(backend_error)?;
+        let (_, data) = outputs[HEAD_OUTPUT]
+            .try_extract_tensor::<f32>()
+            .map_err(backend_error)?;
         Ok(data.to_vec())
     }
 }

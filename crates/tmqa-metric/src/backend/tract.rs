@@ -21,7 +21,10 @@ pub struct TractBackend {
 }
 
 fn backend_error(err: impl std::fmt::Display) -> MetricError {
-    MetricError::Backend { backend: "tract", message: format!("{err:#}") }
+    MetricError::Backend {
+        backend: "tract",
+        message: format!("{err:#}"),
+    }
 }
 
 /// Parses `graph` with every input's batch axis set to the symbol N and the other axes from
@@ -31,7 +34,12 @@ fn plan(graph: &Graph, shapes: &[[usize; 3]]) -> Result<Arc<TypedRunnableModel>>
         let mut model = tract_onnx::onnx().model_for_proto_model(&graph.proto)?;
         let batch = model.sym("N");
         for (input, shape) in shapes.iter().enumerate() {
-            let dims = [batch.to_dim(), shape[0].to_dim(), shape[1].to_dim(), shape[2].to_dim()];
+            let dims = [
+                batch.to_dim(),
+                shape[0].to_dim(),
+                shape[1].to_dim(),
+                shape[2].to_dim(),
+            ];
             model.set_input_fact(input, InferenceFact::dt_shape(f32::datum_type(), dims))?;
         }
         model.into_optimized()?.into_runnable()
@@ -42,10 +50,20 @@ fn plan(graph: &Graph, shapes: &[[usize; 3]]) -> Result<Arc<TypedRunnableModel>>
 impl TractBackend {
     pub fn new(model: &OnnxModel) -> Result<Self> {
         let side = PATCH_SIZE as usize;
-        let feature_shapes: Vec<[usize; 3]> =
-            FEATURE_CHANNELS.iter().zip(FEATURE_SPATIAL).map(|(&c, s)| [c, s, s]).collect();
-        let head_shapes: Vec<[usize; 3]> = feature_shapes.iter().chain(&feature_shapes).copied().collect();
-        Ok(Self { features: plan(&model.features, &[[3, side, side]])?, head: plan(&model.head, &head_shapes)? })
+        let feature_shapes: Vec<[usize; 3]> = FEATURE_CHANNELS
+            .iter()
+            .zip(FEATURE_SPATIAL)
+            .map(|(&c, s)| [c, s, s])
+            .collect();
+        let head_shapes: Vec<[usize; 3]> = feature_shapes
+            .iter()
+            .chain(&feature_shapes)
+            .copied()
+            .collect();
+        Ok(Self {
+            features: plan(&model.features, &[[3, side, side]])?,
+            head: plan(&model.head, &head_shapes)?,
+        })
     }
 }
 
@@ -66,8 +84,12 @@ impl Backend for TractBackend {
             .par_chunks(chunk_len(count) * per_patch)
             .map(|chunk| {
                 let n = chunk.len() / per_patch;
-                let input = Tensor::from_shape(&[n, 3, side, side], chunk).map_err(backend_error)?;
-                let outputs = self.features.run(tvec!(input.into())).map_err(backend_error)?;
+                let input =
+                    Tensor::from_shape(&[n, 3, side, side], chunk).map_err(backend_error)?;
+                let outputs = self
+                    .features
+                    .run(tvec!(input.into()))
+                    .map_err(backend_error)?;
                 let layers = outputs.iter().map(to_layer).collect::<Result<Vec<_>>>()?;
                 Ok(Features { count: n, layers })
             })
@@ -92,7 +114,9 @@ impl Backend for TractBackend {
                     .collect::<TractResult<TVec<_>>>()
                     .map_err(backend_error)?;
                 let outputs = self.head.run(inputs).map_err(backend_error)?;
-                let view = outputs[0].to_plain_array_view::<f32>().map_err(backend_error)?;
+                let view = outputs[0]
+                    .to_plain_array_view::<f32>()
+                    .map_err(backend_error)?;
                 Ok(view.iter().copied().collect())
             })
             .collect::<Result<_>>()?;
@@ -102,6 +126,14 @@ impl Backend for TractBackend {
 
 fn to_layer(value: &TValue) -> Result<Layer> {
     let view = value.to_plain_array_view::<f32>().map_err(backend_error)?;
-    let shape: [usize; 4] = view.shape().try_into().map_err(|_| backend_error(format!("feature map of shape {:?} is not NCHW", view.shape())))?;
-    Ok(Layer { shape, data: view.iter().copied().collect() })
+    let shape: [usize; 4] = view.shape().try_into().map_err(|_| {
+        backend_error(format!(
+            "feature map of shape {:?} is not NCHW",
+            view.shape()
+        ))
+    })?;
+    Ok(Layer {
+        shape,
+        data: view.iter().copied().collect(),
+    })
 }
