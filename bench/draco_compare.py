@@ -20,10 +20,9 @@ import struct
 import subprocess
 import tempfile
 
-import numpy as np
-import DracoPy
-
 import cli_modes  # bench/cli_modes.py, beside this script
+import DracoPy
+import numpy as np
 
 
 def f32_hex(values):
@@ -52,8 +51,8 @@ def write_vectors(out_path):
         t = decode_preserving_order(np.column_stack([uvs, np.zeros(n, np.float32)]), faces, qt)[:, :2]
         cases.append({"qp": qp, "qt": qt, "positions": [f32_hex(r) for r in p], "uvs": [f32_hex(r) for r in t]})
     doc = {
-        "about": "Google Draco decoder output (DracoPy %s, preserve_order=True, compression_level=7) for the mesh below; "
-        "written by bench/draco_compare.py vectors" % getattr(DracoPy, "__version__", "2.2"),
+        "about": "Google Draco decoder output (DracoPy {}, preserve_order=True, compression_level=7) for the mesh below; "
+        "written by bench/draco_compare.py vectors".format(getattr(DracoPy, "__version__", "2.2")),
         "positions": [f32_hex(r) for r in positions],
         "uvs": [f32_hex(r) for r in uvs],
         "faces": faces.tolist(),
@@ -101,14 +100,14 @@ def compare_models(tmqa, model_dirs):
         name = os.path.basename(d.rstrip("/"))
         with tempfile.TemporaryDirectory() as tmp:
             for lod in [1, 5, 10]:
-                plain_dir = os.path.join(tmp, "plain%d" % lod)
+                plain_dir = os.path.join(tmp, f"plain{lod}")
                 plain = tmqa_distort(tmqa, src, plain_dir, lod=lod)
                 v, vt, fv, ft = read_obj(plain["path"])
                 # draco_encoder would encode OBJ materials as an extra attribute; the stimulus
                 # size counts connectivity, positions and texture coordinates only.
-                geometry_only = os.path.join(tmp, "geometry%d.obj" % lod)
+                geometry_only = os.path.join(tmp, f"geometry{lod}.obj")
                 with open(plain["path"]) as src_obj, open(geometry_only, "w") as dst:
-                    dst.writelines(l for l in src_obj if not l.startswith(("mtllib", "usemtl")))
+                    dst.writelines(line for line in src_obj if not line.startswith(("mtllib", "usemtl")))
                 for qp, qt in [(11, 10), (9, 8), (7, 6)]:
                     q = tmqa_distort(tmqa, src, os.path.join(tmp, "q"), lod=lod, qp=qp, qt=qt)
                     qv, qvt, _, _ = read_obj(q["path"])
@@ -120,8 +119,8 @@ def compare_models(tmqa, model_dirs):
                     ref_size = os.path.getsize(drc)
                     diff = (q["mesh_bytes"] - ref_size) / ref_size * 100
                     worst = max(worst, abs(diff))
-                    print("| %s | L%d | %d | %d | %d | %s | %d | %d | %+.2f%% |" % (name, lod, q["faces"], qp, qt, "yes" if exact else "NO", q["mesh_bytes"], ref_size, diff))
-    print("worst size difference: %.2f%%" % worst)
+                    print(f"| {name} | L{lod} | {q['faces']} | {qp} | {qt} | {'yes' if exact else 'NO'} | {q['mesh_bytes']} | {ref_size} | {diff:+.2f}% |")
+    print(f"worst size difference: {worst:.2f}%")
 
 
 def main():

@@ -32,7 +32,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "python" / "train"))
 
 from tmqa_train import metrics as M  # noqa: E402
-from tmqa_train.transfer import HRC_KEYS, MEASURES, read_patch_coverage  # noqa: E402
+from tmqa_train.transfer import MEASURES, read_patch_coverage  # noqa: E402
 
 N_FOLDS = 5
 # Candidates (a)-(c): name, coverage threshold, conv5 fine-tuned, epochs, decay epochs, patch
@@ -180,7 +180,8 @@ def view_tables(data, rows, default_fusion, work):
     by_name = {r["stimulus"]: i for i, r in enumerate(rows)}
     common = sorted(set.intersection(*(set(t) for t in sets.values())))
     sub = [rows[by_name[s]] for s in common]
-    per_view = lambda r, key: [float(v) for v in r[key].split(";")]
+    def per_view(r, key):
+        return [float(v) for v in r[key].split(";")]
     models = {}
     for f in range(N_FOLDS):
         train = [r for r in rows if r["fold"] != f]
@@ -262,7 +263,8 @@ def main():
     work = Path(a.work or Path(a.data) / "fidelity")
     work.mkdir(parents=True, exist_ok=True)
     rows, sources = load(a.data)
-    neg = lambda key: np.array([-float(r[key]) for r in rows])
+    def neg(key):
+        return np.array([-float(r[key]) for r in rows])
     results = {
         "lpips-alex (the old default)": per_source(rows, np.array([float(r["lpips_alex"]) for r in rows])),
         "psnr": per_source(rows, neg("psnr")),

@@ -11,7 +11,6 @@ import csv
 import io
 import os
 import subprocess
-import sys
 import tempfile
 from importlib.metadata import version
 

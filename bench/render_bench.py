@@ -37,7 +37,15 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from render_compare import HEIGHT, WIDTH, Variant, build_scene, camera_pose, find_tmqa, load_geometries  # noqa: E402
+from render_compare import (  # noqa: E402
+    HEIGHT,
+    WIDTH,
+    Variant,
+    build_scene,
+    camera_pose,
+    find_tmqa,
+    load_geometries,
+)
 
 SCAN = "/work/shared/models/smithsonian_usnm1145291/model.obj"
 VIEWS = 11
@@ -67,10 +75,10 @@ def write_sphere(directory, segments=1000, rings=500):
     obj = os.path.join(directory, "sphere.obj")
     with open(obj, "w") as f:
         f.write("mtllib sphere.mtl\n")
-        f.write("".join("v %.6f %.6f %.6f\n" % tuple(p) for p in xyz))
-        f.write("".join("vt %.6f %.6f\n" % tuple(t) for t in uv))
+        f.write("".join("v {:.6f} {:.6f} {:.6f}\n".format(*tuple(p)) for p in xyz))
+        f.write("".join("vt {:.6f} {:.6f}\n".format(*tuple(t)) for t in uv))
         f.write("usemtl sphere\n")
-        f.write("".join("f %d/%d %d/%d %d/%d\n" % (i, i, j, j, k, k) for i, j, k in tris))
+        f.write("".join(f"f {i}/{i} {j}/{j} {k}/{k}\n" for i, j, k in tris))
     return obj
 
 

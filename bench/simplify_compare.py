@@ -24,9 +24,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
-
 import simplify_common as common
+from PIL import Image
 
 LEVELS = [1, 5, 9, 10]
 

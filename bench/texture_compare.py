@@ -19,12 +19,10 @@ import os
 import subprocess
 import tempfile
 
-import numpy as np
-from PIL import Image
-
-import PIL
-
 import cli_modes  # bench/cli_modes.py, beside this script
+import numpy as np
+import PIL
+from PIL import Image
 
 SIZES = [2048, 1440, 1024, 712, 512]
 QUALITIES = [90, 75, 50, 25, 10]
@@ -49,14 +47,14 @@ def write_vectors(out_dir):
     image = test_image()
     os.makedirs(out_dir, exist_ok=True)
     for w, h in [(40, 40), (30, 60), (97, 40)]:
-        with open(os.path.join(out_dir, "pillow_lanczos_%dx%d.rgb" % (w, h)), "wb") as f:
+        with open(os.path.join(out_dir, f"pillow_lanczos_{w}x{h}.rgb"), "wb") as f:
             f.write(image.resize((w, h), Image.LANCZOS).tobytes())
     for q in [90, 75, 25, 10]:
-        with open(os.path.join(out_dir, "pillow_q%d.jpg" % q), "wb") as f:
+        with open(os.path.join(out_dir, f"pillow_q{q}.jpg"), "wb") as f:
             f.write(jpeg_bytes(image, q))
     with open(os.path.join(out_dir, "pillow_vectors.txt"), "w") as f:
-        f.write("Pillow %s LANCZOS resizes (raw RGB) and JPEG (save(quality=Q)) of the 97x83 test image; "
-                "written by bench/texture_compare.py vectors\n" % PIL.__version__)
+        f.write(f"Pillow {PIL.__version__} LANCZOS resizes (raw RGB) and JPEG (save(quality=Q)) of the 97x83 test image; "
+                "written by bench/texture_compare.py vectors\n")
     print("wrote", out_dir)
 
 
@@ -102,21 +100,21 @@ def compare_models(tmqa, model_dirs):
         with tempfile.TemporaryDirectory() as tmp:
             for ts in SIZES:
                 resized = source.resize((ts, ts), Image.LANCZOS)
-                out = os.path.join(tmp, "r%d" % ts)
+                out = os.path.join(tmp, f"r{ts}")
                 tmqa_distort(tmqa, src, out, ts=ts)
                 ours = Image.open(texture_of(out)).convert("RGB")
                 resize_diff = int(np.abs(np.asarray(ours, np.int16) - np.asarray(resized, np.int16)).max())
                 for tq in QUALITIES:
                     ref = jpeg_bytes(resized, tq)
-                    out = os.path.join(tmp, "j%d_%d" % (ts, tq))
+                    out = os.path.join(tmp, f"j{ts}_{tq}")
                     rec = tmqa_distort(tmqa, src, out, ts=ts, tq=tq)
                     ours_jpg = open(texture_of(out), "rb").read()
                     p = psnr(Image.open(io.BytesIO(ours_jpg)).convert("RGB"), Image.open(io.BytesIO(ref)).convert("RGB"))
                     diff = (len(ours_jpg) - len(ref)) / len(ref) * 100
                     worst_psnr, worst_size = min(worst_psnr, p), max(worst_size, abs(diff))
                     assert rec["texture_bytes"] == len(ours_jpg)
-                    print("| %s | %d | %d | %.1f | %d | %d | %+.2f%% | %d |" % (name, ts, tq, p, len(ours_jpg), len(ref), diff, resize_diff))
-    print("worst PSNR %.1f dB, worst size difference %.2f%%" % (worst_psnr, worst_size))
+                    print(f"| {name} | {ts} | {tq} | {p:.1f} | {len(ours_jpg)} | {len(ref)} | {diff:+.2f}% | {resize_diff} |")
+    print(f"worst PSNR {worst_psnr:.1f} dB, worst size difference {worst_size:.2f}%")
 
 
 def main():

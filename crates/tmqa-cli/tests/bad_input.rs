@@ -15,11 +15,17 @@ use serde_json::{json, Value};
 /// A case that runs longer than this is a hang.
 const HANG_LIMIT: Duration = Duration::from_secs(60);
 
+/// Generated input files: name in the case folder, bytes.
+type Files = Vec<(String, Vec<u8>)>;
+
+/// An edit of a valid glTF (its JSON and its binary buffer) that makes it invalid.
+type GltfEdit = Box<dyn Fn(&mut Value, &mut Vec<u8>)>;
+
 /// One command run on a folder of generated inputs.
 struct Case {
     class: &'static str,
     name: String,
-    files: Vec<(String, Vec<u8>)>,
+    files: Files,
     args: Vec<String>,
     /// Expected exit code.
     code: i32,
@@ -105,7 +111,7 @@ fn grid_obj(scale: f64, mtllib: &str) -> String {
 const GRID_MTL: &str = "newmtl tex\nKd 1 1 1\nmap_Kd tex.png\n";
 
 /// The grid as OBJ + MTL + PNG, under `stem` (which may have folders).
-fn grid_files(stem: &str) -> Vec<(String, Vec<u8>)> {
+fn grid_files(stem: &str) -> Files {
     let name = Path::new(stem).file_name().unwrap().to_str().unwrap();
     vec![
         (
@@ -128,7 +134,7 @@ fn quad_gltf() -> (Value, Vec<u8>) {
     (serde_json::from_str(&json).unwrap(), bin)
 }
 
-fn gltf_files(gltf: &Value, bin: &[u8]) -> Vec<(String, Vec<u8>)> {
+fn gltf_files(gltf: &Value, bin: &[u8]) -> Files {
     vec![
         ("quad.gltf".into(), serde_json::to_vec_pretty(gltf).unwrap()),
         ("quad.bin".into(), bin.to_vec()),
@@ -181,7 +187,7 @@ fn crc32(data: &[u8]) -> u32 {
 fn mesh_cases(
     class: &'static str,
     name: &str,
-    files: Vec<(String, Vec<u8>)>,
+    files: Files,
     bad: &str,
     message: &[&str],
 ) -> Vec<Case> {
@@ -243,7 +249,7 @@ fn mesh_cases(
 fn obj_cases() -> Vec<Case> {
     let mut cases = Vec::new();
     let grid = grid_obj(1.0, "bad.mtl");
-    let with_obj = |obj: String| -> Vec<(String, Vec<u8>)> {
+    let with_obj = |obj: String| -> Files {
         vec![
             ("bad.obj".into(), obj.into_bytes()),
             ("bad.mtl".into(), GRID_MTL.as_bytes().to_vec()),
@@ -357,14 +363,14 @@ fn obj_cases() -> Vec<Case> {
 fn mtl_and_texture_cases() -> Vec<Case> {
     let mut cases = Vec::new();
     let obj = grid_obj(1.0, "bad.mtl").into_bytes();
-    let files = |mtl: &[u8], texture: (&str, Vec<u8>)| -> Vec<(String, Vec<u8>)> {
+    let files = |mtl: &[u8], texture: (&str, Vec<u8>)| -> Files {
         vec![
             ("bad.obj".into(), obj.clone()),
             ("bad.mtl".into(), mtl.to_vec()),
             (texture.0.into(), texture.1),
         ]
     };
-    let mtl_cases: Vec<(&str, Vec<(String, Vec<u8>)>, Vec<&str>)> = vec![
+    let mtl_cases: Vec<(&str, Files, Vec<&str>)> = vec![
         (
             "missing MTL",
             vec![("bad.obj".into(), obj.clone())],
@@ -464,7 +470,7 @@ fn gltf_cases() -> Vec<Case> {
             &["quad.gltf", "does not exist"],
         ));
     }
-    let edits: Vec<(&str, Box<dyn Fn(&mut Value, &mut Vec<u8>)>, Vec<&str>)> = vec![
+    let edits: Vec<(&str, GltfEdit, Vec<&str>)> = vec![
         (
             "node that is its own child",
             Box::new(|g, _| g["nodes"][0]["children"] = json!([0])),
@@ -680,7 +686,7 @@ fn extreme_cases() -> Vec<Case> {
 /// Valid inputs that used to be read wrongly: they must load, textured.
 fn valid_but_unusual_cases() -> Vec<Case> {
     let obj = grid_obj(1.0, "m.mtl").into_bytes();
-    let render = |files: Vec<(String, Vec<u8>)>, name: &str| Case {
+    let render = |files: Files, name: &str| Case {
         class: "valid-unusual",
         name: format!("{name} / render"),
         files,
@@ -751,19 +757,18 @@ fn valid_but_unusual_cases() -> Vec<Case> {
 
 /// No command may overwrite one of its inputs, or anything that is not a regular file.
 fn overwrite_cases() -> Vec<Case> {
-    let case =
-        |name: &str, mut files: Vec<(String, Vec<u8>)>, args: Vec<String>, message: &[&str]| {
-            files.extend(grid_files("g"));
-            Case {
-                class: "overwrite",
-                name: name.into(),
-                files,
-                args,
-                code: 2,
-                message: strings(message),
-                outputs: vec![],
-            }
-        };
+    let case = |name: &str, mut files: Files, args: Vec<String>, message: &[&str]| {
+        files.extend(grid_files("g"));
+        Case {
+            class: "overwrite",
+            name: name.into(),
+            files,
+            args,
+            code: 2,
+            message: strings(message),
+            outputs: vec![],
+        }
+    };
     let small = ["--msaa", "1", "--width", "64", "--height", "48"];
     let with = |base: &[&str]| -> Vec<String> {
         base.iter()
@@ -928,7 +933,7 @@ fn option_cases() -> Vec<Case> {
 fn other_file_cases() -> Vec<Case> {
     let case = |class: &'static str,
                 name: &str,
-                files: Vec<(String, Vec<u8>)>,
+                files: Files,
                 args: Vec<String>,
                 code: i32,
                 message: &[&str]| Case {

@@ -42,7 +42,6 @@ pub fn load_obj(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
         single_index: false,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
     // Each library's path and how many materials it added, in the order tobj merges them,

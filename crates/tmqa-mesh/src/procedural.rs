@@ -137,7 +137,7 @@ pub fn quad(half: f32, n: u32, material: Material) -> Mesh {
 /// A black-and-white checkerboard of `cells` x `cells` squares on a `size` x `size` image.
 pub fn checker(size: u32, cells: u32) -> RgbaImage {
     RgbaImage::from_fn(size, size, |x, y| {
-        let on = (x * cells / size + y * cells / size) % 2 == 0;
+        let on = (x * cells / size + y * cells / size).is_multiple_of(2);
         let v = if on { 255 } else { 0 };
         Rgba([v, v, v, 255])
     })

@@ -28,7 +28,7 @@ fn draco_glb() -> Vec<u8> {
     };
     let mut bin = tmqa_draco::encode(&mesh, options).unwrap();
     let draco_len = bin.len();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let json = format!(

@@ -85,8 +85,8 @@ fn sphere_intensity_matches_lambert() {
             }
             let expected =
                 albedo * (CONDITIONS.ambient + CONDITIONS.diffuse * normal.dot(light).max(0.0));
-            for c in 0..3 {
-                let got = srgb_to_linear(pixel[c]);
+            for (c, &channel) in pixel[..3].iter().enumerate() {
+                let got = srgb_to_linear(channel);
                 worst = worst.max((got - expected).abs());
                 assert!(
                     (got - expected).abs() < 0.01,
@@ -271,8 +271,8 @@ fn modes_do_what_they_say() {
         let s = shading.get_pixel(x, y).0;
         assert!(s[0] == s[1] && s[1] == s[2], "shading is grey");
         // full = albedo x shading, in linear light.
-        for c in 0..3 {
-            let expected = srgb_to_linear(albedo.get_pixel(x, y).0[c]) * srgb_to_linear(s[c]);
+        for (c, &shade) in s[..3].iter().enumerate() {
+            let expected = srgb_to_linear(albedo.get_pixel(x, y).0[c]) * srgb_to_linear(shade);
             let got = srgb_to_linear(full.get_pixel(x, y).0[c]);
             assert!(
                 (got - expected).abs() < 0.02 + 0.05 * expected,

@@ -3,7 +3,6 @@ Heads.forward, relu4 through conv5 gives the last tap, and the bank's rows are t
 features of the right patches (float16)."""
 import numpy as np
 import torch
-
 from synthetic import make_dataset
 from tmqa_train.bank import FeatureBank, f4_from_r4, heads_channels_last
 from tmqa_train.data import PatchStore, patchify, read_split

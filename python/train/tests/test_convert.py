@@ -6,9 +6,14 @@ import numpy as np
 import onnxruntime as ort
 import pytest
 import torch
-
 from tmqa_train import onnx_export as E
-from tmqa_train.model import SCALE, SHIFT, build_graphics_lpips, from_authors_state_dict, to_authors_state_dict
+from tmqa_train.model import (
+    SCALE,
+    SHIFT,
+    build_graphics_lpips,
+    from_authors_state_dict,
+    to_authors_state_dict,
+)
 from tmqa_train.weights import WeightError
 
 

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 import torch
 from PIL import Image, ImageFilter
-
 from synthetic import source_image
 from tmqa_train import patches as P
 from tmqa_train.model import build_graphics_lpips
@@ -107,8 +106,8 @@ def test_cli_runs_a_fused_model_as_torch_does(tmp_path, repo_root, lpips_model):
 
 
 def test_cli_refuses_a_model_with_negative_distances(tmp_path, repo_root):
-    from tmqa_train.onnx_export import features_graph, head_graph
     import onnx
+    from tmqa_train.onnx_export import features_graph, head_graph
     exe = tmqa_binary(repo_root)
     model = build_graphics_lpips("random", seed=9).eval()
     with torch.no_grad():
@@ -127,8 +126,8 @@ def test_cli_refuses_a_model_with_negative_distances(tmp_path, repo_root):
 def test_cli_refuses_a_model_whose_inputs_have_other_shapes(tmp_path, repo_root):
     """Right names, wrong shapes: refused when the model loads (exit 3), naming the input,
     not a backend failure at the first inference."""
-    from tmqa_train.onnx_export import features_graph, head_graph
     import onnx
+    from tmqa_train.onnx_export import features_graph, head_graph
     exe = tmqa_binary(repo_root)
     model = build_graphics_lpips("random", seed=9).eval()
     meta = {"name": "reshaped", "version": "1", "description": "head input of 32 channels"}

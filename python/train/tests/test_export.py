@@ -6,7 +6,6 @@ import onnx
 import onnxruntime as ort
 import pytest
 import torch
-
 from tmqa_train import onnx_export as E
 from tmqa_train.__main__ import LPIPS_META
 from tmqa_train.contract import contract

@@ -3,7 +3,6 @@ import glob
 
 import numpy as np
 import pytest
-
 from tmqa_train.data import normalise_mos, read_mos_table
 
 

@@ -2,11 +2,16 @@
 non-negative, the same in ONNX as in torch with only plain ops, and a decreasing MOS mapping."""
 import numpy as np
 import onnx
-import torch
-
 from tmqa_train.contract import contract
-from tmqa_train.fusion import (MonotoneFusion, check_fusion_parity, fusion_graph, mapped_mos, mos_mapping,
-                               predict, train_fusion)
+from tmqa_train.fusion import (
+    MonotoneFusion,
+    check_fusion_parity,
+    fusion_graph,
+    mapped_mos,
+    mos_mapping,
+    predict,
+    train_fusion,
+)
 
 NAMES = contract()["fusion_graph"]["measures"]
 

@@ -8,7 +8,6 @@ MOS scale (raw RMSE from ~0.55 to ~0.13, under 0.6 x the MOS sd of 0.27) and the
 import time
 
 import numpy as np
-
 from synthetic import make_dataset
 from tmqa_train.data import PatchStore, patchify, read_split
 from tmqa_train.metrics import report

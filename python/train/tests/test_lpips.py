@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 import torch
 from PIL import Image
-
 from tmqa_train import weights as W
 from tmqa_train.model import Features, Heads, load_state_exact
 

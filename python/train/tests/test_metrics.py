@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 import scipy.stats as st
 import statsmodels.api as sm
-
 from tmqa_train import metrics as M
 
 

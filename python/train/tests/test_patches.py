@@ -1,6 +1,5 @@
 """The contract's patch grid and coverage rule (hand-computed cases)."""
 import numpy as np
-
 from tmqa_train import patches as P
 from tmqa_train.contract import contract
 

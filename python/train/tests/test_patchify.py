@@ -3,7 +3,6 @@ import csv
 
 import numpy as np
 from PIL import Image
-
 from tmqa_train import patches as P
 from tmqa_train.data import PatchStore, patchify, read_split
 

@@ -5,7 +5,6 @@ import sys
 import numpy as np
 import pytest
 import torch
-
 from synthetic import make_dataset
 from tmqa_train.data import PatchStore, Stimulus, patchify, read_split, sample_patches
 from tmqa_train.train import TrainConfig, epoch_plan, load_checkpoint, lr_at_epoch, train
@@ -60,7 +59,8 @@ def test_train_eval_export_cli(tmp_path):
     store, stims = small_data(tmp_path)
     csv_path = tmp_path / "layout" / "dataset.csv"
     py = [sys.executable, "-m", "tmqa_train"]
-    run = lambda *a: subprocess.run(py + list(a), check=True, capture_output=True, text=True)
+    def run(*a):
+        return subprocess.run(py + list(a), check=True, capture_output=True, text=True)
     run("train", "--data", str(tmp_path / "layout"), "--train-csv", str(csv_path), "--test-csv", str(csv_path),
         "--out", str(tmp_path / "run"), "--epochs", "1", "--epochs-decay", "0", "--n-patches", "4",
         "--loss", "l1", "--init", "lpips", "--no-progress", "--threads", "1")

@@ -11,7 +11,6 @@ import itertools
 
 import numpy as np
 from PIL import Image
-
 from test_e2e_cli import tmqa_binary
 from tmqa_train import metrics as M
 from tmqa_train import transfer as T
@@ -81,7 +80,8 @@ def test_trained_heads_rank_a_held_out_source_better(tmp_path, repo_root):
 
     bank = FeatureBank.build(out / "bank", PatchStore(out), stimuli, build_graphics_lpips("random", 0).features,
                              progress=False)
-    ids_of = lambda s: [i + 1 for i in range(16)]
+    def ids_of(s):
+        return [i + 1 for i in range(16)]
     train_set = [s for s in stimuli if s.model != "pebble4"]
     test_set = [s for s in stimuli if s.model == "pebble4"]
     mos = np.array([s.mos for s in test_set])

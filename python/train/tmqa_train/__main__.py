@@ -13,8 +13,6 @@
   convert                an authors' Graphics-LPIPS .pth -> features.onnx + head.onnx
 """
 import argparse
-import json
-import sys
 import time
 from pathlib import Path
 
@@ -57,13 +55,15 @@ def check_lpips_reference(m, tol=1e-3):
     import numpy as np
     import torch
     from PIL import Image
+
     from .contract import shared_dir
     sd = shared_dir()
     if sd is None:
         print("note: shared/data/lpips absent; LPIPS reference values not checked")
         return None
-    load = lambda n: torch.from_numpy(np.asarray(Image.open(sd / "data/lpips" / f"{n}.png").convert("RGB"),
-                                                 np.float32) / 127.5 - 1).permute(2, 0, 1)[None]
+    def load(n):
+        return torch.from_numpy(np.asarray(Image.open(sd / "data/lpips" / f"{n}.png").convert("RGB"),
+                                                     np.float32) / 127.5 - 1).permute(2, 0, 1)[None]
     with torch.no_grad():
         d0, d1 = float(m(load("ex_ref"), load("ex_p0"))), float(m(load("ex_ref"), load("ex_p1")))
     print(f"LPIPS reference: d(ex_ref, ex_p0) = {d0:.4f} (published 0.722), d(ex_ref, ex_p1) = {d1:.4f} (0.137)")
@@ -155,6 +155,7 @@ def cmd_fuse(a):
     patch distance (the measures were computed with it), exported with the MOS mapping."""
     import numpy as np
     import torch
+
     from .fusion import check_fusion_parity, fusion_graph, mos_mapping, predict, train_fusion
     from .model import build_lpips_v01
     from .onnx_export import export
@@ -181,6 +182,7 @@ def cmd_fuse(a):
 def cmd_train_bank(a):
     """Graphics-LPIPS (the paper's heads) on a transfer set's feature bank, every source."""
     import numpy as np
+
     from .bank import FeatureBank
     from .bank_train import score_on_bank, train_on_bank
     from .data import PatchStore, read_split
@@ -194,7 +196,8 @@ def cmd_train_bank(a):
     coverage = read_patch_coverage(Path(a.data) / "patches.csv")
     bank = FeatureBank.build(a.bank or Path(a.data) / "bank", PatchStore(a.data), stimuli,
                              build_graphics_lpips("random", 0).features)
-    ids_of = lambda s: [i + 1 for i, c in enumerate(coverage[s.model]) if c >= a.min_coverage]
+    def ids_of(s):
+        return [i + 1 for i, c in enumerate(coverage[s.model]) if c >= a.min_coverage]
     cfg = TrainConfig(out=a.out, init="random", loss="mse", epochs=a.epochs, epochs_decay=a.epochs_decay,
                       n_stimuli=4, n_patches=16, lr=1e-4, beta1=0.5, seed=a.seed, progress=not a.no_progress)
     model, history = train_on_bank(cfg, bank, stimuli, ids_of)
@@ -221,6 +224,7 @@ def cmd_export(a):
 
 def cmd_convert(a):
     import torch
+
     from .model import from_authors_state_dict
     from .onnx_export import export
     from .weights import WeightError
@@ -230,7 +234,7 @@ def cmd_convert(a):
     try:
         m = from_authors_state_dict(sd)
     except WeightError as e:
-        raise SystemExit(f"error: {a.pth}: {e}")
+        raise SystemExit(f"error: {a.pth}: {e}") from e
     export(m, a.out, _meta(a, "graphics-lpips", f"Graphics-LPIPS, authors' checkpoint {Path(a.pth).name} "
                                                "(Nehme et al. 2023), converted by tmqa_train"))
 

@@ -2,14 +2,14 @@
 contract/tmqa_contract.json at the repository root; this module reads it."""
 import json
 import os
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 PKG_DIR = Path(__file__).resolve().parent
 REPO_ROOT = PKG_DIR.parent.parent.parent  # python/train/tmqa_train -> repo root
 
 
-@lru_cache(maxsize=None)
+@cache
 def contract() -> dict:
     path = Path(os.environ.get("TMQA_CONTRACT", REPO_ROOT / "contract" / "tmqa_contract.json"))
     with open(path) as f:

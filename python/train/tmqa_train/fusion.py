@@ -108,7 +108,8 @@ def fusion_graph(model: MonotoneFusion, meta: dict) -> onnx.ModelProto:
     """fusion.onnx: measures [N, M] -> distance [N] (Mul, MatMul, Add, Tanh, Sub, ReduceSum, Relu)."""
     from .onnx_export import _finish
     spec = contract()["fusion_graph"]
-    t = lambda v: v.detach().cpu().numpy().astype(np.float32)
+    def t(v):
+        return v.detach().cpu().numpy().astype(np.float32)
     inits = [numpy_helper.from_array(t(model.inv_scale), "inv_scale"),
              numpy_helper.from_array(t(model.w1), "w1"),
              numpy_helper.from_array(t(model.b1), "b1"),

@@ -18,7 +18,13 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from .contract import CHANNELS
-from .weights import TORCH_TRUNK_KEYS, TRUNK_SHAPES, WeightError, load_alexnet_trunk, load_lpips_v01_heads
+from .weights import (
+    TORCH_TRUNK_KEYS,
+    TRUNK_SHAPES,
+    WeightError,
+    load_alexnet_trunk,
+    load_lpips_v01_heads,
+)
 
 SHIFT = (-0.030, -0.088, -0.188)
 SCALE = (0.458, 0.448, 0.450)

@@ -16,7 +16,6 @@ exactly where a run stopped (the epoch's batch plan is a function of (seed, epoc
 import csv
 import json
 import math
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 

@@ -60,7 +60,7 @@ def make_vectors(model, meta: dict, path):
         "pairs": [{"ref": a, "dist": b, "distance": float(d)} for (a, b), d in zip(pairs, dist.tolist())],
         "tolerance": {"features_abs": 1e-5, "distance_abs": 1e-5},
     }
-    for k, (name, f) in enumerate(zip(FEATURE_NAMES, feats)):
+    for name, f in zip(FEATURE_NAMES, feats):
         a = f.numpy()
         n, c, h, w = a.shape
         samples = [[int(rng.integers(c)), int(rng.integers(h)), int(rng.integers(w))] for _ in range(16)]
