@@ -254,6 +254,14 @@ pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FormatEr
     })
 }
 
+/// Writes a figure as PNG, atomically.
+pub(crate) fn save_chart(chart: &tmqa_plot::Chart, path: &Path) -> Result<(), FormatError> {
+    chart.save(path).map_err(|source| FormatError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
 /// Reads a ratings CSV (columns found by name, see [`RATINGS_COLUMNS`]); scores must be
 /// 1..5 and kinds known.
 pub fn read_ratings(path: &Path) -> Result<Vec<Rating>, FormatError> {

@@ -1,7 +1,7 @@
 //! The subjective study of textured meshes (paper section 4): choosing the stimuli people
 //! rate ([`select`]), splitting them into playlists with golden units ([`playlists`]), and
 //! turning the ratings into MOS after screening the participants ([`screening`], [`mos`],
-//! [`mle`]), with the study's figures ([`plot`]). The files that pass between the steps are
+//! [`mle`]), with the study's figures (drawn by `tmqa-plot`). The files that pass between the steps are
 //! in [`formats`] and documented in `docs/study-formats.md`: a selection becomes a playlist
 //! file ([`PlaylistFile`]), which the study platform plays to participants; the platform's
 //! ratings ([`Rating`]) become MOS.
@@ -11,7 +11,6 @@ pub mod logistic;
 pub mod mle;
 pub mod mos;
 pub mod playlists;
-pub mod plot;
 pub mod rng;
 pub mod screening;
 pub mod select;

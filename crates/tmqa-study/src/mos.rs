@@ -8,10 +8,10 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::formats::{write_atomically, FormatError};
-use crate::plot::{Axes, BoxStats, Chart, BLUE};
+use crate::formats::{save_chart, write_atomically, FormatError};
 use crate::screening::{moments, Participant};
 use crate::table::Table;
+use tmqa_plot::{Axes, BoxStats, Chart, BLUE};
 
 /// One row of the MOS table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -136,7 +136,7 @@ pub fn plot_histograms(
     for (k, &count) in raw.iter().enumerate() {
         chart.bar(k as f64 + 0.6, k as f64 + 1.4, count as f64, BLUE);
     }
-    chart.save(raw_path)?;
+    save_chart(&chart, raw_path)?;
     let mut bins = [0usize; 16];
     for row in rows {
         bins[(((row.mos - 1.0) / 0.25) as usize).min(15)] += 1;
@@ -159,7 +159,7 @@ pub fn plot_histograms(
             BLUE,
         );
     }
-    chart.save(mos_path)
+    save_chart(&chart, mos_path)
 }
 
 /// As the paper's figure of section 4.4: box plots of the stimuli's CIs per source (mean as a circle).
@@ -192,7 +192,7 @@ pub fn plot_ci_boxes(
     for (k, cis) in by_source.values().enumerate() {
         chart.box_plot(k as f64, 0.3, &BoxStats::of(cis), BLUE);
     }
-    chart.save(path)
+    save_chart(&chart, path)
 }
 
 /// A number with 15 significant digits and no trailing zeros (R's default output).

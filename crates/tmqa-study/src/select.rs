@@ -8,7 +8,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::formats::{write_atomically, FormatError};
+use crate::formats::{save_chart, write_atomically, FormatError};
 use crate::logistic::Logistic;
 use crate::rng::Rng;
 use crate::table::{line, Table};
@@ -644,7 +644,7 @@ pub fn plot_plane(path: &Path, plane: &Plane, selected: &[usize]) -> Result<(), 
         selected.len(),
         plane.candidates.len()
     );
-    let axes = crate::plot::Axes {
+    let axes = tmqa_plot::Axes {
         x: range(|c| c.pseudo_mos),
         y: range(|c| c.pseudo_mos_other),
         x_label: &x_label,
@@ -652,15 +652,15 @@ pub fn plot_plane(path: &Path, plane: &Plane, selected: &[usize]) -> Result<(), 
         title: &title,
         x_ticks: true,
     };
-    let mut chart = crate::plot::Chart::new(760, 700, axes);
+    let mut chart = tmqa_plot::Chart::new(760, 700, axes);
     for c in &plane.candidates {
-        chart.dot(c.pseudo_mos, c.pseudo_mos_other, 0, crate::plot::DARK);
+        chart.dot(c.pseudo_mos, c.pseudo_mos_other, 0, tmqa_plot::DARK);
     }
     for &i in selected {
         let c = &plane.candidates[i];
-        chart.dot(c.pseudo_mos, c.pseudo_mos_other, 3, crate::plot::BLUE);
+        chart.dot(c.pseudo_mos, c.pseudo_mos_other, 3, tmqa_plot::BLUE);
     }
-    chart.save(path)
+    save_chart(&chart, path)
 }
 
 /// A selection file's row as the playlists need it.

@@ -335,11 +335,11 @@ fn report(
 ) -> anyhow::Result<()> {
     let score = tmqa_metric::score::mean_over_views(&scored.distances);
     let views = &scored.views;
-    if let Some(out) = &args.heatmap {
-        write_png(out, &heatmap::draw(&renders[0], &views[0]))?;
-    }
     let model = &metric.model;
     let mos = model.mos.map(|m| m.mos(score));
+    if let Some(out) = &args.heatmap {
+        write_png(out, &heatmap::draw(&renders[0], &views[0], mos))?;
+    }
     let cameras = times.get_mut("cameras").map(serde_json::Value::take);
     if let Some(map) = times.as_object_mut() {
         map.remove("cameras");

@@ -1,12 +1,11 @@
-//! The study's figures as PNG: scatter plots, histograms and box plots on labelled axes,
-//! drawn into an `image` buffer with a built-in 3 x 5 pixel font (no font library, so the
-//! executable keeps linking only glibc).
+//! Figures as PNG: scatter plots, line plots, histograms and box plots on labelled axes
+//! (the study's figures, the rate-quality plots), and text on any image, drawn into an
+//! `image` buffer with a built-in 3 x 5 pixel font (no font library, so the executable
+//! keeps linking only glibc).
 
 use std::path::Path;
 
 use image::{Rgb, RgbImage};
-
-use crate::formats::{write_atomically, FormatError};
 
 pub const DARK: Rgb<u8> = Rgb([40, 40, 40]);
 pub const BLUE: Rgb<u8> = Rgb([30, 100, 220]);
@@ -65,10 +64,55 @@ const GLYPHS: &[(char, [&str; 5])] = &[
     ('|', [".#.", ".#.", ".#.", ".#.", ".#."]),
 ];
 
-/// Pixels per font pixel.
+/// Pixels per font pixel in charts.
 const SCALE: i64 = 2;
-/// The width of one character with its spacing, in image pixels.
+/// The width of one character of a chart with its spacing, in image pixels.
 pub const CHAR_WIDTH: i64 = 4 * SCALE;
+/// The height of a glyph in font pixels.
+pub const GLYPH_ROWS: i64 = 5;
+
+/// Sets one pixel, if it is inside the image.
+pub fn set_pixel(image: &mut RgbImage, x: i64, y: i64, color: Rgb<u8>) {
+    if x >= 0 && y >= 0 && x < image.width() as i64 && y < image.height() as i64 {
+        image.put_pixel(x as u32, y as u32, color);
+    }
+}
+
+/// Fills the rectangle between two corners (both included), clipped to the image.
+pub fn fill(image: &mut RgbImage, x0: i64, y0: i64, x1: i64, y1: i64, color: Rgb<u8>) {
+    for y in y0.min(y1)..=y0.max(y1) {
+        for x in x0.min(x1)..=x0.max(x1) {
+            set_pixel(image, x, y, color);
+        }
+    }
+}
+
+/// The width in image pixels of `text` drawn at `scale` by [`draw_text`].
+pub fn text_width(text: &str, scale: i64) -> i64 {
+    text.chars().count() as i64 * 4 * scale
+}
+
+/// Draws `text` with its top left corner at (x, y), each font pixel a `scale` x `scale`
+/// square; letters are drawn upper-case, characters without a glyph leave a space.
+pub fn draw_text(image: &mut RgbImage, x: i64, y: i64, text: &str, color: Rgb<u8>, scale: i64) {
+    for (k, c) in text.chars().enumerate() {
+        let upper = c.to_ascii_uppercase();
+        let Some((_, rows)) = GLYPHS.iter().find(|(g, _)| *g == upper) else {
+            continue;
+        };
+        for (row, bits) in rows.iter().enumerate() {
+            for (col, bit) in bits.chars().enumerate() {
+                if bit == '#' {
+                    let (gx, gy) = (
+                        x + k as i64 * 4 * scale + col as i64 * scale,
+                        y + row as i64 * scale,
+                    );
+                    fill(image, gx, gy, gx + scale - 1, gy + scale - 1, color);
+                }
+            }
+        }
+    }
+}
 
 /// What a chart shows: the data ranges, the axis labels and the title.
 pub struct Axes<'a> {
@@ -168,9 +212,12 @@ impl Chart {
     }
 
     fn set(&mut self, x: i64, y: i64, color: Rgb<u8>) {
-        if x >= 0 && y >= 0 && x < self.image.width() as i64 && y < self.image.height() as i64 {
-            self.image.put_pixel(x as u32, y as u32, color);
-        }
+        set_pixel(&mut self.image, x, y, color);
+    }
+
+    /// The chart drawn so far.
+    pub fn image(&self) -> &RgbImage {
+        &self.image
     }
 
     pub fn line(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, color: Rgb<u8>) {
@@ -185,11 +232,7 @@ impl Chart {
     }
 
     pub fn fill(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, color: Rgb<u8>) {
-        for y in y0.min(y1)..=y0.max(y1) {
-            for x in x0.min(x1)..=x0.max(x1) {
-                self.set(x, y, color);
-            }
-        }
+        fill(&mut self.image, x0, y0, x1, y1, color);
     }
 
     /// A dot of `radius` pixels at data coordinates (x, y).
@@ -250,37 +293,20 @@ impl Chart {
     }
 
     pub fn text(&mut self, x: i64, y: i64, text: &str, color: Rgb<u8>) {
-        for (k, c) in text.chars().enumerate() {
-            let upper = c.to_ascii_uppercase();
-            let Some((_, rows)) = GLYPHS.iter().find(|(g, _)| *g == upper) else {
-                continue;
-            };
-            for (row, bits) in rows.iter().enumerate() {
-                for (col, bit) in bits.chars().enumerate() {
-                    if bit == '#' {
-                        let (gx, gy) = (
-                            x + k as i64 * CHAR_WIDTH + col as i64 * SCALE,
-                            y + row as i64 * SCALE,
-                        );
-                        self.fill(gx, gy, gx + SCALE - 1, gy + SCALE - 1, color);
-                    }
-                }
-            }
-        }
+        draw_text(&mut self.image, x, y, text, color, SCALE);
     }
 
-    pub fn save(&self, path: &Path) -> Result<(), FormatError> {
+    /// Writes the chart as PNG through a temporary file and a rename.
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
         let mut bytes = Vec::new();
         self.image
             .write_to(
                 &mut std::io::Cursor::new(&mut bytes),
                 image::ImageFormat::Png,
             )
-            .map_err(|e| FormatError::Io {
-                path: path.display().to_string(),
-                source: std::io::Error::other(e.to_string()),
-            })?;
-        write_atomically(path, &bytes)
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        tmqa_mesh::atomic_write_bytes(path, &bytes)
+            .map_err(|e| std::io::Error::other(e.to_string()))
     }
 }
 
