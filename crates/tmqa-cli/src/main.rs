@@ -41,6 +41,8 @@ enum Command {
     Mos(commands::mos::Args),
     /// The subjective study: serve the DSIS rating platform, export its ratings
     Study(commands::study::Args),
+    /// Rate-quality curves of a source's stimuli (built-in grid or your encoders' files), Pareto fronts, Bjontegaard delta
+    Rd(commands::rd::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -71,6 +73,7 @@ fn main() -> std::process::ExitCode {
         Command::Videos(args) => commands::videos::run(args),
         Command::Mos(args) => commands::mos::run(args),
         Command::Study(args) => commands::study::run(args),
+        Command::Rd(args) => commands::rd::run(args),
     };
     exit::report(result)
 }

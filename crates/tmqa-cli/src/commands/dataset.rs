@@ -19,6 +19,19 @@ pub struct Args {
     /// Dataset root: <root>/<model>/source, <root>/<model>/distortions, <root>/manifest.csv
     #[arg(short, long)]
     pub output: PathBuf,
+    #[command(flatten)]
+    pub grid: GridArgs,
+    /// Make only block i of n (0-based) of the grid, balanced by cost, e.g. 0/4; writes manifest_shard<i>of<n>.csv (default: from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with --shards; `tmqa merge` puts the shards together)
+    #[arg(long, value_parser = str::parse::<Shard>)]
+    pub shard: Option<Shard>,
+    /// Under a Kubernetes Indexed Job: how many shards (its completions); JOB_COMPLETION_INDEX says which this is
+    #[arg(long, conflicts_with = "shard")]
+    pub shards: Option<usize>,
+}
+
+/// The levels of the grid, each parameter's list comma-separated; `tmqa rd` takes them too.
+#[derive(clap::Args)]
+pub struct GridArgs {
     /// Levels of detail to make, comma-separated (default: 1..10)
     #[arg(long, value_delimiter = ',', value_parser = str::parse::<LevelOfDetail>)]
     pub lod: Vec<LevelOfDetail>,
@@ -34,12 +47,36 @@ pub struct Args {
     /// JPEG qualities (default: 90,75,50,25,10)
     #[arg(long, value_delimiter = ',', value_parser = str::parse::<JpegQuality>)]
     pub tq: Vec<JpegQuality>,
-    /// Make only block i of n (0-based) of the grid, balanced by cost, e.g. 0/4; writes manifest_shard<i>of<n>.csv (default: from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with --shards; `tmqa merge` puts the shards together)
-    #[arg(long, value_parser = str::parse::<Shard>)]
-    pub shard: Option<Shard>,
-    /// Under a Kubernetes Indexed Job: how many shards (its completions); JOB_COMPLETION_INDEX says which this is
-    #[arg(long, conflicts_with = "shard")]
-    pub shards: Option<usize>,
+}
+
+impl GridArgs {
+    /// The grid the arguments ask for: the paper's levels for every list left empty.
+    pub fn levels(&self) -> GridLevels {
+        fn or_paper<T: Clone>(given: &[T], paper: Vec<T>) -> Vec<T> {
+            if given.is_empty() {
+                paper
+            } else {
+                given.to_vec()
+            }
+        }
+        let paper = GridLevels::paper();
+        GridLevels {
+            lods: or_paper(&self.lod, paper.lods),
+            qps: or_paper(&self.qp, paper.qps),
+            qts: or_paper(&self.qt, paper.qts),
+            sizes: or_paper(&self.ts, paper.sizes),
+            qualities: or_paper(&self.tq, paper.qualities),
+        }
+    }
+
+    /// Whether any level was given.
+    pub fn any_given(&self) -> bool {
+        !(self.lod.is_empty()
+            && self.qp.is_empty()
+            && self.qt.is_empty()
+            && self.ts.is_empty()
+            && self.tq.is_empty())
+    }
 }
 
 /// `--shard` when given, else the shard of the scheduler's array task (Slurm's or a
@@ -54,7 +91,7 @@ pub fn scheduler_shard(given: Option<Shard>, shards: Option<usize>) -> Shard {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let shard = scheduler_shard(args.shard, args.shards);
-    let levels = grid_levels(&args);
+    let levels = args.grid.levels();
     let sources = args
         .sources
         .iter()
@@ -84,23 +121,4 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         summary.manifest.display()
     );
     Ok(())
-}
-
-/// The grid the arguments ask for: the paper's levels for every list left empty.
-fn grid_levels(args: &Args) -> GridLevels {
-    fn or_paper<T: Clone>(given: &[T], paper: Vec<T>) -> Vec<T> {
-        if given.is_empty() {
-            paper
-        } else {
-            given.to_vec()
-        }
-    }
-    let paper = GridLevels::paper();
-    GridLevels {
-        lods: or_paper(&args.lod, paper.lods),
-        qps: or_paper(&args.qp, paper.qps),
-        qts: or_paper(&args.qt, paper.qts),
-        sizes: or_paper(&args.ts, paper.sizes),
-        qualities: or_paper(&args.tq, paper.qualities),
-    }
 }

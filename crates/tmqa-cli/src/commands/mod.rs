@@ -8,6 +8,7 @@ pub mod mos;
 pub mod outputs;
 pub mod playlists;
 pub mod progress;
+pub mod rd;
 pub mod render;
 pub mod score;
 pub mod select;

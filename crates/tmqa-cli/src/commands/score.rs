@@ -104,7 +104,7 @@ fn fraction(value: &str) -> Result<f64, String> {
 const MAX_SCORED_IMAGE_PIXELS: u64 = 4096 * 4096;
 
 /// `--model`: an embedded name is taken as it is; anything else must be a path that exists.
-fn model_name(value: &str) -> Result<String, String> {
+pub fn model_name(value: &str) -> Result<String, String> {
     if EMBEDDED.iter().any(|m| m.name == value) || Path::new(value).exists() {
         Ok(value.to_owned())
     } else {

@@ -1,0 +1,232 @@
+//! `tmqa rd` end to end on a procedural source: the built-in grid and two series of encoded
+//! files, its CSV, plot and Bjontegaard delta, and its refusals.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tmqa(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tmqa"))
+        .args(args)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap()
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// Writes the procedural pebble (about 4000 faces, 256 x 256 texture) as OBJ + MTL + PNG.
+fn write_source(dir: &Path) -> PathBuf {
+    let mesh = tmqa_mesh::procedural::textured_pebble(64, 32, 256);
+    let obj = dir.join("pebble.obj");
+    mesh.materials[0]
+        .texture
+        .as_ref()
+        .unwrap()
+        .image
+        .save(dir.join("pebble.png"))
+        .unwrap();
+    tmqa_mesh::write_obj(&mesh, &obj, &[Some("pebble.png".into())], false).unwrap();
+    obj
+}
+
+/// JPEG qualities of the "jpeg" series: its files grow and its quality rises with them.
+const QUALITIES: [u32; 5] = [5, 15, 35, 60, 90];
+
+/// The padded copies are this much larger: less than the jpeg series' span of sizes, so that
+/// the two overlap in size as well as in quality.
+const PADDING: f64 = 0.05;
+
+/// The source's texture at JPEG quality `tq` (one OBJ + MTL + JPEG in `dir/q<tq>`), and a
+/// copy of it in `dir/padded<tq>` whose OBJ ends with comments [`PADDING`] times as long as
+/// the three files: the same stimulus, 5% larger.
+fn encode(source: &Path, dir: &Path, tq: u32) -> (PathBuf, PathBuf) {
+    let out = dir.join(format!("q{tq}"));
+    let run = tmqa(&[
+        "distort",
+        source.to_str().unwrap(),
+        "--tq",
+        &tq.to_string(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    let padded = dir.join(format!("padded{tq}"));
+    std::fs::create_dir_all(&padded).unwrap();
+    let mut obj = None;
+    let mut total = 0;
+    for entry in std::fs::read_dir(&out).unwrap() {
+        let path = entry.unwrap().path();
+        let to = padded.join(path.file_name().unwrap());
+        std::fs::copy(&path, &to).unwrap();
+        total += std::fs::metadata(&path).unwrap().len() as usize;
+        if path.extension().is_some_and(|e| e == "obj") {
+            obj = Some((path, to));
+        }
+    }
+    let (obj, padded_obj) = obj.unwrap();
+    let mut bytes = std::fs::read(&padded_obj).unwrap();
+    let pad = (total as f64 * PADDING).round() as usize;
+    // Lines of 64 bytes, the last one longer by what is left.
+    let line = format!("# {}\n", "p".repeat(61));
+    bytes.extend(line.repeat(pad / 64 - 1).as_bytes());
+    bytes.extend(format!("#{}\n", "p".repeat(64 + pad % 64 - 2)).as_bytes());
+    std::fs::write(&padded_obj, bytes).unwrap();
+    (obj, padded_obj)
+}
+
+#[test]
+fn rd_scores_the_grid_and_encoded_series_and_gives_their_delta() {
+    let tmp = tempfile::tempdir().unwrap();
+    let source = write_source(tmp.path());
+    let (jpeg, padded): (Vec<PathBuf>, Vec<PathBuf>) = QUALITIES
+        .iter()
+        .map(|&tq| encode(&source, tmp.path(), tq))
+        .unzip();
+    let out = tmp.path().join("rd");
+    let mut args: Vec<String> = [
+        "rd",
+        source.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--grid",
+        "draco",
+        "--lod",
+        "10",
+        "--qp",
+        "7,10",
+        "--qt",
+        "8",
+        "--ts",
+        "128",
+        "--tq",
+        "90",
+        "--bd",
+        "jpeg,padded",
+        "--json",
+        "--encoded",
+        "jpeg",
+    ]
+    .map(String::from)
+    .to_vec();
+    args.extend(jpeg.iter().map(|p| p.display().to_string()));
+    args.extend(["--encoded".into(), "padded".into()]);
+    args.extend(padded.iter().map(|p| p.display().to_string()));
+    let run = tmqa(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+
+    // The CSV: one row per stimulus, in the series' order, with its columns.
+    let csv = std::fs::read_to_string(out.join("rd.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("series,file,bytes,score,mos"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let series: Vec<&str> = rows.iter().map(|r| r[0]).collect();
+    assert_eq!(
+        series,
+        [["draco"; 2].as_slice(), &["jpeg"; 5], &["padded"; 5]].concat()
+    );
+    assert!(
+        rows[0][1].ends_with("pebble_simpL10_qp7_qt8.obj"),
+        "{}",
+        rows[0][1]
+    );
+    for k in 0..QUALITIES.len() {
+        let (j, p) = (&rows[2 + k], &rows[7 + k]);
+        assert_eq!(j[1], jpeg[k].display().to_string());
+        let (jb, pb): (u64, u64) = (j[2].parse().unwrap(), p[2].parse().unwrap());
+        let pad = (jb as f64 * PADDING).round() as u64;
+        assert_eq!(pb, jb + pad, "the padded copy is 5% larger");
+        assert_eq!((j[3], j[4]), (p[3], p[4]), "and scores the same");
+        let mos: f64 = j[4].parse().unwrap();
+        assert!((1.0..=5.0).contains(&mos));
+    }
+    // The grid's sizes are its Draco + JPEG bytes, as its manifest says.
+    let manifest = std::fs::read_to_string(out.join("grid/manifest.csv")).unwrap();
+    let qp7 = manifest.lines().find(|l| l.contains("_qp7_")).unwrap();
+    assert_eq!(qp7.split(',').nth(11), Some(rows[0][2]));
+
+    // The plot is a PNG.
+    let plot = image::open(out.join("rd.png")).unwrap();
+    assert_eq!((plot.width(), plot.height()), (900, 620));
+
+    // The same stimuli 5% larger: BD-rate +5%, and worse at equal size.
+    let bd = &report["bd"];
+    assert_eq!(
+        (bd["anchor"].as_str(), bd["test"].as_str()),
+        (Some("jpeg"), Some("padded"))
+    );
+    let rate = bd["rate_percent"].as_f64().unwrap();
+    let quality = bd["quality"].as_f64().unwrap();
+    assert!((rate - 100.0 * PADDING).abs() < 1e-3, "{bd}");
+    assert!(quality.is_finite() && quality < 0.0, "{bd}");
+    // The jpeg series gets better with every byte: all of it is its front.
+    assert_eq!(report["series"][1]["name"], "jpeg");
+    assert_eq!(report["series"][1]["front"], report["series"][1]["points"]);
+}
+
+#[test]
+fn rd_refuses_bad_input_with_clear_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let source = write_source(tmp.path());
+    let src = source.to_str().unwrap();
+    let out = tmp.path().join("rd");
+    let out = out.to_str().unwrap();
+    let missing = tmp.path().join("missing.glb");
+    let cases: [(&[&str], i32, &str); 5] = [
+        (
+            &[
+                "rd",
+                src,
+                "-o",
+                out,
+                "--encoded",
+                "a",
+                missing.to_str().unwrap(),
+            ],
+            3,
+            "missing.glb: no such file (series a)",
+        ),
+        (
+            &[
+                "rd",
+                src,
+                "-o",
+                out,
+                "--encoded",
+                "a",
+                src,
+                src,
+                src,
+                "--encoded",
+                "b",
+                src,
+                src,
+                src,
+                src,
+                "--bd",
+                "a,b",
+            ],
+            3,
+            "series a has 3 stimuli; the Bjontegaard delta needs at least 4",
+        ),
+        (
+            &["rd", src, "-o", out, "--encoded", "a", src, "--bd", "a,c"],
+            2,
+            "--bd: no series \"c\" (series: a)",
+        ),
+        (&["rd", src, "-o", out, "--qp", "8"], 2, "add --grid SERIES"),
+        (&["rd", src, "-o", out], 2, "nothing to score"),
+    ];
+    for (args, code, message) in cases {
+        let run = tmqa(args);
+        let stderr = text(&run.stderr);
+        assert_eq!(run.status.code(), Some(code), "{args:?}: {stderr}");
+        assert!(stderr.contains(message), "{args:?}: {stderr}");
+    }
+    assert!(
+        !Path::new(out).exists(),
+        "nothing is written before the checks pass"
+    );
+}

@@ -1,0 +1,91 @@
+//! Every stimulus scored against the source with `tmqa-metric`'s pipeline: the source is
+//! rendered and its patch features computed once, then each stimulus pays only for its own
+//! render and features (stimuli are scored in parallel).
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+
+use rayon::prelude::*;
+use tmqa_mesh::{LoadOptions, Mesh};
+use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
+use tmqa_metric::{Metric, PatchRule, Timings};
+use tmqa_render::Renderer;
+
+use crate::front::Point;
+use crate::stimuli::Stimulus;
+use crate::RdError;
+
+/// What scores the stimuli.
+pub struct Scorer<'a> {
+    pub metric: &'a Metric,
+    pub renderer: &'a Renderer,
+    pub views: ViewSet,
+    pub rule: PatchRule,
+}
+
+impl Scorer<'_> {
+    /// Scores `stimuli` against `source`, in the order given; `progress()` is called after
+    /// each. The metric must predict a MOS: the quality axis is the predicted MOS.
+    pub fn score(
+        &self,
+        source: &Mesh,
+        stimuli: &[Stimulus],
+        progress: &(dyn Fn() + Sync),
+    ) -> Result<Vec<Point>, RdError> {
+        let model = &self.metric.model;
+        let mapping = model.mos.ok_or_else(|| {
+            RdError::Usage(format!(
+                "model {} {} predicts no MOS; rate-quality curves need one (tmqa-fused, graphics-lpips)",
+                model.name, model.version
+            ))
+        })?;
+        let mut timings = Timings::default();
+        let cameras = cameras(self.renderer, source, self.views, &mut timings)?;
+        let prepared = PreparedReference::new(
+            self.metric,
+            self.renderer,
+            source,
+            cameras,
+            self.rule,
+            &mut timings,
+        )?;
+        stimuli
+            .par_iter()
+            .map(|stimulus| {
+                let mesh = tmqa_mesh::load_mesh(&stimulus.file, LoadOptions::default())?;
+                let bytes = match stimulus.bytes {
+                    Some(bytes) => bytes,
+                    None => files_size(&mesh.source_files)?,
+                };
+                let scored = prepared.score(
+                    self.metric,
+                    self.renderer,
+                    &mesh,
+                    false,
+                    &mut Timings::default(),
+                )?;
+                progress();
+                Ok(Point {
+                    series: stimulus.series.clone(),
+                    file: stimulus.file.display().to_string(),
+                    bytes,
+                    score: scored.score,
+                    mos: mapping.mos(scored.score),
+                })
+            })
+            .collect()
+    }
+}
+
+/// The total size of the distinct files of `files`.
+fn files_size(files: &[PathBuf]) -> Result<u64, RdError> {
+    let distinct: BTreeSet<&PathBuf> = files.iter().collect();
+    distinct
+        .into_iter()
+        .map(|path| {
+            std::fs::metadata(path)
+                .map(|m| m.len())
+                .map_err(|e| RdError::Input(format!("{}: {e}", path.display())))
+        })
+        .sum()
+}
