@@ -42,20 +42,23 @@ pub enum BdError {
     BadValue { curve: &'static str },
 }
 
-/// The delta of a test curve against an anchor curve.
+/// The delta of a test curve against an anchor curve. Each half needs the curves to overlap
+/// on its axis: curves of one quality range but different sizes have a BD-rate and no
+/// BD-quality (`None`), and the other way round.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Delta {
     /// Mean size change at equal quality, in percent (negative: the test is smaller).
-    pub rate_percent: f64,
+    pub rate_percent: Option<f64>,
     /// Mean quality change at equal size (positive: the test is better).
-    pub quality: f64,
+    pub quality: Option<f64>,
     /// The quality interval BD-rate is averaged over.
-    pub quality_overlap: (f64, f64),
+    pub quality_overlap: Option<(f64, f64)>,
     /// The log10(bytes) interval BD-quality is averaged over.
-    pub log_bytes_overlap: (f64, f64),
+    pub log_bytes_overlap: Option<(f64, f64)>,
 }
 
-/// The delta of `test` against `anchor`, each a list of (bytes, quality) points.
+/// The delta of `test` against `anchor`, each a list of (bytes, quality) points; an error
+/// when the curves overlap on neither axis.
 pub fn delta(anchor: &[(f64, f64)], test: &[(f64, f64)], method: Method) -> Result<Delta, BdError> {
     let log = |points: &[(f64, f64)], curve| -> Result<Vec<(f64, f64)>, BdError> {
         points
@@ -71,13 +74,19 @@ pub fn delta(anchor: &[(f64, f64)], test: &[(f64, f64)], method: Method) -> Resu
     };
     let (anchor, test) = (log(anchor, "the anchor")?, log(test, "the test")?);
     let swap = |points: &[(f64, f64)]| points.iter().map(|&(r, q)| (q, r)).collect::<Vec<_>>();
-    let (rate, quality_overlap) = mean_difference(&swap(&anchor), &swap(&test), method, "quality")?;
-    let (quality, log_bytes_overlap) = mean_difference(&anchor, &test, method, "log10(bytes)")?;
+    let rate = mean_difference(&swap(&anchor), &swap(&test), method, "quality");
+    let quality = mean_difference(&anchor, &test, method, "log10(bytes)");
+    let (rate, quality) = match (rate, quality) {
+        (Err(e), Err(BdError::NoOverlap { .. })) | (Err(e @ BdError::NoOverlap { .. }), Err(_)) => {
+            return Err(e)
+        }
+        (rate, quality) => (rate.ok(), quality.ok()),
+    };
     Ok(Delta {
-        rate_percent: (10f64.powf(rate) - 1.0) * 100.0,
-        quality,
-        quality_overlap,
-        log_bytes_overlap,
+        rate_percent: rate.map(|(d, _)| (10f64.powf(d) - 1.0) * 100.0),
+        quality: quality.map(|(d, _)| d),
+        quality_overlap: rate.map(|(_, o)| o),
+        log_bytes_overlap: quality.map(|(_, o)| o),
     })
 }
 
@@ -228,10 +237,11 @@ fn least_squares_cubic(points: &[(f64, f64)]) -> [f64; 4] {
             .max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs()))
             .expect("rows remain");
         m.swap(col, pivot);
-        for row in col + 1..4 {
-            let factor = m[row][col] / m[col][col];
-            for k in col..5 {
-                m[row][k] -= factor * m[col][k];
+        let pivot_row = m[col];
+        for row in &mut m[col + 1..] {
+            let factor = row[col] / pivot_row[col];
+            for (cell, p) in row.iter_mut().zip(pivot_row).skip(col) {
+                *cell -= factor * p;
             }
         }
     }
@@ -316,11 +326,17 @@ mod tests {
         let half: Vec<(f64, f64)> = anchor.iter().map(|&(b, q)| (b / 2.0, q)).collect();
         for method in [Method::Cubic, Method::Pchip] {
             let d = delta(&anchor, &half, method).unwrap();
-            assert!((d.rate_percent + 50.0).abs() < 1e-9, "{method:?}: {d:?}");
+            assert!(
+                (d.rate_percent.unwrap() + 50.0).abs() < 1e-9,
+                "{method:?}: {d:?}"
+            );
             // Swapped, the anchor needs twice the bytes.
             let d = delta(&half, &anchor, method).unwrap();
-            assert!((d.rate_percent - 100.0).abs() < 1e-9, "{method:?}: {d:?}");
-            assert!(d.quality < 0.0);
+            assert!(
+                (d.rate_percent.unwrap() - 100.0).abs() < 1e-9,
+                "{method:?}: {d:?}"
+            );
+            assert!(d.quality.unwrap() < 0.0);
         }
     }
 
@@ -330,8 +346,11 @@ mod tests {
         let better: Vec<(f64, f64)> = anchor.iter().map(|&(b, q)| (b, q + 0.25)).collect();
         for method in [Method::Cubic, Method::Pchip] {
             let d = delta(&anchor, &better, method).unwrap();
-            assert!((d.quality - 0.25).abs() < 1e-12, "{method:?}: {d:?}");
-            assert!(d.rate_percent < 0.0);
+            assert!(
+                (d.quality.unwrap() - 0.25).abs() < 1e-12,
+                "{method:?}: {d:?}"
+            );
+            assert!(d.rate_percent.unwrap() < 0.0);
         }
     }
 
@@ -351,10 +370,10 @@ mod tests {
         let cubic = delta(&anchor, &test, Method::Cubic).unwrap();
         let pchip = delta(&anchor, &test, Method::Pchip).unwrap();
         for (got, want) in [
-            (cubic.rate_percent, -30.939566807810),
-            (cubic.quality, 0.394880811733),
-            (pchip.rate_percent, -31.360730044810),
-            (pchip.quality, 0.398120813950),
+            (cubic.rate_percent.unwrap(), -30.939566807810),
+            (cubic.quality.unwrap(), 0.394880811733),
+            (pchip.rate_percent.unwrap(), -31.360730044810),
+            (pchip.quality.unwrap(), 0.398120813950),
         ] {
             assert!((got - want).abs() < 1e-9, "{got} against {want}");
         }
@@ -376,6 +395,11 @@ mod tests {
             delta(&four, &far, Method::Pchip),
             Err(BdError::NoOverlap { .. })
         ));
+        // One quality range at ten times the size: a BD-rate (+900%), no BD-quality.
+        let larger: Vec<(f64, f64)> = four.iter().map(|&(b, q)| (b * 10.0, q)).collect();
+        let d = delta(&four, &larger, Method::Cubic).unwrap();
+        assert!((d.rate_percent.unwrap() - 900.0).abs() < 1e-9);
+        assert_eq!((d.quality, d.log_bytes_overlap), (None, None));
         let zero = curve(&[0.0, 2e5, 4e5, 8e5], &[2.0, 3.0, 4.0, 4.5]);
         assert!(matches!(
             delta(&four, &zero, Method::Cubic),

@@ -68,13 +68,14 @@ pub fn plot(path: &Path, points: &[Point], series: &[Series], title: &str) -> st
     chart.save(path)
 }
 
-/// Ticks at 1, 2 and 5 times the powers of ten within `range` (log10 bytes), labelled with
-/// K and M (fewer when they would crowd).
+/// Ticks at 1 to 9 times the powers of ten within `range` (log10 bytes), labelled with K
+/// and M: every multiple over less than a decade, 1, 2 and 5 over a few, powers of ten only
+/// beyond, so that they neither crowd nor leave the axis bare.
 fn size_ticks(chart: &mut Chart, (low, high): (f64, f64)) {
-    let multiples: &[f64] = if high - low > 3.0 {
-        &[1.0]
-    } else {
-        &[1.0, 2.0, 5.0]
+    let multiples: &[f64] = match high - low {
+        span if span > 3.0 => &[1.0],
+        span if span > 1.2 => &[1.0, 2.0, 5.0],
+        _ => &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
     };
     let bottom = chart.py(1.0);
     for decade in low.floor() as i32..=high.ceil() as i32 {

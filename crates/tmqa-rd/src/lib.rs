@@ -146,7 +146,7 @@ pub fn csv(points: &[Point]) -> String {
             p.file.clone()
         };
         text += &format!(
-            "{},{file},{},{:.6},{:.4}\n",
+            "{},{file},{},{:.6},{:.6}\n",
             p.series, p.bytes, p.score, p.mos
         );
     }
@@ -190,10 +190,10 @@ mod tests {
         assert_eq!(series[0].front, [0, 2, 4, 6, 8]);
         let report = bd_report(&points, &series, "big", "small", bd::Method::Cubic).unwrap();
         assert!(
-            (report.delta.rate_percent + 75.0).abs() < 1e-9,
+            (report.delta.rate_percent.unwrap() + 75.0).abs() < 1e-9,
             "{report:?}"
         );
-        assert!(report.delta.quality > 0.0);
+        assert!(report.delta.quality.unwrap() > 0.0);
         assert!(matches!(
             bd_report(&points, &series, "big", "nope", bd::Method::Cubic),
             Err(RdError::Usage(_))
@@ -211,7 +211,7 @@ mod tests {
         p.file = "x,y.glb".into();
         assert_eq!(
             csv(&[p]),
-            "series,file,bytes,score,mos\na,\"x,y.glb\",10,0.100000,4.5000\n"
+            "series,file,bytes,score,mos\na,\"x,y.glb\",10,0.100000,4.500000\n"
         );
     }
 }

@@ -55,7 +55,7 @@ impl Scorer<'_> {
                 let mesh = tmqa_mesh::load_mesh(&stimulus.file, LoadOptions::default())?;
                 let bytes = match stimulus.bytes {
                     Some(bytes) => bytes,
-                    None => files_size(&mesh.source_files)?,
+                    None => files_size(&mesh.source_files),
                 };
                 let scored = prepared.score(
                     self.metric,
@@ -77,15 +77,15 @@ impl Scorer<'_> {
     }
 }
 
-/// The total size of the distinct files of `files`.
-fn files_size(files: &[PathBuf]) -> Result<u64, RdError> {
+/// The total size of the distinct files of `files`. A mesh names its embedded images
+/// `<file>#image<i>`, which are no files: their bytes are in the file already. Every real
+/// file was just read, so what cannot be found is such a name.
+fn files_size(files: &[PathBuf]) -> u64 {
     let distinct: BTreeSet<&PathBuf> = files.iter().collect();
     distinct
         .into_iter()
-        .map(|path| {
-            std::fs::metadata(path)
-                .map(|m| m.len())
-                .map_err(|e| RdError::Input(format!("{}: {e}", path.display())))
-        })
+        .filter_map(|path| std::fs::metadata(path).ok())
+        .filter(|m| m.is_file())
+        .map(|m| m.len())
         .sum()
 }

@@ -201,7 +201,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let series = tmqa_rd::series(&points);
     tmqa_rd::write(&csv_path, tmqa_rd::csv(&points).as_bytes()).map_err(rd_error)?;
-    let title = format!("{}: predicted MOS against size", model_name(&args.source));
+    let name = args
+        .source
+        .file_name()
+        .unwrap_or_default()
+        .to_string_lossy();
+    let title = format!("{name}: predicted MOS against size");
     tmqa_rd::chart::plot(&plot_path, &points, &series, &title)
         .map_err(|e| anyhow!("cannot write {}: {e}", plot_path.display()))?;
     let method = match args.bd_method {
@@ -253,10 +258,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     if let Some(r) = &report {
-        println!(
-            "BD-rate of {} against {} ({:?}): {:+.2}% bytes at equal MOS (over MOS {:.2}..{:.2}); BD-quality {:+.3} MOS at equal size",
-            r.test, r.anchor, r.method, r.delta.rate_percent, r.delta.quality_overlap.0, r.delta.quality_overlap.1, r.delta.quality
-        );
+        let d = &r.delta;
+        match (d.rate_percent, d.quality_overlap) {
+            (Some(rate), Some((low, high))) => println!(
+                "BD-rate of {} against {} ({:?}): {rate:+.2}% bytes at equal MOS (over MOS {low:.2}..{high:.2})",
+                r.test, r.anchor, r.method
+            ),
+            _ => println!("BD-rate: n/a (the fronts do not overlap in MOS)"),
+        }
+        match (d.quality, d.log_bytes_overlap) {
+            (Some(quality), Some((low, high))) => println!(
+                "BD-quality of {} against {}: {quality:+.3} MOS at equal size (over {:.0}..{:.0} bytes)",
+                r.test, r.anchor, 10f64.powf(low), 10f64.powf(high)
+            ),
+            _ => println!("BD-quality: n/a (the fronts do not overlap in size)"),
+        }
     }
     println!(
         "wrote {} and {} ({} stimuli scored in {scoring_s:.1} s with {} {}; {wall_s:.1} s in all)",
