@@ -76,10 +76,17 @@ pub fn delta(anchor: &[(f64, f64)], test: &[(f64, f64)], method: Method) -> Resu
     let swap = |points: &[(f64, f64)]| points.iter().map(|&(r, q)| (q, r)).collect::<Vec<_>>();
     let rate = mean_difference(&swap(&anchor), &swap(&test), method, "quality");
     let quality = mean_difference(&anchor, &test, method, "log10(bytes)");
-    let (rate, quality) = match (rate, quality) {
-        (Err(e), Err(BdError::NoOverlap { .. })) | (Err(e @ BdError::NoOverlap { .. }), Err(_)) => {
-            return Err(e)
+    // A missing overlap costs only its half; any other error, or none overlapping, is the
+    // whole delta's.
+    for result in [&rate, &quality] {
+        if let Err(e) = result {
+            if !matches!(e, BdError::NoOverlap { .. }) {
+                return Err(e.clone());
+            }
         }
+    }
+    let (rate, quality) = match (rate, quality) {
+        (Err(e), Err(_)) => return Err(e),
         (rate, quality) => (rate.ok(), quality.ok()),
     };
     Ok(Delta {
