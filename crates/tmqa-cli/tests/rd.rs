@@ -16,19 +16,20 @@ fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
 
-/// Writes the procedural pebble (about 4000 faces, 256 x 256 texture) as OBJ + MTL + PNG.
+/// The built-in procedural pebble at its coarsest level of detail (2000 faces, its 1024 x 1024
+/// texture as PNG) in `dir/source`, made by `tmqa distort`; returns the OBJ.
 fn write_source(dir: &Path) -> PathBuf {
-    let mesh = tmqa_mesh::procedural::textured_pebble(64, 32, 256);
-    let obj = dir.join("pebble.obj");
-    mesh.materials[0]
-        .texture
-        .as_ref()
-        .unwrap()
-        .image
-        .save(dir.join("pebble.png"))
-        .unwrap();
-    tmqa_mesh::write_obj(&mesh, &obj, &[Some("pebble.png".into())], false).unwrap();
-    obj
+    let out = dir.join("source");
+    let run = tmqa(&[
+        "distort",
+        "builtin:pebble",
+        "--lod",
+        "10",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    out.join("builtin:pebble_simpL10.obj")
 }
 
 /// JPEG qualities of the "jpeg" series: its files grow and its quality rises with them.
@@ -128,7 +129,7 @@ fn rd_scores_the_grid_and_encoded_series_and_gives_their_delta() {
         [["draco"; 2].as_slice(), &["jpeg"; 5], &["padded"; 5]].concat()
     );
     assert!(
-        rows[0][1].ends_with("pebble_simpL10_qp7_qt8.obj"),
+        rows[0][1].ends_with("_simpL10_qp7_qt8.obj"),
         "{}",
         rows[0][1]
     );
@@ -174,53 +175,35 @@ fn rd_refuses_bad_input_with_clear_errors() {
     let out = tmp.path().join("rd");
     let out = out.to_str().unwrap();
     let missing = tmp.path().join("missing.glb");
+    let missing = missing.to_str().unwrap();
+    let three_and_four = [
+        &["--encoded", "a", src, src, src][..],
+        &["--encoded", "b", src, src, src, src, "--bd", "a,b"],
+    ]
+    .concat();
+    // The arguments after `rd SOURCE -o OUT`, the exit code, what the message says.
     let cases: [(&[&str], i32, &str); 5] = [
         (
-            &[
-                "rd",
-                src,
-                "-o",
-                out,
-                "--encoded",
-                "a",
-                missing.to_str().unwrap(),
-            ],
+            &["--encoded", "a", missing],
             3,
             "missing.glb: no such file (series a)",
         ),
         (
-            &[
-                "rd",
-                src,
-                "-o",
-                out,
-                "--encoded",
-                "a",
-                src,
-                src,
-                src,
-                "--encoded",
-                "b",
-                src,
-                src,
-                src,
-                src,
-                "--bd",
-                "a,b",
-            ],
+            &three_and_four,
             3,
             "series a has 3 stimuli; the Bjontegaard delta needs at least 4",
         ),
         (
-            &["rd", src, "-o", out, "--encoded", "a", src, "--bd", "a,c"],
+            &["--encoded", "a", src, "--bd", "a,c"],
             2,
             "--bd: no series \"c\" (series: a)",
         ),
-        (&["rd", src, "-o", out, "--qp", "8"], 2, "add --grid SERIES"),
-        (&["rd", src, "-o", out], 2, "nothing to score"),
+        (&["--qp", "8"], 2, "add --grid SERIES"),
+        (&[], 2, "nothing to score"),
     ];
-    for (args, code, message) in cases {
-        let run = tmqa(args);
+    for (rest, code, message) in cases {
+        let args = [&["rd", src, "-o", out][..], rest].concat();
+        let run = tmqa(&args);
         let stderr = text(&run.stderr);
         assert_eq!(run.status.code(), Some(code), "{args:?}: {stderr}");
         assert!(stderr.contains(message), "{args:?}: {stderr}");

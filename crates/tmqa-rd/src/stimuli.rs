@@ -7,8 +7,8 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use tmqa_distort::dataset::{generate, Shard, Source};
-use tmqa_distort::shard::Table;
 use tmqa_distort::{Distortion, GridLevels};
+use tmqa_study::table::Table;
 
 use crate::RdError;
 
@@ -58,46 +58,24 @@ pub fn encoded(series: &str, files: &[PathBuf]) -> Result<Vec<Stimulus>, RdError
 /// The stimuli a list names: a CSV with a header holding `series` and `file` columns (others
 /// are ignored), files relative to the list's folder.
 pub fn from_list(list: &Path) -> Result<Vec<Stimulus>, RdError> {
-    let bad = |message: String| RdError::Input(format!("{}: {message}", list.display()));
-    let text = std::fs::read_to_string(list).map_err(|e| bad(e.to_string()))?;
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| bad("empty file; the header needs `series` and `file` columns".into()))?
-        .1
-        .split(',')
-        .map(str::trim)
-        .collect();
-    let column = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .ok_or_else(|| bad(format!("no `{name}` column in the header")))
-    };
-    let (series, file) = (column("series")?, column("file")?);
+    let table = Table::read(list).map_err(|e| RdError::Input(e.to_string()))?;
+    let [series, file] = table
+        .columns(["series", "file"])
+        .map_err(|e| RdError::Input(e.to_string()))?;
     let folder = list.parent().unwrap_or(Path::new("."));
     let mut stimuli = Vec::new();
-    for (i, line) in lines {
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != header.len() {
-            return Err(bad(format!(
-                "line {} has {} fields, the header {}",
-                i + 1,
-                fields.len(),
-                header.len()
-            )));
-        }
-        let path = folder.join(fields[file]);
+    for (i, row) in table.rows.iter().enumerate() {
+        let path = folder.join(row[file].trim());
         stimuli.extend(
-            encoded(fields[series], std::slice::from_ref(&path))
-                .map_err(|e| bad(format!("line {}: {e}", i + 1)))?,
+            encoded(row[series].trim(), std::slice::from_ref(&path))
+                .map_err(|e| RdError::Input(format!("{}: line {}: {e}", list.display(), i + 2)))?,
         );
     }
     if stimuli.is_empty() {
-        return Err(bad("no stimuli listed".into()));
+        return Err(RdError::Input(format!(
+            "{}: no stimuli listed",
+            list.display()
+        )));
     }
     Ok(stimuli)
 }
@@ -119,36 +97,19 @@ pub fn grid(
         .map(|d| d.stimulus_name(&model))
         .collect();
     // The manifest also holds the rows of earlier runs' grids: only this grid's are taken.
-    let table = Table::read(&summary.manifest)?;
-    let header: Vec<&str> = table.header.split(',').collect();
-    let column = |name: &str| {
-        header.iter().position(|h| *h == name).ok_or_else(|| {
-            RdError::Input(format!(
-                "{}: no `{name}` column",
-                summary.manifest.display()
-            ))
-        })
-    };
-    let (stimulus, bytes, path) = (column("stimulus")?, column("total_bytes")?, column("path")?);
-    table
-        .rows
-        .iter()
-        .map(|row| row.split(',').collect::<Vec<_>>())
-        .filter(|fields| fields.get(stimulus).is_some_and(|s| wanted.contains(*s)))
-        .map(|fields| {
-            let size = fields.get(bytes).and_then(|b| b.parse().ok());
-            match (size, fields.get(path)) {
-                (Some(size), Some(file)) => Ok(Stimulus {
-                    series: series.to_owned(),
-                    file: root.join(file),
-                    bytes: Some(size),
-                }),
-                _ => Err(RdError::Input(format!(
-                    "{}: a malformed row for {}",
-                    summary.manifest.display(),
-                    fields[stimulus]
-                ))),
-            }
+    let manifest = |e: tmqa_study::FormatError| RdError::Input(e.to_string());
+    let table = Table::read(&summary.manifest).map_err(manifest)?;
+    let [stimulus, bytes, path] = table
+        .columns(["stimulus", "total_bytes", "path"])
+        .map_err(manifest)?;
+    (0..table.rows.len())
+        .filter(|&i| wanted.contains(&table.rows[i][stimulus]))
+        .map(|i| {
+            Ok(Stimulus {
+                series: series.to_owned(),
+                file: root.join(&table.rows[i][path]),
+                bytes: Some(table.number(i, bytes).map_err(manifest)? as u64),
+            })
         })
         .collect()
 }
