@@ -176,13 +176,17 @@ fn rd_refuses_bad_input_with_clear_errors() {
     let out = out.to_str().unwrap();
     let missing = tmp.path().join("missing.glb");
     let missing = missing.to_str().unwrap();
+    let list = tmp.path().join("list.csv");
+    std::fs::write(&list, format!("series,path\na,{src}\n")).unwrap();
+    let list = list.to_str().unwrap();
     let three_and_four = [
         &["--encoded", "a", src, src, src][..],
         &["--encoded", "b", src, src, src, src, "--bd", "a,b"],
     ]
     .concat();
     // The arguments after `rd SOURCE -o OUT`, the exit code, what the message says.
-    let cases: [(&[&str], i32, &str); 5] = [
+    let cases: [(&[&str], i32, &str); 6] = [
+        (&["--list", list], 3, "list.csv: no `file` column"),
         (
             &["--encoded", "a", missing],
             3,
