@@ -217,3 +217,66 @@ fn rd_refuses_bad_input_with_clear_errors() {
         "nothing is written before the checks pass"
     );
 }
+
+/// On the smithsonian scan of ../shared (100k faces, 2048 x 2048 texture), when it is there: a
+/// grid of two levels of detail at two position bits, sized as its manifest says, where the
+/// 31k-face level at 11 bits is seen as better than the 2000-face level at 8 bits.
+#[test]
+fn rd_on_the_shared_scan() {
+    let scan = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/models/smithsonian_usnm1145291/model.obj");
+    if !scan.exists() {
+        println!(
+            "skipped: {} is not there (../shared missing)",
+            scan.display()
+        );
+        return;
+    }
+    println!("ran on shared model {}", scan.display());
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("rd");
+    let run = tmqa(&[
+        "rd",
+        scan.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--grid",
+        "draco",
+        "--lod",
+        "7,10",
+        "--qp",
+        "8,11",
+        "--qt",
+        "10",
+        "--ts",
+        "2048",
+        "--tq",
+        "75",
+        "--json",
+    ]);
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let points = report["points"].as_array().unwrap();
+    let mos = |name: &str| {
+        let point = points
+            .iter()
+            .find(|p| p["file"].as_str().unwrap().ends_with(name))
+            .unwrap();
+        point["mos"].as_f64().unwrap()
+    };
+    assert_eq!(points.len(), 4);
+    assert!(
+        mos("model_simpL7_qp11_qt10.obj") > mos("model_simpL10_qp8_qt10.obj"),
+        "{points:?}"
+    );
+    // Each stimulus's size is its manifest row's total_bytes (its path is the row's last field).
+    let manifest = std::fs::read_to_string(out.join("grid/manifest.csv")).unwrap();
+    for row in manifest.lines().skip(1) {
+        let fields: Vec<&str> = row.split(',').collect();
+        let point = points
+            .iter()
+            .find(|p| p["file"].as_str().unwrap().ends_with(fields[12]))
+            .unwrap();
+        assert_eq!(point["bytes"].to_string(), fields[11], "{row}");
+    }
+}
