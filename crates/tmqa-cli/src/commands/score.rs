@@ -104,7 +104,7 @@ fn fraction(value: &str) -> Result<f64, String> {
 const MAX_SCORED_IMAGE_PIXELS: u64 = 4096 * 4096;
 
 /// `--model`: an embedded name is taken as it is; anything else must be a path that exists.
-fn model_name(value: &str) -> Result<String, String> {
+pub fn model_name(value: &str) -> Result<String, String> {
     if EMBEDDED.iter().any(|m| m.name == value) || Path::new(value).exists() {
         Ok(value.to_owned())
     } else {
@@ -335,11 +335,11 @@ fn report(
 ) -> anyhow::Result<()> {
     let score = tmqa_metric::score::mean_over_views(&scored.distances);
     let views = &scored.views;
-    if let Some(out) = &args.heatmap {
-        write_png(out, &heatmap::draw(&renders[0], &views[0]))?;
-    }
     let model = &metric.model;
     let mos = model.mos.map(|m| m.mos(score));
+    if let Some(out) = &args.heatmap {
+        write_png(out, &heatmap::draw(&renders[0], &views[0], mos))?;
+    }
     let cameras = times.get_mut("cameras").map(serde_json::Value::take);
     if let Some(map) = times.as_object_mut() {
         map.remove("cameras");
