@@ -1,4 +1,5 @@
-//! Uniform quantization of positions (`qp`) and texture coordinates (`qt`) with Draco's
+//! Uniform quantization of positions (`qp`), texture coordinates (`qt`) and vertex colours
+//! (fixed [`COLOUR_QUANTIZATION_BITS`], with the positions) with Draco's
 //! semantics (paper section 3.3), reproduced in Rust so that a stimulus's dequantized values are
 //! bit for bit what Google's decoder returns.
 //!
@@ -18,6 +19,15 @@ use glam::{Vec2, Vec3};
 use tmqa_mesh::Mesh;
 
 use crate::{DistortError, QuantizationBits};
+
+/// Bits of Draco's COLOR attribute, quantized whenever the positions are (a colour belongs to
+/// its vertex; the paper's grid has no colour parameter, section 3.3). The colours are linear
+/// light, where 8 bits band visibly in the shadows: one step of 1/255 near black is 12.9
+/// steps of the 8-bit sRGB image the viewer sees (the sRGB curve's slope there is 12.92).
+/// At 10 bits it is 3.2 steps near black and under one step above 1% linear light (sRGB
+/// code 25), which is where scans' colours lie; 12 bits would cost more colour data for
+/// steps nobody sees.
+pub const COLOUR_QUANTIZATION_BITS: u32 = 10;
 
 /// The quantization grid of one attribute with `N` components: what Draco stores in the
 /// bitstream (`min_values`, `range`, `quantization_bits`).
@@ -92,8 +102,22 @@ pub fn uv_grid(mesh: &Mesh, bits: QuantizationBits) -> Result<Grid<2>, DistortEr
     Grid::fit(used.map(|i| mesh.uvs[i].to_array()), bits).ok_or(DistortError::EmptyMesh)
 }
 
+/// The grid of the colours of the positions that faces use ([`COLOUR_QUANTIZATION_BITS`]);
+/// `None` for a mesh without colours.
+pub fn colour_grid(mesh: &Mesh) -> Option<Grid<3>> {
+    if mesh.colors.is_empty() {
+        return None;
+    }
+    let used = used_indices(
+        mesh.positions.len(),
+        mesh.triangles.iter().flat_map(|t| t.position),
+    );
+    let bits = QuantizationBits::new(COLOUR_QUANTIZATION_BITS).expect("a valid bit count");
+    Grid::fit(used.map(|i| mesh.colors[i].to_array()), bits)
+}
+
 /// `mesh` with positions quantized to `qp` bits and texture coordinates to `qt` bits (either
-/// may be left out). Connectivity, normals and materials are untouched; every value is
+/// may be left out), and, with the positions, vertex colours to [`COLOUR_QUANTIZATION_BITS`]. Connectivity, normals and materials are untouched; every value is
 /// replaced by its Draco-decoded counterpart, including values no face uses (snapped to
 /// the grid of the used ones).
 pub fn quantize_mesh(
@@ -106,6 +130,11 @@ pub fn quantize_mesh(
         let grid = position_grid(mesh, bits)?;
         for p in &mut out.positions {
             *p = Vec3::from_array(grid.snap(p.to_array()));
+        }
+        if let Some(grid) = colour_grid(mesh) {
+            for c in &mut out.colors {
+                *c = Vec3::from_array(grid.snap(c.to_array()));
+            }
         }
     }
     if let Some(bits) = qt {

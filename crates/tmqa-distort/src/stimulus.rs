@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use tmqa_mesh::{Mesh, Triangle};
 
-use crate::quantize::quantize_mesh;
+use crate::quantize::{quantize_mesh, COLOUR_QUANTIZATION_BITS};
 use crate::texture::{decode_jpeg, encode_jpeg, resize_lanczos, rgba_to_rgb};
 use crate::{
     simplify, DistortError, Distortion, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
@@ -21,7 +21,8 @@ pub const DRACO_COMPRESSION_LEVEL: u32 = 7;
 /// A distorted mesh and the size of its Draco bitstream.
 #[derive(Clone, Debug)]
 pub struct DistortedMesh {
-    /// Positions and UVs as Draco's decoder returns them; no normals are written.
+    /// Positions, UVs and vertex colours as Draco's decoder returns them; no normals are
+    /// written.
     pub mesh: Mesh,
     pub draco_bytes: usize,
 }
@@ -94,8 +95,9 @@ pub(crate) fn check_quantizable(mesh: &Mesh, bits: QuantizationBits) -> Result<(
     ))
 }
 
-/// The size in bytes of `mesh` (connectivity, positions, texture coordinates) encoded by
-/// Draco at `qp`/`qt` and compression level 7.
+/// The size in bytes of `mesh` (connectivity, positions, texture coordinates, vertex colours)
+/// encoded by Draco at `qp`/`qt` (colours at [`COLOUR_QUANTIZATION_BITS`] when `qp` is given)
+/// and compression level 7.
 pub fn draco_size(
     mesh: &Mesh,
     qp: Option<QuantizationBits>,
@@ -108,15 +110,18 @@ pub fn draco_size(
     let uvs: Vec<[f32; 2]> = mesh.uvs.iter().map(|t| t.to_array()).collect();
     let position_corners: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.position).collect();
     let uv_corners: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.uv).collect();
+    let colours: Vec<[f32; 3]> = mesh.colors.iter().map(|c| c.to_array()).collect();
     let corner_mesh = tmqa_draco::CornerMesh {
         positions: &positions,
         uvs: &uvs,
         position_corners: &position_corners,
         uv_corners: &uv_corners,
+        colours: &colours,
     };
     let options = tmqa_draco::EncodeOptions {
         position_bits: qp.map(QuantizationBits::get),
         uv_bits: qt.map(QuantizationBits::get),
+        colour_bits: qp.map(|_| COLOUR_QUANTIZATION_BITS),
         compression_level: DRACO_COMPRESSION_LEVEL,
     };
     Ok(tmqa_draco::encode(&corner_mesh, options)?.len())
@@ -302,7 +307,7 @@ impl Stimulus {
     }
 }
 
-/// `mesh` with only the positions and UVs that faces use, renumbered in order of first use
+/// `mesh` with only the positions (and their colours) and UVs that faces use, renumbered in order of first use
 /// (vertex counts and files then describe the stimulus, not the simplifier's leftovers).
 pub fn compact(mesh: &Mesh) -> Mesh {
     fn renumber(len: usize, corners: impl Iterator<Item = u32>) -> (Vec<u32>, Vec<usize>) {
@@ -325,8 +330,14 @@ pub fn compact(mesh: &Mesh) -> Mesh {
         mesh.normals.len(),
         mesh.triangles.iter().flat_map(|t| t.normal),
     );
+    let colors = if mesh.colors.is_empty() {
+        Vec::new()
+    } else {
+        kept_positions.iter().map(|&i| mesh.colors[i]).collect()
+    };
     Mesh {
         positions: kept_positions.iter().map(|&i| mesh.positions[i]).collect(),
+        colors,
         uvs: kept_uvs.iter().map(|&i| mesh.uvs[i]).collect(),
         normals: kept_normals.iter().map(|&i| mesh.normals[i]).collect(),
         triangles: mesh

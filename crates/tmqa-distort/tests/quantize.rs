@@ -158,10 +158,12 @@ fn matches_libdraco_decoder_on_a_textured_mesh() {
             uvs: &uvs,
             position_corners: &pc,
             uv_corners: &tc,
+            colours: &[],
         };
         let options = tmqa_draco::EncodeOptions {
             position_bits: Some(qp),
             uv_bits: Some(qt),
+            colour_bits: None,
             compression_level: 7,
         };
         let decoded = tmqa_draco::decode(

@@ -72,10 +72,12 @@ fn smithsonian_quantization_is_bit_exact_with_libdraco() {
             uvs: &uvs,
             position_corners: &pc,
             uv_corners: &tc,
+            colours: &[],
         };
         let options = tmqa_draco::EncodeOptions {
             position_bits: Some(qp),
             uv_bits: Some(qt),
+            colour_bits: None,
             compression_level: 7,
         };
         let decoded = tmqa_draco::decode(

@@ -1,5 +1,6 @@
 // A C interface to Google's Draco (Debian's libdraco-dev, 1.5.5) for tmqa: encode a
-// corner-indexed triangle mesh (positions + texture coordinates) and decode a bitstream.
+// corner-indexed triangle mesh (positions, texture coordinates, vertex colours) and decode a
+// bitstream.
 //
 // The mesh is handed to Draco the way draco_encoder's OBJ reader (io/obj_decoder.cc) hands
 // it over: one point per face corner, attribute values mapped explicitly, then values and
@@ -47,11 +48,13 @@ extern "C" {
 // Encodes the mesh; quantization bits of 0 leave that attribute unquantized; |speed| is
 // Draco's encoding/decoding speed (draco_encoder's -cl N means speed 10 - N). On success
 // returns 0 and a malloc'd buffer in |out| (free with tmqa_draco_free).
+// |colours| (RGB, one per position, indexed by |position_corners|) may be null; |qc| is
+// their quantization bits, 0 for none.
 int tmqa_draco_encode(const float *positions, uint32_t num_positions, const float *uvs,
                       uint32_t num_uvs, const uint32_t *position_corners,
-                      const uint32_t *uv_corners, uint32_t num_faces, int qp, int qt,
-                      int speed, unsigned char **out, size_t *out_len, char *message,
-                      size_t message_len) {
+                      const uint32_t *uv_corners, uint32_t num_faces, const float *colours,
+                      int qp, int qt, int qc, int speed, unsigned char **out,
+                      size_t *out_len, char *message, size_t message_len) {
   try {
     const uint32_t num_corners = 3 * num_faces;
     draco::Mesh mesh;
@@ -66,6 +69,10 @@ int tmqa_draco_encode(const float *positions, uint32_t num_positions, const floa
       add_corner_attribute(&mesh, draco::GeometryAttribute::TEX_COORD, 2, uvs, num_uvs,
                            uv_corners, num_corners);
     }
+    if (colours != nullptr) {
+      add_corner_attribute(&mesh, draco::GeometryAttribute::COLOR, 3, colours, num_positions,
+                           position_corners, num_corners);
+    }
     if (!mesh.DeduplicateAttributeValues()) {
       set_message(message, message_len, "attribute deduplication failed");
       return 1;
@@ -75,6 +82,7 @@ int tmqa_draco_encode(const float *positions, uint32_t num_positions, const floa
     encoder.SetSpeedOptions(speed, speed);
     if (qp > 0) encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION, qp);
     if (qt > 0) encoder.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, qt);
+    if (qc > 0) encoder.SetAttributeQuantization(draco::GeometryAttribute::COLOR, qc);
     draco::EncoderBuffer buffer;
     const draco::Status status = encoder.EncodeMeshToBuffer(mesh, &buffer);
     if (!status.ok()) {
@@ -98,13 +106,15 @@ struct TmqaDracoMesh {
   uint32_t num_faces;
   float *positions;  // 3 * num_points
   float *uvs;        // 2 * num_points, or null
+  float *colours;    // 3 * num_points (RGB; an alpha component is dropped), or null
   uint32_t *faces;   // 3 * num_faces point indices
 };
 
-// Decodes a Draco mesh. |position_id| and |uv_id| are attribute unique ids (as glTF's
-// KHR_draco_mesh_compression names them), or -1 for the first attribute of that type.
+// Decodes a Draco mesh. |position_id|, |uv_id| and |colour_id| are attribute unique ids (as
+// glTF's KHR_draco_mesh_compression names them), or -1 for the first attribute of that type.
 int tmqa_draco_decode(const unsigned char *data, size_t len, int position_id, int uv_id,
-                      TmqaDracoMesh **out, char *message, size_t message_len) {
+                      int colour_id, TmqaDracoMesh **out, char *message,
+                      size_t message_len) {
   try {
     draco::DecoderBuffer buffer;
     buffer.Init(reinterpret_cast<const char *>(data), len);
@@ -128,6 +138,11 @@ int tmqa_draco_decode(const unsigned char *data, size_t len, int position_id, in
       set_message(message, message_len, "the Draco texture coordinates do not have 2 components");
       return 1;
     }
+    const draco::PointAttribute *colour = find(colour_id, draco::GeometryAttribute::COLOR);
+    if (colour != nullptr && colour->num_components() != 3 && colour->num_components() != 4) {
+      set_message(message, message_len, "the Draco colours do not have 3 or 4 components");
+      return 1;
+    }
     auto *result = static_cast<TmqaDracoMesh *>(std::calloc(1, sizeof(TmqaDracoMesh)));
     result->num_points = mesh->num_points();
     result->num_faces = mesh->num_faces();
@@ -136,7 +151,14 @@ int tmqa_draco_decode(const unsigned char *data, size_t len, int position_id, in
     if (uv != nullptr) {
       result->uvs = static_cast<float *>(std::malloc(sizeof(float) * 2 * (result->num_points + 1)));
     }
+    if (colour != nullptr) {
+      result->colours = static_cast<float *>(std::malloc(sizeof(float) * 3 * (result->num_points + 1)));
+    }
     for (draco::PointIndex p(0); p < mesh->num_points(); ++p) {
+      if (colour != nullptr) {
+        // ConvertValue maps normalized integers to [0, 1]; the first 3 components are RGB.
+        colour->ConvertValue<float>(colour->mapped_index(p), 3, result->colours + 3 * size_t(p.value()));
+      }
       position->ConvertValue<float>(position->mapped_index(p), 3, result->positions + 3 * size_t(p.value()));
       if (uv != nullptr) {
         uv->ConvertValue<float>(uv->mapped_index(p), 2, result->uvs + 2 * size_t(p.value()));
@@ -161,6 +183,7 @@ void tmqa_draco_free_mesh(TmqaDracoMesh *mesh) {
   if (mesh == nullptr) return;
   std::free(mesh->positions);
   std::free(mesh->uvs);
+  std::free(mesh->colours);
   std::free(mesh->faces);
   std::free(mesh);
 }

@@ -1,6 +1,6 @@
-//! Google's Draco mesh codec for tmqa: encode a textured triangle mesh to a real Draco
-//! bitstream (whose size is the stimulus's mesh size, paper section 3.3) and decode Draco
-//! bitstreams (glTF's `KHR_draco_mesh_compression`, and the tests' reference).
+//! Google's Draco mesh codec for tmqa: encode a textured, optionally vertex-coloured, triangle
+//! mesh to a real Draco bitstream (whose size is the stimulus's mesh size, paper section 3.3)
+//! and decode Draco bitstreams (glTF's `KHR_draco_mesh_compression`, and the tests' reference).
 //!
 //! Draco itself is Debian's `libdraco-dev` 1.5.5, linked statically through a small C++ shim
 //! (`native/draco_shim.cc`), so the bitstream is byte for byte what `draco_encoder` writes.
@@ -19,6 +19,9 @@ pub struct CornerMesh<'a> {
     pub position_corners: &'a [u32],
     /// `3 * faces` indices into `uvs` (ignored when `uvs` is empty).
     pub uv_corners: &'a [u32],
+    /// One RGB colour per position (Draco's COLOR attribute, indexed by `position_corners`),
+    /// or empty for a mesh without colours.
+    pub colours: &'a [[f32; 3]],
 }
 
 /// Encoder settings, as `draco_encoder`'s `-qp`, `-qt` and `-cl` flags.
@@ -28,27 +31,32 @@ pub struct EncodeOptions {
     pub position_bits: Option<u32>,
     /// Texture coordinate quantization bits (1..=30), `None` for unquantized floats.
     pub uv_bits: Option<u32>,
+    /// Colour quantization bits (1..=30), `None` for unquantized floats.
+    pub colour_bits: Option<u32>,
     /// Compression level 0..=10 (`draco_encoder`'s default is 7).
     pub compression_level: u32,
 }
 
 impl Default for EncodeOptions {
-    /// `draco_encoder`'s defaults: `-qp 11 -qt 10 -cl 7`.
+    /// `draco_encoder`'s defaults: `-qp 11 -qt 10 -cl 7`, and colours unquantized (it reads
+    /// none from OBJ).
     fn default() -> Self {
         EncodeOptions {
             position_bits: Some(11),
             uv_bits: Some(10),
+            colour_bits: None,
             compression_level: 7,
         }
     }
 }
 
 /// A decoded mesh in Draco's point-indexed form: point `i` has position `positions[i]`
-/// and, when the stream has texture coordinates, `uvs[i]`.
+/// and, when the stream has texture coordinates and colours, `uvs[i]` and `colours[i]` (RGB).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointMesh {
     pub positions: Vec<[f32; 3]>,
     pub uvs: Option<Vec<[f32; 2]>>,
+    pub colours: Option<Vec<[f32; 3]>>,
     pub faces: Vec<[u32; 3]>,
 }
 
@@ -58,6 +66,7 @@ pub struct PointMesh {
 pub struct AttributeIds {
     pub position: Option<u32>,
     pub uv: Option<u32>,
+    pub colour: Option<u32>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -74,6 +83,7 @@ struct RawPointMesh {
     num_faces: u32,
     positions: *mut f32,
     uvs: *mut f32,
+    colours: *mut f32,
     faces: *mut u32,
 }
 
@@ -86,8 +96,10 @@ unsafe extern "C" {
         position_corners: *const u32,
         uv_corners: *const u32,
         num_faces: u32,
+        colours: *const f32,
         qp: c_int,
         qt: c_int,
+        qc: c_int,
         speed: c_int,
         out: *mut *mut u8,
         out_len: *mut usize,
@@ -100,6 +112,7 @@ unsafe extern "C" {
         len: usize,
         position_id: c_int,
         uv_id: c_int,
+        colour_id: c_int,
         out: *mut *mut RawPointMesh,
         message: *mut c_char,
         message_len: usize,
@@ -140,6 +153,14 @@ pub fn encode(mesh: &CornerMesh, options: EncodeOptions) -> Result<Vec<u8>, Drac
             "position and texture-coordinate corners differ in number".into(),
         ));
     }
+    let has_colours = !mesh.colours.is_empty();
+    if has_colours && mesh.colours.len() != mesh.positions.len() {
+        return Err(DracoError::InvalidInput(format!(
+            "{} colours for {} positions",
+            mesh.colours.len(),
+            mesh.positions.len()
+        )));
+    }
     if mesh
         .position_corners
         .iter()
@@ -162,6 +183,7 @@ pub fn encode(mesh: &CornerMesh, options: EncodeOptions) -> Result<Vec<u8>, Drac
     }
     let qp = check_bits("position", options.position_bits)?;
     let qt = check_bits("texture coordinate", options.uv_bits)?;
+    let qc = check_bits("colour", options.colour_bits)?;
     let mut out: *mut u8 = std::ptr::null_mut();
     let mut len = 0usize;
     let mut text = [0 as c_char; MESSAGE_LEN];
@@ -184,8 +206,14 @@ pub fn encode(mesh: &CornerMesh, options: EncodeOptions) -> Result<Vec<u8>, Drac
                 std::ptr::null()
             },
             (corners / 3) as u32,
+            if has_colours {
+                mesh.colours.as_ptr().cast()
+            } else {
+                std::ptr::null()
+            },
             qp,
             qt,
+            qc,
             10 - options.compression_level as c_int,
             &mut out,
             &mut len,
@@ -207,13 +235,15 @@ pub fn decode(bytes: &[u8], ids: AttributeIds) -> Result<PointMesh, DracoError> 
     let mut raw: *mut RawPointMesh = std::ptr::null_mut();
     let mut text = [0 as c_char; MESSAGE_LEN];
     // SAFETY: on success the shim returns a mesh whose arrays hold 3 * num_points,
-    // 2 * num_points (or null) and 3 * num_faces values; it is freed once, here.
+    // 2 * num_points (or null), 3 * num_points (or null) and 3 * num_faces values; it is
+    // freed once, here.
     unsafe {
         if tmqa_draco_decode(
             bytes.as_ptr(),
             bytes.len(),
             id(ids.position),
             id(ids.uv),
+            id(ids.colour),
             &mut raw,
             text.as_mut_ptr(),
             MESSAGE_LEN,
@@ -226,11 +256,14 @@ pub fn decode(bytes: &[u8], ids: AttributeIds) -> Result<PointMesh, DracoError> 
         let positions = std::slice::from_raw_parts(m.positions.cast::<[f32; 3]>(), points).to_vec();
         let uvs = (!m.uvs.is_null())
             .then(|| std::slice::from_raw_parts(m.uvs.cast::<[f32; 2]>(), points).to_vec());
+        let colours = (!m.colours.is_null())
+            .then(|| std::slice::from_raw_parts(m.colours.cast::<[f32; 3]>(), points).to_vec());
         let faces = std::slice::from_raw_parts(m.faces.cast::<[u32; 3]>(), faces).to_vec();
         tmqa_draco_free_mesh(raw);
         Ok(PointMesh {
             positions,
             uvs,
+            colours,
             faces,
         })
     }

@@ -46,12 +46,14 @@ fn lossless_roundtrip_keeps_every_corner() {
         uvs: &uvs,
         position_corners: &pc,
         uv_corners: &tc,
+        colours: &[],
     };
     let bytes = encode(
         &mesh,
         EncodeOptions {
             position_bits: None,
             uv_bits: None,
+            colour_bits: None,
             compression_level: 7,
         },
     )
@@ -90,12 +92,14 @@ fn quantization_shrinks_the_stream() {
         uvs: &uvs,
         position_corners: &pc,
         uv_corners: &tc,
+        colours: &[],
     };
     let coarse = encode(
         &mesh,
         EncodeOptions {
             position_bits: Some(7),
             uv_bits: Some(6),
+            colour_bits: None,
             compression_level: 7,
         },
     )
@@ -105,6 +109,7 @@ fn quantization_shrinks_the_stream() {
         EncodeOptions {
             position_bits: Some(14),
             uv_bits: Some(12),
+            colour_bits: None,
             compression_level: 7,
         },
     )
@@ -125,6 +130,7 @@ fn bad_input_is_an_error_not_a_crash() {
         uvs: &uvs,
         position_corners: &pc,
         uv_corners: &tc,
+        colours: &[],
     };
     assert!(encode(
         &mesh,
@@ -149,4 +155,84 @@ fn bad_input_is_an_error_not_a_crash() {
     };
     assert!(encode(&broken, EncodeOptions::default()).is_err());
     assert!(decode(b"not a draco stream", AttributeIds::default()).is_err());
+}
+
+/// A colour for each position of the grid: smooth in x and y, so that every point differs.
+fn grid_colours(positions: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    positions
+        .iter()
+        .map(|p| {
+            [
+                0.5 + 0.4 * p[0].sin(),
+                0.25 + 0.2 * p[1],
+                0.9 * p[0] * p[1] % 1.0,
+            ]
+        })
+        .map(|c| c.map(|x: f32| x.clamp(0.0, 1.0)))
+        .collect()
+}
+
+#[test]
+fn colours_come_back_exactly_unquantized_and_within_half_a_step_quantized() {
+    let (positions, uvs, pc, tc) = grid(8);
+    let colours = grid_colours(&positions);
+    let mesh = CornerMesh {
+        positions: &positions,
+        uvs: &uvs,
+        position_corners: &pc,
+        uv_corners: &tc,
+        colours: &colours,
+    };
+    for bits in [None, Some(10), Some(6)] {
+        let options = EncodeOptions {
+            colour_bits: bits,
+            position_bits: None,
+            ..Default::default()
+        };
+        let decoded = decode(&encode(&mesh, options).unwrap(), AttributeIds::default()).unwrap();
+        let decoded_colours = decoded.colours.as_ref().expect("the stream has colours");
+        // The largest extent of the colours (Draco's quantization range) over 2^bits - 1, halved.
+        let range = (0..3)
+            .map(|c| {
+                let values = colours.iter().map(|x| x[c]);
+                values.clone().fold(f32::MIN, f32::max) - values.fold(f32::MAX, f32::min)
+            })
+            .fold(0.0f32, f32::max);
+        let tolerance = bits.map_or(0.0, |b| 0.5 * range / ((1 << b) - 1) as f32 * 1.0001);
+        let mut worst = 0.0f32;
+        for (p, c) in decoded.positions.iter().zip(decoded_colours) {
+            let source = positions
+                .iter()
+                .position(|q| q == p)
+                .expect("a source position");
+            for k in 0..3 {
+                worst = worst.max((c[k] - colours[source][k]).abs());
+            }
+        }
+        assert!(
+            worst <= tolerance,
+            "{bits:?} bits: error {worst} > {tolerance}"
+        );
+        if bits == Some(6) {
+            assert!(worst > 0.0, "6-bit colours must change");
+        }
+    }
+    let without = decode(
+        &encode(
+            &CornerMesh {
+                colours: &[],
+                ..mesh
+            },
+            EncodeOptions::default(),
+        )
+        .unwrap(),
+        AttributeIds::default(),
+    )
+    .unwrap();
+    assert!(without.colours.is_none());
+    let too_few = CornerMesh {
+        colours: &colours[1..],
+        ..mesh
+    };
+    assert!(encode(&too_few, EncodeOptions::default()).is_err());
 }

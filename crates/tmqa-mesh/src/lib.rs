@@ -3,13 +3,14 @@
 //! A [`Mesh`] keeps separate index streams for positions, texture coordinates and normals,
 //! exactly like OBJ's `v/vt/vn`, so that UV seams (one position, several UVs) survive
 //! loading, simplification and writing. Materials carry a diffuse texture (`map_Kd`) or a
-//! flat `Kd` colour. [`load_mesh`] reads OBJ and glTF (`.gltf`, `.glb`, Draco-compressed with
+//! flat `Kd` colour; a mesh may also carry linear per-vertex colours. [`load_mesh`] reads OBJ and glTF (`.gltf`, `.glb`, Draco-compressed with
 //! the `draco` feature). Everything that reads or writes files reports errors that name the file.
 //! Files are written atomically ([`atomic_write`]); the temporaries a killed writer leaves are
 //! found and removed by the next run ([`remove_stray_temporaries`]), and [`FileLock`] lets
 //! concurrent runs take turns at a file they share.
 
 mod atomic;
+mod colour;
 mod error;
 mod gltf;
 mod image_file;
@@ -20,6 +21,7 @@ pub mod procedural;
 pub use atomic::{
     atomic_write, atomic_write_bytes, remove_stray_temporaries, temporary_sibling, FileLock,
 };
+pub use colour::{linear_to_srgb, srgb_to_linear};
 pub use error::MeshError;
 pub use gltf::load_gltf;
 pub use image_file::{decode_image, read_image, MAX_TEXTURE_PIXELS};

@@ -44,10 +44,17 @@ impl Material {
 ///
 /// Invariants (checked by [`Mesh::validate`], upheld by the loaders): every index is in
 /// range, every coordinate is finite, `uvs` and `normals` are never empty (a mesh without
-/// texture coordinates holds one `(0, 0)` UV that all corners use).
+/// texture coordinates holds one `(0, 0)` UV that all corners use), `colors` is empty or
+/// holds one colour per position, each component in [0, 1].
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
     pub positions: Vec<Vec3>,
+    /// Per-vertex colours, one per position, or empty for a mesh without them: linear RGB,
+    /// as glTF's `COLOR_0` defines them, multiplying the material's albedo (texture times
+    /// diffuse factor). A colour is a vertex attribute here, like the position it belongs to:
+    /// where colours change abruptly the readers keep separate positions. Alpha is not kept:
+    /// the renders are opaque (paper section 4.2's viewing conditions have no transparency).
+    pub colors: Vec<Vec3>,
     pub uvs: Vec<Vec2>,
     pub normals: Vec<Vec3>,
     pub triangles: Vec<Triangle>,
@@ -201,6 +208,24 @@ impl Mesh {
                 "texture coordinate {} is not finite {:?}",
                 i + 1,
                 self.uvs[i]
+            ));
+        }
+        if !self.colors.is_empty() && self.colors.len() != self.positions.len() {
+            return Err(format!(
+                "{} vertex colours for {} vertices: every vertex needs one, or none may have one",
+                self.colors.len(),
+                self.positions.len()
+            ));
+        }
+        if let Some(i) = self
+            .colors
+            .iter()
+            .position(|c| !(c.cmpge(Vec3::ZERO).all() && c.cmple(Vec3::ONE).all()))
+        {
+            return Err(format!(
+                "vertex {} has the colour {:?}; colour components must be numbers from 0 to 1",
+                i + 1,
+                self.colors[i].to_array()
             ));
         }
         for (k, t) in self.triangles.iter().enumerate() {

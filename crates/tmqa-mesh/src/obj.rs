@@ -211,9 +211,14 @@ fn read_mtl_text(path: &Path) -> Result<String, MeshError> {
 /// Checks what tobj lets through, in one pass over the lines: every face line has at least
 /// three vertices, all of one form (`v`, `v/vt`, `v//vn` or `v/vt/vn`), so that a file cut off
 /// in the middle of a face, or a mangled one, is an error instead of a face silently dropped.
-/// Returns each `usemtl`'s material name and line.
+/// Vertex colours (`v x y z r g b`) are checked here too: tobj stores the colours it finds in
+/// a list of their own, so one vertex without a colour, or with a colour that is not a number,
+/// would shift every later colour onto the wrong vertex. Returns each `usemtl`'s material
+/// name and line.
 fn scan_lines(path: &Path, text: &str) -> Result<Vec<(String, usize)>, MeshError> {
     let mut usemtl = Vec::new();
+    // The first vertex line with a colour and the first without one.
+    let (mut coloured, mut uncoloured) = (None, None);
     for (n, line) in text.lines().enumerate() {
         let bad = |message: String| MeshError::Parse {
             path: path.into(),
@@ -222,6 +227,30 @@ fn scan_lines(path: &Path, text: &str) -> Result<Vec<(String, usize)>, MeshError
         };
         let mut words = line.split_whitespace();
         match words.next() {
+            Some("v") => {
+                let fields: Vec<&str> = words.collect();
+                match fields.len() {
+                    3 | 4 => {
+                        uncoloured.get_or_insert(n + 1);
+                    }
+                    6 => {
+                        coloured.get_or_insert(n + 1);
+                        for field in &fields[3..] {
+                            if !field.parse::<f32>().is_ok_and(|c| (0.0..=1.0).contains(&c)) {
+                                return Err(bad(format!("bad vertex colour '{field}': colour components must be numbers from 0 to 1")));
+                            }
+                        }
+                    }
+                    k => {
+                        return Err(bad(format!(
+                            "bad vertex line: {k} numbers, expected x y z, x y z w or x y z r g b"
+                        )));
+                    }
+                }
+                if let (Some(with), Some(without)) = (coloured, uncoloured) {
+                    return Err(bad(format!("vertex colours on some vertices only (line {with} has one, line {without} has none): every vertex needs one, or none may have one")));
+                }
+            }
             Some("f") => {
                 let corners: Vec<&str> = words.collect();
                 if corners.len() < 3 {
@@ -322,21 +351,36 @@ fn check_materials_in_use(
     Ok(())
 }
 
-/// Merges tobj's per-object meshes into one mesh with welded positions and UVs.
+/// Merges tobj's per-object meshes into one mesh with welded positions and UVs. Vertex
+/// colours (`v x y z r g b`, checked by [`scan_lines`]) are read as sRGB-encoded values, the
+/// way the tools that write them (MeshLab, Blender, photogrammetry exporters) store their
+/// 8-bit display colours divided by 255, and turned into the linear colours of [`Mesh::colors`];
+/// two vertices at one point with different colours stay two.
 fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
     let mut mesh = Mesh::default();
-    let mut position_ids: HashMap<[u32; 3], u32> = HashMap::new();
+    let mut position_ids: HashMap<([u32; 3], [u32; 3]), u32> = HashMap::new();
     let mut uv_ids: HashMap<[u32; 2], u32> = HashMap::new();
     let every_face_has_normals = models.iter().all(|m| !m.mesh.normal_indices.is_empty());
     for model in models {
         let m = &model.mesh;
+        let colour = |k: usize| {
+            m.vertex_color
+                .get(3 * k..3 * k + 3)
+                .map(|c| Vec3::new(c[0], c[1], c[2]).map(crate::srgb_to_linear))
+        };
         let positions: Vec<u32> = m
             .positions
             .chunks_exact(3)
-            .map(|p| {
-                let key = [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()];
+            .enumerate()
+            .map(|(k, p)| (p, colour(k)))
+            .map(|(p, colour)| {
+                let key = (
+                    [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()],
+                    colour.unwrap_or(Vec3::ZERO).to_array().map(f32::to_bits),
+                );
                 *position_ids.entry(key).or_insert_with(|| {
                     mesh.positions.push(Vec3::new(p[0], p[1], p[2]));
+                    mesh.colors.extend(colour);
                     mesh.positions.len() as u32 - 1
                 })
             })
@@ -614,7 +658,8 @@ fn find_line(text: &str, mut bad: impl FnMut(&str, &[&str]) -> bool) -> Option<u
     })
 }
 
-/// Writes `mesh` as OBJ, with an MTL of the same stem beside it.
+/// Writes `mesh` as OBJ, with an MTL of the same stem beside it; vertex colours, when the
+/// mesh has them, as `v x y z r g b` in sRGB (see [`load_obj`]).
 ///
 /// `texture_names[i]` is what material `i`'s `map_Kd` says (a path relative to the MTL);
 /// the caller writes the texture files themselves. Normals are written when asked.
@@ -643,8 +688,16 @@ pub fn write_obj(
     atomic_write(obj_path, |w| {
         writeln!(w, "# written by tmqa {}", env!("CARGO_PKG_VERSION"))?;
         writeln!(w, "mtllib {mtl_name}")?;
-        for p in &mesh.positions {
-            writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+        if mesh.colors.is_empty() {
+            for p in &mesh.positions {
+                writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+            }
+        } else {
+            // sRGB-encoded, as `load_obj` reads them.
+            for (p, c) in mesh.positions.iter().zip(&mesh.colors) {
+                let [r, g, b] = c.to_array().map(crate::linear_to_srgb);
+                writeln!(w, "v {} {} {} {r} {g} {b}", p.x, p.y, p.z)?;
+            }
         }
         for t in &mesh.uvs {
             writeln!(w, "vt {} {}", t.x, t.y)?;

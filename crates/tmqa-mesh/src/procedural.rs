@@ -179,9 +179,84 @@ pub fn textured_pebble(segments: u32, rings: u32, texture_size: u32) -> Mesh {
         diffuse: [1.0; 3],
         texture: Some(texture("pebble", image)),
     };
-    sphere(1.0, segments, rings, material, |d| {
-        1.0 + 0.12 * (3.0 * d.x).sin() * (2.0 * d.y).cos() + 0.05 * (7.0 * d.z + 2.0 * d.x).sin()
-    })
+    sphere(1.0, segments, rings, material, pebble_radius)
+}
+
+/// The pebble's radius in direction `d`: a sphere with two gentle lumps.
+fn pebble_radius(d: Vec3) -> f32 {
+    1.0 + 0.12 * (3.0 * d.x).sin() * (2.0 * d.y).cos() + 0.05 * (7.0 * d.z + 2.0 * d.x).sin()
+}
+
+/// The pebble's shape with vertex colours instead of a texture (paper section 5.3 validates
+/// the metric on vertex-coloured meshes too): an untextured white material, and per vertex a
+/// linear colour with smooth hue changes across the surface and sharp bands around it, so
+/// that simplification that loses the colours shows. About 2 x segments x (rings - 1)
+/// triangles.
+pub fn coloured_pebble(segments: u32, rings: u32) -> Mesh {
+    let mut mesh = sphere(
+        1.0,
+        segments,
+        rings,
+        Material::flat("pebble", [1.0; 3]),
+        pebble_radius,
+    );
+    mesh.colors = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let d = p.normalize_or_zero();
+            let band = if (6.0 * d.y + 2.0 * d.x).sin() > 0.0 {
+                1.0
+            } else {
+                0.35
+            };
+            let hue = Vec3::new(
+                0.5 + 0.5 * (3.0 * d.x).cos(),
+                0.5 + 0.5 * (2.0 * d.z + 1.0).sin(),
+                0.5 + 0.5 * d.y,
+            );
+            (hue * band).clamp(Vec3::ZERO, Vec3::ONE)
+        })
+        .collect();
+    mesh
+}
+
+/// `mesh` with its texture baked into vertex colours: each position takes the colour of
+/// the texel (nearest, repeat wrapping, sRGB decoded to linear) at the UV of the first corner
+/// that uses it, times its material's diffuse factor, and every material loses its texture.
+/// Turns a textured scan into a vertex-coloured one for the tests.
+pub fn bake_texture_to_colours(mesh: &Mesh) -> Mesh {
+    let mut baked = mesh.clone();
+    let mut colours = vec![None; mesh.positions.len()];
+    for t in &mesh.triangles {
+        let material = &mesh.materials[t.material as usize];
+        for c in 0..3 {
+            let slot = &mut colours[t.position[c] as usize];
+            if slot.is_some() {
+                continue;
+            }
+            let texel = material.texture.as_ref().map_or(Vec3::ONE, |texture| {
+                let image = &texture.image;
+                let uv = mesh.uvs[t.uv[c] as usize];
+                // OBJ's v runs up, image rows down.
+                let x = (uv.x.rem_euclid(1.0) * image.width() as f32) as u32;
+                let y = ((1.0 - uv.y).rem_euclid(1.0) * image.height() as f32) as u32;
+                let p = image.get_pixel(x.min(image.width() - 1), y.min(image.height() - 1));
+                Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)
+                    .map(|v| crate::srgb_to_linear(v / 255.0))
+            });
+            *slot = Some(texel * Vec3::from_array(material.diffuse));
+        }
+    }
+    baked.colors = colours
+        .into_iter()
+        .map(|c| c.unwrap_or(Vec3::ONE).clamp(Vec3::ZERO, Vec3::ONE))
+        .collect();
+    for m in &mut baked.materials {
+        m.texture = None;
+        m.diffuse = [1.0; 3];
+    }
+    baked
 }
 
 /// A textured quad as a glTF file: its JSON (buffer `buffer_uri`, base colour texture

@@ -20,10 +20,12 @@ fn draco_glb() -> Vec<u8> {
         uvs: &uvs,
         position_corners: &corners,
         uv_corners: &corners,
+        colours: &[],
     };
     let options = tmqa_draco::EncodeOptions {
         position_bits: None,
         uv_bits: None,
+        colour_bits: None,
         compression_level: 7,
     };
     let mut bin = tmqa_draco::encode(&mesh, options).unwrap();

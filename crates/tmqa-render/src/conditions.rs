@@ -90,21 +90,10 @@ pub const CONDITIONS: Conditions = Conditions {
 
 /// sRGB transfer function, 8-bit code to linear [0, 1].
 pub(crate) fn srgb_to_linear(v: u8) -> f32 {
-    let c = v as f32 / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
+    tmqa_mesh::srgb_to_linear(v as f32 / 255.0)
 }
 
 /// Linear [0, 1] to the nearest 8-bit sRGB code.
 pub(crate) fn linear_to_srgb(l: f32) -> u8 {
-    let l = l.clamp(0.0, 1.0);
-    let c = if l <= 0.0031308 {
-        l * 12.92
-    } else {
-        1.055 * l.powf(1.0 / 2.4) - 0.055
-    };
-    (c * 255.0 + 0.5) as u8
+    (tmqa_mesh::linear_to_srgb(l) * 255.0 + 0.5) as u8
 }

@@ -14,11 +14,13 @@ pub(crate) struct Vertex {
     position: [f32; 3],
     normal: [f32; 3],
     uv: [f32; 2],
+    /// Linear RGB vertex colour; white, and not read, for a mesh without colours.
+    colour: [f32; 3],
 }
 
 impl Vertex {
-    pub(crate) const ATTRIBUTES: [wgpu::VertexAttribute; 3] =
-        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
+    pub(crate) const ATTRIBUTES: [wgpu::VertexAttribute; 4] =
+        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Float32x3];
 }
 
 #[repr(C)]
@@ -108,7 +110,14 @@ impl Renderer {
             };
             let params = MaterialParams {
                 diffuse: [m.diffuse[0], m.diffuse[1], m.diffuse[2], 1.0],
-                flags: [m.texture.is_some() as u32 as f32, 0.0, 0.0, 0.0],
+                // The vertex colours multiply the albedo only where the mesh has them, so that
+                // a mesh without them renders exactly as it did before they existed.
+                flags: [
+                    m.texture.is_some() as u32 as f32,
+                    !mesh.colors.is_empty() as u32 as f32,
+                    0.0,
+                    0.0,
+                ],
             };
             let uniform = self
                 .device
@@ -176,6 +185,10 @@ fn corner_vertices(
                     position: mesh.positions[p as usize].to_array(),
                     normal: normals[p as usize].to_array(),
                     uv: mesh.uvs[uv as usize].to_array(),
+                    colour: mesh
+                        .colors
+                        .get(p as usize)
+                        .map_or([1.0; 3], |c| c.to_array()),
                 });
                 vertices.len() as u32 - 1
             };

@@ -1,4 +1,4 @@
-// Lambertian shading of a textured mesh (tmqa-render). See conditions.rs for the numbers.
+// Lambertian shading of a textured, optionally vertex-coloured, mesh (tmqa-render). See conditions.rs for the numbers.
 
 struct Frame {
     clip_from_object: mat4x4<f32>,
@@ -12,7 +12,7 @@ struct Frame {
 struct MaterialParams {
     // Linear RGB Kd, used when the material has no texture.
     diffuse: vec4<f32>,
-    // x: 1 when the texture holds the albedo.
+    // x: 1 when the texture holds the albedo; y: 1 when the vertex colours multiply it.
     flags: vec4<f32>,
 };
 
@@ -25,6 +25,7 @@ struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) uv: vec2<f32>,
+    @location(3) colour: vec3<f32>,
 };
 
 struct VertexOut {
@@ -32,6 +33,7 @@ struct VertexOut {
     @location(0) view_position: vec3<f32>,
     @location(1) view_normal: vec3<f32>,
     @location(2) uv: vec2<f32>,
+    @location(3) colour: vec3<f32>,
 };
 
 @vertex
@@ -43,6 +45,7 @@ fn vs_main(v: VertexIn) -> VertexOut {
     out.view_normal = (frame.view_from_object * vec4<f32>(v.normal, 0.0)).xyz;
     // OBJ's v runs up the image, texture rows run down.
     out.uv = vec2<f32>(v.uv.x, 1.0 - v.uv.y);
+    out.colour = v.colour;
     return out;
 }
 
@@ -57,6 +60,10 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     var albedo = material.diffuse.rgb;
     if material.flags.x > 0.5 {
         albedo = texel;
+    }
+    // glTF 2.0 section 3.9.2: the base colour times COLOR_0, in linear light.
+    if material.flags.y > 0.5 {
+        albedo = albedo * in.colour;
     }
     if mode == 2u {
         return vec4<f32>(albedo, 1.0);

@@ -8,7 +8,10 @@ use glam::{DVec2, DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 use tmqa_mesh::{Mesh, Triangle};
 
-use super::quadric::{Quadric3, Quadric5};
+use super::quadric::{ColourQuadric, Quadric3, Quadric5};
+
+#[cfg(debug_assertions)]
+mod invariants;
 
 /// Multiplier on the UV scale that makes one UV unit worth its length on the surface.
 const UV_WEIGHT: f64 = 1.0;
@@ -21,6 +24,12 @@ const UV_WEIGHT: f64 = 1.0;
 /// than 1 took the smithsonian scan's L9 RMS from 2.05e-3 to 1.86e-3 of the diagonal.
 const BORDER_WEIGHT: f64 = 1000.0;
 const SEAM_WEIGHT: f64 = 0.1;
+/// What a vertex colour error is worth in position units (the bounding-box diagonal being 1):
+/// a colour off by 1 (black for white, linear light) costs like a vertex off the surface by
+/// this much. meshoptimizer's documentation suggests attribute weights of about 1 on models
+/// scaled to unit size; measured here (see the `coloured` tests in tests/simplify.rs) on the
+/// vertex-coloured pebble and nefertiti baked to colours.
+const COLOUR_WEIGHT: f64 = 1.0;
 /// MeshLab's `qualitythr`: collapses that leave a triangle of worse shape quality cost more.
 const QUALITY_THRESHOLD: f64 = 0.3;
 /// A collapse leaving a triangle of shape quality below this is degenerate and rejected.
@@ -169,6 +178,8 @@ struct Plan {
     position: DVec3,
     /// The locked end, if any: it survives unchanged.
     locked: Option<u32>,
+    /// The merged vertex's colour (zero for a mesh without colours).
+    colour: DVec3,
 }
 
 /// The snapshots still to take, largest target first.
@@ -199,6 +210,8 @@ impl<'t> Levels<'t> {
     /// Snapshots every level whose target the face count has reached.
     fn take_due(&mut self, decimator: &Decimator) {
         while !self.done() && decimator.face_count <= self.targets[self.order[self.next]] {
+            #[cfg(debug_assertions)]
+            decimator.check_invariants();
             self.meshes[self.order[self.next]] = Some(decimator.snapshot());
             self.next += 1;
         }
@@ -207,6 +220,8 @@ impl<'t> Levels<'t> {
     /// Gives the remaining levels the current mesh (no valid collapse was left).
     fn finish(mut self, decimator: &Decimator) -> Vec<Mesh> {
         if !self.done() {
+            #[cfg(debug_assertions)]
+            decimator.check_invariants();
             let last = decimator.snapshot();
             for &i in &self.order[self.next..] {
                 self.meshes[i] = Some(last.clone());
@@ -240,6 +255,11 @@ pub(crate) struct Decimator<'m> {
     wedge_quadric: Vec<Quadric5>,
     wedge_source_uv: Vec<u32>,
     wedge_moved: Vec<bool>,
+
+    /// Per vertex, the working colour and its [`ColourQuadric`]; both empty for a mesh
+    /// without colours.
+    colour: Vec<DVec3>,
+    colour_quadric: Vec<ColourQuadric>,
 
     face_vertices: Vec<[u32; 3]>,
     face_wedges: Vec<[u32; 3]>,
@@ -324,6 +344,24 @@ impl<'m> Decimator<'m> {
             }
         }
 
+        let colour: Vec<DVec3> = source.colors.iter().map(|c| c.as_dvec3()).collect();
+        let mut colour_quadric = vec![ColourQuadric::default(); colour.len()];
+        if !colour.is_empty() {
+            for v in &face_vertices {
+                let corners = v.map(|i| position[i as usize]);
+                let [a, b, c] = corners;
+                let area = 0.5 * (b - a).cross(c - a).length();
+                let quadric = ColourQuadric::triangle(
+                    corners,
+                    v.map(|i| colour[i as usize]),
+                    area * COLOUR_WEIGHT * COLOUR_WEIGHT,
+                );
+                for &i in v {
+                    colour_quadric[i as usize] += &quadric;
+                }
+            }
+        }
+
         let mut decimator = Decimator {
             source,
             centre,
@@ -340,6 +378,8 @@ impl<'m> Decimator<'m> {
             wedge_uv,
             wedge_quadric,
             wedge_source_uv,
+            colour,
+            colour_quadric,
             face_alive: vec![true; face_count],
             face_shape: Vec::new(),
             face_vertices,
@@ -733,22 +773,42 @@ impl<'m> Decimator<'m> {
 
         let (pa, pb) = (self.position[a as usize], self.position[b as usize]);
         let curve = self.curve_quadric[a as usize] + self.curve_quadric[b as usize];
-        let (position, error, quality) = match locked {
+        let colour_quadric = self.merged_colour_quadric(a, b);
+        // The colour at `p` (the locked vertex's own, else the best one) and its error.
+        let colour_at = |p: DVec3, kept: Option<u32>| match &colour_quadric {
+            None => (DVec3::ZERO, 0.0),
+            Some(q) => {
+                let colour = match kept {
+                    Some(v) => self.colour[v as usize],
+                    None => q
+                        .optimal_colour(p, self.colour[a as usize])
+                        .clamp(DVec3::ZERO, DVec3::ONE),
+                };
+                (colour, q.eval(p, colour))
+            }
+        };
+        let (position, error, quality, colour) = match locked {
             Some(v) => {
                 let p = self.position[v as usize];
                 self.solve_uvs(p, s);
+                let (colour, colour_error) = colour_at(p, Some(v));
                 let error = curve.eval(p)
                     + s.groups
                         .iter()
                         .map(|g| g.quadric.eval(p, g.uv))
-                        .sum::<f64>();
-                (p, error, self.ring_quality(a, b, p, s)?)
+                        .sum::<f64>()
+                    + colour_error;
+                (p, error, self.ring_quality(a, b, p, s)?, colour)
             }
             None => {
+                let curve_and_colour = match &colour_quadric {
+                    Some(q) => curve + q.eliminate_colour(),
+                    None => curve,
+                };
                 let reduced = s
                     .groups
                     .iter()
-                    .fold(curve, |q, g| q + g.quadric.eliminate_uv(g.uv));
+                    .fold(curve_and_colour, |q, g| q + g.quadric.eliminate_uv(g.uv));
                 let midpoint = (pa + pb) * 0.5;
                 let mut candidates = [
                     reduced.regularised_minimum(midpoint).unwrap_or(midpoint),
@@ -762,12 +822,14 @@ impl<'m> Decimator<'m> {
                 // free, but UVs held to a chart's outline only slide along it.
                 candidates.into_iter().find_map(|(_, p)| {
                     self.solve_uvs(p, s);
+                    let (colour, colour_error) = colour_at(p, None);
                     let error = curve.eval(p)
                         + s.groups
                             .iter()
                             .map(|g| g.quadric.eval(p, g.uv))
-                            .sum::<f64>();
-                    Some((p, error, self.ring_quality(a, b, p, s)?))
+                            .sum::<f64>()
+                        + colour_error;
+                    Some((p, error, self.ring_quality(a, b, p, s)?, colour))
                 })?
             }
         };
@@ -779,7 +841,19 @@ impl<'m> Decimator<'m> {
             cost,
             position,
             locked,
+            colour,
         })
+    }
+
+    /// The colour quadrics of a and b together; `None` for a mesh without colours.
+    fn merged_colour_quadric(&self, a: u32, b: u32) -> Option<ColourQuadric> {
+        let (qa, qb) = (
+            self.colour_quadric.get(a as usize)?,
+            &self.colour_quadric[b as usize],
+        );
+        let mut merged = *qa;
+        merged += qb;
+        Some(merged)
     }
 
     /// Groups the wedges of a and b into the wedges of the merged vertex: wedges that meet
@@ -1021,12 +1095,20 @@ impl<'m> Decimator<'m> {
 
     /// Performs the collapse that `s` describes; returns the surviving vertex.
     fn execute(&mut self, a: u32, b: u32, plan: Plan, s: &Scratch) -> u32 {
+        #[cfg(debug_assertions)]
+        let before = self.before_collapse(a, b, s);
         let survivor = plan.locked.unwrap_or(a.min(b));
         let removed = if survivor == a { b } else { a };
         let (sv, rv) = (survivor as usize, removed as usize);
         if plan.locked.is_none() {
             self.position[sv] = plan.position;
             self.moved[sv] = true;
+        }
+        if let Some(merged) = self.merged_colour_quadric(a, b) {
+            self.colour_quadric[sv] = merged;
+            if plan.locked.is_none() {
+                self.colour[sv] = plan.colour;
+            }
         }
         for group in &s.groups {
             let w = group.representative as usize;
@@ -1075,6 +1157,8 @@ impl<'m> Decimator<'m> {
         self.kind[rv] = Kind::Removed;
         self.on_border[sv] |= self.on_border[rv];
         self.version[sv] += 1;
+        #[cfg(debug_assertions)]
+        self.check_collapse(&before, survivor, &plan);
         survivor
     }
 
@@ -1104,6 +1188,13 @@ impl<'m> Decimator<'m> {
                     } else {
                         self.source.positions[v]
                     });
+                    if !self.colour.is_empty() {
+                        mesh.colors.push(if self.moved[v] {
+                            self.colour[v].as_vec3()
+                        } else {
+                            self.source.colors[v]
+                        });
+                    }
                 }
                 let w = self.face_wedges[f][c] as usize;
                 if wedge_index[w] == u32::MAX {
@@ -1129,6 +1220,9 @@ impl<'m> Decimator<'m> {
         }
         if mesh.positions.is_empty() {
             mesh.positions.push(Vec3::ZERO);
+            if !self.colour.is_empty() {
+                mesh.colors.push(Vec3::ONE);
+            }
         }
         mesh.compute_smooth_normals();
         mesh

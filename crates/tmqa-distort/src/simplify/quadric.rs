@@ -1,6 +1,7 @@
-//! Error quadrics in f64: the 3D plane quadric (Garland & Heckbert 1997) and the 5D
+//! Error quadrics in f64: the 3D plane quadric (Garland & Heckbert 1997), the 5D
 //! position + texture-coordinate quadric of Garland & Heckbert 1998, "Simplifying surfaces
-//! with color and texture using quadric error metrics", section 3.
+//! with color and texture using quadric error metrics", section 3, and the vertex colour's
+//! attribute quadric.
 //!
 //! A quadric is `Q(x) = xᵀ A x + 2 bᵀ x + c`. The 5D one is kept in blocks over
 //! `(p, t)` = (position, texture coordinate) so that the texture coordinate can be eliminated
@@ -228,6 +229,107 @@ impl Quadric5 {
     }
 }
 
+/// The error of a vertex colour (RGB) as meshoptimizer's attribute-aware simplifier measures
+/// it (Hoppe 1999's attribute quadrics, Kapoulkine's `meshopt_simplifyWithAttributes`): each
+/// face interpolates its corners' colours linearly, `c(p) = G p + d` over its plane, and adds
+/// `weight |G p + d - c|²` for a vertex at `p` with colour `c`. The colour enters linearly
+/// per channel, so it is eliminated in closed form: the best colour at `p` is the weighted
+/// mean of what the faces predict there.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub(crate) struct ColourQuadric {
+    /// `Σ weight |G p + d|²` as a quadric in `p`.
+    predicted: Quadric3,
+    /// Per channel, `Σ weight g_k` (the rows of G) and `Σ weight d_k`.
+    gradient: [DVec3; 3],
+    offset: DVec3,
+    /// `Σ weight`.
+    weight: f64,
+}
+
+impl ColourQuadric {
+    /// `weight` times the squared distance of a colour to the triangle's linear interpolation
+    /// of its corners' `colours` at the corners' `positions`; zero for a degenerate triangle.
+    pub(crate) fn triangle(positions: [DVec3; 3], colours: [DVec3; 3], weight: f64) -> Self {
+        let [p0, p1, p2] = positions;
+        let (e1, e2) = (p1 - p0, p2 - p0);
+        let normal = e1.cross(e2);
+        let area2 = normal.length_squared();
+        if area2 == 0.0 || weight == 0.0 {
+            return ColourQuadric::default();
+        }
+        // The in-plane gradient of a linear function with values 0 at p0, v1 at p1, v2 at p2:
+        // g = (v1 (e2 x n) + v2 (n x e1)) / |n|².
+        let (g1, g2) = (e2.cross(normal) / area2, normal.cross(e1) / area2);
+        let [c0, c1, c2] = colours;
+        let mut quadric = ColourQuadric {
+            weight,
+            ..Default::default()
+        };
+        for k in 0..3 {
+            let g = g1 * (c1[k] - c0[k]) + g2 * (c2[k] - c0[k]);
+            let d = c0[k] - g.dot(p0);
+            quadric.predicted += Quadric3 {
+                a: outer3(g, g) * weight,
+                b: g * (d * weight),
+                c: d * d * weight,
+            };
+            quadric.gradient[k] = g * weight;
+            quadric.offset[k] = d * weight;
+        }
+        quadric
+    }
+
+    /// The error of colour `c` at `p`.
+    pub(crate) fn eval(&self, p: DVec3, c: DVec3) -> f64 {
+        let predicted = self.predicted_sum(p);
+        self.predicted.eval(p) - 2.0 * c.dot(predicted) + self.weight * c.length_squared()
+    }
+
+    /// `Σ weight (G p + d)` per channel.
+    fn predicted_sum(&self, p: DVec3) -> DVec3 {
+        DVec3::new(
+            self.gradient[0].dot(p),
+            self.gradient[1].dot(p),
+            self.gradient[2].dot(p),
+        ) + self.offset
+    }
+
+    /// The colour minimising the error at `p` (`fallback` for an empty quadric).
+    pub(crate) fn optimal_colour(&self, p: DVec3, fallback: DVec3) -> DVec3 {
+        if self.weight > 0.0 {
+            self.predicted_sum(p) / self.weight
+        } else {
+            fallback
+        }
+    }
+
+    /// `min over c of Q(p, c)` as a quadric in `p`.
+    pub(crate) fn eliminate_colour(&self) -> Quadric3 {
+        if self.weight <= 0.0 {
+            return self.predicted;
+        }
+        let mut reduced = self.predicted;
+        for k in 0..3 {
+            let (g, d) = (self.gradient[k], self.offset[k]);
+            reduced.a -= outer3(g, g) / self.weight;
+            reduced.b -= g * (d / self.weight);
+            reduced.c -= d * d / self.weight;
+        }
+        reduced
+    }
+}
+
+impl std::ops::AddAssign<&ColourQuadric> for ColourQuadric {
+    fn add_assign(&mut self, o: &Self) {
+        self.predicted += o.predicted;
+        for k in 0..3 {
+            self.gradient[k] += o.gradient[k];
+        }
+        self.offset += o.offset;
+        self.weight += o.weight;
+    }
+}
+
 /// In place and by reference: a Quadric5 is 25 floats, and the decimator adds them up for
 /// every collapse it evaluates (by value, each addition copied three of them).
 impl std::ops::AddAssign<&Quadric5> for Quadric5 {
@@ -329,6 +431,34 @@ mod tests {
         assert!((reduced.eval(p) - q.eval(p, t)).abs() < 1e-12);
         for step in [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y] {
             assert!(q.eval(p, t + step * 1e-3) > q.eval(p, t));
+        }
+    }
+
+    #[test]
+    fn colour_quadric_vanishes_on_the_interpolated_colour_and_eliminates_to_its_minimum() {
+        let positions = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        let colours = [
+            DVec3::new(0.0, 0.5, 1.0),
+            DVec3::new(1.0, 0.5, 0.0),
+            DVec3::new(0.0, 1.0, 0.2),
+        ];
+        let q = ColourQuadric::triangle(positions, colours, 2.0);
+        // At (0.25, 0.5, 0): barycentric (0.25, 0.25, 0.5) of the corners.
+        let p = DVec3::new(0.25, 0.5, 0.0);
+        let expected = colours[0] * 0.25 + colours[1] * 0.25 + colours[2] * 0.5;
+        assert!((q.optimal_colour(p, DVec3::ZERO) - expected).length() < 1e-12);
+        assert!(q.eval(p, expected).abs() < 1e-12);
+        // Off by 0.1 in red: weight times 0.01.
+        assert!((q.eval(p, expected + DVec3::X * 0.1) - 0.02).abs() < 1e-12);
+        // The gradient lies in the plane: moving off it along z changes nothing.
+        assert!(q.eval(p + DVec3::Z * 0.3, expected).abs() < 1e-12);
+        // Two faces that disagree: the eliminated quadric is the error at the best colour.
+        let mut both = q;
+        both += &ColourQuadric::triangle(positions, [DVec3::ONE; 3], 1.0);
+        let best = both.optimal_colour(p, DVec3::ZERO);
+        assert!((both.eliminate_colour().eval(p) - both.eval(p, best)).abs() < 1e-12);
+        for step in [DVec3::X, DVec3::Y, DVec3::Z] {
+            assert!(both.eval(p, best + step * 1e-3) > both.eval(p, best));
         }
     }
 

@@ -10,8 +10,8 @@
 //! scene) with every node's world transform applied to the positions, the UV set the base
 //! colour texture samples, transformed as its `KHR_texture_transform` says and then with V
 //! flipped to OBJ's convention (v' = 1 - v: glTF's origin is the image's top-left corner,
-//! OBJ's its bottom-left), and each material's base colour texture and factor as the
-//! diffuse albedo. Normals are recomputed (smooth), as for distorted stimuli. Identical
+//! OBJ's its bottom-left), each material's base colour texture and factor as the
+//! diffuse albedo, and the vertex colours `COLOR_0` (RGB, see [`Mesh::colors`]). Normals are recomputed (smooth), as for distorted stimuli. Identical
 //! positions and UVs are welded, as the OBJ reader does, so that seams are shared positions
 //! with several UVs.
 
@@ -209,11 +209,12 @@ fn percent_decode(uri: &str) -> String {
     String::from_utf8_lossy(&out).into_owned()
 }
 
-/// One primitive as a triangle soup: per corner, a position (model space) and a UV (glTF
-/// convention, texture transform applied, not yet flipped).
+/// One primitive as a triangle soup: per corner, a position (model space), a UV (glTF
+/// convention, texture transform applied, not yet flipped) and a linear RGB colour.
 struct Corners {
     positions: Vec<[f32; 3]>,
     uvs: Option<Vec<[f32; 2]>>,
+    colours: Option<Vec<[f32; 3]>>,
     /// Three indices into `positions`/`uvs` per triangle.
     triangles: Vec<[u32; 3]>,
 }
@@ -238,7 +239,36 @@ fn read_primitive(
     if let Some(uvs) = &mut corners.uvs {
         uvs.iter_mut().for_each(|uv| *uv = mapping.apply(*uv));
     }
+    if let Some(colours) = &corners.colours {
+        if colours.len() != corners.positions.len() {
+            return Err(format!(
+                "a primitive has {} COLOR_0 values for {} vertices",
+                colours.len(),
+                corners.positions.len()
+            ));
+        }
+        if let Some((i, c)) = colours
+            .iter()
+            .enumerate()
+            .find(|(_, c)| !c.iter().all(|x| (0.0..=1.0).contains(x)))
+        {
+            return Err(format!(
+                "COLOR_0 of vertex {i} is {c:?}; colour components must be numbers from 0 to 1"
+            ));
+        }
+    }
     Ok(corners)
+}
+
+/// The RGB of each element of a COLOR_0 accessor (vec3 or vec4, whose alpha is dropped: see
+/// [`Mesh::colors`]).
+fn read_colours(accessor: &::gltf::Accessor, views: &Views) -> Result<Vec<[f32; 3]>, String> {
+    validate::check_accessor(accessor, &Layout::colour(accessor.dimensions()), false)?;
+    let components = accessor.dimensions().multiplicity();
+    Ok(accessor::read(accessor, views)?
+        .chunks_exact(components)
+        .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])
+        .collect())
 }
 
 fn read_accessors(
@@ -267,6 +297,10 @@ fn read_accessors(
         }
         None => None,
     };
+    let colours = primitive
+        .get(&::gltf::Semantic::Colors(0))
+        .map(|c| read_colours(&c, views))
+        .transpose()?;
     let indices: Vec<u32> = match primitive.indices() {
         Some(indices) => {
             validate::check_accessor(&indices, &Layout::INDICES, quantized)?;
@@ -289,6 +323,7 @@ fn read_accessors(
     Ok(Corners {
         positions,
         uvs,
+        colours,
         triangles: indices
             .chunks_exact(3)
             .map(|c| [c[0], c[1], c[2]])
@@ -325,14 +360,21 @@ fn read_draco_primitive(
     let ids = tmqa_draco::AttributeIds {
         position: attribute("POSITION"),
         uv: attribute(&format!("TEXCOORD_{uv_set}")),
+        colour: attribute("COLOR_0"),
     };
     let decoded = tmqa_draco::decode(data, ids).map_err(|e| e.to_string())?;
-    // Without the UV set in the extension there are no texture coordinates, even if the
+    // Without the UV set or the colours in the extension there are none, even if the
     // stream happens to hold some.
     let uvs = if ids.uv.is_some() { decoded.uvs } else { None };
+    let colours = if ids.colour.is_some() {
+        decoded.colours
+    } else {
+        None
+    };
     Ok(Corners {
         positions: decoded.positions,
         uvs,
+        colours,
         triangles: decoded.faces,
     })
 }
@@ -347,11 +389,14 @@ fn read_draco_primitive(
     Err("the file is Draco-compressed and tmqa-mesh was built without its `draco` feature".into())
 }
 
-/// Welds corners of all primitives into one mesh.
+/// Welds corners of all primitives into one mesh. Every position gets a colour (white, the
+/// specification's default, for a primitive without COLOR_0), and a position with two colours
+/// stays two positions; the colours are dropped at the end when no primitive had any.
 #[derive(Default)]
 struct Builder {
     mesh: Mesh,
-    position_ids: HashMap<[u32; 3], u32>,
+    position_ids: HashMap<([u32; 3], [u32; 3]), u32>,
+    has_colours: bool,
     uv_ids: HashMap<[u32; 2], u32>,
     /// glTF material index (`None`: the default material) for each of our materials.
     materials_used: Vec<Option<usize>>,
@@ -366,10 +411,18 @@ impl Builder {
                 self.materials_used.len() - 1
             }
         } as u32;
+        self.has_colours |= corners.colours.is_some();
+        let colour = |i: usize| {
+            corners
+                .colours
+                .as_ref()
+                .map_or(Vec3::ONE, |c| Vec3::from_array(c[i]))
+        };
         let positions: Vec<u32> = corners
             .positions
             .iter()
-            .map(|p| self.position(world.transform_point3(Vec3::from_array(*p))))
+            .enumerate()
+            .map(|(i, p)| self.position(world.transform_point3(Vec3::from_array(*p)), colour(i)))
             .collect();
         let uvs: Vec<u32> = match &corners.uvs {
             Some(uvs) => uvs
@@ -389,13 +442,17 @@ impl Builder {
         }
     }
 
-    fn position(&mut self, p: Vec3) -> u32 {
-        let positions = &mut self.mesh.positions;
+    fn position(&mut self, p: Vec3, colour: Vec3) -> u32 {
+        let (positions, colours) = (&mut self.mesh.positions, &mut self.mesh.colors);
         *self
             .position_ids
-            .entry(p.to_array().map(f32::to_bits))
+            .entry((
+                p.to_array().map(f32::to_bits),
+                colour.to_array().map(f32::to_bits),
+            ))
             .or_insert_with(|| {
                 positions.push(p);
+                colours.push(colour);
                 positions.len() as u32 - 1
             })
     }
@@ -413,6 +470,9 @@ impl Builder {
 
     fn finish(mut self, materials: Vec<Material>) -> Mesh {
         self.mesh.materials = materials;
+        if !self.has_colours {
+            self.mesh.colors.clear();
+        }
         if self.mesh.uvs.is_empty() {
             self.mesh.uvs.push(Vec2::ZERO);
         }

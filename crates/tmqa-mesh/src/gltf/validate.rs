@@ -230,6 +230,24 @@ impl Layout {
         quantized: &[],
     };
 
+    /// COLOR_0 as RGB or RGBA (glTF 2.0, section 3.7.2.1: float or normalized unsigned
+    /// byte / short; KHR_mesh_quantization adds nothing for colours).
+    pub fn colour(dimensions: ::gltf::accessor::Dimensions) -> Layout {
+        Layout {
+            what: "COLOR_0",
+            dimensions: match dimensions {
+                ::gltf::accessor::Dimensions::Vec4 => dimensions,
+                _ => ::gltf::accessor::Dimensions::Vec3,
+            },
+            core: &[
+                (DataType::F32, Normalized::No),
+                (DataType::U8, Normalized::Yes),
+                (DataType::U16, Normalized::Yes),
+            ],
+            quantized: &[],
+        }
+    }
+
     pub fn texcoord(set: u32) -> Layout {
         const NAMES: [&str; 4] = ["TEXCOORD_0", "TEXCOORD_1", "TEXCOORD_2", "TEXCOORD_3"];
         Layout {
