@@ -136,6 +136,31 @@ fn gltf_files(gltf: &Value, bin: &[u8]) -> Vec<(String, Vec<u8>)> {
     ]
 }
 
+/// Gives the quad's primitive a float COLOR_0 accessor of `kind` with `count` elements, whose
+/// components are `values` repeated.
+fn add_colours(gltf: &mut Value, bin: &mut Vec<u8>, values: &[f32], kind: &str, count: usize) {
+    let components = match kind {
+        "VEC2" => 2,
+        "VEC3" => 3,
+        _ => 4,
+    };
+    let offset = bin.len().next_multiple_of(4);
+    bin.resize(offset, 0);
+    for k in 0..count * components {
+        bin.extend(values[k % values.len()].to_le_bytes());
+    }
+    gltf["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"buffer": 0, "byteOffset": offset, "byteLength": 4 * count * components}));
+    gltf["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"bufferView": 3, "componentType": 5126, "count": count, "type": kind}));
+    gltf["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = json!(3);
+    gltf["buffers"][0]["byteLength"] = json!(bin.len());
+}
+
 /// A binary glTF of the quad (JSON chunk + BIN chunk).
 fn quad_glb() -> Vec<u8> {
     let (mut gltf, bin) = quad_gltf();
@@ -333,6 +358,46 @@ fn obj_cases() -> Vec<Case> {
             vec!["bad.obj", "zero"],
         ),
     ];
+    // Vertex colours (`v x y z r g b`): every vertex coloured, one of them `colour(i)`.
+    let coloured = |bad_line: usize, colour: &str| {
+        let mut k = 0;
+        grid.lines()
+            .map(|l| {
+                if !l.starts_with("v ") {
+                    return l.to_string();
+                }
+                k += 1;
+                if k == bad_line {
+                    format!("{l} {colour}")
+                } else {
+                    format!("{l} 0.5 0.25 1")
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    variants.extend([
+        (
+            "NaN vertex colour",
+            coloured(2, "nan 0 0"),
+            vec!["bad.obj:4", "bad vertex colour 'nan'"],
+        ),
+        (
+            "vertex colour as 0..255",
+            coloured(1, "255 128 0"),
+            vec!["bad.obj:3", "bad vertex colour '255'", "from 0 to 1"],
+        ),
+        (
+            "vertex colour with two components",
+            coloured(5, "0.5 0.5"),
+            vec!["bad.obj:7", "bad vertex line: 5 numbers"],
+        ),
+        (
+            "vertex colours on some vertices only",
+            grid.replacen("v ", "v 0 0 0 1 1 1\nv ", 1),
+            vec!["bad.obj:4", "vertex colours on some vertices only"],
+        ),
+    ]);
     // A non-UTF-8 byte, not a NUL: replace the case above's text with raw bytes below.
     variants.retain(|(name, ..)| *name != "not UTF-8");
     for (name, obj, message) in variants {
@@ -542,6 +607,26 @@ fn gltf_cases() -> Vec<Case> {
             "buffer uri outside the folder",
             Box::new(|g, _| g["buffers"][0]["uri"] = json!("../../../../etc/passwd")),
             vec!["quad.gltf", "outside"],
+        ),
+        (
+            "NaN vertex colour",
+            Box::new(|g, bin| add_colours(g, bin, &[0.5, 0.5, 0.5, f32::NAN], "VEC3", 4)),
+            vec!["quad.gltf", "COLOR_0", "from 0 to 1"],
+        ),
+        (
+            "vertex colour above 1",
+            Box::new(|g, bin| add_colours(g, bin, &[0.5, 2.0], "VEC4", 4)),
+            vec!["quad.gltf", "COLOR_0", "from 0 to 1"],
+        ),
+        (
+            "fewer vertex colours than vertices",
+            Box::new(|g, bin| add_colours(g, bin, &[0.5], "VEC3", 3)),
+            vec!["quad.gltf", "3 COLOR_0 values for 4 vertices"],
+        ),
+        (
+            "two-component vertex colours",
+            Box::new(|g, bin| add_colours(g, bin, &[0.5], "VEC2", 4)),
+            vec!["quad.gltf", "COLOR_0 accessor 3", "Vec2"],
         ),
     ];
     for (name, edit, message) in edits {

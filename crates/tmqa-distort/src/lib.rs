@@ -4,8 +4,9 @@
 //! compression of the texture; each stimulus with its size in bytes (Draco-encoded mesh plus
 //! JPEG), written in the authors' layout.
 //!
-//! - [`simplify`]: texture-aware quadric edge collapse, all levels in one progressive pass;
-//! - [`quantize`]: Draco's quantization, bit-exact with its decoder;
+//! - [`simplify`]: texture-aware quadric edge collapse, all levels in one progressive pass
+//!   (vertex colours kept and interpolated);
+//! - [`quantize`]: Draco's quantization, bit-exact with its decoder (vertex colours too);
 //! - [`texture`]: Pillow-exact Lanczos resampling and libjpeg-turbo JPEG;
 //! - [`stimulus`]: one stimulus from a source and a [`Distortion`], and its files;
 //! - [`dataset`]: the grid (or a sub-grid) with each intermediate computed once;

@@ -210,3 +210,67 @@ fn leaving_quantization_out_keeps_the_values() {
     assert_eq!(only_uvs.positions, mesh.positions);
     assert_ne!(only_uvs.uvs, mesh.uvs);
 }
+
+#[test]
+fn colours_are_quantized_with_the_positions_as_libdraco_decodes_them() {
+    use tmqa_distort::quantize::{colour_grid, COLOUR_QUANTIZATION_BITS};
+    let mesh = compact(&procedural::coloured_pebble(48, 24));
+    let quantized = quantize_mesh(&mesh, Some(bits(11)), None).unwrap();
+    let grid = colour_grid(&mesh).unwrap();
+    assert_eq!(grid.bits, bits(COLOUR_QUANTIZATION_BITS));
+    let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
+    let colours: Vec<[f32; 3]> = mesh.colors.iter().map(|c| c.to_array()).collect();
+    let pc: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.position).collect();
+    let corner_mesh = tmqa_draco::CornerMesh {
+        positions: &positions,
+        uvs: &[],
+        position_corners: &pc,
+        uv_corners: &[],
+        colours: &colours,
+    };
+    let options = tmqa_draco::EncodeOptions {
+        position_bits: Some(11),
+        uv_bits: None,
+        colour_bits: Some(COLOUR_QUANTIZATION_BITS),
+        compression_level: 7,
+    };
+    let decoded = tmqa_draco::decode(
+        &tmqa_draco::encode(&corner_mesh, options).unwrap(),
+        Default::default(),
+    )
+    .unwrap();
+    let key = |p: [f32; 3], c: [f32; 3]| [p[0], p[1], p[2], c[0], c[1], c[2]].map(f32::to_bits);
+    let mut expected: Vec<_> = pc
+        .iter()
+        .map(|&i| {
+            key(
+                quantized.positions[i as usize].to_array(),
+                quantized.colors[i as usize].to_array(),
+            )
+        })
+        .collect();
+    let decoded_colours = decoded.colours.unwrap();
+    let mut got: Vec<_> = decoded
+        .faces
+        .iter()
+        .flatten()
+        .map(|&p| key(decoded.positions[p as usize], decoded_colours[p as usize]))
+        .collect();
+    expected.sort();
+    got.sort();
+    assert_eq!(expected, got);
+    // Half a step at most, and something moved.
+    let worst = mesh
+        .colors
+        .iter()
+        .zip(&quantized.colors)
+        .map(|(a, b)| (*a - *b).abs().max_element())
+        .fold(0.0f32, f32::max);
+    assert!(
+        worst > 0.0 && f64::from(worst) <= grid.max_error() * 1.0001,
+        "{worst}"
+    );
+    // Without qp the colours are left as they are, like the positions.
+    let only_uvs = quantize_mesh(&mesh, None, Some(bits(8))).unwrap();
+    assert_eq!(only_uvs.colors, mesh.colors);
+}

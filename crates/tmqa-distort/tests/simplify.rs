@@ -769,3 +769,69 @@ fn shared_models_reach_their_levels_without_degenerate_faces() {
     eprintln!("{ran} shared models ran from {}", dir.display());
     assert!(ran > 0, "the shared models directory holds no OBJ model");
 }
+
+/// Runs in debug builds too (`cargo test -p tmqa-distort --test simplify coloured`), where the
+/// decimator checks its invariants after every collapse and at every level.
+#[test]
+fn coloured_levels_keep_the_colours_interpolated_and_the_untouched_ones_exact() {
+    let source = procedural::coloured_pebble(64, 32);
+    let targets = lod_face_targets(source.triangles.len());
+    let levels = simplify_progressive(&source, &targets);
+    assert_levels_hit_targets(&levels, &targets);
+    for (k, level) in levels.iter().enumerate() {
+        assert_eq!(level.colors.len(), level.positions.len(), "L{}", k + 1);
+        assert!(level
+            .colors
+            .iter()
+            .all(|c| c.cmpge(Vec3::ZERO).all() && c.cmple(Vec3::ONE).all()));
+        // A vertex still at its source position kept its source colour bit for bit (the
+        // pebble's positions are distinct); a moved one has a colour near its nearest source
+        // vertex's, the colours being smooth away from their bands.
+        let mut exact = 0;
+        let mut errors: Vec<f32> = Vec::new();
+        for (p, c) in level.positions.iter().zip(&level.colors) {
+            if let Some(i) = source.positions.iter().position(|q| q == p) {
+                assert_eq!(
+                    *c,
+                    source.colors[i],
+                    "L{}: an untouched vertex changed colour",
+                    k + 1
+                );
+                exact += 1;
+            } else {
+                let nearest = (0..source.positions.len())
+                    .min_by(|&i, &j| {
+                        source.positions[i]
+                            .distance_squared(*p)
+                            .total_cmp(&source.positions[j].distance_squared(*p))
+                    })
+                    .unwrap();
+                errors.push((source.colors[nearest] - *c).abs().max_element());
+            }
+        }
+        errors.sort_by(f32::total_cmp);
+        let median = errors.get(errors.len() / 2).copied().unwrap_or(0.0);
+        assert!(
+            exact > 0 && median < 0.05,
+            "L{}: median colour error {median}",
+            k + 1
+        );
+    }
+}
+
+/// The debug-build invariant checks on meshes with seams, borders and two materials (only in
+/// debug builds: what it checks are the decimator's own assertions).
+#[cfg(debug_assertions)]
+#[test]
+fn decimating_seams_borders_and_materials_keeps_every_invariant() {
+    for mesh in [
+        two_material_square(40),
+        wavy_tube(64, 32),
+        bumpy_sphere(64, 32),
+    ] {
+        assert!(mesh.triangles.len() > 3000);
+        let levels = simplify_progressive(&mesh, &lod_face_targets(mesh.triangles.len()));
+        assert_eq!(levels.len(), 10);
+        assert!(levels.iter().all(|l| l.colors.is_empty()));
+    }
+}

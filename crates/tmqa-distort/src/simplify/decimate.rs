@@ -27,9 +27,12 @@ const SEAM_WEIGHT: f64 = 0.1;
 /// What a vertex colour error is worth in position units (the bounding-box diagonal being 1):
 /// a colour off by 1 (black for white, linear light) costs like a vertex off the surface by
 /// this much. meshoptimizer's documentation suggests attribute weights of about 1 on models
-/// scaled to unit size; measured here (see the `coloured` tests in tests/simplify.rs) on the
-/// vertex-coloured pebble and nefertiti baked to colours.
-const COLOUR_WEIGHT: f64 = 1.0;
+/// of unit size, but a scan's colours vary from vertex to vertex (texture detail, noise), and
+/// at 1 the colour error outweighed the geometry: nefertiti baked to vertex colours had an L5
+/// object PSNR of 24.2 dB against its source (28.7 dB on shading alone). Measured by
+/// crates/tmqa-cli/tests/vertex_colours.rs (docs/vertex-colours.md): 0.3 gave 28.9 dB,
+/// 0.1 32.1, 0.03 33.9, 0.01 33.8, 0.001 31.7 (there the colours drift instead).
+const COLOUR_WEIGHT: f64 = 0.03;
 /// MeshLab's `qualitythr`: collapses that leave a triangle of worse shape quality cost more.
 const QUALITY_THRESHOLD: f64 = 0.3;
 /// A collapse leaving a triangle of shape quality below this is degenerate and rejected.
