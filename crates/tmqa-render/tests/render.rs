@@ -122,6 +122,51 @@ fn texture_lands_unflipped() {
     );
 }
 
+/// Vertex colours multiply the texture in linear light (glTF's base colour times COLOR_0) and
+/// interpolate across faces: on a quad whose colours run from black (x = -1) to
+/// (1, 0.5, 0.25) (x = 1), over a grey texture of sRGB 128, the albedo at x is the texel times
+/// the colour at (x + 1) / 2; the full render is that albedo shaded; a mesh without colours
+/// shows the texture alone.
+#[test]
+fn vertex_colours_multiply_the_texture_and_interpolate() {
+    let r = renderer();
+    let grey = image::RgbaImage::from_pixel(8, 8, image::Rgba([128, 128, 128, 255]));
+    let mut quad = textured_quad(grey);
+    let end = Vec3::new(1.0, 0.5, 0.25);
+    quad.colors = quad
+        .positions
+        .iter()
+        .map(|p| end * (p.x + 1.0) / 2.0)
+        .collect();
+    let camera = Camera::from_reference(&quad, View::MAIN);
+    let albedo = render(&r, &quad, &camera, Mode::Albedo, W, H);
+    let texel = srgb_to_linear(128);
+    for x in [-0.8f32, -0.3, 0.0, 0.4, 0.8] {
+        let p = camera.pixel_of(Vec3::new(x, 0.1, 0.0), W, H);
+        let got = albedo.get_pixel(p.x as u32, p.y as u32).0;
+        for c in 0..3 {
+            let expected = texel * end[c] * (x + 1.0) / 2.0;
+            assert!(
+                (srgb_to_linear(got[c]) - expected).abs() < 0.004 + 0.02 * expected,
+                "x {x} channel {c}: {} vs {expected}",
+                srgb_to_linear(got[c])
+            );
+        }
+    }
+    let mut plain = quad.clone();
+    plain.colors.clear();
+    let plain_albedo = render(&r, &plain, &camera, Mode::Albedo, W, H);
+    let centre = camera.pixel_of(Vec3::new(0.0, 0.1, 0.0), W, H);
+    assert_eq!(
+        plain_albedo.get_pixel(centre.x as u32, centre.y as u32).0,
+        [128; 3]
+    );
+    // Shading mode ignores the colours, like the texture.
+    let shading = render(&r, &quad, &camera, Mode::Shading, W, H);
+    let plain_shading = render(&r, &plain, &camera, Mode::Shading, W, H);
+    assert_eq!(shading, plain_shading);
+}
+
 /// A fine checker seen minified must be filtered through the mip chain to the grey of its
 /// average (50% linear, sRGB 188), not alias into black and white.
 #[test]

@@ -1,5 +1,5 @@
 //! Level-of-detail simplification (the paper's `simpL` L1..L10, paper section 3.3): quadric
-//! edge collapse that accounts for texture coordinates.
+//! edge collapse that accounts for texture coordinates and vertex colours.
 //!
 //! # API
 //! - [`lod_face_targets`]`(f0)`: the face counts of L1..L10, `F0 - k (F0 - 2000) / 10`.
@@ -65,6 +65,15 @@
 //!   triangular tunnel) and costs them a lot before the floor: its L9 RMS distance was 1.86e-3
 //!   of the diagonal keeping topology, 1.14e-3 with this rule (MeshLab 1.31e-3). Collapses
 //!   that close handles leave a few non-manifold edges (134 on that L9, 31 in the source).
+//! - Vertex colours (when the mesh has them): each face adds an attribute quadric (Hoppe 1999,
+//!   as meshoptimizer's `meshopt_simplifyWithAttributes`) measuring a vertex colour against
+//!   the face's linear interpolation of its corners' colours; the colour is eliminated with the
+//!   UVs when the position is placed, and the merged vertex takes the best colour there
+//!   (clamped to [0, 1]); a vertex kept in place keeps its colour. See `COLOUR_WEIGHT`.
+//! - Debug builds check the decimator's invariants (as meshoptimizer's simplifier asserts its
+//!   own): after each collapse, no surviving face around it flipped, turned too far,
+//!   degenerated or had its UV triangle flipped, the ring stayed manifold where the link
+//!   condition held, wedges and colours are consistent; at each level, the whole working mesh.
 //! - Priority: quadric error plus a tiny edge-length term (so that flat regions, where the
 //!   error is zero, are decimated evenly), divided by `min(q, 0.3) / 0.3` where `q` is the
 //!   worst shape quality of the surviving triangles (MeshLab's `qualitythr = 0.3`).

@@ -153,8 +153,8 @@ impl Decimator<'_> {
                 v[0] != v[1] && v[1] != v[2] && v[0] != v[2],
                 "face {f} repeats a vertex: {v:?}"
             );
-            for c in 0..3 {
-                let vertex = v[c] as usize;
+            for (c, &corner) in v.iter().enumerate() {
+                let vertex = corner as usize;
                 assert_ne!(
                     self.kind[vertex],
                     Kind::Removed,
@@ -173,11 +173,10 @@ impl Decimator<'_> {
                     self.wedge_uv[wedge as usize].is_finite(),
                     "wedge {wedge}'s UV is not finite"
                 );
-                let at = *wedge_vertex.entry(wedge).or_insert(v[c]);
+                let at = *wedge_vertex.entry(wedge).or_insert(corner);
                 assert_eq!(
-                    at, v[c],
-                    "wedge {wedge} is used at vertices {at} and {}",
-                    v[c]
+                    at, corner,
+                    "wedge {wedge} is used at vertices {at} and {corner}"
                 );
                 self.check_colour(vertex);
             }
