@@ -45,6 +45,18 @@ fn coloured_quad(
     path
 }
 
+/// [`coloured_quad`] unedited, loaded.
+fn load_coloured(
+    dir: &Path,
+    component_type: u32,
+    kind: &str,
+    normalized: bool,
+    bytes: &[u8],
+) -> Mesh {
+    let path = coloured_quad(dir, component_type, kind, normalized, bytes, |_, _| {});
+    load_mesh(&path, LoadOptions::default()).unwrap()
+}
+
 /// The quad's four vertex colours, by its vertex order (the glTF's positions are distinct).
 const COLOURS: [[f32; 3]; 4] = [
     [1.0, 0.0, 0.0],
@@ -87,11 +99,7 @@ fn gltf_colours_are_read_as_float_normalized_byte_and_short_rgb_and_rgba() {
         .flatten()
         .flat_map(|c| c.to_le_bytes())
         .collect();
-    let mesh = load_mesh(
-        &coloured_quad(dir.path(), 5126, "VEC3", false, &floats, |_, _| {}),
-        LoadOptions::default(),
-    )
-    .unwrap();
+    let mesh = load_coloured(dir.path(), 5126, "VEC3", false, &floats);
     assert_colours(&mesh, COLOURS, 0.0);
 
     // RGBA bytes: 51/255 = 0.2 exactly as the specification's c / 255; alpha dropped.
@@ -99,11 +107,7 @@ fn gltf_colours_are_read_as_float_normalized_byte_and_short_rgb_and_rgba() {
         .iter()
         .flat_map(|c| [c[0], c[1], c[2], 0.5].map(|x| (x * 255.0).round() as u8))
         .collect();
-    let mesh = load_mesh(
-        &coloured_quad(dir.path(), 5121, "VEC4", true, &bytes, |_, _| {}),
-        LoadOptions::default(),
-    )
-    .unwrap();
+    let mesh = load_coloured(dir.path(), 5121, "VEC4", true, &bytes);
     assert_colours(&mesh, COLOURS, 0.5 / 255.0);
     assert_eq!(
         colour_at(&mesh, QUAD_POSITIONS[3]),
@@ -115,11 +119,7 @@ fn gltf_colours_are_read_as_float_normalized_byte_and_short_rgb_and_rgba() {
         .flatten()
         .flat_map(|x| ((x * 65535.0).round() as u16).to_le_bytes())
         .collect();
-    let mesh = load_mesh(
-        &coloured_quad(dir.path(), 5123, "VEC3", true, &shorts, |_, _| {}),
-        LoadOptions::default(),
-    )
-    .unwrap();
+    let mesh = load_coloured(dir.path(), 5123, "VEC3", true, &shorts);
     assert_colours(&mesh, COLOURS, 0.5 / 65535.0);
 
     // Without COLOR_0 there are no colours at all.

@@ -217,56 +217,51 @@ mod tests {
     use super::super::Decimator;
     use tmqa_mesh::procedural;
 
-    fn pebble() -> tmqa_mesh::Mesh {
-        procedural::coloured_pebble(24, 12)
+    /// The working mesh of the coloured pebble after `corrupt`, checked.
+    fn check_corrupted(corrupt: impl FnOnce(&mut Decimator)) {
+        let mesh = procedural::coloured_pebble(24, 12);
+        let mut decimator = Decimator::new(&mesh);
+        corrupt(&mut decimator);
+        decimator.check_invariants();
     }
 
     #[test]
     fn a_fresh_working_mesh_passes() {
-        Decimator::new(&pebble()).check_invariants();
+        check_corrupted(|_| {});
     }
 
     #[test]
     #[should_panic(expected = "is used at vertices")]
     fn a_wedge_moved_to_another_vertex_is_caught() {
-        let mesh = pebble();
-        let mut decimator = Decimator::new(&mesh);
-        decimator.face_wedges[0][0] = decimator.face_wedges[0][1];
-        decimator.check_invariants();
+        check_corrupted(|d| d.face_wedges[0][0] = d.face_wedges[0][1]);
     }
 
     #[test]
     #[should_panic(expected = "the face count is off")]
     fn a_face_lost_from_the_count_is_caught() {
-        let mesh = pebble();
-        let mut decimator = Decimator::new(&mesh);
-        decimator.face_alive[3] = false;
-        decimator.check_invariants();
+        check_corrupted(|d| d.face_alive[3] = false);
     }
 
     #[test]
     #[should_panic(expected = "never moved but its colour changed")]
     fn a_colour_changed_without_a_collapse_is_caught() {
-        let mesh = pebble();
-        let mut decimator = Decimator::new(&mesh);
-        decimator.colour[5].x = 1.0 - decimator.colour[5].x;
-        decimator.check_invariants();
+        check_corrupted(|d| d.colour[5].x = 1.0 - d.colour[5].x);
     }
 
     #[test]
     #[should_panic(expected = "copies of one another")]
     fn a_duplicated_face_is_caught() {
-        let mesh = pebble();
-        let mut decimator = Decimator::new(&mesh);
-        let (first, wedges) = (decimator.face_vertices[0], decimator.face_wedges[0]);
-        let far = decimator.face_vertices.len() - 1;
-        for (c, &v) in first.iter().enumerate() {
-            let old = decimator.face_vertices[far][c];
-            decimator.vertex_faces[old as usize].retain(|&f| f as usize != far);
-            decimator.vertex_faces[v as usize].push(far as u32);
-        }
-        decimator.face_vertices[far] = first;
-        decimator.face_wedges[far] = wedges;
-        decimator.check_invariants();
+        // The last face made a copy of the first, its vertices' face lists kept right.
+        check_corrupted(|d| {
+            let (first, wedges) = (d.face_vertices[0], d.face_wedges[0]);
+            let far = d.face_vertices.len() - 1;
+            for (c, &v) in first.iter().enumerate() {
+                let old = d.face_vertices[far][c];
+                d.vertex_faces[old as usize].retain(|&f| f as usize != far);
+                d.vertex_faces[v as usize].push(far as u32);
+            }
+            d.face_vertices[far] = first;
+            d.face_wedges[far] = wedges;
+        });
     }
 }
