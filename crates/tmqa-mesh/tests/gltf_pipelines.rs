@@ -87,6 +87,11 @@ fn write_glb(mesh: &Mesh, path: &Path) {
     }
     let index_offset = bin.len();
     indices.iter().for_each(|i| bin.extend(i.to_le_bytes()));
+    let colour_offset = bin.len();
+    for &(p, _) in vertices.iter().filter(|_| !mesh.colors.is_empty()) {
+        let c = mesh.colors[p as usize].to_array();
+        c.iter().for_each(|c| bin.extend(c.to_le_bytes()));
+    }
     let image_offset = bin.len();
     let mut png = std::io::Cursor::new(Vec::new());
     mesh.materials[0]
@@ -99,7 +104,7 @@ fn write_glb(mesh: &Mesh, path: &Path) {
     bin.extend(png.get_ref());
     let image_length = bin.len() - image_offset;
     let n = vertices.len();
-    let json = serde_json::json!({
+    let mut json = serde_json::json!({
         "asset": {"version": "2.0"},
         "scene": 0,
         "scenes": [{"nodes": [0]}],
@@ -116,11 +121,19 @@ fn write_glb(mesh: &Mesh, path: &Path) {
         "bufferViews": [
             {"buffer": 0, "byteOffset": 0, "byteLength": uv_offset},
             {"buffer": 0, "byteOffset": uv_offset, "byteLength": index_offset - uv_offset},
-            {"buffer": 0, "byteOffset": index_offset, "byteLength": image_offset - index_offset},
+            {"buffer": 0, "byteOffset": index_offset, "byteLength": colour_offset - index_offset},
             {"buffer": 0, "byteOffset": image_offset, "byteLength": image_length}
         ],
         "buffers": [{"byteLength": bin.len()}]
     });
+    if !mesh.colors.is_empty() {
+        json["bufferViews"].as_array_mut().unwrap().push(serde_json::json!(
+            {"buffer": 0, "byteOffset": colour_offset, "byteLength": image_offset - colour_offset}));
+        json["accessors"].as_array_mut().unwrap().push(
+            serde_json::json!({"bufferView": 4, "componentType": 5126, "count": n, "type": "VEC3"}),
+        );
+        json["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = serde_json::json!(3);
+    }
     std::fs::write(
         path,
         tmqa_mesh::procedural::glb(&serde_json::to_vec(&json).unwrap(), &bin),
@@ -128,15 +141,17 @@ fn write_glb(mesh: &Mesh, path: &Path) {
     .unwrap();
 }
 
-/// Every triangle corner's position and UV, in file order.
-fn corners(mesh: &Mesh) -> Vec<([f32; 3], [f32; 2])> {
+/// Every triangle corner's position, UV and colour (white without colours), in file order.
+fn corners(mesh: &Mesh) -> Vec<([f32; 3], [f32; 2], [f32; 3])> {
     mesh.triangles
         .iter()
         .flat_map(|t| {
             (0..3).map(move |k| {
+                let p = t.position[k] as usize;
                 (
-                    mesh.positions[t.position[k] as usize].to_array(),
+                    mesh.positions[p].to_array(),
                     mesh.uvs[t.uv[k] as usize].to_array(),
+                    mesh.colors.get(p).map_or([1.0; 3], |c| c.to_array()),
                 )
             })
         })
@@ -183,14 +198,17 @@ fn run_pipeline(
     output
 }
 
-/// Asserts that tmqa reads `output` as `reference`, corner for corner.
-fn assert_reads_as(name: &str, output: &Path, reference: &Path) {
+/// Asserts that tmqa reads `output` as `reference`, corner for corner: positions and UVs
+/// equal, colours within `colour_tolerance`.
+fn assert_reads_as(name: &str, output: &Path, reference: &Path, colour_tolerance: f32) {
     let ours = corners(
         &load_mesh(output, LoadOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}")),
     );
     let reference = corners(&load_mesh(reference, LoadOptions::default()).unwrap());
     assert_eq!(ours.len(), reference.len(), "{name}: corner count");
-    let mismatch = ours.iter().zip(&reference).position(|(a, b)| a != b);
+    let mismatch = ours.iter().zip(&reference).position(|(a, b)| {
+        a.0 != b.0 || a.1 != b.1 || (0..3).any(|c| (a.2[c] - b.2[c]).abs() > colour_tolerance)
+    });
     assert_eq!(
         mismatch,
         None,
@@ -223,7 +241,7 @@ fn check_pipelines(tools: &Path, input: &Path, dir: &Path) {
             "{}: the decoded copy is still compressed",
             pipeline.0
         );
-        assert_reads_as(pipeline.0, &output, &decoded);
+        assert_reads_as(pipeline.0, &output, &decoded, 0.0);
         println!(
             "{}: every corner equal to gltf-transform dequantize's copy",
             pipeline.0
@@ -243,7 +261,19 @@ fn check_pipelines(tools: &Path, input: &Path, dir: &Path) {
         dir,
     );
     assert!(uses(&khr, "KHR_meshopt_compression"));
-    assert_reads_as("gltfpack -si 0.3 -cc -ce khr", &khr, &reference);
+    // gltfpack stores KHR colours through the COLOR filter (YCoCg, lossy: one 8-bit step),
+    // the EXT twin's unfiltered.
+    let colour_filter = glb_json(&khr)["bufferViews"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|v| v["extensions"]["KHR_meshopt_compression"]["filter"] == "COLOR");
+    let tolerance = if colour_filter {
+        1.0 / 255.0 + 1e-6
+    } else {
+        0.0
+    };
+    assert_reads_as("gltfpack -si 0.3 -cc -ce khr", &khr, &reference, tolerance);
     println!("gltfpack -si 0.3 -cc -ce khr: every corner equal to the decoded copy of its EXT_meshopt_compression twin");
 }
 
@@ -254,6 +284,26 @@ fn procedural_mesh_through_gltfpack_and_gltf_transform_reads_as_the_tools_decode
     let input = dir.path().join("pebble.glb");
     write_glb(&tmqa_mesh::procedural::textured_pebble(48, 24, 64), &input);
     check_pipelines(&tools, &input, dir.path());
+}
+
+/// The same with vertex colours (COLOR_0, which gltfpack quantizes to 8 bits and may filter):
+/// every corner's colour too equals the tools' decoded copy, and the colours survive.
+#[test]
+fn coloured_procedural_mesh_through_gltfpack_and_gltf_transform_reads_as_the_tools_decode_it() {
+    let Some(tools) = tools() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("coloured.glb");
+    let mut pebble = tmqa_mesh::procedural::textured_pebble(48, 24, 64);
+    pebble.colors = tmqa_mesh::procedural::coloured_pebble(48, 24).colors;
+    write_glb(&pebble, &input);
+    check_pipelines(&tools, &input, dir.path());
+    let packed = load_mesh(
+        &dir.path().join("gltfpack_-si_0_3_-cc.glb"),
+        LoadOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(packed.colors.len(), packed.positions.len());
+    assert!(packed.colors.iter().any(|c| *c != packed.colors[0]));
 }
 
 #[test]
@@ -310,7 +360,7 @@ fn gltfpack_texture_transform_maps_uvs_back_to_the_source() {
     );
     let packed = load_mesh(&output, LoadOptions::default()).unwrap();
     let mut worst = 0.0f32;
-    for (position, uv) in corners(&packed) {
+    for (position, uv, _) in corners(&packed) {
         let nearest = (0..grid.positions.len())
             .min_by(|&a, &b| {
                 grid.positions[a]
