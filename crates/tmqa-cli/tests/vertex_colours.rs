@@ -42,7 +42,7 @@ fn object_psnr(a: &(RgbImage, GrayImage), b: &(RgbImage, GrayImage)) -> f64 {
 
 /// PSNR of L5 with its colours and of the same L5 with the colours dropped, each against the
 /// source's render, and L5 itself; L10's PSNR is printed.
-fn level_5_psnrs(source: &Mesh) -> (f64, f64, Mesh) {
+fn level_5_psnrs(name: &str, source: &Mesh) -> (f64, f64, Mesh) {
     let renderer = Renderer::new().unwrap();
     let reference = render(&renderer, source, source);
     let targets = tmqa_distort::simplify::lod_face_targets(source.triangles.len());
@@ -56,7 +56,7 @@ fn level_5_psnrs(source: &Mesh) -> (f64, f64, Mesh) {
     dropped_mesh.colors.clear();
     let dropped = object_psnr(&reference, &render(&renderer, source, &dropped_mesh));
     println!(
-        "L10 ({} faces) object PSNR {:.2} dB",
+        "{name}: L10 ({} faces) object PSNR {:.2} dB",
         level_10.triangles.len(),
         object_psnr(&reference, &render(&renderer, source, &level_10))
     );
@@ -90,7 +90,7 @@ fn score(reference: &Path, distorted: &Path) -> (f64, f64) {
 
 /// Renders, simplifies and scores a coloured source; returns (PSNR kept, PSNR dropped).
 fn check_coloured(name: &str, source: &Mesh) -> (f64, f64) {
-    let (kept, dropped, simplified) = level_5_psnrs(source);
+    let (kept, dropped, simplified) = level_5_psnrs(name, source);
     let dir = tempfile::tempdir().unwrap();
     let source_file = write(source, &dir.path().join(format!("{name}.obj")));
     let level_file = write(&simplified, &dir.path().join(format!("{name}_simpL5.obj")));
