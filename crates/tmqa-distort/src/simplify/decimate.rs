@@ -26,9 +26,9 @@ const BORDER_WEIGHT: f64 = 1000.0;
 const SEAM_WEIGHT: f64 = 0.1;
 /// What a vertex colour error is worth in position units (the bounding-box diagonal being 1):
 /// a colour off by 1 (black for white, linear light) costs like a vertex off the surface by
-/// this much. meshoptimizer's documentation suggests attribute weights of about 1 on models
-/// of unit size, but a scan's colours vary from vertex to vertex (texture detail, noise), and
-/// at 1 the colour error outweighed the geometry: nefertiti baked to vertex colours had an L5
+/// this much. Weighing colours like positions (1) seems natural on a unit-size model, but a
+/// scan's colours vary from vertex to vertex (texture detail, noise), and at 1 the colour
+/// error outweighed the geometry: nefertiti baked to vertex colours had an L5
 /// object PSNR of 24.2 dB against its source (28.7 dB on shading alone). Measured by
 /// crates/tmqa-cli/tests/vertex_colours.rs (docs/vertex-colours.md): 0.3 gave 28.9 dB,
 /// 0.1 32.1, 0.03 33.9, 0.01 33.8, 0.001 31.7 (there the colours drift instead).
