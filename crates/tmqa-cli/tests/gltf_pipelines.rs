@@ -1,6 +1,7 @@
 //! `tmqa score` on what glTF pipelines ship: a gltfpack-compressed file (quantized,
 //! meshopt, texture transform) scores as its decoded copy (gltf-transform dequantize) does,
-//! to 1e-6. Runs the npm tools that scripts/gltf-tools installs; a procedural quad always,
+//! and a file with WebP textures (gltf-transform webp) as its copy with the textures decoded
+//! to PNG by libwebp (gltf-transform png), to 1e-6. Runs the npm tools that scripts/gltf-tools installs; a procedural quad always,
 //! ../shared's Nefertiti when it is there.
 
 use std::path::{Path, PathBuf};
@@ -81,27 +82,54 @@ fn compressed_scores_as_decoded(tools: &Path, source: &Path, dir: &Path) {
     );
 }
 
-#[test]
-fn gltfpack_output_scores_as_its_decoded_copy() {
+/// Re-encodes `source`'s textures as lossy WebP (gltf-transform webp), decodes them back to
+/// PNG with libwebp (gltf-transform png), and checks that both score the same.
+fn webp_scores_as_its_png_copy(tools: &Path, source: &Path, dir: &Path) {
+    let (webp, png) = (dir.join("webp.glb"), dir.join("webp_png.glb"));
+    let transform = tools.join("gltf-transform");
+    run(&transform, &[Path::new("webp"), source, &webp]);
+    run(&transform, &[Path::new("png"), &webp, &png]);
+    let (of_webp, of_png) = (score(source, &webp), score(source, &png));
+    println!(
+        "{}: score of gltf-transform webp {of_webp:.9}, of its PNG copy {of_png:.9}",
+        source.display()
+    );
+    assert!((of_webp - of_png).abs() <= 1e-6, "{of_webp} vs {of_png}");
+}
+
+/// Both checks on the procedural quad, then on ../shared's Nefertiti when it is there.
+fn on_quad_and_nefertiti(check: fn(&Path, &Path, &Path)) {
     let Some(tools) = tools() else { return };
     let dir = tempfile::tempdir().unwrap();
     let (json, bin) = tmqa_mesh::procedural::quad_gltf("quad.bin", "quad.png");
     std::fs::write(dir.path().join("quad.gltf"), json).unwrap();
     std::fs::write(dir.path().join("quad.bin"), bin).unwrap();
-    tmqa_mesh::procedural::checker(64, 8)
+    // The pebble's texture: gradients and fine detail that a lossy codec changes.
+    let pebble = tmqa_mesh::procedural::textured_pebble(8, 4, 128);
+    (pebble.materials[0].texture.as_ref().unwrap().image)
         .save(dir.path().join("quad.png"))
         .unwrap();
-    compressed_scores_as_decoded(&tools, &dir.path().join("quad.gltf"), dir.path());
+    check(&tools, &dir.path().join("quad.gltf"), dir.path());
 
     let nefertiti = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/models/nefertiti/gltf/Nefertiti.glb");
     if nefertiti.exists() {
         println!("ran on shared model {}", nefertiti.display());
-        compressed_scores_as_decoded(&tools, &nefertiti, dir.path());
+        check(&tools, &nefertiti, dir.path());
     } else {
         println!(
             "skipped: {} is not there (../shared missing)",
             nefertiti.display()
         );
     }
+}
+
+#[test]
+fn gltfpack_output_scores_as_its_decoded_copy() {
+    on_quad_and_nefertiti(compressed_scores_as_decoded);
+}
+
+#[test]
+fn webp_textures_score_as_their_png_copy() {
+    on_quad_and_nefertiti(webp_scores_as_its_png_copy);
 }

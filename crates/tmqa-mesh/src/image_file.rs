@@ -20,7 +20,7 @@ pub fn decode_image(bytes: &[u8], max_pixels: u64) -> Result<image::DynamicImage
         .map_err(|e| e.to_string())?;
     let format = reader
         .format()
-        .ok_or("not an image in a format tmqa reads (PNG or JPEG)")?;
+        .ok_or("not an image in a format tmqa reads (PNG, JPEG or WebP)")?;
     let (width, height) = image::ImageReader::with_format(Cursor::new(bytes), format)
         .into_dimensions()
         .map_err(|e| e.to_string())?;

@@ -242,11 +242,7 @@ fn meshopt_compressed_views_decode_to_the_original_data() {
 #[test]
 fn extensions_that_change_geometry_are_errors_and_material_ones_are_ignored() {
     let dir = tempfile::tempdir().unwrap();
-    for geometry in [
-        "EXT_mesh_gpu_instancing",
-        "EXT_texture_webp",
-        "KHR_texture_basisu",
-    ] {
+    for geometry in ["EXT_mesh_gpu_instancing", "KHR_texture_basisu"] {
         let path = write_quad(dir.path(), |gltf, _| {
             gltf["extensionsUsed"] = json!([geometry])
         });
@@ -265,4 +261,44 @@ fn extensions_that_change_geometry_are_errors_and_material_ones_are_ignored() {
             .len(),
         2
     );
+}
+
+/// A node that mirrors its mesh (scale -1 in x: determinant < 0) reverses the winding (glTF
+/// 2.0, section 3.7.2): it reads as the mirrored geometry baked in (x negated, each triangle's
+/// corners in the other order), corner for corner, with normals pointing out of the same side.
+#[test]
+fn a_mirroring_node_reverses_the_winding_and_reads_as_the_mirror_baked_in() {
+    let dir = tempfile::tempdir().unwrap();
+    let mirrored = load_mesh(
+        &write_quad(dir.path(), |gltf, _| {
+            gltf["nodes"][0]["scale"] = json!([-1.0, 1.0, 1.0])
+        }),
+        LoadOptions::default(),
+    )
+    .unwrap();
+    let baked = load_mesh(
+        &write_quad(dir.path(), |_, bin| {
+            for vertex in bin[..48].chunks_exact_mut(12) {
+                let x = -f32::from_le_bytes(vertex[..4].try_into().unwrap());
+                vertex[..4].copy_from_slice(&x.to_le_bytes());
+            }
+            let indices: Vec<u8> = [0u16, 2, 1, 0, 3, 2]
+                .iter()
+                .flat_map(|i| i.to_le_bytes())
+                .collect();
+            bin[80..92].copy_from_slice(&indices);
+        }),
+        LoadOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(mirrored.positions, baked.positions);
+    assert_eq!(mirrored.uvs, baked.uvs);
+    assert_eq!(mirrored.triangles, baked.triangles);
+    assert_eq!(mirrored.normals, baked.normals);
+    // The quad faces +z (its corners at z = 0.1 tilt it a little); mirrored in x it still
+    // does, so every normal points to +z, as it does for the quad unmirrored.
+    let unmirrored = load_mesh(&write_quad(dir.path(), |_, _| {}), LoadOptions::default()).unwrap();
+    for n in mirrored.normals.iter().chain(&unmirrored.normals) {
+        assert!(n.z > 0.9, "normal {n} does not face +z");
+    }
 }

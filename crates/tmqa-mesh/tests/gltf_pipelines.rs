@@ -327,3 +327,82 @@ fn gltfpack_texture_transform_maps_uvs_back_to_the_source() {
     println!("largest UV error after gltfpack's texture transform: {worst:e}");
     assert!(worst < 1.0 / 4096.0, "UVs off by {worst}");
 }
+
+/// The bytes of a GLB's image `index` (in its binary chunk).
+fn glb_image(path: &Path, index: usize) -> Vec<u8> {
+    let json = glb_json(path);
+    let bytes = std::fs::read(path).unwrap();
+    let bin_start = 20 + u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize + 8;
+    let view = &json["bufferViews"][json["images"][index]["bufferView"].as_u64().unwrap() as usize];
+    let offset = bin_start + view["byteOffset"].as_u64().unwrap_or(0) as usize;
+    bytes[offset..offset + view["byteLength"].as_u64().unwrap() as usize].to_vec()
+}
+
+/// `gltf-transform webp` (lossy WebP through libwebp), then `gltf-transform png` of that
+/// file: the WebP file reads with the same corners and, decoded by the image crate's WebP
+/// decoder, the same texture pixels as libwebp's decoding that the PNG copy holds.
+fn check_webp(tools: &Path, input: &Path, dir: &Path) {
+    let (webp, png) = (dir.join("webp.glb"), dir.join("webp_png.glb"));
+    let text = |p: &Path| p.to_str().unwrap().to_string();
+    run(
+        tools,
+        "gltf-transform",
+        &["webp", &text(input), &text(&webp)],
+    );
+    run(tools, "gltf-transform", &["png", &text(&webp), &text(&png)]);
+    assert!(uses(&webp, "EXT_texture_webp"));
+    let image = glb_image(&webp, 0);
+    assert!(
+        image.starts_with(b"RIFF") && &image[8..16] == b"WEBPVP8 ",
+        "gltf-transform webp wrote no lossy WebP"
+    );
+    assert!(
+        glb_image(&png, 0).starts_with(b"\x89PNG"),
+        "gltf-transform png wrote no PNG"
+    );
+    assert_reads_as("gltf-transform webp", &webp, &png);
+    let (ours, theirs) = (
+        load_mesh(&webp, LoadOptions::default()).unwrap(),
+        load_mesh(&png, LoadOptions::default()).unwrap(),
+    );
+    let texture = |m: &Mesh| m.materials[0].texture.as_ref().unwrap().image.clone();
+    let (ours, theirs) = (texture(&ours), texture(&theirs));
+    assert_eq!(ours.dimensions(), theirs.dimensions());
+    let differences: Vec<i32> = ours
+        .as_raw()
+        .iter()
+        .zip(theirs.as_raw())
+        .map(|(&a, &b)| (i32::from(a) - i32::from(b)).abs())
+        .filter(|&d| d > 0)
+        .collect();
+    println!(
+        "{}: lossy WebP texture {} x {}: {} of {} channel values differ from libwebp's decoding (largest difference {})",
+        input.display(),
+        ours.width(),
+        ours.height(),
+        differences.len(),
+        ours.as_raw().len(),
+        differences.iter().max().unwrap_or(&0)
+    );
+    assert!(differences.is_empty());
+}
+
+#[test]
+fn webp_textures_decode_as_libwebp_decodes_them() {
+    let Some(tools) = tools() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("pebble.glb");
+    write_glb(&tmqa_mesh::procedural::textured_pebble(48, 24, 64), &input);
+    check_webp(&tools, &input, dir.path());
+    let nefertiti = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/models/nefertiti/gltf/Nefertiti.glb");
+    if nefertiti.exists() {
+        println!("ran on shared model {}", nefertiti.display());
+        check_webp(&tools, &nefertiti, dir.path());
+    } else {
+        println!(
+            "skipped: {} is not there (../shared missing)",
+            nefertiti.display()
+        );
+    }
+}

@@ -10,14 +10,18 @@ use ::gltf::json::Value;
 
 pub(super) const QUANTIZATION: &str = "KHR_mesh_quantization";
 const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
+/// A texture whose image is a WebP file, named in the extension's own `source`.
+const WEBP: &str = "EXT_texture_webp";
 
-/// Extensions that change the geometry or the mapping and are read by this loader.
-const READ: [&str; 5] = [
+/// Extensions that change the geometry, the mapping or the texture's image and are read by
+/// this loader.
+const READ: [&str; 6] = [
     super::DRACO_EXTENSION,
     QUANTIZATION,
     super::meshopt::EXTENSIONS[0],
     super::meshopt::EXTENSIONS[1],
     TEXTURE_TRANSFORM,
+    WEBP,
 ];
 
 /// Extensions that change neither the triangles nor how the base colour texture maps on them.
@@ -48,6 +52,41 @@ pub(super) fn check_used(gltf: &::gltf::Gltf) -> Result<Vec<String>, String> {
         }
     }
     Ok(notes)
+}
+
+/// Whether a texture names its image in an extension read here (EXT_texture_webp), in which
+/// case its core `source` is an optional fallback.
+pub(super) fn has_extension_image(texture: &::gltf::json::Texture) -> bool {
+    texture
+        .extensions
+        .as_ref()
+        .is_some_and(|e| e.others.contains_key(WEBP))
+}
+
+/// The image a texture shows: the one its EXT_texture_webp names (the extension's
+/// specification: a client that reads WebP uses it instead of the fallback `source`), else
+/// its core `source`.
+pub(super) fn texture_image<'a>(
+    gltf: &'a ::gltf::Gltf,
+    texture: &::gltf::Texture,
+) -> Result<::gltf::Image<'a>, String> {
+    let index = match texture.extension_value(WEBP) {
+        Some(webp) => webp
+            .get("source")
+            .and_then(Value::as_u64)
+            .ok_or_else(|| format!("texture {}: {WEBP} has no source", texture.index()))?
+            as usize,
+        None => gltf.document.as_json().textures[texture.index()]
+            .source
+            .value(),
+    };
+    gltf.images().nth(index).ok_or_else(|| {
+        format!(
+            "texture {} refers to image {index}, which does not exist ({} images)",
+            texture.index(),
+            gltf.images().len()
+        )
+    })
 }
 
 /// How a material maps its base colour texture: which `TEXCOORD_n` set, and the texture

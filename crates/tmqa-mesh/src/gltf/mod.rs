@@ -2,12 +2,13 @@
 //! Draco-compressed primitives (`KHR_draco_mesh_compression`, decoded by Google's Draco
 //! through `tmqa-draco` when the crate is built with the `draco` feature), quantized
 //! attributes (`KHR_mesh_quantization`), meshopt-compressed buffer views
-//! (`EXT_meshopt_compression`, `KHR_meshopt_compression`), sparse accessors, and the base
-//! colour texture's UV set and `KHR_texture_transform`. An extension that would change the
+//! (`EXT_meshopt_compression`, `KHR_meshopt_compression`), sparse accessors, WebP textures
+//! (`EXT_texture_webp`), and the base colour texture's UV set and `KHR_texture_transform`. An extension that would change the
 //! geometry or the texture mapping and is not one of these is an error, never ignored.
 //!
 //! What is kept is what a stimulus needs: triangles of the default scene (or the first
-//! scene) with every node's world transform applied to the positions, the UV set the base
+//! scene) with every node's world transform applied to the positions (a mirroring one
+//! reversing the winding), the UV set the base
 //! colour texture samples, transformed as its `KHR_texture_transform` says and then with V
 //! flipped to OBJ's convention (v' = 1 - v: glTF's origin is the image's top-left corner,
 //! OBJ's its bottom-left), and each material's base colour texture and factor as the
@@ -378,7 +379,14 @@ impl Builder {
                 .collect(),
             None => vec![self.uv(Vec2::ZERO); corners.positions.len()],
         };
+        // A mirroring transform (negative determinant) reverses the winding: glTF 2.0
+        // specification, section 3.7.2 (meshes), the determinant of a node's global transform
+        // says whether its triangles are counter-clockwise (positive) or clockwise. Reordering
+        // the corners keeps our convention (counter-clockwise is the outside) and so the
+        // normals computed from the winding pointing out.
+        let mirrored = world.determinant() < 0.0;
         for t in &corners.triangles {
+            let t = if mirrored { [t[0], t[2], t[1]] } else { *t };
             let position = t.map(|i| positions[i as usize]);
             self.mesh.triangles.push(Triangle {
                 position,
@@ -440,7 +448,7 @@ fn load_materials(
             let [r, g, b, _] = pbr.base_color_factor();
             let mut out = Material::flat(name.clone(), [r, g, b]);
             if let Some(info) = pbr.base_color_texture() {
-                let image = info.texture().source();
+                let image = extensions::texture_image(gltf, &info.texture()).map_err(|message| MeshError::Parse { path: path.into(), line: None, message })?;
                 if let std::collections::hash_map::Entry::Vacant(slot) = images.entry(image.index()) {
                     match load_image(path, dir, &image, buffers) {
                         Ok(texture) => {

@@ -16,6 +16,12 @@ pub(super) fn check_document(gltf: &Gltf, draco_extension: &str) -> Result<(), S
     // Draco-compressed primitives' accessors have no bufferView (their data is in the
     // extension's); `read_primitive` checks every accessor it reads from a bufferView.
     let uses_draco = root.extensions_used.iter().any(|e| e == draco_extension);
+    // A texture whose image an extension names may leave out its core `source`; the loader
+    // checks the extension's index when it reads the image.
+    let extension_sources: Vec<String> = (root.textures.iter().enumerate())
+        .filter(|(_, t)| super::extensions::has_extension_image(t))
+        .map(|(i, _)| format!("textures[{i}].source"))
+        .collect();
     let mut problems: Vec<String> = Vec::new();
     root.validate(root, ::gltf::json::Path::new, &mut |path, error| {
         let path = path().to_string();
@@ -28,9 +34,11 @@ pub(super) fn check_document(gltf: &Gltf, draco_extension: &str) -> Result<(), S
             && error == JsonError::Missing
             && path.starts_with("accessors[")
             && path.ends_with(".bufferView");
+        let extension_source = error == JsonError::Missing && extension_sources.contains(&path);
         if (error == JsonError::Unsupported && path.starts_with("extensionsRequired"))
             || unread_bounds
             || draco_accessor
+            || extension_source
         {
             return;
         }
