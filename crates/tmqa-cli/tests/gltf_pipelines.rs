@@ -88,7 +88,22 @@ fn webp_scores_as_its_png_copy(tools: &Path, source: &Path, dir: &Path) {
     let (webp, png) = (dir.join("webp.glb"), dir.join("webp_png.glb"));
     let transform = tools.join("gltf-transform");
     run(&transform, &[Path::new("webp"), source, &webp]);
-    run(&transform, &[Path::new("png"), &webp, &png]);
+    run(
+        &transform,
+        &[
+            Path::new("png"),
+            Path::new("--formats"),
+            Path::new("webp"),
+            &webp,
+            &png,
+        ],
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(
+        !bytes.windows(10).any(|w| w == b"image/webp"),
+        "gltf-transform png left WebP images in {}",
+        png.display()
+    );
     let (of_webp, of_png) = (score(source, &webp), score(source, &png));
     println!(
         "{}: score of gltf-transform webp {of_webp:.9}, of its PNG copy {of_png:.9}",

@@ -69,8 +69,10 @@ pub struct StimulusRecord {
     pub vertices: usize,
     pub mesh_bytes: usize,
     pub texture_bytes: usize,
+    /// The stimulus's size: mesh plus texture bytes for an OBJ stimulus, the file's size for
+    /// a GLB one (which adds its JSON and padding).
     pub total_bytes: usize,
-    /// The stimulus's OBJ, relative to the dataset root (or as written, for one stimulus).
+    /// The stimulus's OBJ or GLB, relative to the dataset root (or as written, for one stimulus).
     pub path: String,
 }
 

@@ -44,6 +44,9 @@ pub enum DistortError {
     Unquantizable(String),
     #[error("{0}")]
     Codec(String),
+    /// Input the asked output format cannot hold (several materials in one GLB stimulus).
+    #[error("{0}")]
+    Unsupported(String),
     #[error(transparent)]
     Draco(#[from] tmqa_draco::DracoError),
     /// Outputs that do not fit together: another source under a model's name, shards of
@@ -65,6 +68,7 @@ impl DistortError {
             DistortError::InvalidParameter { .. }
             | DistortError::EmptyMesh
             | DistortError::Unquantizable(_)
+            | DistortError::Unsupported(_)
             | DistortError::Conflict(_) => true,
             _ => false,
         }

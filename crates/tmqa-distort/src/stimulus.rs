@@ -18,12 +18,15 @@ use crate::{
 /// `draco_encoder`'s default compression level, the one the stimulus sizes are measured at.
 pub const DRACO_COMPRESSION_LEVEL: u32 = 7;
 
-/// A distorted mesh and the size of its Draco bitstream.
+/// A distorted mesh, its Draco bitstream and that bitstream's size.
 #[derive(Clone, Debug)]
 pub struct DistortedMesh {
     /// Positions and UVs as Draco's decoder returns them; no normals are written.
     pub mesh: Mesh,
+    /// `draco.len()`: the mesh's size in the manifest.
     pub draco_bytes: usize,
+    /// The bitstream itself, which a GLB stimulus embeds.
+    pub draco: Arc<Vec<u8>>,
 }
 
 impl DistortedMesh {
@@ -70,9 +73,13 @@ pub fn distort_mesh(
     qt: Option<QuantizationBits>,
 ) -> Result<DistortedMesh, DistortError> {
     let mesh = compact(simplified);
-    let draco_bytes = draco_size(&mesh, qp, qt)?;
+    let draco = draco_encode(&mesh, qp, qt)?;
     let mesh = quantize_mesh(&mesh, qp, qt)?;
-    Ok(DistortedMesh { mesh, draco_bytes })
+    Ok(DistortedMesh {
+        mesh,
+        draco_bytes: draco.len(),
+        draco: Arc::new(draco),
+    })
 }
 
 /// Draco quantizes positions in 32-bit floats: the span of the bounding box, and the
@@ -94,13 +101,13 @@ pub(crate) fn check_quantizable(mesh: &Mesh, bits: QuantizationBits) -> Result<(
     ))
 }
 
-/// The size in bytes of `mesh` (connectivity, positions, texture coordinates) encoded by
-/// Draco at `qp`/`qt` and compression level 7.
-pub fn draco_size(
+/// `mesh` (connectivity, positions, texture coordinates) encoded by Draco at `qp`/`qt` and
+/// compression level 7: position attribute id 0, texture coordinates id 1.
+pub fn draco_encode(
     mesh: &Mesh,
     qp: Option<QuantizationBits>,
     qt: Option<QuantizationBits>,
-) -> Result<usize, DistortError> {
+) -> Result<Vec<u8>, DistortError> {
     if let Some(bits) = qp {
         check_quantizable(mesh, bits).map_err(DistortError::Unquantizable)?;
     }
@@ -119,7 +126,7 @@ pub fn draco_size(
         uv_bits: qt.map(QuantizationBits::get),
         compression_level: DRACO_COMPRESSION_LEVEL,
     };
-    Ok(tmqa_draco::encode(&corner_mesh, options)?.len())
+    Ok(tmqa_draco::encode(&corner_mesh, options)?)
 }
 
 /// The textures of `source`'s materials (`None` for an untextured material) after
@@ -244,6 +251,75 @@ pub fn write_textures(
     Ok(())
 }
 
+/// How a stimulus is written: the paper's OBJ + MTL + texture files, or one GLB holding the
+/// same Draco bitstream and texture bytes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StimulusFormat {
+    #[default]
+    Obj,
+    Glb,
+}
+
+/// One GLB stimulus (see [`tmqa_mesh::draco_glb`]): `mesh`'s Draco bitstream as it is, with
+/// the material its triangles use and that material's texture file from `textures` (one
+/// per material, as [`distort_textures`] makes them) embedded byte for byte. A Draco stream
+/// carries no material, so a mesh whose triangles use several materials is refused.
+pub fn stimulus_glb(
+    mesh: &DistortedMesh,
+    textures: &[Option<TextureFile>],
+) -> Result<Vec<u8>, DistortError> {
+    let materials = &mesh.mesh.materials;
+    let used: std::collections::BTreeSet<usize> = mesh
+        .mesh
+        .triangles
+        .iter()
+        .map(|t| t.material as usize)
+        .collect();
+    let material = *used.first().ok_or(DistortError::EmptyMesh)?;
+    if used.len() > 1 {
+        return Err(DistortError::Unsupported(format!(
+            "a GLB stimulus holds one Draco primitive with one material, and this mesh's triangles use {} materials; write it as OBJ",
+            used.len()
+        )));
+    }
+    let ids = tmqa_draco::AttributeIds {
+        position: Some(0),
+        uv: Some(1),
+    };
+    let decoded = tmqa_draco::decode(&mesh.draco, ids)?;
+    let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for p in &decoded.positions {
+        for c in 0..3 {
+            (min[c], max[c]) = (min[c].min(p[c]), max[c].max(p[c]));
+        }
+    }
+    let primitive = tmqa_mesh::DracoPrimitive {
+        bitstream: &mesh.draco,
+        position_id: 0,
+        uv_id: decoded.uvs.is_some().then_some(1),
+        points: decoded.positions.len(),
+        triangles: decoded.faces.len(),
+        position_min: min,
+        position_max: max,
+    };
+    let texture = textures.get(material).and_then(Option::as_ref);
+    let mime_type = |t: &TextureFile| match t.extension.as_str() {
+        "jpg" | "jpeg" => "image/jpeg",
+        _ => "image/png",
+    };
+    let image = texture.map(|t| tmqa_mesh::EncodedImage {
+        bytes: &t.bytes,
+        mime_type: mime_type(t),
+    });
+    let diffuse = materials.get(material).map_or([1.0; 3], |m| m.diffuse);
+    Ok(tmqa_mesh::draco_glb(
+        &primitive,
+        diffuse,
+        image,
+        concat!("tmqa ", env!("CARGO_PKG_VERSION")),
+    ))
+}
+
 /// A whole stimulus in memory.
 #[derive(Clone, Debug)]
 pub struct Stimulus {
@@ -288,8 +364,31 @@ impl Stimulus {
         dir.join(format!("{}.obj", self.name))
     }
 
-    /// Every file [`Stimulus::write`] writes into `dir`: the OBJ, its MTL, the textures.
-    pub fn files(&self, dir: &Path) -> Vec<PathBuf> {
+    /// Writes the stimulus into `dir` in `format`; returns the file that stands for it (the
+    /// OBJ or the GLB) and the stimulus's size in bytes: Draco plus texture bytes for OBJ,
+    /// the file's size for GLB (see [`stimulus_glb`]).
+    pub fn write_as(
+        &self,
+        dir: &Path,
+        format: StimulusFormat,
+    ) -> Result<(PathBuf, usize), DistortError> {
+        if format == StimulusFormat::Obj {
+            let obj = self.write(dir)?;
+            return Ok((obj, self.mesh.draco_bytes + self.texture_bytes()));
+        }
+        let glb = stimulus_glb(&self.mesh, &self.textures)?;
+        std::fs::create_dir_all(dir).map_err(|e| DistortError::io(dir, e))?;
+        let path = dir.join(format!("{}.glb", self.name));
+        tmqa_mesh::atomic_write_bytes(&path, &glb)?;
+        Ok((path, glb.len()))
+    }
+
+    /// Every file the stimulus is written to in `dir` in `format`: the OBJ, its MTL and the
+    /// textures, or the GLB.
+    pub fn files(&self, dir: &Path, format: StimulusFormat) -> Vec<PathBuf> {
+        if format == StimulusFormat::Glb {
+            return vec![dir.join(format!("{}.glb", self.name))];
+        }
         let obj = self.obj_path(dir);
         let textures = texture_names(&self.name, &extensions(&self.textures))
             .into_iter()

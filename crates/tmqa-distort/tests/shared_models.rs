@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use tmqa_distort::quantize::quantize_mesh;
-use tmqa_distort::stimulus::{compact, draco_size};
+use tmqa_distort::stimulus::{compact, draco_encode};
 use tmqa_distort::QuantizationBits;
 use tmqa_mesh::{load_mesh, Mesh};
 
@@ -151,7 +151,9 @@ fn draco_sizes_agree_with_draco_encoder() {
             let reference = std::fs::metadata(&drc).unwrap().len() as f64;
             // Our bytes from the same OBJ as draco_encoder read it (the text round trip).
             let written = load_mesh(&obj, Default::default()).unwrap();
-            let ours = draco_size(&written, Some(bits(qp)), Some(bits(qt))).unwrap() as f64;
+            let ours = draco_encode(&written, Some(bits(qp)), Some(bits(qt)))
+                .unwrap()
+                .len() as f64;
             let diff = (ours - reference) / reference;
             eprintln!(
                 "{dir} qp {qp} qt {qt}: tmqa {ours} bytes, draco_encoder {reference} ({:+.2}%)",

@@ -21,7 +21,7 @@ pub use atomic::{
     atomic_write, atomic_write_bytes, remove_stray_temporaries, temporary_sibling, FileLock,
 };
 pub use error::MeshError;
-pub use gltf::load_gltf;
+pub use gltf::{draco_glb, load_gltf, DracoPrimitive, EncodedImage};
 pub use image_file::{decode_image, read_image, MAX_TEXTURE_PIXELS};
 pub use model::{Bounds, Material, Mesh, Texture, Triangle};
 pub use obj::{load_obj, write_obj, LoadOptions, MissingTexture};

@@ -349,7 +349,11 @@ fn check_webp(tools: &Path, input: &Path, dir: &Path) {
         "gltf-transform",
         &["webp", &text(input), &text(&webp)],
     );
-    run(tools, "gltf-transform", &["png", &text(&webp), &text(&png)]);
+    run(
+        tools,
+        "gltf-transform",
+        &["png", "--formats", "webp", &text(&webp), &text(&png)],
+    );
     assert!(uses(&webp, "EXT_texture_webp"));
     let image = glb_image(&webp, 0);
     assert!(

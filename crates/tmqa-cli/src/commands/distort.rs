@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use tmqa_distort::dataset::{MeshRecord, StimulusRecord};
-use tmqa_distort::stimulus::Stimulus;
+use tmqa_distort::stimulus::{Stimulus, StimulusFormat};
 use tmqa_distort::{
     DistortError, Distortion, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
 };
@@ -31,15 +31,34 @@ pub struct Args {
     /// JPEG quality (paper: 90, 75, 50, 25, 10); omitted: the texture is stored losslessly
     #[arg(long, value_parser = str::parse::<JpegQuality>)]
     pub tq: Option<JpegQuality>,
-    /// Output folder for the OBJ, MTL and texture
+    /// Output folder for the OBJ, MTL and texture (or the GLB)
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Stimulus format: obj (the paper's: OBJ + MTL + texture) or glb (one binary glTF with
+    /// the same Draco bitstream, KHR_draco_mesh_compression, and the texture file's bytes)
+    #[arg(long, value_enum, default_value_t = Format::Obj)]
+    pub format: Format,
     /// Model name the stimulus name starts with (default: the source file's stem)
     #[arg(long, value_parser = model_name_arg)]
     pub name: Option<String>,
     /// Print the result as one JSON object (the manifest's columns)
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Format {
+    Obj,
+    Glb,
+}
+
+impl From<Format> for StimulusFormat {
+    fn from(format: Format) -> Self {
+        match format {
+            Format::Obj => StimulusFormat::Obj,
+            Format::Glb => StimulusFormat::Glb,
+        }
+    }
 }
 
 fn model_name_arg(value: &str) -> Result<String, String> {
@@ -75,20 +94,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })?;
     let mut inputs = Inputs::new([args.source.as_path()]);
     inputs.add_mesh(&mesh);
-    inputs.check_all(stimulus.files(&args.output).iter().map(PathBuf::as_path))?;
-    let obj = stimulus.write(&args.output).map_err(distort_error)?;
+    let format = StimulusFormat::from(args.format);
+    inputs.check_all(
+        stimulus
+            .files(&args.output, format)
+            .iter()
+            .map(PathBuf::as_path),
+    )?;
+    let (written, total_bytes) = stimulus
+        .write_as(&args.output, format)
+        .map_err(distort_error)?;
     let mesh_record = MeshRecord {
         faces: stimulus.mesh.faces(),
         vertices: stimulus.mesh.vertices(),
         mesh_bytes: stimulus.mesh.draco_bytes,
     };
-    let record = StimulusRecord::new(
+    let mut record = StimulusRecord::new(
         &model,
         distortion,
         mesh_record,
         stimulus.texture_bytes(),
-        obj.display().to_string(),
+        written.display().to_string(),
     );
+    record.total_bytes = total_bytes;
     if args.json {
         println!("{}", serde_json::to_string(&record)?);
     } else {
@@ -109,7 +137,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             record.mesh_bytes
         );
         println!("texture    {} bytes", record.texture_bytes);
-        println!("total      {} bytes", record.total_bytes);
+        match format {
+            StimulusFormat::Obj => println!("total      {} bytes", record.total_bytes),
+            StimulusFormat::Glb => println!("total      {} bytes (the GLB)", record.total_bytes),
+        }
     }
     Ok(())
 }

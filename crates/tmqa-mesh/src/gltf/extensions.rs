@@ -107,11 +107,14 @@ impl UvMapping {
         scale: [1.0; 2],
     };
 
-    /// `KHR_texture_transform`: uv' = T * R * S * uv with S = diag(scale),
-    /// R = [[cos r, sin r], [-sin r, cos r]] and T the offset (the extension's matrices).
-    pub fn apply(&self, uv: [f32; 2]) -> [f32; 2] {
+    /// A glTF UV mapped by `KHR_texture_transform`, uv' = T * R * S * uv with
+    /// S = diag(scale), R = [[cos r, sin r], [-sin r, cos r]] and T the offset (the
+    /// extension's matrices), then flipped to OBJ's convention (v = 1 - v'). Computed in f64
+    /// and rounded once, so that a transform that is itself a flip (offset (0, 1), scale
+    /// (1, -1), as tmqa's GLB stimuli carry) gives back the stored UV exactly.
+    pub fn to_obj(self, uv: [f32; 2]) -> [f32; 2] {
         if self.offset == [0.0; 2] && self.rotation == 0.0 && self.scale == [1.0; 2] {
-            return uv;
+            return [uv[0], 1.0 - uv[1]];
         }
         let (u, v) = (
             f64::from(uv[0]) * self.scale[0],
@@ -120,7 +123,7 @@ impl UvMapping {
         let (sin, cos) = self.rotation.sin_cos();
         [
             (cos * u + sin * v + self.offset[0]) as f32,
-            (-sin * u + cos * v + self.offset[1]) as f32,
+            (1.0 - (-sin * u + cos * v + self.offset[1])) as f32,
         ]
     }
 }

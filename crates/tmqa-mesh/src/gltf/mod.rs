@@ -28,9 +28,11 @@ mod accessor;
 mod extensions;
 mod meshopt;
 mod validate;
+mod write;
 use accessor::Views;
 use extensions::UvMapping;
 use validate::Layout;
+pub use write::{draco_glb, DracoPrimitive, EncodedImage};
 
 const DRACO_EXTENSION: &str = "KHR_draco_mesh_compression";
 
@@ -210,8 +212,8 @@ fn percent_decode(uri: &str) -> String {
     String::from_utf8_lossy(&out).into_owned()
 }
 
-/// One primitive as a triangle soup: per corner, a position (model space) and a UV (glTF
-/// convention, texture transform applied, not yet flipped).
+/// One primitive as a triangle soup: per corner, a position (model space) and a UV (read in
+/// glTF's convention, then texture transform applied and V flipped to OBJ's).
 struct Corners {
     positions: Vec<[f32; 3]>,
     uvs: Option<Vec<[f32; 2]>>,
@@ -237,7 +239,7 @@ fn read_primitive(
         None => read_accessors(primitive, views, mapping.set, quantized)?,
     };
     if let Some(uvs) = &mut corners.uvs {
-        uvs.iter_mut().for_each(|uv| *uv = mapping.apply(*uv));
+        uvs.iter_mut().for_each(|uv| *uv = mapping.to_obj(*uv));
     }
     Ok(corners)
 }
@@ -373,10 +375,7 @@ impl Builder {
             .map(|p| self.position(world.transform_point3(Vec3::from_array(*p))))
             .collect();
         let uvs: Vec<u32> = match &corners.uvs {
-            Some(uvs) => uvs
-                .iter()
-                .map(|t| self.uv(Vec2::new(t[0], 1.0 - t[1])))
-                .collect(),
+            Some(uvs) => uvs.iter().map(|t| self.uv(Vec2::from_array(*t))).collect(),
             None => vec![self.uv(Vec2::ZERO); corners.positions.len()],
         };
         // A mirroring transform (negative determinant) reverses the winding: glTF 2.0
