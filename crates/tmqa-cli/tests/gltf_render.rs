@@ -94,3 +94,33 @@ fn material_extensions_that_change_shading_only_are_ignored_with_a_note() {
     }
     assert!(unlit == plain, "an ignored extension changed the render");
 }
+
+/// KHR_texture_basisu (KTX2 textures) is not read: such a file is refused as bad input
+/// (exit 3) with a message naming the file and the extension, never rendered with a
+/// texture missing.
+#[test]
+fn basisu_textures_are_refused_with_exit_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let ktx2 = write_quad(dir.path(), "ktx2", |gltf, _| {
+        gltf["extensionsUsed"] = serde_json::json!(["KHR_texture_basisu"]);
+        gltf["extensionsRequired"] = serde_json::json!(["KHR_texture_basisu"]);
+        gltf["textures"][0]["extensions"] =
+            serde_json::json!({"KHR_texture_basisu": {"source": 0}});
+    });
+    let out = Command::new(env!("CARGO_BIN_EXE_tmqa"))
+        .args(["render", ktx2.to_str().unwrap(), "-o"])
+        .arg(dir.path().join("ktx2.png"))
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(
+        stderr.contains("ktx2.gltf") && stderr.contains("KHR_texture_basisu"),
+        "{stderr}"
+    );
+    assert!(
+        !dir.path().join("ktx2.png").exists(),
+        "no output for a refused input"
+    );
+}
