@@ -43,7 +43,8 @@ pub use crate::shard::Shard;
 use crate::shard::{merge_rows, shard_files, stimulus_cost, Table};
 use crate::simplify::lod_face_targets;
 use crate::stimulus::{
-    distort_mesh, distort_textures, extensions, simplify_levels, texture_names, write_textures,
+    distort_mesh, distort_textures, extensions, simplify_levels, stimulus_glb, texture_names,
+    write_textures, StimulusFormat, TextureFile,
 };
 use crate::{
     DistortError, Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
@@ -168,13 +169,14 @@ impl ModelLayout {
 /// Where the root keeps what its runs share: the lock, the split record.
 const STATE_DIR: &str = ".tmqa";
 
-/// Makes the grid `levels` of every source under `root` (see the module doc), calling
-/// `progress(n)` as `n` more stimuli are complete.
+/// Makes the grid `levels` of every source under `root` (see the module doc), each stimulus
+/// in `format`, calling `progress(n)` as `n` more stimuli are complete.
 pub fn generate(
     sources: &[Source],
     root: &Path,
     levels: &GridLevels,
     shard: Shard,
+    format: StimulusFormat,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Summary, DistortError> {
     check_names(sources)?;
@@ -239,7 +241,7 @@ pub fn generate(
     // the units in parallel.
     let records: Vec<Option<MeshRecord>> = units
         .par_iter()
-        .map(|u| complete_record(u, &layouts[u.model], levels))
+        .map(|u| complete_record(u, &layouts[u.model], levels, format))
         .collect();
     let done = records.iter().filter(|r| r.is_some()).count();
     progress(done * textures_per_mesh);
@@ -265,7 +267,7 @@ pub fn generate(
                     .iter()
                     .position(|&l| l == unit.lod)
                     .expect("level simplified")];
-                let record = make_unit(unit, level, &sources[m].mesh, &layouts[m], levels)?;
+                let record = make_unit(unit, level, &sources[m].mesh, &layouts[m], levels, format)?;
                 made.fetch_add(1, Ordering::Relaxed);
                 progress(textures_per_mesh);
                 Ok((i, record))
@@ -276,7 +278,9 @@ pub fn generate(
         }
     }
 
-    let manifest = write_manifest(root, shard, units, &records, sources, &layouts, levels)?;
+    let manifest = write_manifest(
+        root, shard, units, &records, sources, &layouts, levels, format,
+    )?;
     Ok(Summary {
         stimuli: units.len() * textures_per_mesh,
         meshes_made: made.into_inner(),
@@ -711,13 +715,21 @@ fn grid_texture_names(mesh: &Mesh, model: &str) -> Vec<Option<String>> {
     texture_names(model, &jpeg)
 }
 
-/// The unit's saved record when all its files are there, else `None`.
-fn complete_record(unit: &Unit, layout: &ModelLayout, levels: &GridLevels) -> Option<MeshRecord> {
+/// The unit's saved record when all its files (in `format`) are there, else `None`.
+fn complete_record(
+    unit: &Unit,
+    layout: &ModelLayout,
+    levels: &GridLevels,
+    format: StimulusFormat,
+) -> Option<MeshRecord> {
     let name = unit.distortion(None, None).mesh_name(&layout.name);
     let record: MeshRecord =
         serde_json::from_slice(&std::fs::read(layout.record_path(&name)).ok()?).ok()?;
-    let all_there = texture_dirs(layout, levels).all(|dir| {
-        dir.join(format!("{name}.obj")).exists() && dir.join(format!("{name}.mtl")).exists()
+    let all_there = texture_dirs(layout, levels).all(|dir| match format {
+        StimulusFormat::Obj => {
+            dir.join(format!("{name}.obj")).exists() && dir.join(format!("{name}.mtl")).exists()
+        }
+        StimulusFormat::Glb => dir.join(format!("{name}.glb")).exists(),
     });
     all_there.then_some(record)
 }
@@ -734,26 +746,39 @@ fn texture_dirs<'a>(
     })
 }
 
-/// Quantizes and sizes one (LoD, qp, qt) mesh, writes it into the first texture folder,
-/// hard-links it into the others, and saves its record.
+/// Quantizes and sizes one (LoD, qp, qt) mesh and saves its record after writing its files:
+/// as OBJ, written into the first texture folder and hard-linked into the others; as GLB,
+/// one file per texture folder, with that folder's texture embedded.
 fn make_unit(
     unit: &Unit,
     simplified: &Mesh,
     source: &Mesh,
     layout: &ModelLayout,
     levels: &GridLevels,
+    format: StimulusFormat,
 ) -> Result<MeshRecord, DistortError> {
     let distorted = distort_mesh(simplified, Some(unit.qp), Some(unit.qt))?;
     let name = unit.distortion(None, None).mesh_name(&layout.name);
     let names = grid_texture_names(source, &layout.name);
-    let mut dirs = texture_dirs(layout, levels);
-    let first = dirs.next().expect("a non-empty grid");
-    let obj = first.join(format!("{name}.obj"));
-    let mtl = first.join(format!("{name}.mtl"));
-    tmqa_mesh::write_obj(&distorted.mesh, &obj, &names, false)?;
-    for dir in dirs {
-        link_or_copy(&mtl, &dir.join(format!("{name}.mtl")))?;
-        link_or_copy(&obj, &dir.join(format!("{name}.obj")))?;
+    match format {
+        StimulusFormat::Obj => {
+            let mut dirs = texture_dirs(layout, levels);
+            let first = dirs.next().expect("a non-empty grid");
+            let obj = first.join(format!("{name}.obj"));
+            let mtl = first.join(format!("{name}.mtl"));
+            tmqa_mesh::write_obj(&distorted.mesh, &obj, &names, false)?;
+            for dir in dirs {
+                link_or_copy(&mtl, &dir.join(format!("{name}.mtl")))?;
+                link_or_copy(&obj, &dir.join(format!("{name}.obj")))?;
+            }
+        }
+        StimulusFormat::Glb => {
+            for dir in texture_dirs(layout, levels) {
+                let textures = read_grid_textures(&dir, &names)?;
+                let glb = stimulus_glb(&distorted, &textures)?;
+                tmqa_mesh::atomic_write_bytes(&dir.join(format!("{name}.glb")), &glb)?;
+            }
+        }
     }
     let record = MeshRecord {
         faces: distorted.faces(),
@@ -765,6 +790,28 @@ fn make_unit(
     let json = serde_json::to_vec(&record).expect("a record serialises");
     tmqa_mesh::atomic_write_bytes(&record_path, &json)?;
     Ok(record)
+}
+
+/// A distortion folder's textures as written (the JPEG files a GLB stimulus embeds).
+fn read_grid_textures(
+    dir: &Path,
+    names: &[Option<String>],
+) -> Result<Vec<Option<TextureFile>>, DistortError> {
+    names
+        .iter()
+        .map(|name| {
+            name.as_ref()
+                .map(|n| {
+                    let path = dir.join(n);
+                    let bytes = std::fs::read(&path).map_err(|e| DistortError::io(path, e))?;
+                    Ok(TextureFile {
+                        bytes: std::sync::Arc::new(bytes),
+                        extension: "jpg".into(),
+                    })
+                })
+                .transpose()
+        })
+        .collect()
 }
 
 /// Makes `to` a hard link to `from` (a copy where the file system has no hard links),
@@ -786,7 +833,9 @@ fn create_dir(dir: &Path) -> Result<(), DistortError> {
 }
 
 /// Writes the manifest of this shard's stimuli, in grid order; a whole run adds its rows to
-/// the root's `manifest.csv` under the lock, keeping those of other runs.
+/// the root's `manifest.csv` under the lock, keeping those of other runs. A GLB stimulus's
+/// total size is its file's.
+#[allow(clippy::too_many_arguments)]
 fn write_manifest(
     root: &Path,
     shard: Shard,
@@ -795,6 +844,7 @@ fn write_manifest(
     sources: &[Source],
     layouts: &[ModelLayout],
     levels: &GridLevels,
+    format: StimulusFormat,
 ) -> Result<PathBuf, DistortError> {
     let name = format!("manifest{}.csv", shard.file_tag());
     let path = root.join(name);
@@ -808,19 +858,24 @@ fn write_manifest(
                 let distortion = unit.distortion(Some(ts), Some(tq));
                 let dir = layout.texture_dir(ts, tq);
                 let texture_bytes = grid_texture_bytes(&dir, &names)?;
-                let obj = dir.join(format!("{}.obj", distortion.mesh_name(&layout.name)));
-                let relative = obj
+                let file = dir.join(format!(
+                    "{}.{}",
+                    distortion.mesh_name(&layout.name),
+                    format.extension()
+                ));
+                let relative = file
                     .strip_prefix(root)
-                    .unwrap_or(&obj)
+                    .unwrap_or(&file)
                     .to_string_lossy()
                     .into_owned();
-                rows.push(StimulusRecord::new(
-                    &layout.name,
-                    distortion,
-                    record,
-                    texture_bytes,
-                    relative,
-                ));
+                let mut row =
+                    StimulusRecord::new(&layout.name, distortion, record, texture_bytes, relative);
+                if format == StimulusFormat::Glb {
+                    row.total_bytes = std::fs::metadata(&file)
+                        .map_err(|e| DistortError::io(&file, e))?
+                        .len() as usize;
+                }
+                rows.push(row);
             }
         }
     }

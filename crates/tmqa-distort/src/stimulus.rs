@@ -260,6 +260,16 @@ pub enum StimulusFormat {
     Glb,
 }
 
+impl StimulusFormat {
+    /// The extension of the file that stands for a stimulus.
+    pub fn extension(self) -> &'static str {
+        match self {
+            StimulusFormat::Obj => "obj",
+            StimulusFormat::Glb => "glb",
+        }
+    }
+}
+
 /// One GLB stimulus (see [`tmqa_mesh::draco_glb`]): `mesh`'s Draco bitstream as it is, with
 /// the material its triangles use and that material's texture file from `textures` (one
 /// per material, as [`distort_textures`] makes them) embedded byte for byte. A Draco stream
@@ -378,7 +388,7 @@ impl Stimulus {
         }
         let glb = stimulus_glb(&self.mesh, &self.textures)?;
         std::fs::create_dir_all(dir).map_err(|e| DistortError::io(dir, e))?;
-        let path = dir.join(format!("{}.glb", self.name));
+        let path = dir.join(format!("{}.{}", self.name, format.extension()));
         tmqa_mesh::atomic_write_bytes(&path, &glb)?;
         Ok((path, glb.len()))
     }
@@ -387,7 +397,7 @@ impl Stimulus {
     /// textures, or the GLB.
     pub fn files(&self, dir: &Path, format: StimulusFormat) -> Vec<PathBuf> {
         if format == StimulusFormat::Glb {
-            return vec![dir.join(format!("{}.glb", self.name))];
+            return vec![dir.join(format!("{}.{}", self.name, format.extension()))];
         }
         let obj = self.obj_path(dir);
         let textures = texture_names(&self.name, &extensions(&self.textures))

@@ -6,7 +6,7 @@ use std::os::unix::fs::MetadataExt;
 use std::path::Path;
 
 use tmqa_distort::dataset::{generate, stimuli_in_shard, Shard, Source};
-use tmqa_distort::stimulus::Stimulus;
+use tmqa_distort::stimulus::{Stimulus, StimulusFormat};
 use tmqa_distort::{
     Distortion, GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
 };
@@ -100,7 +100,15 @@ fn grid_is_laid_out_shared_resumable_and_shardable() {
     let root = root.path();
     let sources = [source()];
     let grid = small_grid();
-    let summary = generate(&sources, root, &grid, Shard::WHOLE, &|_| {}).unwrap();
+    let summary = generate(
+        &sources,
+        root,
+        &grid,
+        Shard::WHOLE,
+        StimulusFormat::Obj,
+        &|_| {},
+    )
+    .unwrap();
     assert_eq!(summary.stimuli, 16);
     assert_eq!(summary.meshes_made, 4);
     assert_eq!(summary.textures_made, 4);
@@ -162,14 +170,30 @@ fn grid_is_laid_out_shared_resumable_and_shardable() {
     );
 
     // A rerun skips everything; a lost file is made again, and only its unit.
-    let again = generate(&sources, root, &grid, Shard::WHOLE, &|_| {}).unwrap();
+    let again = generate(
+        &sources,
+        root,
+        &grid,
+        Shard::WHOLE,
+        StimulusFormat::Obj,
+        &|_| {},
+    )
+    .unwrap();
     assert_eq!(
         (again.meshes_made, again.meshes_skipped, again.textures_made),
         (0, 4, 0)
     );
     std::fs::remove_file(dir(16, 90).join("pebble_simpL10_qp11_qt8.obj")).unwrap();
     std::fs::remove_file(dir(32, 10).join("pebble.jpg")).unwrap();
-    let repaired = generate(&sources, root, &grid, Shard::WHOLE, &|_| {}).unwrap();
+    let repaired = generate(
+        &sources,
+        root,
+        &grid,
+        Shard::WHOLE,
+        StimulusFormat::Obj,
+        &|_| {},
+    )
+    .unwrap();
     assert_eq!(
         (
             repaired.meshes_made,
@@ -187,9 +211,16 @@ fn grid_is_laid_out_shared_resumable_and_shardable() {
     for index in 0..3 {
         let shard = Shard { index, count: 3 };
         let progress = std::sync::atomic::AtomicUsize::new(0);
-        let s = generate(&sources, sharded_root.path(), &grid, shard, &|n| {
-            progress.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
-        })
+        let s = generate(
+            &sources,
+            sharded_root.path(),
+            &grid,
+            shard,
+            StimulusFormat::Obj,
+            &|n| {
+                progress.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+            },
+        )
         .unwrap();
         assert_eq!(s.stimuli, stimuli_in_shard(&sources, &grid, shard));
         assert_eq!(progress.into_inner(), s.stimuli);
@@ -211,9 +242,84 @@ fn bad_shards_and_names_are_refused() {
     );
     let root = tempfile::tempdir().unwrap();
     let twice = [source(), source()];
-    let err = generate(&twice, root.path(), &small_grid(), Shard::WHOLE, &|_| {}).unwrap_err();
+    let err = generate(
+        &twice,
+        root.path(),
+        &small_grid(),
+        Shard::WHOLE,
+        StimulusFormat::Obj,
+        &|_| {},
+    )
+    .unwrap_err();
     assert!(
         err.is_bad_input() && err.to_string().contains("twice"),
         "{err}"
     );
+}
+
+/// `--format glb`: one GLB per stimulus in every texture folder, each holding its mesh's
+/// Draco bitstream and its folder's JPEG byte for byte, the manifest giving the GLB's path
+/// and size; a rerun finds them complete; the OBJ files are not written.
+#[test]
+fn glb_grid_writes_one_glb_per_stimulus_with_its_file_size() {
+    let root = tempfile::tempdir().unwrap();
+    let root = root.path();
+    let sources = [source()];
+    let grid = small_grid();
+    let summary = generate(
+        &sources,
+        root,
+        &grid,
+        Shard::WHOLE,
+        StimulusFormat::Glb,
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!((summary.stimuli, summary.meshes_made), (16, 4));
+    let rows = manifest_rows(&root.join("manifest.csv"));
+    assert_eq!(rows.len(), 16);
+    for row in &rows {
+        let (mesh_bytes, texture_bytes, total_bytes, path): (usize, usize, usize, _) = (
+            row[9].parse().unwrap(),
+            row[10].parse().unwrap(),
+            row[11].parse().unwrap(),
+            root.join(&row[12]),
+        );
+        assert_eq!(path.extension().unwrap(), "glb", "{path:?}");
+        let glb = std::fs::read(&path).unwrap();
+        assert_eq!(total_bytes, glb.len(), "{path:?}: the size is the GLB's");
+        let jpeg = std::fs::read(path.with_file_name("pebble.jpg")).unwrap();
+        assert_eq!(jpeg.len(), texture_bytes);
+        let holds = |part: &[u8]| glb.windows(part.len()).any(|w| w == part);
+        assert!(holds(&jpeg), "{path:?} does not hold its folder's JPEG");
+        assert!(total_bytes > mesh_bytes + texture_bytes);
+        assert!(!path.with_extension("obj").exists());
+        let mesh = tmqa_mesh::load_mesh(&path, Default::default()).unwrap();
+        assert_eq!(mesh.triangles.len(), row[7].parse::<usize>().unwrap());
+    }
+    // The Draco bitstream is the one Stimulus::make measures for the same grid point.
+    let first = &rows[0];
+    let distortion = Distortion {
+        lod: Some(LevelOfDetail::new(first[2].parse().unwrap()).unwrap()),
+        qp: Some(QuantizationBits::new(first[3].parse().unwrap()).unwrap()),
+        qt: Some(QuantizationBits::new(first[4].parse().unwrap()).unwrap()),
+        ts: Some(TextureSize::new(first[5].parse().unwrap()).unwrap()),
+        tq: Some(JpegQuality::new(first[6].parse().unwrap()).unwrap()),
+    };
+    let stimulus = Stimulus::make(&sources[0].mesh, "pebble", distortion).unwrap();
+    let glb = std::fs::read(root.join(&first[12])).unwrap();
+    assert!(glb
+        .windows(stimulus.mesh.draco.len())
+        .any(|w| w == stimulus.mesh.draco.as_slice()));
+
+    let again = generate(
+        &sources,
+        root,
+        &grid,
+        Shard::WHOLE,
+        StimulusFormat::Glb,
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!((again.meshes_made, again.meshes_skipped), (0, 4));
 }

@@ -8,7 +8,7 @@ use anyhow::Context;
 use tmqa_distort::dataset::{generate, stimuli_in_shard, Shard, Source};
 use tmqa_distort::{GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
 
-use super::distort::{distort_error, model_name};
+use super::distort::{distort_error, model_name, Format};
 use super::{common, progress};
 
 #[derive(clap::Args)]
@@ -40,6 +40,10 @@ pub struct Args {
     /// Under a Kubernetes Indexed Job: how many shards (its completions); JOB_COMPLETION_INDEX says which this is
     #[arg(long, conflicts_with = "shard")]
     pub shards: Option<usize>,
+    /// Stimulus format: obj (the paper's: OBJ + MTL per mesh, one texture per folder) or glb
+    /// (one GLB per stimulus: the mesh's Draco bitstream and the folder's JPEG)
+    #[arg(long, value_enum, default_value_t = Format::Obj)]
+    pub format: Format,
 }
 
 /// `--shard` when given, else the shard of the scheduler's array task (Slurm's or a
@@ -70,7 +74,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("creating {}", args.output.display()))?;
     let bar = progress::bar(stimuli_in_shard(&sources, &levels, shard) as u64, "stimuli");
-    let summary = generate(&sources, &args.output, &levels, shard, &|n| {
+    let format = args.format.into();
+    let summary = generate(&sources, &args.output, &levels, shard, format, &|n| {
         bar.inc(n as u64)
     })
     .map_err(distort_error)?;
