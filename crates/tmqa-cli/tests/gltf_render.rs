@@ -95,18 +95,23 @@ fn material_extensions_that_change_shading_only_are_ignored_with_a_note() {
     assert!(unlit == plain, "an ignored extension changed the render");
 }
 
-/// KHR_texture_basisu (KTX2 textures) is not read: such a file is refused as bad input
-/// (exit 3) with a message naming the file and the extension, never rendered with a
-/// texture missing.
+/// A KHR_texture_basisu texture whose KTX2 file is not Basis Universal data is refused as
+/// bad input (exit 3) with a message naming the file and what is wrong, and nothing is
+/// written.
 #[test]
-fn basisu_textures_are_refused_with_exit_3() {
+fn a_broken_basisu_texture_is_refused_with_exit_3() {
     let dir = tempfile::tempdir().unwrap();
     let ktx2 = write_quad(dir.path(), "ktx2", |gltf, _| {
         gltf["extensionsUsed"] = serde_json::json!(["KHR_texture_basisu"]);
         gltf["extensionsRequired"] = serde_json::json!(["KHR_texture_basisu"]);
-        gltf["textures"][0]["extensions"] =
-            serde_json::json!({"KHR_texture_basisu": {"source": 0}});
+        gltf["images"] = serde_json::json!([{"uri": "broken.ktx2"}]);
+        gltf["textures"][0] =
+            serde_json::json!({"extensions": {"KHR_texture_basisu": {"source": 0}}});
     });
+    // The KTX2 identifier followed by no valid header.
+    let mut broken = b"\xABKTX 20\xBB\r\n\x1A\n".to_vec();
+    broken.extend([0u8; 20]);
+    std::fs::write(dir.path().join("broken.ktx2"), broken).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_tmqa"))
         .args(["render", ktx2.to_str().unwrap(), "-o"])
         .arg(dir.path().join("ktx2.png"))
@@ -116,7 +121,7 @@ fn basisu_textures_are_refused_with_exit_3() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{stderr}");
     assert!(
-        stderr.contains("ktx2.gltf") && stderr.contains("KHR_texture_basisu"),
+        stderr.contains("broken.ktx2") && stderr.contains("KTX2"),
         "{stderr}"
     );
     assert!(

@@ -8,6 +8,11 @@
 //! <root>/manifest.csv                                     one row per stimulus
 //! ```
 //!
+//! With [`StimulusFormat::Glb`] each distortion folder holds one
+//! `<model>_simpL<k>_qp<qp>_qt<qt>.glb` per mesh instead of the OBJ and MTL: the mesh's Draco
+//! bitstream and the folder's JPEG in one file (see [`crate::stimulus::stimulus_glb`]), and
+//! the manifest gives that file and its size.
+//!
 //! Work is shared as the grid allows: each level of detail is simplified once (all levels
 //! in one progressive pass), each (LoD, qp, qt) mesh is quantized, Draco-sized and written
 //! once and hard-linked into the other texture folders (its OBJ and MTL are the same

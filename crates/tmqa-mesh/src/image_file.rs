@@ -15,12 +15,15 @@ pub fn decode_image(bytes: &[u8], max_pixels: u64) -> Result<image::DynamicImage
     if bytes.is_empty() {
         return Err("the file is empty".into());
     }
+    if bytes.starts_with(KTX2_MAGIC) {
+        return decode_basis_ktx2(bytes, max_pixels);
+    }
     let reader = image::ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| e.to_string())?;
-    let format = reader
-        .format()
-        .ok_or("not an image in a format tmqa reads (PNG, JPEG or WebP)")?;
+    let format = reader.format().ok_or(
+        "not an image in a format tmqa reads (PNG, JPEG, WebP or KTX2 with Basis Universal)",
+    )?;
     let (width, height) = image::ImageReader::with_format(Cursor::new(bytes), format)
         .into_dimensions()
         .map_err(|e| e.to_string())?;
@@ -40,6 +43,32 @@ pub fn decode_image(bytes: &[u8], max_pixels: u64) -> Result<image::DynamicImage
     limits.max_alloc = Some(pixels.saturating_mul(8).max(1 << 20));
     reader.limits(limits);
     reader.decode().map_err(|e| e.to_string())
+}
+
+/// The first 12 bytes of a KTX 2.0 file (its specification, section 3.1 "Identifier").
+const KTX2_MAGIC: &[u8] = b"\xABKTX 20\xBB\r\n\x1A\n";
+
+/// A KTX2 texture supercompressed with Basis Universal (ETC1S or UASTC, as
+/// `KHR_texture_basisu` requires): its base level transcoded to RGBA8, the way a GPU's
+/// decoder would show it (the finer levels are rebuilt by the renderer, as for any texture).
+fn decode_basis_ktx2(bytes: &[u8], max_pixels: u64) -> Result<image::DynamicImage, String> {
+    let not_basis =
+        |e: basisu::Error| format!("not a KTX2 texture with Basis Universal data ({e:?})");
+    let transcoder = basisu::Transcoder::new(bytes).map_err(not_basis)?;
+    let (width, height) = transcoder.base_dimensions();
+    let pixels = u64::from(width) * u64::from(height);
+    if pixels > max_pixels {
+        return Err(format!("the image is too large: {width} x {height} pixels, more than the {max_pixels} pixels tmqa reads"));
+    }
+    if pixels == 0 {
+        return Err(format!("the image is {width} x {height} pixels: empty"));
+    }
+    let rgba = transcoder
+        .transcode(0, basisu::TargetFormat::Rgba32, basisu::DecodeFlags::NONE)
+        .map_err(|e| format!("the KTX2 texture cannot be transcoded ({e:?})"))?;
+    image::RgbaImage::from_raw(width, height, rgba)
+        .map(image::DynamicImage::ImageRgba8)
+        .ok_or_else(|| "the KTX2 transcoder returned fewer pixels than the image has".into())
 }
 
 /// Reads and decodes an image file, naming no path in the message (the caller does).

@@ -242,7 +242,7 @@ fn meshopt_compressed_views_decode_to_the_original_data() {
 #[test]
 fn extensions_that_change_geometry_are_errors_and_material_ones_are_ignored() {
     let dir = tempfile::tempdir().unwrap();
-    for geometry in ["EXT_mesh_gpu_instancing", "KHR_texture_basisu"] {
+    for geometry in ["EXT_mesh_gpu_instancing", "EXT_texture_avif"] {
         let path = write_quad(dir.path(), |gltf, _| {
             gltf["extensionsUsed"] = json!([geometry])
         });

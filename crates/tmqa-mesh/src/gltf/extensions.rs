@@ -10,18 +10,21 @@ use ::gltf::json::Value;
 
 pub(super) const QUANTIZATION: &str = "KHR_mesh_quantization";
 const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
-/// A texture whose image is a WebP file, named in the extension's own `source`.
+/// Textures whose image is a WebP file, or a KTX2 file with Basis Universal data, named in
+/// the extension's own `source`.
 const WEBP: &str = "EXT_texture_webp";
+const BASISU: &str = "KHR_texture_basisu";
 
 /// Extensions that change the geometry, the mapping or the texture's image and are read by
 /// this loader.
-const READ: [&str; 6] = [
+const READ: [&str; 7] = [
     super::DRACO_EXTENSION,
     QUANTIZATION,
     super::meshopt::EXTENSIONS[0],
     super::meshopt::EXTENSIONS[1],
     TEXTURE_TRANSFORM,
     WEBP,
+    BASISU,
 ];
 
 /// Extensions that change neither the triangles nor how the base colour texture maps on them.
@@ -54,27 +57,30 @@ pub(super) fn check_used(gltf: &::gltf::Gltf) -> Result<Vec<String>, String> {
     Ok(notes)
 }
 
-/// Whether a texture names its image in an extension read here (EXT_texture_webp), in which
-/// case its core `source` is an optional fallback.
+/// Whether a texture names its image in an extension read here (EXT_texture_webp,
+/// KHR_texture_basisu), in which case its core `source` is an optional fallback.
 pub(super) fn has_extension_image(texture: &::gltf::json::Texture) -> bool {
     texture
         .extensions
         .as_ref()
-        .is_some_and(|e| e.others.contains_key(WEBP))
+        .is_some_and(|e| e.others.contains_key(WEBP) || e.others.contains_key(BASISU))
 }
 
-/// The image a texture shows: the one its EXT_texture_webp names (the extension's
-/// specification: a client that reads WebP uses it instead of the fallback `source`), else
-/// its core `source`.
+/// The image a texture shows: the one its EXT_texture_webp or KHR_texture_basisu names
+/// (both extensions' specifications: a client that reads the format uses it instead of the
+/// fallback `source`), else its core `source`.
 pub(super) fn texture_image<'a>(
     gltf: &'a ::gltf::Gltf,
     texture: &::gltf::Texture,
 ) -> Result<::gltf::Image<'a>, String> {
-    let index = match texture.extension_value(WEBP) {
-        Some(webp) => webp
+    let extension = [WEBP, BASISU]
+        .into_iter()
+        .find_map(|name| texture.extension_value(name).map(|value| (name, value)));
+    let index = match extension {
+        Some((name, value)) => value
             .get("source")
             .and_then(Value::as_u64)
-            .ok_or_else(|| format!("texture {}: {WEBP} has no source", texture.index()))?
+            .ok_or_else(|| format!("texture {}: {name} has no source", texture.index()))?
             as usize,
         None => gltf.document.as_json().textures[texture.index()]
             .source

@@ -3,7 +3,7 @@
 //! through `tmqa-draco` when the crate is built with the `draco` feature), quantized
 //! attributes (`KHR_mesh_quantization`), meshopt-compressed buffer views
 //! (`EXT_meshopt_compression`, `KHR_meshopt_compression`), sparse accessors, WebP textures
-//! (`EXT_texture_webp`), and the base colour texture's UV set and `KHR_texture_transform`. An extension that would change the
+//! (`EXT_texture_webp`), KTX2 + Basis Universal textures (`KHR_texture_basisu`), and the base colour texture's UV set and `KHR_texture_transform`. An extension that would change the
 //! geometry or the texture mapping and is not one of these is an error, never ignored.
 //!
 //! What is kept is what a stimulus needs: triangles of the default scene (or the first
