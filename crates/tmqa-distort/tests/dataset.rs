@@ -30,6 +30,15 @@ fn small_grid() -> GridLevels {
     }
 }
 
+/// The whole small grid of `sources` under `root`, in `format`.
+fn whole_grid(
+    sources: &[Source],
+    root: &Path,
+    format: StimulusFormat,
+) -> tmqa_distort::dataset::Summary {
+    generate(sources, root, &small_grid(), Shard::WHOLE, format, &|_| {}).unwrap()
+}
+
 fn manifest_rows(path: &Path) -> Vec<Vec<String>> {
     std::fs::read_to_string(path)
         .unwrap()
@@ -100,15 +109,7 @@ fn grid_is_laid_out_shared_resumable_and_shardable() {
     let root = root.path();
     let sources = [source()];
     let grid = small_grid();
-    let summary = generate(
-        &sources,
-        root,
-        &grid,
-        Shard::WHOLE,
-        StimulusFormat::Obj,
-        &|_| {},
-    )
-    .unwrap();
+    let summary = whole_grid(&sources, root, StimulusFormat::Obj);
     assert_eq!(summary.stimuli, 16);
     assert_eq!(summary.meshes_made, 4);
     assert_eq!(summary.textures_made, 4);
@@ -170,30 +171,14 @@ fn grid_is_laid_out_shared_resumable_and_shardable() {
     );
 
     // A rerun skips everything; a lost file is made again, and only its unit.
-    let again = generate(
-        &sources,
-        root,
-        &grid,
-        Shard::WHOLE,
-        StimulusFormat::Obj,
-        &|_| {},
-    )
-    .unwrap();
+    let again = whole_grid(&sources, root, StimulusFormat::Obj);
     assert_eq!(
         (again.meshes_made, again.meshes_skipped, again.textures_made),
         (0, 4, 0)
     );
     std::fs::remove_file(dir(16, 90).join("pebble_simpL10_qp11_qt8.obj")).unwrap();
     std::fs::remove_file(dir(32, 10).join("pebble.jpg")).unwrap();
-    let repaired = generate(
-        &sources,
-        root,
-        &grid,
-        Shard::WHOLE,
-        StimulusFormat::Obj,
-        &|_| {},
-    )
-    .unwrap();
+    let repaired = whole_grid(&sources, root, StimulusFormat::Obj);
     assert_eq!(
         (
             repaired.meshes_made,
@@ -265,16 +250,7 @@ fn glb_grid_writes_one_glb_per_stimulus_with_its_file_size() {
     let root = tempfile::tempdir().unwrap();
     let root = root.path();
     let sources = [source()];
-    let grid = small_grid();
-    let summary = generate(
-        &sources,
-        root,
-        &grid,
-        Shard::WHOLE,
-        StimulusFormat::Glb,
-        &|_| {},
-    )
-    .unwrap();
+    let summary = whole_grid(&sources, root, StimulusFormat::Glb);
     assert_eq!((summary.stimuli, summary.meshes_made), (16, 4));
     let rows = manifest_rows(&root.join("manifest.csv"));
     assert_eq!(rows.len(), 16);
@@ -312,14 +288,6 @@ fn glb_grid_writes_one_glb_per_stimulus_with_its_file_size() {
         .windows(stimulus.mesh.draco.len())
         .any(|w| w == stimulus.mesh.draco.as_slice()));
 
-    let again = generate(
-        &sources,
-        root,
-        &grid,
-        Shard::WHOLE,
-        StimulusFormat::Glb,
-        &|_| {},
-    )
-    .unwrap();
+    let again = whole_grid(&sources, root, StimulusFormat::Glb);
     assert_eq!((again.meshes_made, again.meshes_skipped), (0, 4));
 }
