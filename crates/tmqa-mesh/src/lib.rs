@@ -4,7 +4,9 @@
 //! exactly like OBJ's `v/vt/vn`, so that UV seams (one position, several UVs) survive
 //! loading, simplification and writing. Materials carry a diffuse texture (`map_Kd`) or a
 //! flat `Kd` colour. [`load_mesh`] reads OBJ and glTF (`.gltf`, `.glb`, Draco-compressed with
-//! the `draco` feature). Everything that reads or writes files reports errors that name the file.
+//! the `draco` feature, quantized, meshopt-compressed, WebP or KTX2 textures: docs/gltf.md);
+//! [`write_obj`] writes OBJ and [`draco_glb`] a GLB stimulus. Everything that reads or writes
+//! files reports errors that name the file.
 //! Files are written atomically ([`atomic_write`]); the temporaries a killed writer leaves are
 //! found and removed by the next run ([`remove_stray_temporaries`]), and [`FileLock`] lets
 //! concurrent runs take turns at a file they share.

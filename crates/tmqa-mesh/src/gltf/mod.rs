@@ -3,13 +3,15 @@
 //! through `tmqa-draco` when the crate is built with the `draco` feature), quantized
 //! attributes (`KHR_mesh_quantization`), meshopt-compressed buffer views
 //! (`EXT_meshopt_compression`, `KHR_meshopt_compression`), sparse accessors, WebP textures
-//! (`EXT_texture_webp`), KTX2 + Basis Universal textures (`KHR_texture_basisu`), and the base colour texture's UV set and `KHR_texture_transform`. An extension that would change the
-//! geometry or the texture mapping and is not one of these is an error, never ignored.
+//! (`EXT_texture_webp`), KTX2 + Basis Universal textures (`KHR_texture_basisu`), and the
+//! base colour texture's UV set and `KHR_texture_transform`. An extension that would change
+//! the geometry or the texture mapping and is not one of these is an error, never ignored.
+//! [`draco_glb`] writes the GLB stimuli (module `write`).
 //!
 //! What is kept is what a stimulus needs: triangles of the default scene (or the first
 //! scene) with every node's world transform applied to the positions (a mirroring one
-//! reversing the winding), the UV set the base
-//! colour texture samples, transformed as its `KHR_texture_transform` says and then with V
+//! reversing the winding), the UV set the base colour texture samples, transformed as its
+//! `KHR_texture_transform` says and then with V
 //! flipped to OBJ's convention (v' = 1 - v: glTF's origin is the image's top-left corner,
 //! OBJ's its bottom-left), and each material's base colour texture and factor as the
 //! diffuse albedo. Normals are recomputed (smooth), as for distorted stimuli. Identical
