@@ -145,3 +145,27 @@ fn a_glb_stimulus_holds_the_obj_stimulus_bytes_and_reads_as_it() {
         );
     }
 }
+
+/// A Draco stream has no material attribute: a mesh whose triangles use two materials is
+/// refused in GLB as bad input, with the reason, and nothing is written.
+#[test]
+fn a_mesh_with_several_materials_is_refused_as_glb() {
+    let mut source = tmqa_mesh::procedural::textured_pebble(16, 8, 16);
+    let second = tmqa_mesh::Material::flat("second", [0.5; 3]);
+    source.materials.push(second);
+    let half = source.triangles.len() / 2;
+    source.triangles[half..]
+        .iter_mut()
+        .for_each(|t| t.material = 1);
+    let stimulus = Stimulus::make(&source, "m", Distortion::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let err = stimulus
+        .write_as(dir.path(), StimulusFormat::Glb)
+        .unwrap_err();
+    assert!(err.is_bad_input(), "{err}");
+    assert!(
+        err.to_string().contains("2 materials") && err.to_string().contains("OBJ"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
