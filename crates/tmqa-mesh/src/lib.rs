@@ -3,8 +3,11 @@
 //! A [`Mesh`] keeps separate index streams for positions, texture coordinates and normals,
 //! exactly like OBJ's `v/vt/vn`, so that UV seams (one position, several UVs) survive
 //! loading, simplification and writing. Materials carry a diffuse texture (`map_Kd`) or a
-//! flat `Kd` colour; a mesh may also carry linear per-vertex colours. [`load_mesh`] reads OBJ and glTF (`.gltf`, `.glb`, Draco-compressed with
-//! the `draco` feature). Everything that reads or writes files reports errors that name the file.
+//! flat `Kd` colour; a mesh may also carry linear per-vertex colours. [`load_mesh`] reads OBJ
+//! and glTF (`.gltf`, `.glb`, Draco-compressed with the `draco` feature, quantized,
+//! meshopt-compressed, WebP or KTX2 textures: docs/gltf.md); [`write_obj`] writes OBJ and
+//! [`draco_glb`] a GLB stimulus. Everything that reads or writes files reports errors that
+//! name the file.
 //! Files are written atomically ([`atomic_write`]); the temporaries a killed writer leaves are
 //! found and removed by the next run ([`remove_stray_temporaries`]), and [`FileLock`] lets
 //! concurrent runs take turns at a file they share.
@@ -23,7 +26,7 @@ pub use atomic::{
 };
 pub use colour::{linear_to_srgb, srgb_to_linear};
 pub use error::MeshError;
-pub use gltf::load_gltf;
+pub use gltf::{draco_glb, load_gltf, DracoPrimitive, EncodedImage};
 pub use image_file::{decode_image, read_image, MAX_TEXTURE_PIXELS};
 pub use model::{Bounds, Material, Mesh, Texture, Triangle};
 pub use obj::{load_obj, write_obj, LoadOptions, MissingTexture};

@@ -7,6 +7,7 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use tmqa_distort::dataset::{generate, Shard, Source};
+use tmqa_distort::stimulus::StimulusFormat;
 use tmqa_distort::{Distortion, GridLevels};
 use tmqa_study::table::Table;
 
@@ -92,7 +93,15 @@ pub fn grid(
 ) -> Result<Vec<Stimulus>, RdError> {
     check_series_name(series)?;
     let model = source.name.clone();
-    let summary = generate(&[source], root, levels, Shard::WHOLE, progress)?;
+    // OBJ stimuli, whose sizes are the paper's (Draco bitstream + JPEG, section 3.3).
+    let summary = generate(
+        &[source],
+        root,
+        levels,
+        Shard::WHOLE,
+        StimulusFormat::Obj,
+        progress,
+    )?;
     let wanted: HashSet<String> = distortions(levels)
         .map(|d| d.stimulus_name(&model))
         .collect();

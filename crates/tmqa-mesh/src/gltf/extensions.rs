@@ -10,14 +10,21 @@ use ::gltf::json::Value;
 
 pub(super) const QUANTIZATION: &str = "KHR_mesh_quantization";
 const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
+/// Textures whose image is a WebP file, or a KTX2 file with Basis Universal data, named in
+/// the extension's own `source`.
+const WEBP: &str = "EXT_texture_webp";
+const BASISU: &str = "KHR_texture_basisu";
 
-/// Extensions that change the geometry or the mapping and are read by this loader.
-const READ: [&str; 5] = [
+/// Extensions that change the geometry, the mapping or the texture's image and are read by
+/// this loader.
+const READ: [&str; 7] = [
     super::DRACO_EXTENSION,
     QUANTIZATION,
     super::meshopt::EXTENSIONS[0],
     super::meshopt::EXTENSIONS[1],
     TEXTURE_TRANSFORM,
+    WEBP,
+    BASISU,
 ];
 
 /// Extensions that change neither the triangles nor how the base colour texture maps on them.
@@ -50,6 +57,44 @@ pub(super) fn check_used(gltf: &::gltf::Gltf) -> Result<Vec<String>, String> {
     Ok(notes)
 }
 
+/// Whether a texture names its image in an extension read here (EXT_texture_webp,
+/// KHR_texture_basisu), in which case its core `source` is an optional fallback.
+pub(super) fn has_extension_image(texture: &::gltf::json::Texture) -> bool {
+    texture
+        .extensions
+        .as_ref()
+        .is_some_and(|e| e.others.contains_key(WEBP) || e.others.contains_key(BASISU))
+}
+
+/// The image a texture shows: the one its EXT_texture_webp or KHR_texture_basisu names
+/// (both extensions' specifications: a client that reads the format uses it instead of the
+/// fallback `source`), else its core `source`.
+pub(super) fn texture_image<'a>(
+    gltf: &'a ::gltf::Gltf,
+    texture: &::gltf::Texture,
+) -> Result<::gltf::Image<'a>, String> {
+    let extension = [WEBP, BASISU]
+        .into_iter()
+        .find_map(|name| texture.extension_value(name).map(|value| (name, value)));
+    let index = match extension {
+        Some((name, value)) => value
+            .get("source")
+            .and_then(Value::as_u64)
+            .ok_or_else(|| format!("texture {}: {name} has no source", texture.index()))?
+            as usize,
+        None => gltf.document.as_json().textures[texture.index()]
+            .source
+            .value(),
+    };
+    gltf.images().nth(index).ok_or_else(|| {
+        format!(
+            "texture {} refers to image {index}, which does not exist ({} images)",
+            texture.index(),
+            gltf.images().len()
+        )
+    })
+}
+
 /// How a material maps its base colour texture: which `TEXCOORD_n` set, and the texture
 /// transform applied to it (in glTF's UV convention, before the flip to OBJ's).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,11 +113,14 @@ impl UvMapping {
         scale: [1.0; 2],
     };
 
-    /// `KHR_texture_transform`: uv' = T * R * S * uv with S = diag(scale),
-    /// R = [[cos r, sin r], [-sin r, cos r]] and T the offset (the extension's matrices).
-    pub fn apply(&self, uv: [f32; 2]) -> [f32; 2] {
+    /// A glTF UV mapped by `KHR_texture_transform`, uv' = T * R * S * uv with
+    /// S = diag(scale), R = [[cos r, sin r], [-sin r, cos r]] and T the offset (the
+    /// extension's matrices), then flipped to OBJ's convention (v = 1 - v'). Computed in f64
+    /// and rounded once, so that a transform that is itself a flip (offset (0, 1), scale
+    /// (1, -1), as tmqa's GLB stimuli carry) gives back the stored UV exactly.
+    pub fn to_obj(self, uv: [f32; 2]) -> [f32; 2] {
         if self.offset == [0.0; 2] && self.rotation == 0.0 && self.scale == [1.0; 2] {
-            return uv;
+            return [uv[0], 1.0 - uv[1]];
         }
         let (u, v) = (
             f64::from(uv[0]) * self.scale[0],
@@ -81,7 +129,7 @@ impl UvMapping {
         let (sin, cos) = self.rotation.sin_cos();
         [
             (cos * u + sin * v + self.offset[0]) as f32,
-            (-sin * u + cos * v + self.offset[1]) as f32,
+            (1.0 - (-sin * u + cos * v + self.offset[1])) as f32,
         ]
     }
 }

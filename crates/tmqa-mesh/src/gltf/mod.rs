@@ -2,13 +2,16 @@
 //! Draco-compressed primitives (`KHR_draco_mesh_compression`, decoded by Google's Draco
 //! through `tmqa-draco` when the crate is built with the `draco` feature), quantized
 //! attributes (`KHR_mesh_quantization`), meshopt-compressed buffer views
-//! (`EXT_meshopt_compression`, `KHR_meshopt_compression`), sparse accessors, and the base
-//! colour texture's UV set and `KHR_texture_transform`. An extension that would change the
-//! geometry or the texture mapping and is not one of these is an error, never ignored.
+//! (`EXT_meshopt_compression`, `KHR_meshopt_compression`), sparse accessors, WebP textures
+//! (`EXT_texture_webp`), KTX2 + Basis Universal textures (`KHR_texture_basisu`), and the
+//! base colour texture's UV set and `KHR_texture_transform`. An extension that would change
+//! the geometry or the texture mapping and is not one of these is an error, never ignored.
+//! [`draco_glb`] writes the GLB stimuli (module `write`).
 //!
 //! What is kept is what a stimulus needs: triangles of the default scene (or the first
-//! scene) with every node's world transform applied to the positions, the UV set the base
-//! colour texture samples, transformed as its `KHR_texture_transform` says and then with V
+//! scene) with every node's world transform applied to the positions (a mirroring one
+//! reversing the winding), the UV set the base colour texture samples, transformed as its
+//! `KHR_texture_transform` says and then with V
 //! flipped to OBJ's convention (v' = 1 - v: glTF's origin is the image's top-left corner,
 //! OBJ's its bottom-left), each material's base colour texture and factor as the
 //! diffuse albedo, and the vertex colours `COLOR_0` (RGB, see [`Mesh::colors`]). Normals are recomputed (smooth), as for distorted stimuli. Identical
@@ -27,9 +30,11 @@ mod accessor;
 mod extensions;
 mod meshopt;
 mod validate;
+mod write;
 use accessor::Views;
 use extensions::UvMapping;
 use validate::Layout;
+pub use write::{draco_glb, DracoPrimitive, EncodedImage};
 
 const DRACO_EXTENSION: &str = "KHR_draco_mesh_compression";
 
@@ -209,8 +214,9 @@ fn percent_decode(uri: &str) -> String {
     String::from_utf8_lossy(&out).into_owned()
 }
 
-/// One primitive as a triangle soup: per corner, a position (model space), a UV (glTF
-/// convention, texture transform applied, not yet flipped) and a linear RGB colour.
+/// One primitive as a triangle soup: per corner, a position (model space), a UV (read in
+/// glTF's convention, then texture transform applied and V flipped to OBJ's) and a linear RGB
+/// colour.
 struct Corners {
     positions: Vec<[f32; 3]>,
     uvs: Option<Vec<[f32; 2]>>,
@@ -237,9 +243,9 @@ fn read_primitive(
         None => read_accessors(primitive, views, mapping.set, quantized)?,
     };
     if let Some(uvs) = &mut corners.uvs {
-        uvs.iter_mut().for_each(|uv| *uv = mapping.apply(*uv));
+        uvs.iter_mut().for_each(|uv| *uv = mapping.to_obj(*uv));
     }
-    if let Some(colours) = &corners.colours {
+    if let Some(colours) = &mut corners.colours {
         if colours.len() != corners.positions.len() {
             return Err(format!(
                 "a primitive has {} COLOR_0 values for {} vertices",
@@ -247,15 +253,23 @@ fn read_primitive(
                 corners.positions.len()
             ));
         }
+        // Draco dequantizes every component on the range of the widest one, so a decoded
+        // colour can overshoot 0..1 by up to half a quantization step (1.0003 at 10 bits):
+        // that much is clamped, as the OBJ writer clamps; anything farther is bad data.
+        const DEQUANTIZATION_SLACK: f32 = 1.0 / 256.0;
+        let near = |x: &f32| (-DEQUANTIZATION_SLACK..=1.0 + DEQUANTIZATION_SLACK).contains(x);
         if let Some((i, c)) = colours
             .iter()
             .enumerate()
-            .find(|(_, c)| !c.iter().all(|x| (0.0..=1.0).contains(x)))
+            .find(|(_, c)| !c.iter().all(near))
         {
             return Err(format!(
                 "COLOR_0 of vertex {i} is {c:?}; colour components must be numbers from 0 to 1"
             ));
         }
+        colours
+            .iter_mut()
+            .for_each(|c| *c = c.map(|x| x.clamp(0.0, 1.0)));
     }
     Ok(corners)
 }
@@ -425,13 +439,17 @@ impl Builder {
             .map(|(i, p)| self.position(world.transform_point3(Vec3::from_array(*p)), colour(i)))
             .collect();
         let uvs: Vec<u32> = match &corners.uvs {
-            Some(uvs) => uvs
-                .iter()
-                .map(|t| self.uv(Vec2::new(t[0], 1.0 - t[1])))
-                .collect(),
+            Some(uvs) => uvs.iter().map(|t| self.uv(Vec2::from_array(*t))).collect(),
             None => vec![self.uv(Vec2::ZERO); corners.positions.len()],
         };
+        // A mirroring transform (negative determinant) reverses the winding: glTF 2.0
+        // specification, section 3.7.2 (meshes), the determinant of a node's global transform
+        // says whether its triangles are counter-clockwise (positive) or clockwise. Reordering
+        // the corners keeps our convention (counter-clockwise is the outside) and so the
+        // normals computed from the winding pointing out.
+        let mirrored = world.determinant() < 0.0;
         for t in &corners.triangles {
+            let t = if mirrored { [t[0], t[2], t[1]] } else { *t };
             let position = t.map(|i| positions[i as usize]);
             self.mesh.triangles.push(Triangle {
                 position,
@@ -500,7 +518,7 @@ fn load_materials(
             let [r, g, b, _] = pbr.base_color_factor();
             let mut out = Material::flat(name.clone(), [r, g, b]);
             if let Some(info) = pbr.base_color_texture() {
-                let image = info.texture().source();
+                let image = extensions::texture_image(gltf, &info.texture()).map_err(|message| MeshError::Parse { path: path.into(), line: None, message })?;
                 if let std::collections::hash_map::Entry::Vacant(slot) = images.entry(image.index()) {
                     match load_image(path, dir, &image, buffers) {
                         Ok(texture) => {
