@@ -67,6 +67,12 @@ fn code_for(err: &anyhow::Error) -> u8 {
             return 3;
         }
         if cause
+            .downcast_ref::<tmqa_pipeline::PipelineError>()
+            .is_some_and(tmqa_pipeline::PipelineError::is_bad_input)
+        {
+            return 3;
+        }
+        if cause
             .downcast_ref::<tmqa_study::FormatError>()
             .is_some_and(tmqa_study::FormatError::is_bad_input)
         {

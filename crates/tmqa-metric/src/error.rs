@@ -20,25 +20,13 @@ pub enum MetricError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("loading a mesh")]
-    Mesh(#[from] tmqa_mesh::MeshError),
-    #[error("rendering")]
-    Render(#[from] tmqa_render::RenderError),
-    /// Shard outputs that do not merge (a stimulus missing or duplicated, another split).
-    #[error(transparent)]
-    Shards(#[from] tmqa_distort::DistortError),
 }
 
 impl MetricError {
     /// True when the error comes from what the user gave (a model, images, a manifest)
     /// rather than from the machine: the CLI maps these to its bad-input exit code.
     pub fn is_bad_input(&self) -> bool {
-        match self {
-            Self::Mesh(mesh) => mesh.is_bad_input(),
-            Self::Shards(e) => e.is_bad_input(),
-            Self::Model { .. } | Self::Input(_) => true,
-            _ => false,
-        }
+        matches!(self, Self::Model { .. } | Self::Input(_))
     }
 }
 

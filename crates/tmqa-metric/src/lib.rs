@@ -1,16 +1,13 @@
 //! Perceptual quality of a textured mesh from renders of it: the Graphics-LPIPS procedure of
 //! Nehmé et al. (ACM TOG 2023, section 5) and the content measures of its section 3.2.
 //!
-//! Renders come from `tmqa-render`; this crate cuts them into patches ([`patches`]), runs a
-//! two-graph ONNX model on them ([`model`], [`backend`]) and aggregates per-patch distances
-//! into a score ([`score`]); a model may add a third graph that fuses the patch distance with
+//! Given renders (images and the reference's object mask), this crate cuts them into patches
+//! ([`patches`]), runs a two-graph ONNX model on them ([`model`], [`backend`]) and aggregates
+//! per-patch distances into a score ([`score`]); a model may add a third graph that fuses the patch distance with
 //! whole-render measures ([`measures`]) into the view's distance, and a mapping from the
-//! distance to a predicted MOS. [`stimulus`] renders a reference once (main view, `auto`
-//! view or several) and scores its stimuli against it, [`manifest`] does so for a whole
-//! `tmqa dataset` manifest (or a cost-balanced shard of it, and merges the shards' results),
-//! and [`content`] characterises meshes. It also holds the image
-//! baselines (PSNR, SSIM, MS-SSIM), the spatial information and visual attention complexity
-//! measures.
+//! distance to a predicted MOS. It also holds the image baselines (PSNR, SSIM, MS-SSIM), the
+//! spatial information and visual attention complexity measures. Rendering meshes and
+//! scoring them end to end is `tmqa-pipeline`'s job.
 //! The embedded models ([`model::EMBEDDED`]) were trained by `python/train` on the TMQA
 //! scores carried over to other sources; none is the authors' Graphics-LPIPS checkpoint,
 //! which cannot be had here.
@@ -23,19 +20,16 @@
 pub mod attention;
 pub mod backend;
 pub mod baselines;
-pub mod content;
 pub mod contract;
 mod error;
 pub mod features;
 mod fusion;
 pub mod heatmap;
-pub mod manifest;
 pub mod measures;
 pub mod model;
 pub mod patches;
 pub mod score;
 pub mod spatial;
-pub mod stimulus;
 
 pub use backend::BackendChoice;
 pub use error::{MetricError, Result};

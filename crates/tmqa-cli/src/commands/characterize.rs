@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args as ClapArgs;
 use serde_json::json;
-use tmqa_metric::content::{characterize, normalise};
+use tmqa_pipeline::content::{characterize, normalise};
 use tmqa_render::Renderer;
 
 use crate::commands::common::load_mesh;

@@ -11,8 +11,8 @@ use clap::Args as ClapArgs;
 use tmqa_distort::stimulus::Stimulus;
 use tmqa_distort::{Distortion, JpegQuality, LevelOfDetail, QuantizationBits};
 use tmqa_mesh::{procedural::textured_pebble, Mesh, Texture};
-use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_metric::{BackendChoice, Metric, Timings};
+use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_render::Renderer;
 
 #[derive(ClapArgs)]

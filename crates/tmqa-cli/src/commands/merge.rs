@@ -1,13 +1,13 @@
 //! `tmqa merge`: puts the shards of an array job back together: the shard manifests of
 //! `tmqa dataset --shard` into `manifest.csv`, the shard results of `tmqa score` into
 //! `manifest_scores.csv`, each checked to hold every stimulus exactly once (the work is in
-//! `tmqa_distort::dataset::merge_manifests` and `tmqa_metric::manifest::merge_scores`).
+//! `tmqa_distort::dataset::merge_manifests` and `tmqa_pipeline::manifest::merge_scores`).
 
 use std::path::PathBuf;
 
 use serde_json::json;
 use tmqa_distort::dataset::merge_manifests;
-use tmqa_metric::manifest::merge_scores;
+use tmqa_pipeline::manifest::merge_scores;
 
 use super::distort::distort_error;
 use crate::exit::BadInput;

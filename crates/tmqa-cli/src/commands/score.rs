@@ -11,8 +11,9 @@ use tmqa_metric::baselines::{self, Baselines};
 use tmqa_metric::measures::Measures;
 use tmqa_metric::model::{impairment_label, DEFAULT_MODEL, EMBEDDED};
 use tmqa_metric::patches::ObjectMask;
-use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
-use tmqa_metric::{heatmap, manifest, BackendChoice, Metric, ReferenceView, Timings, ViewScore};
+use tmqa_metric::{heatmap, BackendChoice, Metric, ReferenceView, Timings, ViewScore};
+use tmqa_pipeline::manifest;
+use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_render::Renderer;
 
 use crate::commands::common::{load_mesh, write_png};
@@ -422,7 +423,7 @@ fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<(
     let shard = scheduler_shard(args.shard, args.shards);
     if let Some(dir) = &args.save_renders {
         match manifest::prepare_renders_folder(dir) {
-            Err(e @ tmqa_metric::MetricError::Input(_)) => {
+            Err(e @ tmqa_pipeline::PipelineError::Input(_)) => {
                 return Err(anyhow::anyhow!("--save-renders {e}").context(Usage))
             }
             other => other?,

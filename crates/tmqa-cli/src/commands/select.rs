@@ -54,7 +54,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scores_path = args.scores.clone().unwrap_or_else(|| {
-        tmqa_metric::manifest::results_path(&args.manifest, tmqa_distort::shard::Shard::WHOLE)
+        tmqa_pipeline::manifest::results_path(&args.manifest, tmqa_distort::shard::Shard::WHOLE)
     });
     let manifest = Table::read(&args.manifest)?;
     let scores = Table::read(&scores_path)?;

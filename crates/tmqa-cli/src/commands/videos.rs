@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use rayon::prelude::*;
-use tmqa_metric::manifest::{read_manifest, reference_path};
+use tmqa_pipeline::manifest::{read_manifest, reference_path};
 use tmqa_render::{render_turntable, Mode, Normalization, Renderer, VideoEncoder, View};
 
 use super::common::load_mesh;

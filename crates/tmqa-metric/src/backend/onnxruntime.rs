@@ -153,7 +153,7 @@ pub struct OrtBackend {
 fn session(runtime: &Runtime, graph: &Graph) -> Result<Session> {
     let threads = std::thread::available_parallelism().map_or(1, usize::from);
     let build = || -> ort::Result<Session> {
-        Ok(Session::builder(&runtime.environment)?
+        Session::builder(&runtime.environment)?
             .with_optimization_level(GraphOptimizationLevel::Level3)?
             .with_log_level(ort::logging::LogLevel::Error)?
             .with_intra_threads(threads)?
@@ -161,7 +161,7 @@ fn session(runtime: &Runtime, graph: &Graph) -> Result<Session> {
             // other: the features run after a head run took twice as long (0.05 s instead of
             // 0.027 s for 64 patches on 2 cores). Without spinning both run at full speed.
             .with_intra_op_spinning(false)?
-            .commit_from_memory(&graph.bytes)?)
+            .commit_from_memory(&graph.bytes)
     };
     build().map_err(|err| graph.error(format!("ONNX Runtime cannot load it: {err}")))
 }

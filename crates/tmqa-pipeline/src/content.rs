@@ -3,13 +3,13 @@
 //! model's sizes.
 
 use tmqa_mesh::Mesh;
+use tmqa_metric::attention::visual_attention_complexity;
+use tmqa_metric::contract::{RENDER_HEIGHT, RENDER_WIDTH};
+use tmqa_metric::patches::ObjectMask;
+use tmqa_metric::spatial::{luma, spatial_information, spatial_information_without_silhouette};
 use tmqa_render::{Camera, Mode, Renderer, View};
 
-use crate::attention::visual_attention_complexity;
-use crate::contract::{RENDER_HEIGHT, RENDER_WIDTH};
 use crate::error::Result;
-use crate::patches::ObjectMask;
-use crate::spatial::{luma, spatial_information, spatial_information_without_silhouette};
 
 /// The measures of one model.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]

@@ -2,6 +2,7 @@
 //! model, the score rises monotonically with each distortion's strength, and a stimulus
 //! identical to its reference scores 0. Needs a graphics adapter (Lavapipe on a CPU).
 
+#[path = "../../tmqa-metric/tests/common/mod.rs"]
 mod common;
 
 use std::sync::Arc;
@@ -9,8 +10,8 @@ use std::sync::Arc;
 use tmqa_distort::stimulus::Stimulus;
 use tmqa_distort::{Distortion, JpegQuality, LevelOfDetail, QuantizationBits};
 use tmqa_mesh::{load_obj, LoadOptions, Mesh, Texture};
-use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_metric::{BackendChoice, Metric, PatchRule, Timings};
+use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_render::Renderer;
 
 /// Real models with enough faces (5856 and 10000) for L1..L10 to differ, small enough to

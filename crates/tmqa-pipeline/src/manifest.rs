@@ -21,9 +21,10 @@ use tmqa_distort::shard::{merge_rows, row_stimulus, shard_files, stimulus_cost, 
 use tmqa_mesh::{atomic_write_bytes, load_mesh, FileLock, LoadOptions, Mesh};
 use tmqa_render::Renderer;
 
-use crate::error::{MetricError, Result};
-use crate::measures::MEASURE_NAMES;
-use crate::score::{Metric, PatchRule, Timings};
+use tmqa_metric::measures::MEASURE_NAMES;
+use tmqa_metric::score::{Metric, PatchRule, Timings};
+
+use crate::error::{PipelineError, Result};
 use crate::stimulus::{cameras, PreparedReference, ViewSet};
 
 /// A kept render, written atomically with fast PNG compression (thousands are written).
@@ -37,7 +38,7 @@ fn save_png(path: &Path, image: impl Into<image::DynamicImage>) -> Result<()> {
             CompressionType::Fast,
             FilterType::Adaptive,
         ))
-        .map_err(|e| MetricError::Io {
+        .map_err(|e| PipelineError::Io {
             path: path.to_owned(),
             source: std::io::Error::other(e.to_string()),
         })?;
@@ -116,7 +117,7 @@ pub fn results_path(manifest: &Path, shard: Shard) -> PathBuf {
 /// Holds the lock of a results file, `.tmqa/<results>.lock` beside it.
 fn lock_results(results: &Path) -> Result<FileLock> {
     let dir = folder_of(results).join(".tmqa");
-    std::fs::create_dir_all(&dir).map_err(|source| MetricError::Io {
+    std::fs::create_dir_all(&dir).map_err(|source| PipelineError::Io {
         path: dir.clone(),
         source,
     })?;
@@ -135,7 +136,7 @@ const RENDERS_MARK: &str = ".tmqa/renders";
 /// that holds anything but tmqa's renders is refused, since renders would overwrite
 /// whatever there has their names.
 pub fn prepare_renders_folder(dir: &Path) -> Result<()> {
-    let io = |source| MetricError::Io {
+    let io = |source| PipelineError::Io {
         path: dir.to_owned(),
         source,
     };
@@ -143,7 +144,7 @@ pub fn prepare_renders_folder(dir: &Path) -> Result<()> {
         return Ok(());
     }
     if dir.exists() && std::fs::read_dir(dir).map_err(io)?.next().is_some() {
-        return Err(MetricError::Input(format!(
+        return Err(PipelineError::Input(format!(
             "{}: not empty and not a tmqa renders folder (no {RENDERS_MARK}); renders would overwrite its files: give a new or empty folder",
             dir.display()
         )));
@@ -155,8 +156,8 @@ pub fn prepare_renders_folder(dir: &Path) -> Result<()> {
 
 /// A file error of `path` (writing, locking, cleaning a folder): the machine's, not the
 /// input's.
-fn file_error(path: &Path) -> impl FnOnce(tmqa_mesh::MeshError) -> MetricError + '_ {
-    move |e| MetricError::Io {
+fn file_error(path: &Path) -> impl FnOnce(tmqa_mesh::MeshError) -> PipelineError + '_ {
+    move |e| PipelineError::Io {
         path: path.to_owned(),
         source: std::io::Error::other(e.to_string()),
     }
@@ -169,12 +170,12 @@ fn folder_of(path: &Path) -> &Path {
         .unwrap_or(Path::new("."))
 }
 
-fn bad(path: &Path, message: impl std::fmt::Display) -> MetricError {
-    MetricError::Input(format!("{}: {message}", path.display()))
+fn bad(path: &Path, message: impl std::fmt::Display) -> PipelineError {
+    PipelineError::Input(format!("{}: {message}", path.display()))
 }
 
 fn read(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| MetricError::Io {
+    std::fs::read_to_string(path).map_err(|source| PipelineError::Io {
         path: path.to_owned(),
         source,
     })
@@ -410,7 +411,7 @@ pub fn score_manifest(
             let view_scores: Vec<String> =
                 score.distances.iter().map(|d| format!("{d:.6}")).collect();
             let patches: usize = score.views.iter().map(|v| v.patches.len()).sum();
-            let mean = |pick: fn(&crate::baselines::Baselines) -> Option<f64>| {
+            let mean = |pick: fn(&tmqa_metric::baselines::Baselines) -> Option<f64>| {
                 score
                     .baselines
                     .as_ref()
@@ -529,7 +530,7 @@ pub fn merge_scores(manifest: &Path) -> Result<Option<MergeSummary>> {
         .filter_map(|r| r.rsplit(',').next())
         .collect();
     if metrics.len() > 1 {
-        return Err(MetricError::Input(format!(
+        return Err(PipelineError::Input(format!(
             "{}: the shards were scored by different metrics ({}); rescore with one",
             dir.display(),
             metrics.into_iter().collect::<Vec<_>>().join(", ")

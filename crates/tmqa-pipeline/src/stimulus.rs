@@ -6,14 +6,14 @@ use std::time::Instant;
 
 use image::{GrayImage, RgbImage};
 use tmqa_mesh::Mesh;
+use tmqa_metric::baselines::{self, Baselines};
+use tmqa_metric::contract::{MASK_THRESHOLD, RENDER_HEIGHT, RENDER_WIDTH};
+use tmqa_metric::measures::Measures;
+use tmqa_metric::patches::ObjectMask;
+use tmqa_metric::score::{mean_over_views, Metric, PatchRule, ReferenceView, Timings, ViewScore};
 use tmqa_render::{Camera, GpuMesh, RenderError, Renderer, View};
 
-use crate::baselines::{self, Baselines};
-use crate::contract::{MASK_THRESHOLD, RENDER_HEIGHT, RENDER_WIDTH};
 use crate::error::Result;
-use crate::measures::Measures;
-use crate::patches::ObjectMask;
-use crate::score::{mean_over_views, Metric, PatchRule, ReferenceView, Timings, ViewScore};
 
 /// Which views of a reference are scored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -191,7 +191,7 @@ impl PreparedReference {
             .iter()
             .zip(&renders)
             .map(|(view, image)| view.score(metric, image, timings))
-            .collect::<Result<Vec<_>>>()?;
+            .collect::<tmqa_metric::Result<Vec<_>>>()?;
         let need_measures = with_measures || metric.fusion.is_some();
         let baselines: Option<Vec<Baselines>> = need_measures.then(|| {
             self.renders
