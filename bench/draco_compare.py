@@ -25,6 +25,9 @@ import DracoPy
 
 import cli_modes  # bench/cli_modes.py, beside this script
 
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "contract", "conditions.json")) as f:
+    LEVEL = json.load(f)["distortions"]["draco_compression_level"]
+
 
 def f32_hex(values):
     return [struct.pack(">f", float(v)).hex() for v in values]
@@ -32,7 +35,7 @@ def f32_hex(values):
 
 def decode_preserving_order(points, faces, bits):
     """DracoPy's decoding of `points` (N x 3 float32) quantized to `bits`."""
-    data = DracoPy.encode(points, faces, quantization_bits=bits, compression_level=7, preserve_order=True)
+    data = DracoPy.encode(points, faces, quantization_bits=bits, compression_level=LEVEL, preserve_order=True)
     mesh = DracoPy.decode(data)
     return np.asarray(mesh.points, dtype=np.float32).reshape(-1, 3)
 
@@ -52,8 +55,8 @@ def write_vectors(out_path):
         t = decode_preserving_order(np.column_stack([uvs, np.zeros(n, np.float32)]), faces, qt)[:, :2]
         cases.append({"qp": qp, "qt": qt, "positions": [f32_hex(r) for r in p], "uvs": [f32_hex(r) for r in t]})
     doc = {
-        "about": "Google Draco decoder output (DracoPy %s, preserve_order=True, compression_level=7) for the mesh below; "
-        "written by bench/draco_compare.py vectors" % getattr(DracoPy, "__version__", "2.2"),
+        "about": "Google Draco decoder output (DracoPy %s, preserve_order=True, compression_level=%d) for the mesh below; "
+        "written by bench/draco_compare.py vectors" % (getattr(DracoPy, "__version__", "2.2"), LEVEL),
         "positions": [f32_hex(r) for r in positions],
         "uvs": [f32_hex(r) for r in uvs],
         "faces": faces.tolist(),
@@ -116,7 +119,7 @@ def compare_models(tmqa, model_dirs):
                     ref_t = decode_preserving_order(np.column_stack([vt, np.zeros(len(vt), np.float32)]), ft, qt)[:, :2]
                     exact = np.array_equal(ref_v.view(np.uint32), qv.view(np.uint32)) and np.array_equal(ref_t.view(np.uint32), qvt.view(np.uint32))
                     drc = os.path.join(tmp, "ref.drc")
-                    subprocess.run(["draco_encoder", "-i", geometry_only, "-o", drc, "-cl", "7", "-qp", str(qp), "-qt", str(qt)], check=True, capture_output=True)
+                    subprocess.run(["draco_encoder", "-i", geometry_only, "-o", drc, "-cl", str(LEVEL), "-qp", str(qp), "-qt", str(qt)], check=True, capture_output=True)
                     ref_size = os.path.getsize(drc)
                     diff = (q["mesh_bytes"] - ref_size) / ref_size * 100
                     worst = max(worst, abs(diff))

@@ -32,6 +32,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "python" / "train"))
 
 from tmqa_train import metrics as M  # noqa: E402
+from tmqa_train.contract import GRID  # noqa: E402
 from tmqa_train.transfer import HRC_KEYS, MEASURES, read_patch_coverage  # noqa: E402
 
 N_FOLDS = 5
@@ -42,8 +43,7 @@ BANK_CANDIDATES = [("(a) graphics-lpips", 0.65, False, 1, 1, 16),
                    ("(c) graphics-lpips-conv5", 0.02, True, 1, 0, 8)]
 # The fusion shipped as the default model (python -m tmqa_train fuse).
 DEFAULT_FUSION = "fused-all-within-source"
-HRC_LEVELS = {"lod": range(1, 11), "qp": (7, 8, 9, 10, 11), "qt": (6, 7, 8, 9, 10),
-              "ts": (2048, 1440, 1024, 712, 512), "tq": (90, 75, 50, 25, 10)}
+HRC_LEVELS = GRID  # the paper's levels of each distortion parameter
 # Fusion candidates: which measures each combines, and whether the loss is centred within
 # each source (tmqa_train.fusion.train_fusion).
 FUSIONS = {

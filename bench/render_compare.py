@@ -55,9 +55,14 @@ from PIL import Image  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT = os.path.join(REPO, "bench", "out")
-WIDTH, HEIGHT = 650, 550
-BACKGROUND = (204, 204, 204)
-MASK_CODE = 96
+with open(os.path.join(REPO, "contract", "tmqa_contract.json")) as f:
+    _CONTRACT = json.load(f)
+with open(os.path.join(REPO, "contract", "conditions.json")) as f:
+    _VIEWING = json.load(f)["viewing"]
+WIDTH, HEIGHT = _CONTRACT["render"]["width"], _CONTRACT["render"]["height"]
+BACKGROUND = tuple(_VIEWING["background_srgb"])
+MASK_CODE = _VIEWING["coverage_alpha_threshold"]
+MASK_THRESHOLD = _CONTRACT["patches"]["mask_threshold"]
 
 
 def find_tmqa(path=None):
@@ -236,7 +241,7 @@ def load_case(tmqa, obj_path, out_dir):
     name = os.path.basename(os.path.dirname(obj_path))
     t_mask, sidecar = tmqa_render(tmqa, obj_path, os.path.join(out_dir, f"{name}_tmqa_mask.png"), "--mode", "mask")
     t_albedo, _ = tmqa_render(tmqa, obj_path, os.path.join(out_dir, f"{name}_tmqa_albedo.png"), "--mode", "albedo")
-    return {"name": name, "mask": t_mask[..., 0] >= 128, "albedo": t_albedo, "sidecar": sidecar,
+    return {"name": name, "mask": t_mask[..., 0] >= MASK_THRESHOLD, "albedo": t_albedo, "sidecar": sidecar,
             "geometries": load_geometries(obj_path)}
 
 

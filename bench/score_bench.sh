@@ -15,7 +15,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 N=${1:-250}
-PYTHON=${PYTHON:-${TMQA_VENV:-$HOME/.venvs/tmqa}/bin/python}
+PYTHON=${PYTHON:-${TMQA_VENV:-$HOME/$(cat scripts/venv-path)}/bin/python}
 TARGET=${CARGO_TARGET_DIR:-target}
 SHARED=../shared
 MODEL=smithsonian_usnm1145291

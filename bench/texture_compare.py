@@ -26,8 +26,9 @@ import PIL
 
 import cli_modes  # bench/cli_modes.py, beside this script
 
-SIZES = [2048, 1440, 1024, 712, 512]
-QUALITIES = [90, 75, 50, 25, 10]
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "contract", "conditions.json")) as f:
+    _GRID = json.load(f)["grid"]
+SIZES, QUALITIES = _GRID["ts"], _GRID["tq"]
 
 
 def test_image(w=97, h=83):

@@ -3,8 +3,10 @@
 # renders (every mode, several views, their JSON sidecars), single stimuli, a dataset sub-grid
 # with its manifest, scores of meshes, of images and of the manifest, characterisation, and
 # every subcommand's --help. Timings are taken out of the JSON and CSV results before the
-# comparison (they are measurements, not results); nothing else is. Both runs write to the
-# same paths, since paths are part of the outputs.
+# comparison (they are measurements, not results), and the render sidecar's `mask_threshold`
+# is read under its new name `coverage_alpha_threshold` (renamed by issue 15: it is not the
+# patch rule's mask threshold); nothing else is changed. Both runs write to the same paths,
+# since paths are part of the outputs.
 #
 #   bash scripts/compare-outputs.sh BASE_BIN NEW_BIN [WORK_DIR]
 #
@@ -28,9 +30,11 @@ strip_timings() {
 import csv, json, sys
 for path in sys.argv[1:]:
     if path.endswith(".json"):
+        renamed = {"mask_threshold": "coverage_alpha_threshold"}
         def clean(v):
             if isinstance(v, dict):
-                return {k: clean(x) for k, x in v.items() if k not in ("timings", "seconds", "elapsed_s", "render_s")}
+                return {renamed.get(k, k): clean(x) for k, x in v.items()
+                        if k not in ("timings", "seconds", "elapsed_s", "render_s")}
             if isinstance(v, list):
                 return [clean(x) for x in v]
             return v

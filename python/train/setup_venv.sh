@@ -12,7 +12,7 @@
 # Idempotent: re-running skips what is already there.
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-VENV="${TMQA_VENV:-$HOME/.venvs/tmqa}"
+VENV="${TMQA_VENV:-$HOME/$(cat "$HERE/../../scripts/venv-path")}"
 PY="${PYTHON:-python3}"
 
 if [ ! -x "$VENV/bin/python" ]; then

@@ -100,7 +100,7 @@ fn gltfpack_output_scores_as_its_decoded_copy() {
         compressed_scores_as_decoded(&tools, &nefertiti, dir.path());
     } else {
         println!(
-            "skipped: {} is not there (../shared missing)",
+            "ran without the shared model: {} is not there (../shared missing)",
             nefertiti.display()
         );
     }

@@ -3,6 +3,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
+
 fn tmqa(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tmqa"))
         .args(args)
@@ -44,7 +46,7 @@ fn renders_png_and_sidecar() {
     let out = tmqa(&["render", s(&obj), "-o", s(&png), "--json"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let image = image::open(&png).unwrap().into_rgb8();
-    assert_eq!(image.dimensions(), (650, 550));
+    assert_eq!(image.dimensions(), (RENDER_WIDTH, RENDER_HEIGHT));
     let printed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let sidecar: serde_json::Value =
         serde_json::from_slice(&std::fs::read(png.with_extension("json")).unwrap()).unwrap();

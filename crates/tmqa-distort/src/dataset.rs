@@ -37,6 +37,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use tmqa_conditions::dataset as layout;
 use tmqa_mesh::Mesh;
 
 pub use crate::shard::Shard;
@@ -144,18 +145,21 @@ impl Unit {
 /// Where one model's files go.
 struct ModelLayout {
     name: String,
+    dataset_root: PathBuf,
     root: PathBuf,
 }
 
 impl ModelLayout {
     fn texture_dir(&self, ts: TextureSize, tq: JpegQuality) -> PathBuf {
-        self.root
-            .join("distortions")
-            .join(format!("JPEG_resize{ts}x{ts}_quality{tq}"))
+        layout::texture_dir(&self.dataset_root, &self.name, ts.get(), tq.get())
     }
 
     fn source_dir(&self) -> PathBuf {
-        self.root.join("source")
+        layout::source_dir(&self.dataset_root, &self.name)
+    }
+
+    fn source_obj(&self) -> PathBuf {
+        layout::source_obj(&self.dataset_root, &self.name)
     }
 
     fn record_path(&self, mesh_name: &str) -> PathBuf {
@@ -196,7 +200,8 @@ pub fn generate(
         .iter()
         .map(|s| ModelLayout {
             name: s.name.clone(),
-            root: root.join(&s.name),
+            dataset_root: root.to_path_buf(),
+            root: layout::model_dir(root, &s.name),
         })
         .collect();
     let all_units = units(sources.len(), levels);
@@ -606,7 +611,7 @@ pub fn merge_manifests(root: &Path) -> Result<Option<MergeSummary>, DistortError
         .iter()
         .map(|(s, shard)| (s.as_str(), *shard))
         .collect();
-    let path = root.join("manifest.csv");
+    let path = root.join(layout::STIMULI_TABLE);
     let existing = if path.is_file() {
         Some(Table::read(&path)?)
     } else {
@@ -657,7 +662,7 @@ fn dedup_sorted<T: Ord>(items: impl Iterator<Item = T>) -> Vec<T> {
 /// The source as `<root>/<model>/source/<model>.obj` with its textures, unless already there.
 fn write_source(source: &Source, layout: &ModelLayout) -> Result<(), DistortError> {
     let dir = layout.source_dir();
-    let obj = dir.join(format!("{}.obj", source.name));
+    let obj = layout.source_obj();
     if obj.exists() {
         return Ok(());
     }
@@ -865,10 +870,7 @@ fn grid_texture_bytes(dir: &Path, names: &[Option<String>]) -> Result<usize, Dis
 
 /// Writes rows as CSV with the authors' manifest columns (paper section 3.3); left-out parameters are empty fields.
 pub fn write_csv(w: &mut dyn std::io::Write, rows: &[StimulusRecord]) -> std::io::Result<()> {
-    writeln!(
-        w,
-        "stimulus,model,lod,qp,qt,ts,tq,faces,vertices,mesh_bytes,texture_bytes,total_bytes,path"
-    )?;
+    writeln!(w, "{}", layout::STIMULI_COLUMNS.join(","))?;
     let opt = |v: Option<String>| v.unwrap_or_default();
     for r in rows {
         writeln!(

@@ -3,6 +3,11 @@
 use std::fmt;
 use std::str::FromStr;
 
+use tmqa_conditions::distortions::{
+    GRID_LOD, GRID_QP, GRID_QT, GRID_TQ, GRID_TS, JPEG_QUALITY, LEVELS_OF_DETAIL,
+    QUANTIZATION_BITS, TEXTURE_SIZE,
+};
+
 use crate::DistortError;
 
 macro_rules! bounded_parameter {
@@ -47,19 +52,19 @@ macro_rules! bounded_parameter {
 
 bounded_parameter!(
     /// A simplification level `L1..L10` (paper section 3.3: faces F0 - k (F0 - 2000) / 10).
-    LevelOfDetail(u8), "level of detail", 1..=10, "must be 1 to 10"
+    LevelOfDetail(u8), "level of detail", LEVELS_OF_DETAIL, "must be 1 to 10"
 );
 bounded_parameter!(
     /// Quantization bits of an attribute, within what Draco accepts.
-    QuantizationBits(u32), "quantization", 1..=30, "must be 1 to 30 bits (Draco's limit)"
+    QuantizationBits(u32), "quantization", QUANTIZATION_BITS, "must be 1 to 30 bits (Draco's limit)"
 );
 bounded_parameter!(
     /// The side of the square resampled texture, in pixels.
-    TextureSize(u32), "texture size", 1..=16384, "must be 1 to 16384 pixels"
+    TextureSize(u32), "texture size", TEXTURE_SIZE, "must be 1 to 16384 pixels"
 );
 bounded_parameter!(
     /// JPEG quality on libjpeg's 1..100 scale.
-    JpegQuality(u8), "JPEG quality", 1..=100, "must be 1 to 100"
+    JpegQuality(u8), "JPEG quality", JPEG_QUALITY, "must be 1 to 100"
 );
 
 /// One point of the distortion space; `None` leaves that kind of distortion out.
@@ -133,11 +138,11 @@ impl GridLevels {
     /// The paper's levels (paper section 3.3): 10 x 5 x 5 x 5 x 5 = 6250 stimuli per source.
     pub fn paper() -> Self {
         GridLevels {
-            lods: (1..=10).map(LevelOfDetail).collect(),
-            qps: [7, 8, 9, 10, 11].map(QuantizationBits).to_vec(),
-            qts: [6, 7, 8, 9, 10].map(QuantizationBits).to_vec(),
-            sizes: [2048, 1440, 1024, 712, 512].map(TextureSize).to_vec(),
-            qualities: [90, 75, 50, 25, 10].map(JpegQuality).to_vec(),
+            lods: GRID_LOD.map(LevelOfDetail).to_vec(),
+            qps: GRID_QP.map(QuantizationBits).to_vec(),
+            qts: GRID_QT.map(QuantizationBits).to_vec(),
+            sizes: GRID_TS.map(TextureSize).to_vec(),
+            qualities: GRID_TQ.map(JpegQuality).to_vec(),
         }
     }
 

@@ -15,8 +15,7 @@ use crate::{
     simplify, DistortError, Distortion, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
 };
 
-/// `draco_encoder`'s default compression level, the one the stimulus sizes are measured at.
-pub const DRACO_COMPRESSION_LEVEL: u32 = 7;
+use tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL;
 
 /// A distorted mesh and the size of its Draco bitstream.
 #[derive(Clone, Debug)]

@@ -162,7 +162,7 @@ fn matches_libdraco_decoder_on_a_textured_mesh() {
         let options = tmqa_draco::EncodeOptions {
             position_bits: Some(qp),
             uv_bits: Some(qt),
-            compression_level: 7,
+            compression_level: tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL,
         };
         let decoded = tmqa_draco::decode(
             &tmqa_draco::encode(&corner_mesh, options).unwrap(),

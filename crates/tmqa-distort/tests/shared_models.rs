@@ -19,7 +19,7 @@ fn shared_model(dir: &str, file: &str) -> Option<PathBuf> {
         eprintln!("ran on {}", path.display());
         Some(path)
     } else {
-        eprintln!("skipped: {} not found", path.display());
+        eprintln!("not found: {}", path.display());
         None
     }
 }
@@ -59,6 +59,7 @@ fn arrays(mesh: &Mesh) -> CornerArrays {
 #[test]
 fn smithsonian_quantization_is_bit_exact_with_libdraco() {
     let Some(path) = shared_model("smithsonian_usnm1145291", "model.obj") else {
+        eprintln!("skipped: the smithsonian model is not in ../shared");
         return;
     };
     let mesh = compact(&load_mesh(&path, Default::default()).unwrap());
@@ -76,7 +77,7 @@ fn smithsonian_quantization_is_bit_exact_with_libdraco() {
         let options = tmqa_draco::EncodeOptions {
             position_bits: Some(qp),
             uv_bits: Some(qt),
-            compression_level: 7,
+            compression_level: tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL,
         };
         let decoded = tmqa_draco::decode(
             &tmqa_draco::encode(&corner_mesh, options).unwrap(),
@@ -105,14 +106,19 @@ fn draco_sizes_agree_with_draco_encoder() {
         eprintln!("skipped: draco_encoder is not installed");
         return;
     }
-    for (dir, file) in [
+    let models: Vec<(&str, PathBuf)> = [
         ("smithsonian_usnm1145291", "model.obj"),
         ("nefertiti", "model.obj"),
         ("fuze_bottle", "fuze.obj"),
-    ] {
-        let Some(path) = shared_model(dir, file) else {
-            continue;
-        };
+    ]
+    .into_iter()
+    .filter_map(|(dir, file)| Some((dir, shared_model(dir, file)?)))
+    .collect();
+    if models.is_empty() {
+        eprintln!("skipped: none of its models is in ../shared");
+        return;
+    }
+    for (dir, path) in models {
         let mesh = compact(&load_mesh(&path, Default::default()).unwrap());
         let tmp = tempfile::tempdir().unwrap();
         let obj = tmp.path().join("mesh.obj");

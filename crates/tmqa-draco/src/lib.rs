@@ -28,19 +28,9 @@ pub struct EncodeOptions {
     pub position_bits: Option<u32>,
     /// Texture coordinate quantization bits (1..=30), `None` for unquantized floats.
     pub uv_bits: Option<u32>,
-    /// Compression level 0..=10 (`draco_encoder`'s default is 7).
+    /// Compression level 0..=10 (`draco_encoder -cl`; the stimuli's is
+    /// `tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL`).
     pub compression_level: u32,
-}
-
-impl Default for EncodeOptions {
-    /// `draco_encoder`'s defaults: `-qp 11 -qt 10 -cl 7`.
-    fn default() -> Self {
-        EncodeOptions {
-            position_bits: Some(11),
-            uv_bits: Some(10),
-            compression_level: 7,
-        }
-    }
 }
 
 /// A decoded mesh in Draco's point-indexed form: point `i` has position `positions[i]`

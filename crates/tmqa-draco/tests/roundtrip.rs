@@ -1,6 +1,14 @@
 //! Encoding then decoding with Draco keeps the mesh (up to quantization and point order).
 
+use tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL;
 use tmqa_draco::{decode, encode, AttributeIds, CornerMesh, EncodeOptions};
+
+/// `draco_encoder`'s defaults (`-qp 11 -qt 10`) at the stimuli's compression level.
+const DEFAULTS: EncodeOptions = EncodeOptions {
+    position_bits: Some(11),
+    uv_bits: Some(10),
+    compression_level: DRACO_COMPRESSION_LEVEL,
+};
 
 /// An `n` x `n` grid of quads in the unit square, UVs equal to (x, y), with a seam: the
 /// right half's UVs are shifted by 0.5 so that the middle column has two UVs per position.
@@ -52,7 +60,7 @@ fn lossless_roundtrip_keeps_every_corner() {
         EncodeOptions {
             position_bits: None,
             uv_bits: None,
-            compression_level: 7,
+            compression_level: DRACO_COMPRESSION_LEVEL,
         },
     )
     .unwrap();
@@ -96,7 +104,7 @@ fn quantization_shrinks_the_stream() {
         EncodeOptions {
             position_bits: Some(7),
             uv_bits: Some(6),
-            compression_level: 7,
+            compression_level: DRACO_COMPRESSION_LEVEL,
         },
     )
     .unwrap();
@@ -105,7 +113,7 @@ fn quantization_shrinks_the_stream() {
         EncodeOptions {
             position_bits: Some(14),
             uv_bits: Some(12),
-            compression_level: 7,
+            compression_level: DRACO_COMPRESSION_LEVEL,
         },
     )
     .unwrap();
@@ -130,7 +138,7 @@ fn bad_input_is_an_error_not_a_crash() {
         &mesh,
         EncodeOptions {
             position_bits: Some(31),
-            ..Default::default()
+            ..DEFAULTS
         }
     )
     .is_err());
@@ -138,7 +146,7 @@ fn bad_input_is_an_error_not_a_crash() {
         &mesh,
         EncodeOptions {
             position_bits: Some(0),
-            ..Default::default()
+            ..DEFAULTS
         }
     )
     .is_err());
@@ -147,6 +155,6 @@ fn bad_input_is_an_error_not_a_crash() {
         uv_corners: &[0, 1, 2],
         ..mesh
     };
-    assert!(encode(&broken, EncodeOptions::default()).is_err());
+    assert!(encode(&broken, DEFAULTS).is_err());
     assert!(decode(b"not a draco stream", AttributeIds::default()).is_err());
 }

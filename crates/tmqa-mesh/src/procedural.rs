@@ -158,7 +158,14 @@ pub fn marked_corners(size: u32) -> RgbaImage {
     })
 }
 
-/// The demo's built-in model: a lumpy sphere ("pebble") with a colourful texture that has
+/// The built-in model (`builtin:pebble` for `tmqa render` and `tmqa score`, and `tmqa demo`'s
+/// source): the pebble with 256 segments, 128 rings (65 024 triangles) and a 1024 x 1024
+/// texture.
+pub fn builtin_pebble() -> Mesh {
+    textured_pebble(256, 128, 1024)
+}
+
+/// A lumpy sphere ("pebble") with a colourful texture that has
 /// both smooth gradients and sharp detail, so that geometry and texture distortions both
 /// show. About 2 x segments x (rings - 1) triangles.
 pub fn textured_pebble(segments: u32, rings: u32, texture_size: u32) -> Mesh {

@@ -24,7 +24,7 @@ fn draco_glb() -> Vec<u8> {
     let options = tmqa_draco::EncodeOptions {
         position_bits: None,
         uv_bits: None,
-        compression_level: 7,
+        compression_level: tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL,
     };
     let mut bin = tmqa_draco::encode(&mesh, options).unwrap();
     let draco_len = bin.len();

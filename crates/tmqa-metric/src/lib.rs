@@ -20,7 +20,8 @@
 pub mod attention;
 pub mod backend;
 pub mod baselines;
-pub mod contract;
+/// The patch rules and the model contract, from the crate that owns the paper's conditions.
+pub use tmqa_conditions::contract;
 mod error;
 pub mod features;
 mod fusion;

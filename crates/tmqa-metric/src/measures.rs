@@ -13,14 +13,7 @@ use crate::patches::ObjectMask;
 use crate::score::ViewScore;
 
 /// The names a fusion graph's `tmqa.fusion.inputs` may use, in the order of [`Measures::values`].
-pub const MEASURE_NAMES: [&str; 6] = [
-    "patch_distance",
-    "silhouette_patch_distance",
-    "rmse",
-    "one_minus_ssim",
-    "one_minus_ms_ssim",
-    "silhouette_change",
-];
+pub use crate::contract::MEASURE_NAMES;
 
 /// The measures of one view of a stimulus.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

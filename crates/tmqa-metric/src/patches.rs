@@ -141,11 +141,12 @@ pub fn to_tensor(image: &RgbImage, patches: &[Patch]) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::contract::{RENDER_HEIGHT, RENDER_WIDTH};
     use image::Luma;
 
     #[test]
     fn axis_positions_of_the_paper_snapshot() {
-        let xs = axis_positions(650);
+        let xs = axis_positions(RENDER_WIDTH);
         assert_eq!(xs.len(), 19);
         assert_eq!(&xs[..3], &[0, 32, 64]);
         assert_eq!(xs[17], 544);
@@ -153,14 +154,14 @@ mod tests {
             xs[18], 586,
             "last column flush with the right border (centre 618)"
         );
-        let ys = axis_positions(550);
+        let ys = axis_positions(RENDER_HEIGHT);
         assert_eq!(ys.len(), 16);
         assert_eq!(ys[14], 448);
         assert_eq!(
             ys[15], 486,
             "last row flush with the bottom border (centre 518)"
         );
-        assert_eq!(grid(650, 550).len(), 19 * 16);
+        assert_eq!(grid(RENDER_WIDTH, RENDER_HEIGHT).len(), 19 * 16);
     }
 
     #[test]
@@ -200,8 +201,14 @@ mod tests {
     }
 
     #[test]
-    fn mask_threshold_is_128() {
-        let mask = GrayImage::from_fn(64, 64, |x, _| Luma([if x < 32 { 128 } else { 127 }]));
+    fn pixels_from_the_mask_threshold_up_are_object() {
+        let mask = GrayImage::from_fn(64, 64, |x, _| {
+            Luma([if x < 32 {
+                MASK_THRESHOLD
+            } else {
+                MASK_THRESHOLD - 1
+            }])
+        });
         assert_eq!(ObjectMask::from_gray(&mask).coverage(0, 0), 0.5);
     }
 

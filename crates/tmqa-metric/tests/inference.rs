@@ -147,7 +147,7 @@ fn ort_metric() -> Option<Metric> {
             )
         }
         Err(err) if std::env::var_os("TMQA_REQUIRE_ORT").is_none() => {
-            println!("SKIPPED onnxruntime checks: {err}");
+            println!("skipped: onnxruntime checks: {err}");
             None
         }
         Err(err) => panic!("TMQA_REQUIRE_ORT is set: {err}"),
@@ -220,7 +220,7 @@ fn lpips_reference_values() {
 #[test]
 fn lpips_reference_values_from_shared_pngs() {
     let Some(shared) = common::shared_dir() else {
-        println!("SKIPPED: no ../shared beside the checkout");
+        println!("skipped: no ../shared beside the checkout");
         return;
     };
     let load = |n: &str| {

@@ -21,7 +21,7 @@ use tmqa_distort::shard::{merge_rows, row_stimulus, shard_files, stimulus_cost, 
 use tmqa_mesh::{atomic_write_bytes, load_mesh, FileLock, LoadOptions, Mesh};
 use tmqa_render::Renderer;
 
-use tmqa_metric::measures::MEASURE_NAMES;
+use tmqa_metric::contract::MEASURE_NAMES;
 use tmqa_metric::score::{Metric, PatchRule, Timings};
 
 use crate::error::{PipelineError, Result};
@@ -107,11 +107,7 @@ fn result_header() -> String {
 
 /// Where the results of `shard` of `manifest` are written.
 pub fn results_path(manifest: &Path, shard: Shard) -> PathBuf {
-    let stem = manifest
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("manifest");
-    manifest.with_file_name(format!("{stem}{}_scores.csv", shard.file_tag()))
+    tmqa_conditions::dataset::scores_table(manifest, &shard.file_tag())
 }
 
 /// Holds the lock of a results file, `.tmqa/<results>.lock` beside it.
@@ -220,12 +216,7 @@ pub fn read_manifest(manifest: &Path) -> Result<Vec<Entry>> {
 
 /// The reference of `model` in the authors' layout.
 pub fn reference_path(manifest: &Path, model: &str) -> PathBuf {
-    manifest
-        .parent()
-        .unwrap_or(Path::new("."))
-        .join(model)
-        .join("source")
-        .join(format!("{model}.obj"))
+    tmqa_conditions::dataset::source_obj(manifest.parent().unwrap_or(Path::new(".")), model)
 }
 
 /// Result lines already written by an earlier run, in file order; they must come from the

@@ -5,6 +5,7 @@
 use std::time::Instant;
 
 use image::{GrayImage, RgbImage};
+use tmqa_conditions::viewing::AUTO_VIEW_PITCHES_DEGREES;
 use tmqa_mesh::Mesh;
 use tmqa_metric::baselines::{self, Baselines};
 use tmqa_metric::contract::{MASK_THRESHOLD, RENDER_HEIGHT, RENDER_WIDTH};
@@ -27,9 +28,6 @@ pub enum ViewSet {
     Auto { candidates: u32 },
 }
 
-/// Pitches of the automatic view's candidates: level, and from above, for the flat objects
-/// (boards, plates) that a level camera sees edge-on.
-const AUTO_PITCHES: [f32; 2] = [0.0, 30.0];
 /// The candidates are compared on renders this many times smaller than the snapshot.
 const AUTO_DOWNSCALE: u32 = 4;
 
@@ -56,7 +54,7 @@ pub fn cameras(
 
 /// The view people would be shown (paper section 3.2 chose the main views by hand for the
 /// most colour, geometry and semantic information): of `candidates` yaws around the vertical
-/// axis at each of [`AUTO_PITCHES`], the one where the reference covers the most pixels.
+/// axis at each of [`AUTO_VIEW_PITCHES_DEGREES`], the one where the reference covers the most pixels.
 /// Deterministic: ties go to the earlier candidate, the main view first.
 pub fn auto_view(
     renderer: &Renderer,
@@ -64,12 +62,12 @@ pub fn auto_view(
     candidates: u32,
     timings: &mut Timings,
 ) -> Result<View> {
-    let views: Vec<View> = AUTO_PITCHES
+    let views: Vec<View> = AUTO_VIEW_PITCHES_DEGREES
         .iter()
         .flat_map(|&pitch| {
             View {
-                yaw_degrees: 0.0,
                 pitch_degrees: pitch,
+                ..View::MAIN
             }
             .around(candidates.max(1))
         })

@@ -50,7 +50,7 @@ fn assert_rising(model: &str, kind: &str, scores: &[(String, f64)]) {
 #[test]
 fn scores_rise_with_distortion_strength_on_real_models() {
     let Some(shared) = common::shared_dir() else {
-        println!("SKIPPED: no ../shared beside the checkout");
+        println!("skipped: no ../shared beside the checkout");
         return;
     };
     let renderer =

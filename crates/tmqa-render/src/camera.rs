@@ -1,5 +1,6 @@
 use glam::{Mat4, Vec3};
 use serde::Serialize;
+use tmqa_conditions::viewing::{MAIN_VIEW_PITCH_DEGREES, MAIN_VIEW_YAW_DEGREES};
 use tmqa_mesh::Mesh;
 
 use crate::CONDITIONS;
@@ -65,8 +66,8 @@ pub struct View {
 
 impl View {
     pub const MAIN: View = View {
-        yaw_degrees: 0.0,
-        pitch_degrees: 0.0,
+        yaw_degrees: MAIN_VIEW_YAW_DEGREES,
+        pitch_degrees: MAIN_VIEW_PITCH_DEGREES,
     };
 
     /// `n` views regularly placed around the vertical axis, starting at `self` (n = 4 gives

@@ -153,7 +153,9 @@ impl Renderer {
         });
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("tmqa lambert"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(
+                (Mode::wgsl_constants() + include_str!("shader.wgsl")).into(),
+            ),
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("tmqa"),
@@ -482,13 +484,15 @@ fn drop_alpha(rgba: &RgbaImage) -> RgbImage {
 }
 
 /// 255 where the resolved coverage (alpha, linear even in an sRGB target) reaches
-/// [`Conditions::mask_threshold`], else 0.
+/// [`Conditions::coverage_alpha_threshold`], else 0.
 fn object_mask(rgba: &RgbaImage) -> GrayImage {
     GrayImage::from_fn(rgba.width(), rgba.height(), |x, y| {
-        image::Luma([if rgba.get_pixel(x, y).0[3] >= CONDITIONS.mask_threshold {
-            255
-        } else {
-            0
-        }])
+        image::Luma([
+            if rgba.get_pixel(x, y).0[3] >= CONDITIONS.coverage_alpha_threshold {
+                255
+            } else {
+                0
+            },
+        ])
     })
 }

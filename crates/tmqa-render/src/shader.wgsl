@@ -1,11 +1,12 @@
-// Lambertian shading of a textured mesh (tmqa-render). See conditions.rs for the numbers.
+// Lambertian shading of a textured mesh (tmqa-render). The numbers are tmqa-conditions's;
+// the MODE_* constants are put before this source from tmqa-render's Mode.
 
 struct Frame {
     clip_from_object: mat4x4<f32>,
     view_from_object: mat4x4<f32>,
     // Direction towards the light, camera space.
     light_direction: vec4<f32>,
-    // x: ambient, y: diffuse, z: mode (0 full, 1 shading, 2 albedo, 3 mask).
+    // x: ambient, y: diffuse, z: mode (one of the MODE_* constants).
     params: vec4<f32>,
 };
 
@@ -51,17 +52,17 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     // Sampled before any branch: implicit derivatives need uniform control flow.
     let texel = textureSample(albedo_texture, albedo_sampler, in.uv).rgb;
     let mode = u32(frame.params.z + 0.5);
-    if mode == 3u {
+    if mode == MODE_MASK {
         return vec4<f32>(1.0, 1.0, 1.0, 1.0);
     }
     var albedo = material.diffuse.rgb;
     if material.flags.x > 0.5 {
         albedo = texel;
     }
-    if mode == 2u {
+    if mode == MODE_ALBEDO {
         return vec4<f32>(albedo, 1.0);
     }
-    if mode == 1u {
+    if mode == MODE_SHADING {
         albedo = vec3<f32>(1.0, 1.0, 1.0);
     }
     var n = normalize(in.view_normal);

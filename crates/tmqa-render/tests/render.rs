@@ -4,8 +4,8 @@ use glam::{Vec2, Vec3};
 use tmqa_mesh::{procedural, Material, Mesh};
 use tmqa_render::{Camera, Mode, Renderer, View, CONDITIONS};
 
-const W: u32 = 650;
-const H: u32 = 550;
+const W: u32 = tmqa_conditions::contract::RENDER_WIDTH;
+const H: u32 = tmqa_conditions::contract::RENDER_HEIGHT;
 
 fn srgb_to_linear(v: u8) -> f32 {
     let c = v as f32 / 255.0;

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
 use tmqa_mesh::{load_obj, LoadOptions};
 use tmqa_render::{Camera, Mode, Renderer, View, CONDITIONS};
 
@@ -33,7 +34,9 @@ fn every_shared_model_renders_in_every_mode() {
         let [full, shading, albedo, mask] = Mode::ALL.map(|mode| {
             (
                 mode,
-                renderer.render(&gpu, &camera, mode, 650, 550).unwrap(),
+                renderer
+                    .render(&gpu, &camera, mode, RENDER_WIDTH, RENDER_HEIGHT)
+                    .unwrap(),
             )
         });
         let object: Vec<usize> = mask
@@ -43,7 +46,7 @@ fn every_shared_model_renders_in_every_mode() {
             .filter(|(_, p)| p.0[0] == 255)
             .map(|(i, _)| i)
             .collect();
-        let coverage = object.len() as f32 / (650.0 * 550.0);
+        let coverage = object.len() as f32 / (RENDER_WIDTH * RENDER_HEIGHT) as f32;
         assert!(
             (0.005..0.95).contains(&coverage),
             "{}: mask covers {coverage}",

@@ -35,7 +35,7 @@ pub struct PlaylistFile {
     pub videos: Vec<String>,
 }
 
-/// The turntable videos' format (paper section 4.2: 650 x 550, 30 fps, 8 s, H.264 5 Mbps).
+/// The turntable videos' format (the paper's, section 4.2: `playlists::PAPER_VIDEO`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VideoSpec {
@@ -362,13 +362,7 @@ mod tests {
         PlaylistFile {
             format: PLAYLIST_FORMAT.into(),
             version: PLAYLIST_FORMAT_VERSION,
-            video: VideoSpec {
-                width: 650,
-                height: 550,
-                fps: 30,
-                seconds: 8.0,
-                bitrate_kbps: 5000,
-            },
+            video: crate::playlists::PAPER_VIDEO,
             training: vec![],
             playlists: vec![Playlist {
                 id: "p000".into(),

@@ -8,6 +8,8 @@
 use std::collections::BTreeMap;
 
 use serde::Serialize;
+use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
+use tmqa_conditions::viewing::{VIDEO_BITRATE_KBPS, VIDEO_FPS, VIDEO_SECONDS};
 
 use crate::formats::{
     Playlist, PlaylistFile, TrainingPair, Trial, TrialKind, VideoSpec, PLAYLIST_FORMAT,
@@ -16,13 +18,14 @@ use crate::formats::{
 use crate::rng::Rng;
 use crate::select::SelectionRow;
 
-/// The paper's videos: 650 x 550, 30 fps, 8 s, H.264 at 5 Mbps (section 4.2).
+/// The paper's videos (section 4.2): the render size, one turn at the study's frame rate,
+/// length and H.264 bitrate.
 pub const PAPER_VIDEO: VideoSpec = VideoSpec {
-    width: 650,
-    height: 550,
-    fps: 30,
-    seconds: 8.0,
-    bitrate_kbps: 5000,
+    width: RENDER_WIDTH,
+    height: RENDER_HEIGHT,
+    fps: VIDEO_FPS,
+    seconds: VIDEO_SECONDS,
+    bitrate_kbps: VIDEO_BITRATE_KBPS,
 };
 
 #[derive(Debug, Clone)]

@@ -45,7 +45,7 @@ def distort(img: np.ndarray, kind: str, strength, seed: int) -> np.ndarray:
 
 
 def make_dataset(root, n_sources: int, size: int = 128, seed0: int = 100) -> Path:
-    """Renders + full masks + manifest CSV in the layout `tmqa_train patchify` reads."""
+    """Renders + full masks + the renders table `tmqa_train patchify` reads."""
     root = Path(root)
     (root / "img").mkdir(parents=True, exist_ok=True)
     mask = np.full((size, size), 255, np.uint8)
@@ -60,9 +60,9 @@ def make_dataset(root, n_sources: int, size: int = 128, seed0: int = 100) -> Pat
                 name = f"{model}_{kind}{lv}"
                 Image.fromarray(distort(ref, kind, strength, seed0 * 1000 + s * 31 + lv)).save(root / "img" / f"{name}.png")
                 rows.append([name, model, LEVEL_MOS[lv], 0, f"img/{model}_ref.png", f"img/{name}.png", "img/mask.png"])
-    manifest = root / "manifest.csv"
-    with open(manifest, "w", newline="") as f:
+    renders = root / "renders.csv"
+    with open(renders, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["stimulus", "model", "mos", "view", "ref_image", "image", "mask"])
         w.writerows(rows)
-    return manifest
+    return renders

@@ -2,7 +2,7 @@
 import numpy as np
 
 from tmqa_train import patches as P
-from tmqa_train.contract import contract
+from tmqa_train.contract import RENDER_SIZE, contract
 
 
 def test_contract_values():
@@ -11,11 +11,11 @@ def test_contract_values():
 
 
 def test_grid_650_by_550():
-    xs, ys = P.axis_positions(650), P.axis_positions(550)
+    xs, ys = P.axis_positions(RENDER_SIZE[0]), P.axis_positions(RENDER_SIZE[1])
     assert len(xs) == 19 and len(ys) == 16
     assert xs[:3] == [0, 32, 64] and xs[-2:] == [544, 586]  # centres 32 .. 576, then 618
     assert ys[-2:] == [448, 486]                               # centre 518
-    g = P.grid(650, 550)
+    g = P.grid(*RENDER_SIZE)
     assert len(g) == 19 * 16 and g[0] == (0, 0) and g[1] == (32, 0) and g[19] == (0, 32)
 
 

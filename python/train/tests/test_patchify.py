@@ -21,12 +21,12 @@ def test_two_views_numbering_and_content(tmp_path):
     for name in ("ref0", "ref1", "a0", "a1"):
         imgs[name] = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
         Image.fromarray(imgs[name]).save(tmp_path / f"{name}.png")
-    with open(tmp_path / "manifest.csv", "w", newline="") as f:
+    with open(tmp_path / "renders.csv", "w", newline="") as f:
         wr = csv.writer(f)
         wr.writerow(["stimulus", "model", "mos_raw", "ci_raw", "view", "ref_image", "image", "mask"])
         wr.writerow(["a", "M", 4.0, 0.2, 0, "ref0.png", "a0.png", "m0.png"])
         wr.writerow(["a", "M", 4.0, 0.2, 1, "ref1.png", "a1.png", "m1.png"])
-    out = patchify(tmp_path / "manifest.csv", tmp_path / "layout")
+    out = patchify(tmp_path / "renders.csv", tmp_path / "layout")
     (s,) = read_split(out)
     kept0 = P.kept_positions(mask0)
     kept1 = P.kept_positions(mask1[..., 3])

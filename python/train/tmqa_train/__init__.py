@@ -1,7 +1,8 @@
 """tmqa_train: Graphics-LPIPS (Nehme et al., ACM TOG 2023) training, evaluation and ONNX export.
 
 Modules, in reading order:
-  contract.py  the patch/ONNX contract (contract/tmqa_contract.json) and repo paths
+  contract.py  the patch/ONNX contract and the paper's conditions (contract/*.json), repo paths
+  config.py    the training settings (TrainConfig: the paper's recipe as its defaults)
   weights.py   pinned pretrained weight files (SHA-256 checked) and their explicit key maps
   model.py     the network: LPIPS scaling layer, frozen AlexNet, per-layer heads
   patches.py   the contract's patch grid and coverage rule, patchify of tmqa renders

@@ -18,6 +18,9 @@ import sys
 import time
 from pathlib import Path
 
+from .config import N_P_VIEW_INDEPENDENT, TrainConfig, views
+from .contract import MEASURE_NAMES, MIN_COVERAGE, VIEW_INDEPENDENT_VIEWS
+
 DEFAULT_DIR = "crates/tmqa-metric/models/lpips-alex-v0.1"
 LPIPS_META = {
     "name": "lpips-alex-v0.1",
@@ -80,7 +83,7 @@ def cmd_vectors(a):
 
 def cmd_patchify(a):
     from .data import patchify
-    print(f"wrote {patchify(a.manifest, a.out, a.min_coverage)}")
+    print(f"wrote {patchify(a.renders, a.out, a.min_coverage)}")
 
 
 def cmd_transfer_data(a):
@@ -107,9 +110,9 @@ def _stimuli(csv_path, mos):
 
 def cmd_train(a):
     from .data import PatchStore
-    from .train import TrainConfig, train
+    from .train import train
     _threads(a.threads)
-    n_p = a.n_patches or (300 if a.view_independent else 150)
+    n_p = a.n_patches or (N_P_VIEW_INDEPENDENT if a.view_independent else TrainConfig.n_patches)
     cfg = TrainConfig(out=a.out, init=a.init, loss=a.loss, epochs=a.epochs, epochs_decay=a.epochs_decay,
                       n_stimuli=a.n_stimuli, n_patches=n_p, lr=a.lr, beta1=a.beta1,
                       view_independent=a.view_independent, seed=a.seed, save_every=a.save_every,
@@ -134,7 +137,7 @@ def cmd_eval(a):
         store = PatchStore(a.data, a.ref_dir, a.stim_dir)
         stims = _stimuli(a.test_csv, a.mos)
         scores = score_stimuli(load_checkpoint(a.checkpoint), store, stims,
-                               [0, 1, 2, 3] if a.view_independent else [0], progress=True)
+                               views(a.view_independent), progress=True)
         out = Path(a.out or ".")
         out.mkdir(parents=True, exist_ok=True)
         write_scores(out / "scores.csv", stims, scores)
@@ -187,7 +190,6 @@ def cmd_train_bank(a):
     from .fusion import mos_mapping
     from .model import build_graphics_lpips
     from .onnx_export import export
-    from .train import TrainConfig
     from .transfer import read_patch_coverage
     _threads(a.threads)
     stimuli = read_split(Path(a.data) / "dataset.csv")
@@ -254,7 +256,7 @@ def main(argv=None):
     s.set_defaults(fn=cmd_vectors)
 
     s = sub.add_parser("patchify", help="tmqa renders -> the authors' patch layout")
-    s.add_argument("manifest")
+    s.add_argument("renders", help="renders table (CSV: stimulus, model, mos, view, ref_image, image, mask)")
     s.add_argument("out")
     s.add_argument("--min-coverage", type=float, default=None)
     s.set_defaults(fn=cmd_patchify)
@@ -276,7 +278,8 @@ def main(argv=None):
         s.add_argument("--ref-dir", default="References_patches_withVP_threth0.6")
         s.add_argument("--stim-dir", default="PlaylistsStimuli_patches_withVP_threth0.6")
         s.add_argument("--mos", help="MOS table for CIs (e.g. shared/data/tmqa/tmqa_mos.csv)")
-        s.add_argument("--view-independent", action="store_true", help="4 views (N_p = 300)")
+        s.add_argument("--view-independent", action="store_true",
+                       help=f"{VIEW_INDEPENDENT_VIEWS} views (N_p = {N_P_VIEW_INDEPENDENT})")
         s.add_argument("--threads", type=int, default=0, help="torch CPU threads (0 = torch's default)")
 
     s = sub.add_parser("train", help="train Graphics-LPIPS")
@@ -284,20 +287,22 @@ def main(argv=None):
     s.add_argument("--train-csv", required=True)
     s.add_argument("--test-csv")
     s.add_argument("--out", required=True)
-    s.add_argument("--init", choices=["random", "lpips"], default="random")
-    s.add_argument("--loss", choices=["mse", "l1"], default="mse")
-    s.add_argument("--epochs", type=int, default=5)
-    s.add_argument("--epochs-decay", type=int, default=5)
-    s.add_argument("--n-stimuli", type=int, default=4)
-    s.add_argument("--n-patches", type=int, default=0, help="N_p (default 150, 300 view-independent)")
-    s.add_argument("--lr", type=float, default=1e-4)
-    s.add_argument("--beta1", type=float, default=0.5)
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--save-every", type=int, default=200)
-    s.add_argument("--max-steps", type=int, default=0)
-    s.add_argument("--device", default="auto")
+    d = TrainConfig
+    s.add_argument("--init", choices=["random", "lpips"], default=d.init)
+    s.add_argument("--loss", choices=["mse", "l1"], default=d.loss)
+    s.add_argument("--epochs", type=int, default=d.epochs)
+    s.add_argument("--epochs-decay", type=int, default=d.epochs_decay)
+    s.add_argument("--n-stimuli", type=int, default=d.n_stimuli)
+    s.add_argument("--n-patches", type=int, default=0,
+                   help=f"N_p (default {d.n_patches}, {N_P_VIEW_INDEPENDENT} view-independent)")
+    s.add_argument("--lr", type=float, default=d.lr)
+    s.add_argument("--beta1", type=float, default=d.beta1)
+    s.add_argument("--seed", type=int, default=d.seed)
+    s.add_argument("--save-every", type=int, default=d.save_every)
+    s.add_argument("--max-steps", type=int, default=d.max_steps)
+    s.add_argument("--device", default=d.device)
     s.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
-    s.add_argument("--workers", type=int, default=-1, help="patch-loading processes (-1: 0 on CPU, 4 on CUDA)")
+    s.add_argument("--workers", type=int, default=d.workers, help="patch-loading processes (-1: 0 on CPU, 4 on CUDA)")
     s.add_argument("--cache-features", action="store_true",
                    help="keep trunk features in memory (small datasets only: ~128 kB per patch)")
     s.add_argument("--no-progress", action="store_true")
@@ -316,12 +321,11 @@ def main(argv=None):
     s = sub.add_parser("fuse", help="the fused model from a transfer set's measures")
     s.add_argument("--data", required=True, help="transfer set (transfer-data --out)")
     s.add_argument("--out", required=True)
-    s.add_argument("--measures", default="patch_distance,silhouette_patch_distance,rmse,one_minus_ssim,"
-                                         "one_minus_ms_ssim,silhouette_change")
+    s.add_argument("--measures", default=",".join(MEASURE_NAMES))
     s.add_argument("--hidden", type=int, default=8)
     s.add_argument("--plain-mse", action="store_true",
                    help="MSE on the MOS across sources (default: MSE of both centred within each source)")
-    s.add_argument("--min-coverage", type=float, default=0.65)
+    s.add_argument("--min-coverage", type=float, default=MIN_COVERAGE)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--name", default="tmqa-fused")
     s.add_argument("--version", default="1")
@@ -333,7 +337,7 @@ def main(argv=None):
     s.add_argument("--data", required=True, help="transfer set (transfer-data --out)")
     s.add_argument("--bank", default=None, help="feature bank folder (default DATA/bank)")
     s.add_argument("--out", required=True)
-    s.add_argument("--min-coverage", type=float, default=0.65)
+    s.add_argument("--min-coverage", type=float, default=MIN_COVERAGE)
     s.add_argument("--epochs", type=int, default=1)
     s.add_argument("--epochs-decay", type=int, default=1)
     s.add_argument("--seed", type=int, default=0)
@@ -357,7 +361,6 @@ def main(argv=None):
 
     a = p.parse_args(argv)
     if getattr(a, "min_coverage", 1) is None:
-        from .contract import MIN_COVERAGE
         a.min_coverage = MIN_COVERAGE
     a.fn(a)
 

@@ -18,10 +18,11 @@ import torch
 from PIL import Image
 
 from . import patches as P
+from .contract import VIEW_INDEPENDENT_VIEWS
 
 REF_DIR = "References_patches_withVP_threth0.6"
 STIM_DIR = "PlaylistsStimuli_patches_withVP_threth0.6"
-N_VIEWS = 4
+N_VIEWS = VIEW_INDEPENDENT_VIEWS
 
 
 def normalise_mos(raw):
@@ -142,26 +143,28 @@ def read_split(csv_path, mos_table=None) -> list[Stimulus]:
 
 # ------------------------------------------------------------------ tmqa renders -> layout
 
-def patchify(manifest_csv, out_root, min_coverage=P.MIN_COVERAGE) -> Path:
+def patchify(renders_csv, out_root, min_coverage=P.MIN_COVERAGE) -> Path:
     """Cut tmqa renders into the authors' layout with the CLI's patch rules.
 
-    manifest_csv columns (paths relative to the CSV's folder):
+    renders_csv, the renders table (not a `tmqa dataset` stimuli table), has the columns
+    (paths relative to the CSV's folder):
         stimulus, model, mos | mos_raw, [ci | ci_raw], [view], ref_image, image, mask
     one row per stimulus and view (view 0 = main view, at most 4 views); `mask` is the
-    REFERENCE's object mask render (value >= 128 = object; alpha used if present).
+    REFERENCE's object mask render (value >= the contract's mask_threshold = object; alpha
+    used if present).
     Writes out_root/<REF_DIR>, out_root/<STIM_DIR> and out_root/dataset.csv (the authors'
     columns plus CI). Returns the CSV path."""
-    manifest_csv = Path(manifest_csv)
-    base = manifest_csv.parent
-    with open(manifest_csv, newline="") as f:
+    renders_csv = Path(renders_csv)
+    base = renders_csv.parent
+    with open(renders_csv, newline="") as f:
         rows = list(csv.DictReader(f))
     need = {"stimulus", "model", "ref_image", "image", "mask"}
     if not rows or need - set(rows[0]):
-        raise ValueError(f"{manifest_csv}: needs columns {sorted(need)} and mos or mos_raw")
+        raise ValueError(f"{renders_csv}: needs columns {sorted(need)} and mos or mos_raw")
     out_root = Path(out_root)
     (out_root / REF_DIR).mkdir(parents=True, exist_ok=True)
     (out_root / STIM_DIR).mkdir(parents=True, exist_ok=True)
-    mos = read_mos_table(manifest_csv)
+    mos = read_mos_table(renders_csv)
     # positions per (model, view) from the reference mask; reference patches written once
     positions, offsets, refs = {}, {}, {}
     for r in rows:

@@ -4,13 +4,13 @@
   the last one flush with the border, x_(n-1) = L - size;
 - row-major order (y outer, x inner);
 - a patch is kept when the fraction of its pixels that are object in the REFERENCE's mask
-  (mask value >= 128) is >= min_coverage; the same positions are cut from every stimulus;
+  (mask value >= mask_threshold) is >= min_coverage; the same positions are cut from every stimulus;
 - tensor: float32 RGB, v / 127.5 - 1.
 """
 import numpy as np
 from PIL import Image
 
-from .contract import MIN_COVERAGE, PATCH, STRIDE
+from .contract import MASK_THRESHOLD, MIN_COVERAGE, PATCH, STRIDE
 
 
 def axis_positions(length: int, size: int = PATCH, stride: int = STRIDE) -> list[int]:
@@ -26,7 +26,7 @@ def grid(width: int, height: int, size: int = PATCH, stride: int = STRIDE) -> li
 
 
 def coverage(mask: np.ndarray, x: int, y: int, size: int = PATCH) -> float:
-    return float((mask[y:y + size, x:x + size] >= 128).mean())
+    return float((mask[y:y + size, x:x + size] >= MASK_THRESHOLD).mean())
 
 
 def kept_positions(mask: np.ndarray, min_coverage: float = MIN_COVERAGE, size: int = PATCH,

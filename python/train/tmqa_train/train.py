@@ -17,42 +17,18 @@ import csv
 import json
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
+from .config import TrainConfig
 from .contract import PATCH_CLIP
 from .data import PatchStore, Stimulus, sample_patches
 from .model import GraphicsLPIPS, build_graphics_lpips
 from .patches import to_tensor_array
-
-
-@dataclass
-class TrainConfig:
-    out: str
-    init: str = "random"          # random | lpips
-    loss: str = "mse"             # mse | l1
-    epochs: int = 5
-    epochs_decay: int = 5
-    n_stimuli: int = 4            # N_I
-    n_patches: int = 150          # N_p (300 with view_independent, unless given)
-    lr: float = 1e-4
-    beta1: float = 0.5
-    view_independent: bool = False
-    seed: int = 0
-    save_every: int = 200         # steps between latest.pt saves
-    max_steps: int = 0            # 0 = no limit (tests use a limit)
-    workers: int = -1             # patch-loading worker processes (-1: 0 on CPU, 4 on CUDA)
-    cache_features: bool = False  # keep trunk features of every patch in memory (small data only:
-                                  # ~128 kB per patch); the trunk is frozen, so results are the same
-    device: str = "auto"
-    progress: bool = True
-
-    def views(self):
-        return [0, 1, 2, 3] if self.view_independent else [0]
 
 
 def pick_device(name: str) -> torch.device:

@@ -13,7 +13,7 @@ pub const BUILTIN_PEBBLE: &str = "builtin:pebble";
 /// their `Kd` colour instead of failing. [`BUILTIN_PEBBLE`] gives the built-in model.
 pub fn load_mesh(path: &Path, use_kd: bool) -> anyhow::Result<Mesh> {
     if path == Path::new(BUILTIN_PEBBLE) {
-        return Ok(tmqa_mesh::procedural::textured_pebble(256, 128, 1024));
+        return Ok(tmqa_mesh::procedural::builtin_pebble());
     }
     let options = LoadOptions {
         missing_texture: if use_kd {

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+use tmqa_conditions::distortions::{list, GRID_LOD, GRID_QP, GRID_QT, GRID_TQ, GRID_TS};
 use tmqa_distort::dataset::{generate, stimuli_in_shard, Shard, Source};
 use tmqa_distort::{GridLevels, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize};
 
@@ -19,20 +20,15 @@ pub struct Args {
     /// Dataset root: <root>/<model>/source, <root>/<model>/distortions, <root>/manifest.csv
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Levels of detail to make, comma-separated (default: 1..10)
-    #[arg(long, value_delimiter = ',', value_parser = str::parse::<LevelOfDetail>)]
+    #[arg(long, help = format!("Levels of detail to make, comma-separated (default: {}..{})", GRID_LOD[0], GRID_LOD[GRID_LOD.len() - 1]), value_delimiter = ',', value_parser = str::parse::<LevelOfDetail>)]
     pub lod: Vec<LevelOfDetail>,
-    /// Position quantization bits (default: 7,8,9,10,11)
-    #[arg(long, value_delimiter = ',', value_parser = str::parse::<QuantizationBits>)]
+    #[arg(long, help = format!("Position quantization bits (default: {})", list(&GRID_QP, ",")), value_delimiter = ',', value_parser = str::parse::<QuantizationBits>)]
     pub qp: Vec<QuantizationBits>,
-    /// Texture-coordinate quantization bits (default: 6,7,8,9,10)
-    #[arg(long, value_delimiter = ',', value_parser = str::parse::<QuantizationBits>)]
+    #[arg(long, help = format!("Texture-coordinate quantization bits (default: {})", list(&GRID_QT, ",")), value_delimiter = ',', value_parser = str::parse::<QuantizationBits>)]
     pub qt: Vec<QuantizationBits>,
-    /// Texture sizes (default: 2048,1440,1024,712,512)
-    #[arg(long, value_delimiter = ',', value_parser = str::parse::<TextureSize>)]
+    #[arg(long, help = format!("Texture sizes (default: {})", list(&GRID_TS, ",")), value_delimiter = ',', value_parser = str::parse::<TextureSize>)]
     pub ts: Vec<TextureSize>,
-    /// JPEG qualities (default: 90,75,50,25,10)
-    #[arg(long, value_delimiter = ',', value_parser = str::parse::<JpegQuality>)]
+    #[arg(long, help = format!("JPEG qualities (default: {})", list(&GRID_TQ, ",")), value_delimiter = ',', value_parser = str::parse::<JpegQuality>)]
     pub tq: Vec<JpegQuality>,
     /// Make only block i of n (0-based) of the grid, balanced by cost, e.g. 0/4; writes manifest_shard<i>of<n>.csv (default: from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with --shards; `tmqa merge` puts the shards together)
     #[arg(long, value_parser = str::parse::<Shard>)]

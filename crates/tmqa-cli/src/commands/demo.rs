@@ -10,7 +10,7 @@ use anyhow::Context;
 use clap::Args as ClapArgs;
 use tmqa_distort::stimulus::Stimulus;
 use tmqa_distort::{Distortion, JpegQuality, LevelOfDetail, QuantizationBits};
-use tmqa_mesh::{procedural::textured_pebble, Mesh, Texture};
+use tmqa_mesh::{procedural::builtin_pebble, Mesh, Texture};
 use tmqa_metric::{BackendChoice, Metric, Timings};
 use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_render::Renderer;
@@ -82,7 +82,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("note: {note}");
     }
     let renderer = Renderer::new()?;
-    let source = textured_pebble(160, 80, 1024);
+    let source = builtin_pebble();
     let mut timings = Timings::default();
     let cameras = cameras(&renderer, &source, ViewSet::Main, &mut timings)?;
     let reference = PreparedReference::new(

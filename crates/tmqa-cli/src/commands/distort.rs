@@ -2,6 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
+use tmqa_conditions::distortions::{
+    list, DRACO_COMPRESSION_LEVEL, FACES_AT_LAST_LEVEL, GRID_QP, GRID_QT, GRID_TQ, GRID_TS,
+    LEVELS_OF_DETAIL,
+};
 use tmqa_distort::dataset::{MeshRecord, StimulusRecord};
 use tmqa_distort::stimulus::Stimulus;
 use tmqa_distort::{
@@ -16,20 +20,15 @@ use crate::exit::{BadInput, Usage};
 pub struct Args {
     /// Source mesh (.obj with its MTL, .gltf or .glb)
     pub source: PathBuf,
-    /// Simplification level L1..L10 (faces F0 - k (F0 - 2000) / 10); omitted: not simplified
-    #[arg(long, value_parser = str::parse::<LevelOfDetail>)]
+    #[arg(long, help = format!("Simplification level L{}..L{} (faces F0 - k (F0 - {FACES_AT_LAST_LEVEL}) / 10); omitted: not simplified", LEVELS_OF_DETAIL.start(), LEVELS_OF_DETAIL.end()), value_parser = str::parse::<LevelOfDetail>)]
     pub lod: Option<LevelOfDetail>,
-    /// Position quantization bits (paper: 7..11); omitted: not quantized
-    #[arg(long, value_parser = str::parse::<QuantizationBits>)]
+    #[arg(long, help = format!("Position quantization bits (paper: {}..{}); omitted: not quantized", GRID_QP[0], GRID_QP[GRID_QP.len() - 1]), value_parser = str::parse::<QuantizationBits>)]
     pub qp: Option<QuantizationBits>,
-    /// Texture-coordinate quantization bits (paper: 6..10); omitted: not quantized
-    #[arg(long, value_parser = str::parse::<QuantizationBits>)]
+    #[arg(long, help = format!("Texture-coordinate quantization bits (paper: {}..{}); omitted: not quantized", GRID_QT[0], GRID_QT[GRID_QT.len() - 1]), value_parser = str::parse::<QuantizationBits>)]
     pub qt: Option<QuantizationBits>,
-    /// Texture side after Lanczos resampling (paper: 2048, 1440, 1024, 712, 512); omitted: kept
-    #[arg(long, value_parser = str::parse::<TextureSize>)]
+    #[arg(long, help = format!("Texture side after Lanczos resampling (paper: {}); omitted: kept", list(&GRID_TS, ", ")), value_parser = str::parse::<TextureSize>)]
     pub ts: Option<TextureSize>,
-    /// JPEG quality (paper: 90, 75, 50, 25, 10); omitted: the texture is stored losslessly
-    #[arg(long, value_parser = str::parse::<JpegQuality>)]
+    #[arg(long, help = format!("JPEG quality (paper: {}); omitted: the texture is stored losslessly", list(&GRID_TQ, ", ")), value_parser = str::parse::<JpegQuality>)]
     pub tq: Option<JpegQuality>,
     /// Output folder for the OBJ, MTL and texture
     #[arg(short, long)]
@@ -105,7 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         println!("faces      {}  vertices {}", record.faces, record.vertices);
         println!(
-            "mesh       {} bytes (Draco, compression level 7)",
+            "mesh       {} bytes (Draco, compression level {DRACO_COMPRESSION_LEVEL})",
             record.mesh_bytes
         );
         println!("texture    {} bytes", record.texture_bytes);

@@ -4,9 +4,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use clap::builder::TypedValueParser;
-use clap::ValueEnum;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use serde::Serialize;
+use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
+use tmqa_conditions::viewing::{CONDITIONS, VIDEO_BITRATE_KBPS, VIDEO_FPS, VIEW_INDEPENDENT_VIEWS};
 use tmqa_render::{
     render_turntable, Camera, Conditions, Mode, Normalization, Renderer, VideoEncoder, View,
 };
@@ -15,23 +16,10 @@ use super::common::{load_mesh, with_suffix, write_png};
 use super::outputs::Inputs;
 use crate::exit::Usage;
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum ModeArg {
-    Full,
-    Shading,
-    Albedo,
-    Mask,
-}
-
-impl From<ModeArg> for Mode {
-    fn from(m: ModeArg) -> Mode {
-        match m {
-            ModeArg::Full => Mode::Full,
-            ModeArg::Shading => Mode::Shading,
-            ModeArg::Albedo => Mode::Albedo,
-            ModeArg::Mask => Mode::Mask,
-        }
-    }
+/// `--mode`: the renderer's modes, by name.
+fn mode_parser() -> impl TypedValueParser<Value = Mode> {
+    PossibleValuesParser::new(Mode::ALL.map(Mode::name))
+        .map(|name| Mode::from_name(&name).expect("a possible value is a mode's name"))
 }
 
 #[derive(clap::Args)]
@@ -50,15 +38,11 @@ pub struct Args {
     #[arg(long)]
     pub reference: Option<PathBuf>,
     /// What to show
-    #[arg(long, value_enum, default_value = "full")]
-    pub mode: ModeArg,
-    /// Render N views regularly placed around the vertical axis (4 = the paper's
-    /// view-independent cameras)
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=360), conflicts_with = "turntable")]
+    #[arg(long, value_parser = mode_parser(), default_value = Mode::Full.name())]
+    pub mode: Mode,
+    #[arg(long, help = format!("Render N views regularly placed around the vertical axis ({VIEW_INDEPENDENT_VIEWS} = the paper's view-independent cameras)"), default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=360), conflicts_with = "turntable")]
     pub views: u32,
-    /// Render F frames of a full 360 degree turn (PNG sequence, plus MP4 H.264 30 fps 5 Mbps
-    /// when ffmpeg is installed)
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10000))]
+    #[arg(long, help = format!("Render F frames of a full 360 degree turn (PNG sequence, plus MP4 H.264 {VIDEO_FPS} fps {} Mbps when ffmpeg is installed)", VIDEO_BITRATE_KBPS / 1000), value_parser = clap::value_parser!(u32).range(1..=10000))]
     pub turntable: Option<u32>,
     /// Camera yaw around the vertical axis, degrees (0 = front, camera on +z)
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = finite_degrees)]
@@ -67,13 +51,12 @@ pub struct Args {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = pitch_degrees)]
     pub pitch: f32,
     /// Image width in pixels (1..16384)
-    #[arg(long, default_value_t = 650, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE))]
+    #[arg(long, default_value_t = RENDER_WIDTH, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE))]
     pub width: u32,
     /// Image height in pixels (1..16384)
-    #[arg(long, default_value_t = 550, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE))]
+    #[arg(long, default_value_t = RENDER_HEIGHT, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE))]
     pub height: u32,
-    /// MSAA samples per pixel: 4 (default, anti-aliased) or 1 (about 3x faster on a CPU)
-    #[arg(long, default_value_t = 4, value_parser = clap::builder::PossibleValuesParser::new(["1", "4"]).map(|s| s.parse::<u32>().unwrap()))]
+    #[arg(long, help = format!("MSAA samples per pixel: {} (default, anti-aliased) or 1 (about 3x faster on a CPU)", CONDITIONS.msaa_samples), default_value_t = CONDITIONS.msaa_samples, value_parser = PossibleValuesParser::new(["1", "4"]).map(|s| s.parse::<u32>().unwrap()))]
     pub msaa: u32,
     /// Print the sidecar JSON on standard output too
     #[arg(long)]
@@ -197,7 +180,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let mode = Mode::from(args.mode);
+    let mode = args.mode;
     let progress = (views.len() > 8).then(|| super::progress::bar(views.len() as u64, "rendering"));
     let mut encoder = match args.turntable {
         Some(_) => start_video(
@@ -282,10 +265,10 @@ fn check_sidecar_is_ours(path: &Path) -> anyhow::Result<()> {
     }
 }
 
-/// The turntable's MP4 (H.264, 30 fps, 5 Mbps, the paper's videos) when ffmpeg is
+/// The turntable's MP4 (H.264, the paper's videos' frame rate and bitrate) when ffmpeg is
 /// installed; without ffmpeg the PNG sequence is the result and a note says so.
 fn start_video(path: &Path, width: u32, height: u32) -> anyhow::Result<Option<VideoEncoder>> {
-    match VideoEncoder::start(path, width, height, 30, 5000) {
+    match VideoEncoder::start(path, width, height, VIDEO_FPS, VIDEO_BITRATE_KBPS) {
         Err(tmqa_render::RenderError::NoFfmpeg) => {
             eprintln!("note: ffmpeg is not installed; wrote the PNG sequence only (apt-get install ffmpeg for the MP4)");
             Ok(None)

@@ -6,6 +6,11 @@ use std::time::Instant;
 
 use clap::Args as ClapArgs;
 use serde_json::json;
+use tmqa_conditions::contract::{MASK_THRESHOLD, MIN_COVERAGE};
+use tmqa_conditions::viewing::{
+    AUTO_VIEW_PITCHES_DEGREES, AUTO_VIEW_YAWS, MAIN_VIEW_PITCH_DEGREES, MAIN_VIEW_YAW_DEGREES,
+    VIEW_INDEPENDENT_VIEWS,
+};
 use tmqa_distort::dataset::Shard;
 use tmqa_metric::baselines::{self, Baselines};
 use tmqa_metric::measures::Measures;
@@ -38,17 +43,14 @@ pub struct Args {
     /// REF and DIST are images (PNG/JPEG of one size) to score directly
     #[arg(long)]
     images: bool,
-    /// Object mask for --images (pixel >= 128 is object); default: the whole image
-    #[arg(long, requires = "images")]
+    #[arg(long, help = format!("Object mask for --images (pixel >= {MASK_THRESHOLD} is object); default: the whole image"), requires = "images")]
     mask: Option<PathBuf>,
     /// Score every stimulus of a `tmqa dataset` manifest; results go beside it
     #[arg(long, conflicts_with_all = ["inputs", "images", "heatmap"])]
     manifest: Option<PathBuf>,
-    /// Number of views around the model, starting at the main view (4: the paper's view-independent score)
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64), conflicts_with = "view")]
+    #[arg(long, help = format!("Number of views around the model, starting at the main view ({VIEW_INDEPENDENT_VIEWS}: the paper's view-independent score)"), value_parser = clap::value_parser!(u32).range(1..=64), conflicts_with = "view")]
     views: Option<u32>,
-    /// Which single view: main (yaw 0, pitch 0) or auto (of 8 yaws at pitch 0 and 30 degrees, the one where the reference covers the most pixels; chosen on the reference)
-    #[arg(long, value_enum, default_value_t = ViewChoice::Main)]
+    #[arg(long, help = format!("Which single view: main (yaw {MAIN_VIEW_YAW_DEGREES}, pitch {MAIN_VIEW_PITCH_DEGREES}) or auto (of {AUTO_VIEW_YAWS} yaws at pitch {} and {} degrees, the one where the reference covers the most pixels; chosen on the reference)", AUTO_VIEW_PITCHES_DEGREES[0], AUTO_VIEW_PITCHES_DEGREES[1]), value_enum, default_value_t = ViewChoice::Main)]
     view: ViewChoice,
     /// Print JSON: score (the distance), mos, mos_label, model, per-view scores, measures and patches, baselines, timings
     #[arg(long)]
@@ -65,8 +67,7 @@ pub struct Args {
     /// Inference backend: ort (ONNX Runtime, needs libonnxruntime.so), tract (built in) or auto
     #[arg(long, default_value = "auto")]
     backend: BackendChoice,
-    /// Fraction of a patch that must be object in the reference's mask for it to count (default: the model's, else 0.65)
-    #[arg(long, value_parser = fraction, allow_negative_numbers = true)]
+    #[arg(long, help = format!("Fraction of a patch that must be object in the reference's mask for it to count (default: the model's, else {MIN_COVERAGE})"), value_parser = fraction, allow_negative_numbers = true)]
     min_coverage: Option<f64>,
     /// With --manifest: keep every render (and each reference's mask) in this folder
     #[arg(long, value_name = "DIR", requires = "manifest")]
@@ -87,9 +88,6 @@ enum ViewChoice {
     Main,
     Auto,
 }
-
-/// Candidate yaws of `--view auto` (at each of its two pitches).
-const AUTO_VIEW_CANDIDATES: u32 = 8;
 
 fn fraction(value: &str) -> Result<f64, String> {
     let x: f64 = value.parse().map_err(|e| format!("{e}"))?;
@@ -126,7 +124,7 @@ impl Args {
             (Some(n), _) => ViewSet::Around(n),
             (None, ViewChoice::Main) => ViewSet::Main,
             (None, ViewChoice::Auto) => ViewSet::Auto {
-                candidates: AUTO_VIEW_CANDIDATES,
+                candidates: AUTO_VIEW_YAWS,
             },
         }
     }
@@ -257,8 +255,8 @@ fn score_images(
 }
 
 /// The two meshes load, each on its own thread, while the model and the graphics device
-/// start up (about 0.15 s each for a 100k-face scan on 2 cores); `load_s` is the longer
-/// load, which overlaps `setup_s`.
+/// start up, which take about as long as a large scan's load (bench/notes.md); `load_s` is
+/// the longer load, which overlaps `setup_s`.
 fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Result<()> {
     let timed_load = |path: &Path| {
         let start = Instant::now();

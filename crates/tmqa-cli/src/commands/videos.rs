@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use rayon::prelude::*;
+use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
+use tmqa_conditions::viewing::{VIDEO_BITRATE_KBPS, VIDEO_FPS, VIDEO_SECONDS};
 use tmqa_pipeline::manifest::{read_manifest, reference_path};
 use tmqa_render::{render_turntable, Mode, Normalization, Renderer, VideoEncoder, View};
 
@@ -14,10 +16,10 @@ use crate::exit::BadInput;
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Videos go to <videos>/<source>/<stimulus>.mp4 and <videos>/<source>/reference.mp4, in the \
-format the playlist file gives (the paper's: 650 x 550, 30 fps, 8 s, H.264 at 5 Mbps), rendered as \
+    after_help = format!("Videos go to <videos>/<source>/<stimulus>.mp4 and <videos>/<source>/reference.mp4, in the \
+format the playlist file gives (the paper's: {RENDER_WIDTH} x {RENDER_HEIGHT}, {VIDEO_FPS} fps, {VIDEO_SECONDS} s, H.264 at {} Mbps), rendered as \
 `tmqa render --turntable`: a full turn, the camera and normalisation of the source. Needs ffmpeg.\n\nExample:\n  \
-tmqa videos playlists.json --manifest data/manifest.csv -o videos/"
+tmqa videos playlists.json --manifest data/manifest.csv -o videos/", VIDEO_BITRATE_KBPS / 1000)
 )]
 pub struct Args {
     /// The playlist file of `tmqa playlists`

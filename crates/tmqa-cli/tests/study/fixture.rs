@@ -18,11 +18,11 @@ pub struct Fixture {
     pub file: PlaylistFile,
 }
 
-/// The 650 x 550 turntable size of paper section 4.2, one second long.
+/// The turntable size and frame rate of paper section 4.2, one second long.
 const VIDEO: VideoSpec = VideoSpec {
-    width: 650,
-    height: 550,
-    fps: 30,
+    width: tmqa_conditions::contract::RENDER_WIDTH,
+    height: tmqa_conditions::contract::RENDER_HEIGHT,
+    fps: tmqa_conditions::viewing::VIDEO_FPS,
     seconds: 1.0,
     bitrate_kbps: 500,
 };

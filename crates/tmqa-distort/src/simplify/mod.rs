@@ -85,15 +85,13 @@
 mod decimate;
 mod quadric;
 
+use tmqa_conditions::distortions::FACES_AT_LAST_LEVEL;
 use tmqa_mesh::Mesh;
-
-/// The paper's face count of L10 (paper section 3.3).
-pub const LOD_FINAL_FACES: usize = 2000;
 
 /// Face counts of L1..L10 for a source of `f0` faces: `f0 - k (f0 - 2000) / 10`, rounded to
 /// the nearest integer. A source of at most 2000 faces gets `f0` for every level.
 pub fn lod_face_targets(f0: usize) -> [usize; 10] {
-    let excess = f0.saturating_sub(LOD_FINAL_FACES) as f64;
+    let excess = f0.saturating_sub(FACES_AT_LAST_LEVEL) as f64;
     std::array::from_fn(|i| f0 - (excess * (i + 1) as f64 / 10.0).round() as usize)
 }
 

@@ -31,7 +31,7 @@ fn backend_error(message: impl std::fmt::Display) -> MetricError {
 /// Where `libonnxruntime.so*` is looked for, in order: `$ORT_DYLIB_PATH` (only there when it
 /// is set); the executable's directory; the `onnxruntime/capi/` folder of the site-packages
 /// of the active Python environment (`$VIRTUAL_ENV`), of the project's environment made by
-/// `python/train/setup_venv.sh` (`$TMQA_VENV`, default `~/.venvs/tmqa`) and of the user's
+/// `python/train/setup_venv.sh` (`$TMQA_VENV`, default `~/` + `scripts/venv-path`) and of the user's
 /// `~/.local`; `/usr/local/lib`, `/usr/lib/x86_64-linux-gnu` and `/usr/lib`.
 pub fn find_library() -> Result<PathBuf> {
     if let Some(path) = std::env::var_os(DYLIB_ENV) {
@@ -55,7 +55,10 @@ pub fn find_library() -> Result<PathBuf> {
     let home = std::env::var_os("HOME").map(PathBuf::from);
     let project_venv = std::env::var_os("TMQA_VENV")
         .map(PathBuf::from)
-        .or_else(|| home.as_ref().map(|h| h.join(".venvs/tmqa")));
+        .or_else(|| {
+            home.as_ref()
+                .map(|h| h.join(tmqa_conditions::default_venv_under_home()))
+        });
     let site_packages_roots = [
         std::env::var_os("VIRTUAL_ENV").map(|v| PathBuf::from(v).join("lib")),
         project_venv.map(|v| v.join("lib")),
@@ -157,9 +160,9 @@ fn session(runtime: &Runtime, graph: &Graph) -> Result<Session> {
             .with_optimization_level(GraphOptimizationLevel::Level3)?
             .with_log_level(ort::logging::LogLevel::Error)?
             .with_intra_threads(threads)?
-            // Spinning workers of one session, idle between runs, took the cores from the
-            // other: the features run after a head run took twice as long (0.05 s instead of
-            // 0.027 s for 64 patches on 2 cores). Without spinning both run at full speed.
+            // Spinning workers of one session, idle between runs, take the cores from the
+            // other session's runs (bench/notes.md has the measurement). Without spinning
+            // both run at full speed.
             .with_intra_op_spinning(false)?
             .commit_from_memory(&graph.bytes)
     };

@@ -2,6 +2,7 @@
 //!
 //! `contract/tmqa_contract.json` is the one written definition; the constants below are what
 //! the Rust side uses, and a test checks that they equal the file, so the two cannot drift.
+//! The render size is here because the patch grid is laid over renders of that size.
 
 /// The contract file itself, embedded so the executable can report what it follows.
 pub const CONTRACT_JSON: &str = include_str!("../../../contract/tmqa_contract.json");
@@ -28,6 +29,17 @@ pub const SILHOUETTE_COVERAGE: f64 = 0.02;
 pub const MASK_THRESHOLD: u8 = 128;
 /// Each patch score is clipped at this value before averaging (the authors' test code).
 pub const PATCH_CLIP: f32 = 1.0;
+
+/// The whole-render measures a fusion graph's `tmqa.fusion.inputs` may name, in the order of
+/// `tmqa_metric::measures::Measures::values`.
+pub const MEASURE_NAMES: [&str; 6] = [
+    "patch_distance",
+    "silhouette_patch_distance",
+    "rmse",
+    "one_minus_ssim",
+    "one_minus_ms_ssim",
+    "silhouette_change",
+];
 
 /// Feature-extractor graph: input name and per-tap output names and channel counts.
 pub const FEATURES_FILE: &str = "features.onnx";
@@ -107,10 +119,10 @@ mod tests {
             numbers(&c["accepted_contracts"]),
             ACCEPTED_CONTRACTS.map(|v| v as usize)
         );
-        assert!(c["patches"]["coverage"]
-            .as_str()
-            .unwrap()
-            .contains(&format!(">= {MASK_THRESHOLD}")));
+        assert_eq!(
+            c["patches"]["mask_threshold"].as_u64(),
+            Some(MASK_THRESHOLD as u64)
+        );
         assert_eq!(c["score"]["patch_clip"].as_f64(), Some(PATCH_CLIP as f64));
 
         let f = &c["features_graph"];
@@ -135,7 +147,7 @@ mod tests {
         assert_eq!(g["file"], FUSION_FILE);
         assert_eq!(strings(&g["inputs"]), [FUSION_INPUT]);
         assert_eq!(g["output"], FUSION_OUTPUT);
-        assert_eq!(strings(&g["measures"]), crate::measures::MEASURE_NAMES);
+        assert_eq!(strings(&g["measures"]), MEASURE_NAMES);
 
         let keys: Vec<&String> = c["metadata_keys"]
             .as_object()
