@@ -13,13 +13,14 @@ REPO = Path(__file__).resolve().parent.parent
 SHARED_MODELS = REPO.parent / "shared" / "models"
 TARGET_DIR = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
 OURS = TARGET_DIR / "release" / "examples" / "simplify_levels"
+FACES_AT_LAST_LEVEL = json.loads((REPO / "contract" / "conditions.json").read_text())["distortions"]["faces_at_last_level"]
 
 
 def lod_face_targets(f0):
     """Faces of L1..L10 (paper section 3.3), as tmqa_distort::simplify::lod_face_targets."""
-    if f0 <= 2000:
+    if f0 <= FACES_AT_LAST_LEVEL:
         return [f0] * 10
-    return [f0 - int(round_half_away((f0 - 2000) * k / 10)) for k in range(1, 11)]
+    return [f0 - int(round_half_away((f0 - FACES_AT_LAST_LEVEL) * k / 10)) for k in range(1, 11)]
 
 
 def round_half_away(x):

@@ -545,9 +545,9 @@ fn progressive_levels_equal_single_target_runs_and_shrink_monotonically() {
 }
 
 #[test]
-fn meshes_below_2000_faces_keep_the_source_at_every_level() {
+fn meshes_below_the_last_levels_faces_keep_the_source_at_every_level() {
     let mesh = bumpy_sphere(24, 12);
-    assert!(mesh.triangles.len() < 2000);
+    assert!(mesh.triangles.len() < tmqa_conditions::distortions::FACES_AT_LAST_LEVEL);
     let targets = lod_face_targets(mesh.triangles.len());
     assert_eq!(targets, [mesh.triangles.len(); 10]);
     for level in simplify_progressive(&mesh, &targets) {

@@ -30,7 +30,7 @@ import numpy as np
 from PIL import Image
 
 from . import patches as P
-from .contract import contract
+from .contract import conditions, contract
 from .data import REF_DIR, STIM_DIR
 
 HRC_KEYS = ("lod", "qp", "qt", "ts", "tq")
@@ -109,7 +109,7 @@ def make(out, sources, mos_csv, tmqa="tmqa", per_source=800, patches_per_source=
     levels = [f"--{k}={','.join(str(v) for v in sorted({h[i] for h in labels}))}" for i, k in enumerate(HRC_KEYS)]
     _run([tmqa, "dataset", *[f"{n}={p}" for n, p in sources], "-o", root, *levels])
 
-    manifest = _read_csv(root / "manifest.csv")
+    manifest = _read_csv(root / conditions()["dataset"]["stimuli_table"])
     header = list(manifest[0])
     by_key = {(r["model"], tuple(int(r[k]) for k in HRC_KEYS)): r for r in manifest}
     chosen = []

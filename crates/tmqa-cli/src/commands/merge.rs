@@ -28,7 +28,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     let manifests = merge_manifests(&args.root).map_err(distort_error)?;
-    let manifest = args.root.join("manifest.csv");
+    let manifest = args.root.join(tmqa_conditions::dataset::STIMULI_TABLE);
     let scores = if manifest.is_file() {
         merge_scores(&manifest)?
     } else {
