@@ -24,8 +24,9 @@ import numpy as np
 import PIL
 from PIL import Image
 
-SIZES = [2048, 1440, 1024, 712, 512]
-QUALITIES = [90, 75, 50, 25, 10]
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "contract", "conditions.json")) as f:
+    _GRID = json.load(f)["grid"]
+SIZES, QUALITIES = _GRID["ts"], _GRID["tq"]
 
 
 def test_image(w=97, h=83):

@@ -140,7 +140,7 @@ fn on_quad_and_nefertiti(check: fn(&Path, &Path, &Path)) {
         check(&tools, &nefertiti, dir.path());
     } else {
         println!(
-            "skipped: {} is not there (../shared missing)",
+            "ran without the shared model: {} is not there (../shared missing)",
             nefertiti.display()
         );
     }

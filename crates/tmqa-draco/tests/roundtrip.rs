@@ -1,6 +1,15 @@
 //! Encoding then decoding with Draco keeps the mesh (up to quantization and point order).
 
+use tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL;
 use tmqa_draco::{decode, encode, AttributeIds, CornerMesh, EncodeOptions};
+
+/// `draco_encoder`'s defaults (`-qp 11 -qt 10`) at the stimuli's compression level.
+const DEFAULTS: EncodeOptions = EncodeOptions {
+    position_bits: Some(11),
+    uv_bits: Some(10),
+    colour_bits: None,
+    compression_level: DRACO_COMPRESSION_LEVEL,
+};
 
 /// An `n` x `n` grid of quads in the unit square, UVs equal to (x, y), with a seam: the
 /// right half's UVs are shifted by 0.5 so that the middle column has two UVs per position.
@@ -54,7 +63,7 @@ fn lossless_roundtrip_keeps_every_corner() {
             position_bits: None,
             uv_bits: None,
             colour_bits: None,
-            compression_level: 7,
+            compression_level: DRACO_COMPRESSION_LEVEL,
         },
     )
     .unwrap();
@@ -100,7 +109,7 @@ fn quantization_shrinks_the_stream() {
             position_bits: Some(7),
             uv_bits: Some(6),
             colour_bits: None,
-            compression_level: 7,
+            compression_level: DRACO_COMPRESSION_LEVEL,
         },
     )
     .unwrap();
@@ -110,7 +119,7 @@ fn quantization_shrinks_the_stream() {
             position_bits: Some(14),
             uv_bits: Some(12),
             colour_bits: None,
-            compression_level: 7,
+            compression_level: DRACO_COMPRESSION_LEVEL,
         },
     )
     .unwrap();
@@ -136,7 +145,7 @@ fn bad_input_is_an_error_not_a_crash() {
         &mesh,
         EncodeOptions {
             position_bits: Some(31),
-            ..Default::default()
+            ..DEFAULTS
         }
     )
     .is_err());
@@ -144,7 +153,7 @@ fn bad_input_is_an_error_not_a_crash() {
         &mesh,
         EncodeOptions {
             position_bits: Some(0),
-            ..Default::default()
+            ..DEFAULTS
         }
     )
     .is_err());
@@ -153,7 +162,7 @@ fn bad_input_is_an_error_not_a_crash() {
         uv_corners: &[0, 1, 2],
         ..mesh
     };
-    assert!(encode(&broken, EncodeOptions::default()).is_err());
+    assert!(encode(&broken, DEFAULTS).is_err());
     assert!(decode(b"not a draco stream", AttributeIds::default()).is_err());
 }
 
@@ -187,7 +196,7 @@ fn colours_come_back_exactly_unquantized_and_within_half_a_step_quantized() {
         let options = EncodeOptions {
             colour_bits: bits,
             position_bits: None,
-            ..Default::default()
+            ..DEFAULTS
         };
         let decoded = decode(&encode(&mesh, options).unwrap(), AttributeIds::default()).unwrap();
         let decoded_colours = decoded.colours.as_ref().expect("the stream has colours");
@@ -223,7 +232,7 @@ fn colours_come_back_exactly_unquantized_and_within_half_a_step_quantized() {
                 colours: &[],
                 ..mesh
             },
-            EncodeOptions::default(),
+            DEFAULTS,
         )
         .unwrap(),
         AttributeIds::default(),
@@ -234,5 +243,5 @@ fn colours_come_back_exactly_unquantized_and_within_half_a_step_quantized() {
         colours: &colours[1..],
         ..mesh
     };
-    assert!(encode(&too_few, EncodeOptions::default()).is_err());
+    assert!(encode(&too_few, DEFAULTS).is_err());
 }

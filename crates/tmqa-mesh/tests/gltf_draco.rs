@@ -35,7 +35,7 @@ fn draco_glb(coloured: bool) -> Vec<u8> {
         position_bits: None,
         uv_bits: None,
         colour_bits: None,
-        compression_level: 7,
+        compression_level: tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL,
     };
     let mut bin = tmqa_draco::encode(&mesh, options).unwrap();
     let draco_len = bin.len();

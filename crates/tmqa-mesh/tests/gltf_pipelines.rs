@@ -428,7 +428,7 @@ fn check_webp(tools: &Path, input: &Path, dir: &Path) {
         glb_image(&png, 0).starts_with(b"\x89PNG"),
         "gltf-transform png wrote no PNG"
     );
-    assert_reads_as("gltf-transform webp", &webp, &png);
+    assert_reads_as("gltf-transform webp", &webp, &png, 0.0);
     let (ours, theirs) = (
         load_mesh(&webp, LoadOptions::default()).unwrap(),
         load_mesh(&png, LoadOptions::default()).unwrap(),
@@ -533,7 +533,7 @@ fn check_basisu(tools: &Path, mesh: &Mesh, name: &str, dir: &Path) {
         let glb = dir.join(format!("{name}_{mode}.glb"));
         write_glb_with_image(mesh, &glb, &std::fs::read(&ktx2).unwrap(), true);
         assert!(uses(&glb, "KHR_texture_basisu"));
-        assert_reads_as(mode, &glb, &plain);
+        assert_reads_as(mode, &glb, &plain, 0.0);
         let ours = load_mesh(&glb, LoadOptions::default()).unwrap();
         let ours = ours.materials[0].texture.as_ref().unwrap().image.clone();
         assert_eq!(ours.dimensions(), reference.dimensions());

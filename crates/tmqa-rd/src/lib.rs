@@ -31,6 +31,8 @@ pub enum RdError {
     #[error(transparent)]
     Metric(#[from] tmqa_metric::MetricError),
     #[error(transparent)]
+    Pipeline(#[from] tmqa_pipeline::PipelineError),
+    #[error(transparent)]
     Distort(#[from] tmqa_distort::DistortError),
     #[error("cannot write {path}: {error}")]
     Write { path: String, error: std::io::Error },
@@ -42,6 +44,7 @@ impl RdError {
             RdError::Input(_) => true,
             RdError::Mesh(e) => e.is_bad_input(),
             RdError::Metric(e) => e.is_bad_input(),
+            RdError::Pipeline(e) => e.is_bad_input(),
             RdError::Distort(e) => e.is_bad_input(),
             RdError::Usage(_) | RdError::Write { .. } => false,
         }

@@ -7,8 +7,8 @@ use std::path::PathBuf;
 
 use rayon::prelude::*;
 use tmqa_mesh::{LoadOptions, Mesh};
-use tmqa_metric::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_metric::{Metric, PatchRule, Timings};
+use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_render::Renderer;
 
 use crate::front::Point;

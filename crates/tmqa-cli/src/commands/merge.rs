@@ -1,13 +1,13 @@
 //! `tmqa merge`: puts the shards of an array job back together: the shard manifests of
 //! `tmqa dataset --shard` into `manifest.csv`, the shard results of `tmqa score` into
 //! `manifest_scores.csv`, each checked to hold every stimulus exactly once (the work is in
-//! `tmqa_distort::dataset::merge_manifests` and `tmqa_metric::manifest::merge_scores`).
+//! `tmqa_distort::dataset::merge_manifests` and `tmqa_pipeline::manifest::merge_scores`).
 
 use std::path::PathBuf;
 
 use serde_json::json;
 use tmqa_distort::dataset::merge_manifests;
-use tmqa_metric::manifest::merge_scores;
+use tmqa_pipeline::manifest::merge_scores;
 
 use super::distort::distort_error;
 use crate::exit::BadInput;
@@ -28,7 +28,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     let manifests = merge_manifests(&args.root).map_err(distort_error)?;
-    let manifest = args.root.join("manifest.csv");
+    let manifest = args.root.join(tmqa_conditions::dataset::STIMULI_TABLE);
     let scores = if manifest.is_file() {
         merge_scores(&manifest)?
     } else {

@@ -5,15 +5,16 @@
 use std::time::Instant;
 
 use image::{GrayImage, RgbImage};
+use tmqa_conditions::viewing::AUTO_VIEW_PITCHES_DEGREES;
 use tmqa_mesh::Mesh;
+use tmqa_metric::baselines::{self, Baselines};
+use tmqa_metric::contract::{MASK_THRESHOLD, RENDER_HEIGHT, RENDER_WIDTH};
+use tmqa_metric::measures::Measures;
+use tmqa_metric::patches::ObjectMask;
+use tmqa_metric::score::{mean_over_views, Metric, PatchRule, ReferenceView, Timings, ViewScore};
 use tmqa_render::{Camera, GpuMesh, RenderError, Renderer, View};
 
-use crate::baselines::{self, Baselines};
-use crate::contract::{MASK_THRESHOLD, RENDER_HEIGHT, RENDER_WIDTH};
 use crate::error::Result;
-use crate::measures::Measures;
-use crate::patches::ObjectMask;
-use crate::score::{mean_over_views, Metric, PatchRule, ReferenceView, Timings, ViewScore};
 
 /// Which views of a reference are scored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,9 +28,6 @@ pub enum ViewSet {
     Auto { candidates: u32 },
 }
 
-/// Pitches of the automatic view's candidates: level, and from above, for the flat objects
-/// (boards, plates) that a level camera sees edge-on.
-const AUTO_PITCHES: [f32; 2] = [0.0, 30.0];
 /// The candidates are compared on renders this many times smaller than the snapshot.
 const AUTO_DOWNSCALE: u32 = 4;
 
@@ -56,7 +54,7 @@ pub fn cameras(
 
 /// The view people would be shown (paper section 3.2 chose the main views by hand for the
 /// most colour, geometry and semantic information): of `candidates` yaws around the vertical
-/// axis at each of [`AUTO_PITCHES`], the one where the reference covers the most pixels.
+/// axis at each of [`AUTO_VIEW_PITCHES_DEGREES`], the one where the reference covers the most pixels.
 /// Deterministic: ties go to the earlier candidate, the main view first.
 pub fn auto_view(
     renderer: &Renderer,
@@ -64,12 +62,12 @@ pub fn auto_view(
     candidates: u32,
     timings: &mut Timings,
 ) -> Result<View> {
-    let views: Vec<View> = AUTO_PITCHES
+    let views: Vec<View> = AUTO_VIEW_PITCHES_DEGREES
         .iter()
         .flat_map(|&pitch| {
             View {
-                yaw_degrees: 0.0,
                 pitch_degrees: pitch,
+                ..View::MAIN
             }
             .around(candidates.max(1))
         })
@@ -191,7 +189,7 @@ impl PreparedReference {
             .iter()
             .zip(&renders)
             .map(|(view, image)| view.score(metric, image, timings))
-            .collect::<Result<Vec<_>>>()?;
+            .collect::<tmqa_metric::Result<Vec<_>>>()?;
         let need_measures = with_measures || metric.fusion.is_some();
         let baselines: Option<Vec<Baselines>> = need_measures.then(|| {
             self.renders
