@@ -302,3 +302,45 @@ fn a_mirroring_node_reverses_the_winding_and_reads_as_the_mirror_baked_in() {
         assert!(n.z > 0.9, "normal {n} does not face +z");
     }
 }
+
+/// The base colour is the texture times baseColorFactor (glTF 2.0 section 3.9.2), in linear
+/// light: a factor of (0.5, 1, 0.25) darkens the texel (200, 100, 50) to what the sRGB
+/// transfer function gives for half and a quarter of its light; white leaves it untouched.
+#[test]
+fn the_base_colour_factor_multiplies_the_texture() {
+    let dir = tempfile::tempdir().unwrap();
+    let texel = |path: &Path| {
+        let mesh = load_mesh(path, LoadOptions::default()).unwrap();
+        let texture = mesh.materials[0].texture.clone().expect("a texture");
+        (texture.image.get_pixel(0, 0).0, texture.path)
+    };
+    let plain = write_quad(dir.path(), |_, _| {});
+    let (white, white_path) = texel(&plain);
+    assert_eq!(white, [200, 100, 50, 255]);
+    assert_eq!(
+        white_path,
+        dir.path().join("tex.png"),
+        "white keeps the file"
+    );
+
+    let factored = write_quad(dir.path(), |g, _| {
+        g["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] = json!([0.5, 1.0, 0.25, 1.0]);
+    });
+    let (pixel, path) = texel(&factored);
+    let expected = |v: u8, f: f32| {
+        let linear = tmqa_mesh::srgb_to_linear(v as f32 / 255.0) * f;
+        (tmqa_mesh::linear_to_srgb(linear) * 255.0).round() as u8
+    };
+    // By hand: 200 is 0.578 linear, half of it 0.289, which is sRGB 146.
+    assert_eq!(expected(200, 0.5), 146);
+    assert_eq!(
+        pixel,
+        [expected(200, 0.5), 100, expected(50, 0.25), 255],
+        "texel times factor"
+    );
+    assert!(
+        !path.exists(),
+        "the baked texture names no file: {}",
+        path.display()
+    );
+}

@@ -16,22 +16,19 @@ mod invariants;
 /// Multiplier on the UV scale that makes one UV unit worth its length on the surface.
 const UV_WEIGHT: f64 = 1.0;
 /// Weights of a constrained edge's perpendicular plane, times its squared length (the face
-/// quadrics are weighted by area, so both are squared lengths). A border is a silhouette:
-/// at weight 1 nefertiti's open base drifted by a pixel along its rim and its L1 albedo PSNR
-/// fell 4.6 dB below MeshLab's; at 1000 it equals MeshLab's. A UV seam or material boundary
-/// only has to keep charts apart (the wedges' UVs are held to their chart's outline, see
-/// [`Decimator::solve_uvs`]), and a light plane lets the surface be followed: 0.1 rather
-/// than 1 took the smithsonian scan's L9 RMS from 2.05e-3 to 1.86e-3 of the diagonal.
+/// quadrics are weighted by area, so both are squared lengths). A border is a silhouette, so
+/// it is held hard: a light plane lets an open rim drift in the render. A UV seam or material
+/// boundary only has to keep charts apart (the wedges' UVs are held to their chart's outline,
+/// see [`Decimator::solve_uvs`]), and a light plane lets the surface be followed. The
+/// measurements behind both values: bench/notes.md, "Decimator weights".
 const BORDER_WEIGHT: f64 = 1000.0;
 const SEAM_WEIGHT: f64 = 0.1;
 /// What a vertex colour error is worth in position units (the bounding-box diagonal being 1):
 /// a colour off by 1 (black for white, linear light) costs like a vertex off the surface by
 /// this much. Weighing colours like positions (1) seems natural on a unit-size model, but a
-/// scan's colours vary from vertex to vertex (texture detail, noise), and at 1 the colour
-/// error outweighed the geometry: nefertiti baked to vertex colours had an L5
-/// object PSNR of 24.2 dB against its source (28.7 dB on shading alone). Measured by
-/// crates/tmqa-cli/tests/vertex_colours.rs (docs/vertex-colours.md): 0.3 gave 28.9 dB,
-/// 0.1 32.1, 0.03 33.9, 0.01 33.8, 0.001 31.7 (there the colours drift instead).
+/// scan's colours vary from vertex to vertex (texture detail, noise), so at 1 the colour
+/// error outweighs the geometry, and far below this the colours drift instead (the sweep:
+/// bench/notes.md, "Decimator weights").
 const COLOUR_WEIGHT: f64 = 0.03;
 /// MeshLab's `qualitythr`: collapses that leave a triangle of worse shape quality cost more.
 const QUALITY_THRESHOLD: f64 = 0.3;
@@ -43,8 +40,8 @@ const MIN_NORMAL_COS: f64 = 0.2;
 /// [`Decimator::find_folds`]): each folded face costs its area times its longest squared edge
 /// times this, a quadric-like error (area times squared distance) for surface whose points are
 /// now about an edge length from what remains. Without it closing handles is free in quadric
-/// terms and the shared smithsonian scan's L5 kept a Hausdorff distance of 16e-3 of the
-/// diagonal (2.3e-3 with it; MeshLab 2.9e-3); 0.25 left its L9 at 20e-3, 1 at 9e-3.
+/// terms and the surface's Hausdorff distance grows several-fold (bench/notes.md, "Decimator
+/// weights").
 const FOLD_WEIGHT: f64 = 1.0;
 /// Weight of the squared squared edge length added to every cost: it orders collapses whose
 /// quadric error is zero (planar, linearly textured regions) from the shortest edge up, so
@@ -606,9 +603,8 @@ impl<'m> Decimator<'m> {
     /// on fragmented atlases (every junction of three charts stays a vertex for good), and the
     /// collapses left near it straighten long seams at a large geometric cost. Moving one
     /// keeps every corner on its chart, but the wedges that nothing continues get UVs
-    /// re-solved from their own quadrics, so that chart's border shifts a little. Making the
-    /// move ten times dearer left the shared smithsonian scan's L9 at RMS 2.7e-3 of the
-    /// diagonal instead of 2.0e-3 and changed nefertiti's texture PSNR by 0.3 dB at most.
+    /// re-solved from their own quadrics, so that chart's border shifts a little, which costs
+    /// less than the straightened seams (bench/notes.md, "Decimator weights").
     fn evaluate(&self, a: u32, b: u32, s: &mut Scratch) -> Option<Plan> {
         self.topology_allows(a, b, s)?;
         let locked_end =

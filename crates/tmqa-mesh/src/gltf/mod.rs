@@ -13,8 +13,8 @@
 //! reversing the winding), the UV set the base colour texture samples, transformed as its
 //! `KHR_texture_transform` says and then with V
 //! flipped to OBJ's convention (v' = 1 - v: glTF's origin is the image's top-left corner,
-//! OBJ's its bottom-left), each material's base colour texture and factor as the
-//! diffuse albedo, and the vertex colours `COLOR_0` (RGB, see [`Mesh::colors`]). Normals are recomputed (smooth), as for distorted stimuli. Identical
+//! OBJ's its bottom-left), each material's base colour texture times its factor (baked into
+//! the texture's pixels) as the diffuse albedo, and the vertex colours `COLOR_0` (RGB, see [`Mesh::colors`]). Normals are recomputed (smooth), as for distorted stimuli. Identical
 //! positions and UVs are welded, as the OBJ reader does, so that seams are shared positions
 //! with several UVs.
 
@@ -532,11 +532,45 @@ fn load_materials(
                         },
                     }
                 }
-                out.texture = images.get(&image.index()).cloned();
+                out.texture = images
+                    .get(&image.index())
+                    .map(|texture| with_factor(texture, [r, g, b]));
             }
             Ok(out)
         })
         .collect()
+}
+
+/// `texture` times the material's base colour factor, as the glTF 2.0 specification
+/// (section 3.9.2) defines the base colour; tmqa's materials take the texture alone as the
+/// albedo, so a factor other than white is baked into the pixels (in linear light, each
+/// channel through a table of its 256 values). The baked texture's path names no file, so
+/// that the distortions start from these pixels rather than from the unmultiplied file.
+fn with_factor(texture: &Texture, factor: [f32; 3]) -> Texture {
+    if factor == [1.0; 3] {
+        return texture.clone();
+    }
+    let table: [[u8; 256]; 3] = std::array::from_fn(|c| {
+        std::array::from_fn(|v| {
+            let linear = crate::srgb_to_linear(v as f32 / 255.0) * factor[c];
+            (crate::linear_to_srgb(linear) * 255.0).round() as u8
+        })
+    });
+    let mut image = (*texture.image).clone();
+    for pixel in image.pixels_mut() {
+        for c in 0..3 {
+            pixel.0[c] = table[c][pixel.0[c] as usize];
+        }
+    }
+    let mut path = texture.path.clone().into_os_string();
+    path.push(format!(
+        "#baseColorFactor({},{},{})",
+        factor[0], factor[1], factor[2]
+    ));
+    Texture {
+        path: path.into(),
+        image: Arc::new(image),
+    }
 }
 
 /// The file an image came from, or `<gltf>#image<i>` for an embedded one.
