@@ -67,7 +67,7 @@ run_all() {
     local helmet_gltf=$models/khronos_damagedhelmet/gltf/DamagedHelmet.gltf
     local avocado=$models/khronos_avocado/model.obj
 
-    for cmd in "" render distort dataset score merge characterize demo select playlists videos mos study; do
+    for cmd in "" render distort dataset score merge characterize demo select playlists videos mos study rd; do
         "$bin" $cmd --help >"$out/help/${cmd:-main}.txt"
     done
 
