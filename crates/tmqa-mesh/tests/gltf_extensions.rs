@@ -311,6 +311,11 @@ fn the_base_colour_factor_multiplies_the_texture() {
     let dir = tempfile::tempdir().unwrap();
     let texel = |path: &Path| {
         let mesh = load_mesh(path, LoadOptions::default()).unwrap();
+        assert!(
+            mesh.source_files.contains(&path.with_file_name("tex.png")),
+            "the texture file is a source file (never overwritten): {:?}",
+            mesh.source_files
+        );
         let texture = mesh.materials[0].texture.clone().expect("a texture");
         (texture.image.get_pixel(0, 0).0, texture.path)
     };

@@ -126,10 +126,14 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     })?;
     mesh.source_files = std::iter::once(path.to_path_buf())
         .chain(buffer_files)
+        // Every image file the glTF names (a texture's own path may name no file: see
+        // `with_factor`).
         .chain(
-            mesh.materials
-                .iter()
-                .filter_map(|m| m.texture.as_ref().map(|t| t.path.clone())),
+            gltf.images()
+                .filter(|image| {
+                    matches!(image.source(), ::gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:"))
+                })
+                .map(|image| image_path(path, dir, &image)),
         )
         .collect();
     Ok(mesh)
