@@ -16,7 +16,7 @@ source="$(realpath "$source")"
 tools="$(bash scripts/gltf-tools)" || { echo "$tools"; exit 1; }
 export PATH="$tools:$PATH" NODEVICE_SELECT=1
 tmqa="$repo/${TMQA:-target/release/tmqa}"
-python="${TMQA_VENV:-$HOME/.venvs/tmqa}/bin/python"
+python="${TMQA_VENV:-$HOME/$(cat scripts/venv-path)}/bin/python"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 cd "$work"

@@ -4,10 +4,14 @@
 //! levels, concurrent runs, duplicate and dropped manifest rows, a renders folder that is
 //! not tmqa's, and kill -9 / Ctrl-C followed by a rerun. Procedural sources only.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
+
+use common::{ok, text, write_textured};
 
 /// Variables an array task would set; cleared so the runs here are not sharded by accident.
 const SCHEDULER_VARS: [&str; 4] = [
@@ -17,9 +21,9 @@ const SCHEDULER_VARS: [&str; 4] = [
     "JOB_COMPLETION_INDEX",
 ];
 
-fn command(args: &[&str], env: &[(&str, &str)]) -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_tmqa"));
-    command.args(args).env("NODEVICE_SELECT", "1");
+/// `tmqa` with `args` and `env`, outside any array task.
+fn unsharded(args: &[&str], env: &[(&str, &str)]) -> Command {
+    let mut command = common::command(args);
     for var in SCHEDULER_VARS {
         command.env_remove(var);
     }
@@ -28,25 +32,11 @@ fn command(args: &[&str], env: &[(&str, &str)]) -> Command {
 }
 
 fn tmqa_env(args: &[&str], env: &[(&str, &str)]) -> Output {
-    command(args, env).output().unwrap()
+    unsharded(args, env).output().unwrap()
 }
 
 fn tmqa(args: &[&str]) -> Output {
     tmqa_env(args, &[])
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-fn ok(run: Output) -> Output {
-    assert!(
-        run.status.success(),
-        "exit {:?}: {}",
-        run.status.code(),
-        text(&run.stderr)
-    );
-    run
 }
 
 /// A failed run's exit code and its stderr.
@@ -63,17 +53,7 @@ fn fails(run: Output) -> (Option<i32>, String) {
 /// A procedural pebble as OBJ + MTL + PNG; `segments` tells two sources apart.
 fn write_source(dir: &Path, name: &str, segments: u32) -> PathBuf {
     let mesh = tmqa_mesh::procedural::textured_pebble(segments, segments / 2, 64);
-    let texture = format!("{name}.png");
-    mesh.materials[0]
-        .texture
-        .as_ref()
-        .unwrap()
-        .image
-        .save(dir.join(&texture))
-        .unwrap();
-    let obj = dir.join(format!("{name}.obj"));
-    tmqa_mesh::write_obj(&mesh, &obj, &[Some(texture)], false).unwrap();
-    obj
+    write_textured(&mesh, dir, name)
 }
 
 /// `NAME=PATH` of a new source [`write_source`] wrote.
@@ -423,7 +403,7 @@ fn concurrent_runs_into_one_root_both_land_in_the_manifest() {
     );
     let root = tmp.path().join("data");
     let spawn = |spec: &str| {
-        command(&dataset_args(&[spec], &root, &GRID), &[])
+        unsharded(&dataset_args(&[spec], &root, &GRID), &[])
             .stderr(Stdio::piped())
             .spawn()
             .unwrap()
@@ -627,7 +607,7 @@ fn a_killed_dataset_run_and_a_rerun_give_the_uninterrupted_output() {
     let tmp = tempfile::tempdir().unwrap();
     let spec = source_spec(tmp.path(), "rock", 64);
     let run_into = |root: &Path| {
-        command(&dataset_args(&[&spec], root, &LONG_GRID), &[])
+        unsharded(&dataset_args(&[&spec], root, &LONG_GRID), &[])
             .stderr(Stdio::null())
             .spawn()
             .unwrap()
@@ -675,7 +655,7 @@ fn a_killed_scoring_run_and_a_rerun_give_the_uninterrupted_output() {
     let score_into = |renders: &Path, results: &str| {
         let copy = data.join(format!("{results}.csv"));
         std::fs::copy(&manifest, &copy).unwrap();
-        command(
+        unsharded(
             &score_args(&copy, &["--save-renders", renders.to_str().unwrap()]),
             &[],
         )

@@ -1,32 +1,18 @@
 //! `tmqa distort` and `tmqa dataset` end to end on a procedural source.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn tmqa(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tmqa"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use std::path::{Path, PathBuf};
+
+use common::{assert_ok, printed_json, text, tmqa, write_textured};
 
 /// Writes the procedural pebble (about 4000 faces, 64 x 64 texture) as OBJ + MTL + PNG.
 fn write_source(dir: &Path) -> PathBuf {
-    let mesh = tmqa_mesh::procedural::textured_pebble(64, 32, 64);
-    let obj = dir.join("pebble.obj");
-    mesh.materials[0]
-        .texture
-        .as_ref()
-        .unwrap()
-        .image
-        .save(dir.join("pebble.png"))
-        .unwrap();
-    tmqa_mesh::write_obj(&mesh, &obj, &[Some("pebble.png".into())], false).unwrap();
-    obj
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+    write_textured(
+        &tmqa_mesh::procedural::textured_pebble(64, 32, 64),
+        dir,
+        "pebble",
+    )
 }
 
 #[test]
@@ -51,8 +37,7 @@ fn distort_writes_one_stimulus_and_reports_its_sizes() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
-    let record: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let record = printed_json(&run);
     assert_eq!(
         record["stimulus"],
         "pebble_simpL5_qp9_qt8_decompJPEG_32x32_Q50"
@@ -106,7 +91,7 @@ fn distort_with_no_parameter_copies_and_prints_plainly() {
         "--name",
         "rock",
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     let stdout = text(&run.stdout);
     assert!(
         stdout.contains("stimulus   rock") && stdout.contains("total"),
@@ -170,7 +155,7 @@ fn dataset_writes_a_sub_grid_with_its_manifest_and_shards() {
         "--lod", "1,10", "--qp", "7", "--qt", "6", "--ts", "16", "--tq", "90,10",
     ];
     let run = tmqa(&[&["dataset", spec.as_str(), "-o", root_s], &grid[..]].concat());
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     let manifest = std::fs::read_to_string(root.join("manifest.csv")).unwrap();
     assert_eq!(manifest.lines().count(), 1 + 4);
     assert!(manifest.contains("rock_simpL10_qp7_qt6_decompJPEG_16x16_Q10,rock,10,7,6,16,10,"));
@@ -185,7 +170,7 @@ fn dataset_writes_a_sub_grid_with_its_manifest_and_shards() {
         ]
         .concat(),
     );
-    assert!(shard.status.success(), "{}", text(&shard.stderr));
+    assert_ok(&shard);
     let part = std::fs::read_to_string(root.join("manifest_shard1of2.csv")).unwrap();
     assert_eq!(part.lines().count(), 1 + 2);
     assert!(
@@ -218,7 +203,7 @@ fn manifest_scores_carry_the_predicted_mos_and_resume() {
         "--tq",
         "90",
     ]);
-    assert!(made.status.success(), "{}", text(&made.stderr));
+    assert_ok(&made);
     let manifest = root.join("manifest.csv");
     let renders = tmp.path().join("renders");
     let run = tmqa(&[
@@ -228,7 +213,7 @@ fn manifest_scores_carry_the_predicted_mos_and_resume() {
         "--save-renders",
         renders.to_str().unwrap(),
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     let results = std::fs::read_to_string(root.join("manifest_scores.csv")).unwrap();
     let mut lines = results.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();

@@ -11,8 +11,12 @@
 //! stimulus of the same grid point: to one level on a procedural source, and on Nefertiti up
 //! to the few triangles Draco's decoder reverses.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+use common::{ok, printed_json, score_json, tmqa, write_textured};
 
 fn tools() -> Option<PathBuf> {
     let out = Command::new("bash")
@@ -45,17 +49,7 @@ fn run<A: AsRef<std::ffi::OsStr> + std::fmt::Debug>(program: &Path, args: &[A]) 
 }
 
 fn score(reference: &Path, distorted: &Path) -> f64 {
-    let out = run(
-        Path::new(env!("CARGO_BIN_EXE_tmqa")),
-        &[
-            Path::new("score"),
-            Path::new("--json"),
-            reference,
-            distorted,
-        ],
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    json["score"].as_f64().unwrap()
+    score_json(reference, distorted)["score"].as_f64().unwrap()
 }
 
 /// Compresses `source` with gltfpack (`-si 0.3 -cc`), decodes it with gltf-transform, and
@@ -156,25 +150,20 @@ fn webp_textures_score_as_their_png_copy() {
     on_quad_and_nefertiti(webp_scores_as_its_png_copy);
 }
 
-/// GLB stimuli (see the module doc).
-fn tmqa(args: &[&str]) -> Output {
-    run(Path::new(env!("CARGO_BIN_EXE_tmqa")), args)
-}
+// GLB stimuli (see the module doc).
 
 /// The procedural pebble as OBJ + MTL + PNG.
 fn write_pebble(dir: &Path) -> PathBuf {
-    let mesh = tmqa_mesh::procedural::textured_pebble(64, 32, 64);
-    let obj = dir.join("pebble.obj");
-    (mesh.materials[0].texture.as_ref().unwrap().image)
-        .save(dir.join("pebble.png"))
-        .unwrap();
-    tmqa_mesh::write_obj(&mesh, &obj, &[Some("pebble.png".into())], false).unwrap();
-    obj
+    write_textured(
+        &tmqa_mesh::procedural::textured_pebble(64, 32, 64),
+        dir,
+        "pebble",
+    )
 }
 
 /// `tmqa distort` of one grid point in `format`; returns its JSON record.
 fn distort(source: &Path, out: &Path, format: &str) -> serde_json::Value {
-    let run = tmqa(&[
+    printed_json(&tmqa(&[
         "distort",
         source.to_str().unwrap(),
         "--lod",
@@ -192,20 +181,19 @@ fn distort(source: &Path, out: &Path, format: &str) -> serde_json::Value {
         "--format",
         format,
         "--json",
-    ]);
-    serde_json::from_slice(&run.stdout).unwrap()
+    ]))
 }
 
 /// Renders `mesh` with `reference`'s camera; returns the pixels.
 fn render(mesh: &str, reference: &str, png: &Path) -> image::RgbImage {
-    tmqa(&[
+    ok(tmqa(&[
         "render",
         mesh,
         "--reference",
         reference,
         "-o",
         png.to_str().unwrap(),
-    ]);
+    ]));
     tmqa_mesh::read_image(png, tmqa_mesh::MAX_TEXTURE_PIXELS)
         .unwrap()
         .into_rgb8()

@@ -2,8 +2,11 @@
 //! mesh renders as the mirrored geometry baked in, and material extensions that change
 //! shading only (KHR_materials_unlit) are ignored with a note, not refused.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+use common::{text, tmqa};
 
 /// The procedural quad as `<name>.gltf` + `<name>.bin` + a checker texture in `dir`, after
 /// `edit` changed its JSON and binary buffer.
@@ -27,17 +30,13 @@ fn write_quad(
 /// Renders `mesh` (main view); returns the RGBA pixels and what tmqa wrote on stderr.
 fn render(mesh: &Path) -> (image::RgbaImage, String) {
     let png = mesh.with_extension("png");
-    let out = Command::new(env!("CARGO_BIN_EXE_tmqa"))
-        .args([
-            "render",
-            mesh.to_str().unwrap(),
-            "-o",
-            png.to_str().unwrap(),
-        ])
-        .env("NODEVICE_SELECT", "1")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let out = tmqa(&[
+        "render",
+        mesh.to_str().unwrap(),
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    let stderr = text(&out.stderr);
     assert!(out.status.success(), "render {}: {stderr}", mesh.display());
     let image = tmqa_mesh::read_image(&png, tmqa_mesh::MAX_TEXTURE_PIXELS).unwrap();
     (image.into_rgba8(), stderr)
@@ -112,20 +111,18 @@ fn a_broken_basisu_texture_is_refused_with_exit_3() {
     let mut broken = b"\xABKTX 20\xBB\r\n\x1A\n".to_vec();
     broken.extend([0u8; 20]);
     std::fs::write(dir.path().join("broken.ktx2"), broken).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_tmqa"))
-        .args(["render", ktx2.to_str().unwrap(), "-o"])
-        .arg(dir.path().join("ktx2.png"))
-        .env("NODEVICE_SELECT", "1")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let png = dir.path().join("ktx2.png");
+    let out = tmqa(&[
+        "render",
+        ktx2.to_str().unwrap(),
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    let stderr = text(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{stderr}");
     assert!(
         stderr.contains("broken.ktx2") && stderr.contains("KTX2"),
         "{stderr}"
     );
-    assert!(
-        !dir.path().join("ktx2.png").exists(),
-        "no output for a refused input"
-    );
+    assert!(!png.exists(), "no output for a refused input");
 }

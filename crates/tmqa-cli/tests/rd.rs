@@ -1,20 +1,11 @@
 //! `tmqa rd` end to end on a procedural source: the built-in grid and two series of encoded
 //! files, its CSV, plot and Bjontegaard delta, and its refusals.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn tmqa(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tmqa"))
-        .args(args)
-        .env("NODEVICE_SELECT", "1")
-        .output()
-        .unwrap()
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+use common::{assert_ok, printed_json, text, tmqa};
 
 /// The built-in procedural pebble at its coarsest level of detail (2000 faces, its 1024 x 1024
 /// texture as PNG) in `dir/source`, made by `tmqa distort`; returns the OBJ.
@@ -28,7 +19,7 @@ fn write_source(dir: &Path) -> PathBuf {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     out.join("builtin:pebble_simpL10.obj")
 }
 
@@ -52,7 +43,7 @@ fn encode(source: &Path, dir: &Path, tq: u32) -> (PathBuf, PathBuf) {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     let padded = dir.join(format!("padded{tq}"));
     std::fs::create_dir_all(&padded).unwrap();
     let mut obj = None;
@@ -115,8 +106,7 @@ fn rd_scores_the_grid_and_encoded_series_and_gives_their_delta() {
     args.extend(["--encoded".into(), "padded".into()]);
     args.extend(padded.iter().map(|p| p.display().to_string()));
     let run = tmqa(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(run.status.success(), "{}", text(&run.stderr));
-    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let report = printed_json(&run);
 
     // The CSV: one row per stimulus, in the series' order, with its columns.
     let csv = std::fs::read_to_string(out.join("rd.csv")).unwrap();
@@ -254,8 +244,7 @@ fn rd_on_the_shared_scan() {
         "75",
         "--json",
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
-    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let report = printed_json(&run);
     let points = report["points"].as_array().unwrap();
     let mos = |name: &str| {
         let point = points

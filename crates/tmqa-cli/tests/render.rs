@@ -1,20 +1,13 @@
 //! `tmqa render` end to end on files the tests write.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
 
-fn tmqa(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tmqa"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+use common::{assert_ok, printed_json, text, tmqa, write_textured};
 
 /// The procedural pebble as OBJ + MTL + PNG, scaled by `scale`.
 fn write_pebble(dir: &Path, name: &str, scale: f32) -> PathBuf {
@@ -22,16 +15,7 @@ fn write_pebble(dir: &Path, name: &str, scale: f32) -> PathBuf {
     for p in &mut mesh.positions {
         *p *= scale;
     }
-    mesh.materials[0]
-        .texture
-        .as_ref()
-        .unwrap()
-        .image
-        .save(dir.join("pebble.png"))
-        .unwrap();
-    let obj = dir.join(format!("{name}.obj"));
-    tmqa_mesh::write_obj(&mesh, &obj, &[Some("pebble.png".into())], false).unwrap();
-    obj
+    write_textured(&mesh, dir, name)
 }
 
 fn s(p: &Path) -> &str {
@@ -44,10 +28,10 @@ fn renders_png_and_sidecar() {
     let obj = write_pebble(tmp.path(), "pebble", 1.0);
     let png = tmp.path().join("out/pebble.png");
     let out = tmqa(&["render", s(&obj), "-o", s(&png), "--json"]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert_ok(&out);
     let image = image::open(&png).unwrap().into_rgb8();
     assert_eq!(image.dimensions(), (RENDER_WIDTH, RENDER_HEIGHT));
-    let printed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let printed = printed_json(&out);
     let sidecar: serde_json::Value =
         serde_json::from_slice(&std::fs::read(png.with_extension("json")).unwrap()).unwrap();
     assert_eq!(printed, sidecar);
@@ -76,7 +60,7 @@ fn reference_gives_the_reference_camera() {
             args.extend(["--reference", s(r)]);
         }
         let run = tmqa(&args);
-        assert!(run.status.success(), "{}", stderr(&run));
+        assert_ok(&run);
     }
     let load = |n: &str| image::open(png(n)).unwrap().into_rgb8();
     assert!(
@@ -112,7 +96,7 @@ fn views_and_turntable_write_numbered_frames() {
         "-o",
         s(&png),
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert_ok(&out);
     for k in 0..4 {
         assert_eq!(
             image::open(tmp.path().join(format!("v_v{k}.png")))
@@ -134,7 +118,7 @@ fn views_and_turntable_write_numbered_frames() {
         "-o",
         s(&turn),
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert_ok(&out);
     for k in 0..3 {
         assert!(tmp.path().join(format!("t_{k:04}.png")).exists());
     }
@@ -157,22 +141,26 @@ fn bad_input_exits_3_naming_the_file() {
     let missing = tmqa(&["render", "/nonexistent/model.obj", "-o", s(&png)]);
     assert_eq!(missing.status.code(), Some(3));
     assert!(
-        stderr(&missing).contains("/nonexistent/model.obj"),
+        text(&missing.stderr).contains("/nonexistent/model.obj"),
         "{}",
-        stderr(&missing)
+        text(&missing.stderr)
     );
     assert_eq!(
-        stderr(&missing).matches("os error 2").count(),
+        text(&missing.stderr).matches("os error 2").count(),
         1,
         "the cause is said once: {}",
-        stderr(&missing)
+        text(&missing.stderr)
     );
 
     let bad = tmp.path().join("bad.obj");
     std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n").unwrap();
     let out = tmqa(&["render", s(&bad), "-o", s(&png)]);
     assert_eq!(out.status.code(), Some(3));
-    assert!(stderr(&out).contains("bad.obj:4"), "{}", stderr(&out));
+    assert!(
+        text(&out.stderr).contains("bad.obj:4"),
+        "{}",
+        text(&out.stderr)
+    );
     assert!(!png.exists(), "no output after a failure");
 
     let usage = tmqa(&["render", "builtin:pebble", "-o", s(&png), "--pitch", "120"]);

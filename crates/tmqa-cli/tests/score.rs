@@ -1,11 +1,10 @@
 //! `tmqa score`, `tmqa characterize` and `tmqa demo` as a user runs them.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn tmqa() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_tmqa"))
-}
+use std::path::PathBuf;
+
+use common::{assert_ok, command, printed_json, text};
 
 fn vectors(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -15,27 +14,21 @@ fn vectors(name: &str) -> PathBuf {
 
 #[test]
 fn score_images_json_names_the_model_and_is_zero_for_identical() {
-    let out = tmqa()
-        .args([
-            "score",
-            "--images",
-            "--json",
-            "--metrics",
-            "--backend",
-            "tract",
-            "--model",
-            "lpips-alex",
-        ])
-        .arg(vectors("blur_ref.png"))
-        .arg(vectors("blur_dist.png"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let out = command(&[
+        "score",
+        "--images",
+        "--json",
+        "--metrics",
+        "--backend",
+        "tract",
+        "--model",
+        "lpips-alex",
+    ])
+    .arg(vectors("blur_ref.png"))
+    .arg(vectors("blur_dist.png"))
+    .output()
+    .unwrap();
+    let json = printed_json(&out);
     assert_eq!(json["model"]["name"], "lpips-alex-v0.1");
     assert_eq!(json["backend"], "tract");
     let score = json["score"].as_f64().unwrap();
@@ -45,13 +38,12 @@ fn score_images_json_names_the_model_and_is_zero_for_identical() {
     assert_eq!(json["patch_count"], 20);
     assert!(json["baselines"][0]["ssim"].as_f64().unwrap() < 1.0);
 
-    let same = tmqa()
-        .args(["score", "--images", "--json", "--backend", "tract"])
+    let same = command(&["score", "--images", "--json", "--backend", "tract"])
         .arg(vectors("blur_ref.png"))
         .arg(vectors("blur_ref.png"))
         .output()
         .unwrap();
-    let json: serde_json::Value = serde_json::from_slice(&same.stdout).unwrap();
+    let json = printed_json(&same);
     assert_eq!(json["score"].as_f64(), Some(0.0));
 }
 
@@ -60,8 +52,7 @@ fn bad_model_directory_is_bad_input() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("features.onnx"), b"junk").unwrap();
     std::fs::write(dir.path().join("head.onnx"), b"junk").unwrap();
-    let out = tmqa()
-        .args(["score", "--images"])
+    let out = command(&["score", "--images"])
         .arg(vectors("blur_ref.png"))
         .arg(vectors("blur_dist.png"))
         .arg("--model")
@@ -69,38 +60,25 @@ fn bad_model_directory_is_bad_input() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(3));
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = text(&out.stderr);
     assert!(stderr.contains("features.onnx"), "{stderr}");
 }
 
 #[test]
 fn images_of_different_sizes_are_bad_input() {
-    let out = tmqa()
-        .args(["score", "--images", "--backend", "tract"])
+    let out = command(&["score", "--images", "--backend", "tract"])
         .arg(vectors("blur_ref.png"))
         .arg(vectors("jpeg_odd_ref.png"))
         .output()
         .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(3),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out.stderr));
 }
 
 #[test]
 fn demo_table_rises_with_strength() {
-    let out = tmqa()
-        .args(["demo", "--backend", "tract"])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = command(&["demo", "--backend", "tract"]).output().unwrap();
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", text(&out.stderr));
     println!("{stdout}");
     let mut by_kind: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
     for line in stdout.lines() {
@@ -166,18 +144,12 @@ fn lpips_alex_keeps_the_published_lpips_values() {
     let dir = tempfile::tempdir().unwrap();
     let [reference, p0, p1]: [PathBuf; 3] = lpips_example_pngs(dir.path()).try_into().unwrap();
     for (distorted, published) in [(p0, 0.722), (p1, 0.137)] {
-        let out = tmqa()
-            .args(["score", "--images", "--json", "--model", "lpips-alex"])
+        let out = command(&["score", "--images", "--json", "--model", "lpips-alex"])
             .arg(&reference)
             .arg(&distorted)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let json = printed_json(&out);
         assert_eq!(json["model"]["name"], "lpips-alex-v0.1");
         let score = json["score"].as_f64().unwrap();
         assert!(
@@ -191,35 +163,25 @@ fn lpips_alex_keeps_the_published_lpips_values() {
 #[test]
 fn default_model_prints_distance_mos_and_label() {
     let dir = tempfile::tempdir().unwrap();
-    let made = tmqa()
-        .args(["distort", "builtin:pebble", "--qp", "7", "--json", "-o"])
+    let made = command(&["distort", "builtin:pebble", "--qp", "7", "--json", "-o"])
         .arg(dir.path())
         .output()
         .unwrap();
-    assert!(
-        made.status.success(),
-        "{}",
-        String::from_utf8_lossy(&made.stderr)
-    );
+    assert_ok(&made);
     let stimulus = dir.path().join("builtin:pebble_qp7.obj");
 
-    let out = tmqa()
-        .args(["score", "builtin:pebble"])
+    let out = command(&["score", "builtin:pebble"])
         .arg(&stimulus)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout);
-    let lines: Vec<&str> = text.lines().collect();
-    assert!(lines[0].starts_with("score "), "{text}");
+    assert_ok(&out);
+    let printed = text(&out.stdout);
+    let lines: Vec<&str> = printed.lines().collect();
+    assert!(lines[0].starts_with("score "), "{printed}");
     let mos_line = lines[1];
     assert!(
         mos_line.starts_with("mos ") && mos_line.contains("on the 1..5 impairment scale"),
-        "{text}"
+        "{printed}"
     );
     assert!(
         [
@@ -231,15 +193,14 @@ fn default_model_prints_distance_mos_and_label() {
         ]
         .iter()
         .any(|l| mos_line.contains(l)),
-        "{text}"
+        "{printed}"
     );
 
-    let out = tmqa()
-        .args(["score", "--json", "builtin:pebble"])
+    let out = command(&["score", "--json", "builtin:pebble"])
         .arg(&stimulus)
         .output()
         .unwrap();
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let json = printed_json(&out);
     let default = tmqa_metric::model::DEFAULT_MODEL;
     assert_eq!(json["model"]["name"], default);
     assert!(!json["model"]["version"].as_str().unwrap().is_empty());
@@ -254,11 +215,10 @@ fn default_model_prints_distance_mos_and_label() {
     );
 
     // identical: distance 0, and the mapping puts 0 at the top of the scale
-    let out = tmqa()
-        .args(["score", "--json", "builtin:pebble", "builtin:pebble"])
+    let out = command(&["score", "--json", "builtin:pebble", "builtin:pebble"])
         .output()
         .unwrap();
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let json = printed_json(&out);
     assert_eq!(json["score"].as_f64(), Some(0.0));
     assert!(json["mos"].as_f64().unwrap() > mos);
 }
@@ -266,25 +226,19 @@ fn default_model_prints_distance_mos_and_label() {
 #[test]
 fn auto_view_is_deterministic_and_reported() {
     let camera = || {
-        let out = tmqa()
-            .args([
-                "score",
-                "--json",
-                "--view",
-                "auto",
-                "--model",
-                "lpips-alex",
-                "builtin:pebble",
-                "builtin:pebble",
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let out = command(&[
+            "score",
+            "--json",
+            "--view",
+            "auto",
+            "--model",
+            "lpips-alex",
+            "builtin:pebble",
+            "builtin:pebble",
+        ])
+        .output()
+        .unwrap();
+        let json = printed_json(&out);
         json["views"][0]["camera"].clone()
     };
     let first = camera();
@@ -298,24 +252,23 @@ fn auto_view_is_deterministic_and_reported() {
 #[test]
 fn closed_stdout_ends_quietly() {
     use std::process::Stdio;
-    let mut child = tmqa()
-        .args([
-            "score",
-            "--images",
-            "--json",
-            "--model",
-            "lpips-alex",
-            "--backend",
-            "tract",
-        ])
-        .arg(vectors("blur_ref.png"))
-        .arg(vectors("blur_dist.png"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = command(&[
+        "score",
+        "--images",
+        "--json",
+        "--model",
+        "lpips-alex",
+        "--backend",
+        "tract",
+    ])
+    .arg(vectors("blur_ref.png"))
+    .arg(vectors("blur_dist.png"))
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
     drop(child.stdout.take()); // the reader goes away before anything is printed
     let out = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = text(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
 }

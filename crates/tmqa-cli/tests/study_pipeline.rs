@@ -2,23 +2,16 @@
 //! playlists` on its selection, `tmqa mos` on ratings of those playlists, `tmqa videos` on
 //! a procedural stimulus, and their bad-input errors.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 use tmqa_study::{
     Playlist, PlaylistFile, Trial, TrialKind, PLAYLIST_FORMAT, PLAYLIST_FORMAT_VERSION,
 };
 
-fn tmqa(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tmqa"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+use common::{assert_ok, printed_json, text, tmqa, write_textured};
 
 /// A manifest and scores file of 4 sources x lod 1..5 x tq 5 levels; the score's MOS column
 /// falls with both, MS-SSIM mostly with the texture.
@@ -66,7 +59,7 @@ fn select_playlists_and_mos_run_from_a_scored_grid_to_a_mos_table() {
         "-o",
         selection.to_str().unwrap(),
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     let out = text(&run.stdout);
     assert!(
         out.contains("the scoring model's own MOS mapping") && out.contains("rank mapping"),
@@ -85,7 +78,7 @@ fn select_playlists_and_mos_run_from_a_scored_grid_to_a_mos_table() {
         "-o",
         playlists.to_str().unwrap(),
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     assert!(
         text(&run.stdout).contains("2 playlists"),
         "{}",
@@ -131,8 +124,7 @@ fn select_playlists_and_mos_run_from_a_scored_grid_to_a_mos_table() {
         figures.to_str().unwrap(),
         "--json",
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
-    let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let summary = printed_json(&run);
     assert_eq!(summary["screening"]["participants"], 20);
     assert_eq!(
         summary["screening"]["golden_unit_rejected"], 1,
@@ -155,7 +147,7 @@ fn select_playlists_and_mos_run_from_a_scored_grid_to_a_mos_table() {
         "--method",
         "mle",
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     assert!(dir.join("mle_participants.csv").is_file());
 }
 
@@ -214,16 +206,11 @@ fn videos_renders_each_listed_video_once_and_resumes() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let mesh = tmqa_mesh::procedural::textured_pebble(48, 24, 64);
-    let obj = dir.join("pebble.obj");
-    mesh.materials[0]
-        .texture
-        .as_ref()
-        .unwrap()
-        .image
-        .save(dir.join("pebble.png"))
-        .unwrap();
-    tmqa_mesh::write_obj(&mesh, &obj, &[Some("pebble.png".into())], false).unwrap();
+    let obj = write_textured(
+        &tmqa_mesh::procedural::textured_pebble(48, 24, 64),
+        dir,
+        "pebble",
+    );
     let data = dir.join("data");
     let spec = format!("pebble={}", obj.display());
     let run = tmqa(&[
@@ -242,7 +229,7 @@ fn videos_renders_each_listed_video_once_and_resumes() {
         "--tq",
         "10",
     ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     let stimulus = "pebble_simpL1_qp8_qt10_decompJPEG_32x32_Q10";
     let trial = Trial {
         trial: "t00".into(),
@@ -288,7 +275,7 @@ fn videos_renders_each_listed_video_once_and_resumes() {
         "1",
     ];
     let run = tmqa(&args);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert_ok(&run);
     assert!(
         text(&run.stdout).starts_with("2 videos written, 0 already there"),
         "{}",

@@ -4,22 +4,23 @@
 //! pixels (L10, the grid's strongest level, printed too).
 //! A procedural mesh always; a shared scan baked to vertex colours when ../shared exists.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use image::{GrayImage, RgbImage};
+use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
 use tmqa_mesh::{procedural, Mesh};
 use tmqa_render::{Camera, Renderer, View};
 
-const WIDTH: u32 = 650;
-const HEIGHT: u32 = 550;
+use common::score_json;
 
 /// The source's render and mask, and `mesh` rendered with the source's camera.
 fn render(renderer: &Renderer, source: &Mesh, mesh: &Mesh) -> (RgbImage, GrayImage) {
     let camera = Camera::from_reference(source, View::MAIN);
     let gpu = renderer.upload(mesh).unwrap();
     renderer
-        .render_with_mask(&gpu, &camera, WIDTH, HEIGHT)
+        .render_with_mask(&gpu, &camera, RENDER_WIDTH, RENDER_HEIGHT)
         .unwrap()
 }
 
@@ -70,18 +71,7 @@ fn write(mesh: &Mesh, path: &Path) -> PathBuf {
 
 /// `tmqa score --json` of two files: (distance, predicted MOS).
 fn score(reference: &Path, distorted: &Path) -> (f64, f64) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tmqa"))
-        .args(["score", "--json"])
-        .arg(reference)
-        .arg(distorted)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let json = score_json(reference, distorted);
     (
         json["score"].as_f64().unwrap(),
         json["mos"].as_f64().unwrap(),

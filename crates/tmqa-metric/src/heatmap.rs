@@ -113,6 +113,7 @@ fn tint(render: &RgbImage, view: &ViewScore) -> RgbImage {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::contract::RENDER_WIDTH;
     use crate::patches::Patch;
 
     fn view(scores: &[f32]) -> ViewScore {
@@ -151,17 +152,21 @@ mod tests {
 
     #[test]
     fn legend_shows_the_score_range_and_the_mos() {
-        let render = RgbImage::from_fn(650, 128, |x, y| Rgb([(x % 251) as u8, (y * 2) as u8, 90]));
+        // A strip of a render's width.
+        let (width, height) = (RENDER_WIDTH, 128);
+        let render = RgbImage::from_fn(width, height, |x, y| {
+            Rgb([(x % 251) as u8, (y * 2) as u8, 90])
+        });
         let scores = [0.2, 0.05, 0.6];
         let out = draw(&render, &view(&scores), Some(3.42));
-        assert_eq!(out.dimensions(), (650, 128 + LEGEND_HEIGHT));
+        assert_eq!(out.dimensions(), (width, height + LEGEND_HEIGHT));
         // The heatmap itself is as before the legend existed.
-        let top = image::imageops::crop_imm(&out, 0, 0, 650, 128).to_image();
+        let top = image::imageops::crop_imm(&out, 0, 0, width, height).to_image();
         assert_eq!(top, tint(&render, &view(&scores)));
         // The bar runs from the colour of the lowest patch score to that of the highest, on
         // the legend's middle row.
-        let row = 128 + LEGEND_HEIGHT / 2;
-        let bar: Vec<u32> = (0..650)
+        let row = height + LEGEND_HEIGHT / 2;
+        let bar: Vec<u32> = (0..width)
             .filter(|&x| {
                 *out.get_pixel(x, row) != LEGEND_BACKGROUND && *out.get_pixel(x, row) != TEXT_COLOUR
             })
@@ -172,10 +177,10 @@ mod tests {
         assert_eq!(*out.get_pixel(last, row), pixel(colour(0.6)));
         assert_ne!(pixel(colour(0.05)), pixel(colour(0.6)));
         // Labels left and right of the bar, and the MOS in the corner.
-        assert!(text_pixels(&out, 128, 0, first) > 0);
-        assert!(text_pixels(&out, 128, last + 1, last + 60) > 0);
-        assert!(text_pixels(&out, 128, 650 - 90, 650) > 0);
+        assert!(text_pixels(&out, height, 0, first) > 0);
+        assert!(text_pixels(&out, height, last + 1, last + 60) > 0);
+        assert!(text_pixels(&out, height, width - 90, width) > 0);
         let without_mos = draw(&render, &view(&scores), None);
-        assert_eq!(text_pixels(&without_mos, 128, 650 - 90, 650), 0);
+        assert_eq!(text_pixels(&without_mos, height, width - 90, width), 0);
     }
 }

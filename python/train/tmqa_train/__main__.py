@@ -201,7 +201,7 @@ def cmd_train_bank(a):
     def ids_of(s):
         return [i + 1 for i, c in enumerate(coverage[s.model]) if c >= a.min_coverage]
     cfg = TrainConfig(out=a.out, init="random", loss="mse", epochs=a.epochs, epochs_decay=a.epochs_decay,
-                      n_stimuli=4, n_patches=16, lr=1e-4, beta1=0.5, seed=a.seed, progress=not a.no_progress)
+                      n_stimuli=4, n_patches=16, seed=a.seed, progress=not a.no_progress)
     model, history = train_on_bank(cfg, bank, stimuli, ids_of)
     scores = score_on_bank(model, bank, stimuli, ids_of)
     scored = np.isfinite(scores)  # a source without a patch of the model's kind in the bank has none

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::Duration;
 
+use crate::common;
 use serde_json::{json, Value};
 use tmqa_study::{
     Playlist, PlaylistFile, TrainingPair, Trial, TrialKind, VideoSpec, PLAYLIST_FORMAT,
@@ -133,10 +134,9 @@ impl Fixture {
     }
 
     fn serve_command(&self) -> Command {
-        let mut command = Command::new(env!("CARGO_BIN_EXE_tmqa"));
+        let mut command = common::command(&["study", "serve"]);
         let path = |name: &str| self.dir.path().join(name);
         command
-            .args(["study", "serve"])
             .arg(path("playlists.json"))
             .arg("--videos")
             .arg(self.videos())
@@ -154,8 +154,7 @@ impl Fixture {
     }
 
     pub fn run_export(&self, args: &[&str]) -> Output {
-        Command::new(env!("CARGO_BIN_EXE_tmqa"))
-            .args(["study", "export"])
+        common::command(&["study", "export"])
             .args(args)
             .output()
             .unwrap()

@@ -4,6 +4,8 @@
 //! made by ffmpeg. The real-browser test is in `browser.rs`.
 
 mod browser;
+#[path = "../common/mod.rs"]
+mod common;
 mod fixture;
 
 use std::collections::{HashMap, HashSet};
@@ -571,21 +573,12 @@ fn export_writes_the_ratings_csv_of_completed_participants() {
         String::from_utf8_lossy(&exported.stderr)
     );
     let mos = fixture.dir.path().join("mos.csv");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_tmqa"))
-        .args([
-            "mos",
-            ratings.to_str().unwrap(),
-            "-o",
-            mos.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::ok(common::tmqa(&[
+        "mos",
+        ratings.to_str().unwrap(),
+        "-o",
+        mos.to_str().unwrap(),
+    ]));
     let table = std::fs::read_to_string(&mos).unwrap();
     for row in rows.iter().filter(|r| r["kind"] == "stimulus") {
         assert!(
