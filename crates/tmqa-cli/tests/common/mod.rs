@@ -48,10 +48,11 @@ pub fn printed_json(run: &Output) -> serde_json::Value {
     serde_json::from_slice(&run.stdout).unwrap()
 }
 
-/// Writes `mesh` as `dir/<name>.obj` + MTL, its first material's texture as `dir/<name>.png`;
+/// Writes `mesh` as `dir/<name>.obj` + MTL, its first material's texture as
+/// `dir/<name>_texture.png` (not `<name>.png`, which is what a render of it would be called);
 /// returns the OBJ's path.
 pub fn write_textured(mesh: &Mesh, dir: &Path, name: &str) -> PathBuf {
-    let texture = format!("{name}.png");
+    let texture = format!("{name}_texture.png");
     let image = &mesh.materials[0].texture.as_ref().unwrap().image;
     image.save(dir.join(&texture)).unwrap();
     let obj = dir.join(format!("{name}.obj"));
