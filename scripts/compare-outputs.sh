@@ -68,7 +68,8 @@ run_all() {
     local avocado=$models/khronos_avocado/model.obj
 
     for cmd in "" render distort dataset score merge characterize demo select playlists videos mos study rd; do
-        "$bin" $cmd --help >"$out/help/${cmd:-main}.txt"
+        # An older build may lack a subcommand: its help file then says so (and differs).
+        "$bin" $cmd --help >"$out/help/${cmd:-main}.txt" 2>&1 || echo "(exit $?)" >>"$out/help/${cmd:-main}.txt"
     done
 
     for mode in full shading albedo mask; do
