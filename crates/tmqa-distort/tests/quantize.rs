@@ -1,15 +1,15 @@
 //! Draco quantization: the error bound, and bit-exactness with Google's decoder (committed
 //! DracoPy vectors, and libdraco itself through tmqa-draco).
 
+mod common;
+
 use serde_json::Value;
 use tmqa_distort::quantize::{position_grid, quantize_mesh, uv_grid, Grid};
 use tmqa_distort::stimulus::compact;
 use tmqa_distort::QuantizationBits;
 use tmqa_mesh::procedural;
 
-fn bits(b: u32) -> QuantizationBits {
-    QuantizationBits::new(b).unwrap()
-}
+use common::{bits, libdraco_round_trip};
 
 fn from_hex(v: &Value) -> f32 {
     f32::from_bits(u32::from_str_radix(v.as_str().unwrap(), 16).unwrap())
@@ -149,28 +149,7 @@ fn matches_libdraco_decoder_on_a_textured_mesh() {
     let mesh = compact(&procedural::textured_pebble(48, 24, 16));
     for (qp, qt) in [(7, 6), (9, 8), (11, 10)] {
         let quantized = quantize_mesh(&mesh, Some(bits(qp)), Some(bits(qt))).unwrap();
-        let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
-        let uvs: Vec<[f32; 2]> = mesh.uvs.iter().map(|t| t.to_array()).collect();
-        let pc: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.position).collect();
-        let tc: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.uv).collect();
-        let corner_mesh = tmqa_draco::CornerMesh {
-            positions: &positions,
-            uvs: &uvs,
-            position_corners: &pc,
-            uv_corners: &tc,
-            colours: &[],
-        };
-        let options = tmqa_draco::EncodeOptions {
-            position_bits: Some(qp),
-            uv_bits: Some(qt),
-            colour_bits: None,
-            compression_level: tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL,
-        };
-        let decoded = tmqa_draco::decode(
-            &tmqa_draco::encode(&corner_mesh, options).unwrap(),
-            Default::default(),
-        )
-        .unwrap();
+        let decoded = libdraco_round_trip(&mesh, Some(qp), Some(qt));
         let decoded_uvs = decoded.uvs.unwrap();
         let expected = corner_keys(
             &quantized
@@ -218,27 +197,9 @@ fn colours_are_quantized_with_the_positions_as_libdraco_decodes_them() {
     let quantized = quantize_mesh(&mesh, Some(bits(11)), None).unwrap();
     let grid = colour_grid(&mesh).unwrap();
     assert_eq!(grid.bits, bits(COLOUR_QUANTIZATION_BITS));
-    let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
-    let colours: Vec<[f32; 3]> = mesh.colors.iter().map(|c| c.to_array()).collect();
     let pc: Vec<u32> = mesh.triangles.iter().flat_map(|t| t.position).collect();
-    let corner_mesh = tmqa_draco::CornerMesh {
-        positions: &positions,
-        uvs: &[],
-        position_corners: &pc,
-        uv_corners: &[],
-        colours: &colours,
-    };
-    let options = tmqa_draco::EncodeOptions {
-        position_bits: Some(11),
-        uv_bits: None,
-        colour_bits: Some(COLOUR_QUANTIZATION_BITS),
-        compression_level: 7,
-    };
-    let decoded = tmqa_draco::decode(
-        &tmqa_draco::encode(&corner_mesh, options).unwrap(),
-        Default::default(),
-    )
-    .unwrap();
+    // draco_encode quantizes the colours at COLOUR_QUANTIZATION_BITS with the positions.
+    let decoded = libdraco_round_trip(&mesh, Some(11), None);
     let key = |p: [f32; 3], c: [f32; 3]| [p[0], p[1], p[2], c[0], c[1], c[2]].map(f32::to_bits);
     let mut expected: Vec<_> = pc
         .iter()

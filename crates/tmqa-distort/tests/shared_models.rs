@@ -2,13 +2,16 @@
 //! bit-exact with libdraco's decoder, and our Draco size equal to `draco_encoder -cl 7`'s
 //! when that tool is installed.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use tmqa_distort::quantize::quantize_mesh;
 use tmqa_distort::stimulus::{compact, draco_encode};
-use tmqa_distort::QuantizationBits;
 use tmqa_mesh::{load_mesh, Mesh};
+
+use common::{bits, libdraco_round_trip};
 
 fn shared_model(dir: &str, file: &str) -> Option<PathBuf> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -22,10 +25,6 @@ fn shared_model(dir: &str, file: &str) -> Option<PathBuf> {
         eprintln!("not found: {}", path.display());
         None
     }
-}
-
-fn bits(b: u32) -> QuantizationBits {
-    QuantizationBits::new(b).unwrap()
 }
 
 /// Sorted bit patterns of each corner's (position, uv).
@@ -63,29 +62,12 @@ fn smithsonian_quantization_is_bit_exact_with_libdraco() {
         return;
     };
     let mesh = compact(&load_mesh(&path, Default::default()).unwrap());
-    let (positions, uvs, pc, tc) = arrays(&mesh);
+    let (_, _, pc, tc) = arrays(&mesh);
     for (qp, qt) in [(11, 10), (7, 6)] {
         let ours = quantize_mesh(&mesh, Some(bits(qp)), Some(bits(qt))).unwrap();
         let (qpos, quvs, _, _) = arrays(&ours);
         let expected = corners_of(&qpos, &quvs, pc.iter().copied().zip(tc.iter().copied()));
-        let corner_mesh = tmqa_draco::CornerMesh {
-            positions: &positions,
-            uvs: &uvs,
-            position_corners: &pc,
-            uv_corners: &tc,
-            colours: &[],
-        };
-        let options = tmqa_draco::EncodeOptions {
-            position_bits: Some(qp),
-            uv_bits: Some(qt),
-            colour_bits: None,
-            compression_level: tmqa_conditions::distortions::DRACO_COMPRESSION_LEVEL,
-        };
-        let decoded = tmqa_draco::decode(
-            &tmqa_draco::encode(&corner_mesh, options).unwrap(),
-            Default::default(),
-        )
-        .unwrap();
+        let decoded = libdraco_round_trip(&mesh, Some(qp), Some(qt));
         let got = corners_of(
             &decoded.positions,
             decoded.uvs.as_ref().unwrap(),

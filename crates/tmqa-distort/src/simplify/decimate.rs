@@ -786,17 +786,21 @@ impl<'m> Decimator<'m> {
                 (colour, q.eval(p, colour))
             }
         };
+        // The whole error at `p` with the UVs `s` holds (solved for `p`) and the colour's.
+        let error_at = |p: DVec3, s: &Scratch, colour_error: f64| {
+            curve.eval(p)
+                + s.groups
+                    .iter()
+                    .map(|g| g.quadric.eval(p, g.uv))
+                    .sum::<f64>()
+                + colour_error
+        };
         let (position, error, quality, colour) = match locked {
             Some(v) => {
                 let p = self.position[v as usize];
                 self.solve_uvs(p, s);
                 let (colour, colour_error) = colour_at(p, Some(v));
-                let error = curve.eval(p)
-                    + s.groups
-                        .iter()
-                        .map(|g| g.quadric.eval(p, g.uv))
-                        .sum::<f64>()
-                    + colour_error;
+                let error = error_at(p, s, colour_error);
                 (p, error, self.ring_quality(a, b, p, s)?, colour)
             }
             None => {
@@ -822,12 +826,7 @@ impl<'m> Decimator<'m> {
                 candidates.into_iter().find_map(|(_, p)| {
                     self.solve_uvs(p, s);
                     let (colour, colour_error) = colour_at(p, None);
-                    let error = curve.eval(p)
-                        + s.groups
-                            .iter()
-                            .map(|g| g.quadric.eval(p, g.uv))
-                            .sum::<f64>()
-                        + colour_error;
+                    let error = error_at(p, s, colour_error);
                     Some((p, error, self.ring_quality(a, b, p, s)?, colour))
                 })?
             }
