@@ -208,6 +208,76 @@ fn rd_refuses_bad_input_with_clear_errors() {
     );
 }
 
+/// The outputs, `rd.csv` and `rd.png`, are refused (exit 2, nothing written or changed)
+/// where they would replace an input: the list itself, or the texture of an encoded OBJ,
+/// which is known only once the OBJ is read.
+#[test]
+fn rd_never_writes_over_its_inputs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let source = write_source(tmp.path());
+    let src = source.to_str().unwrap();
+    let out = tmp.path().join("rd");
+    std::fs::create_dir_all(&out).unwrap();
+
+    let list = out.join("rd.csv");
+    let listed = format!(
+        "series,file
+a,{src}
+"
+    );
+    std::fs::write(&list, &listed).unwrap();
+    let run = tmqa(&[
+        "rd",
+        src,
+        "-o",
+        out.to_str().unwrap(),
+        "--list",
+        list.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(2), "{}", text(&run.stderr));
+    assert!(
+        text(&run.stderr).contains("is an input of this command"),
+        "{}",
+        text(&run.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(&list).unwrap(),
+        listed,
+        "the list is untouched"
+    );
+
+    let stimulus = tmqa_mesh::procedural::textured_pebble(32, 16, 64);
+    let texture = out.join("rd.png");
+    (stimulus.materials[0].texture.as_ref().unwrap().image)
+        .save(&texture)
+        .unwrap();
+    let before = std::fs::read(&texture).unwrap();
+    let obj = out.join("stimulus.obj");
+    tmqa_mesh::write_obj(&stimulus, &obj, &[Some("rd.png".into())], false).unwrap();
+    std::fs::remove_file(&list).unwrap();
+    let run = tmqa(&[
+        "rd",
+        src,
+        "-o",
+        out.to_str().unwrap(),
+        "--encoded",
+        "a",
+        obj.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(2), "{}", text(&run.stderr));
+    assert!(
+        text(&run.stderr).contains("rd.png: is an input"),
+        "{}",
+        text(&run.stderr)
+    );
+    assert_eq!(
+        std::fs::read(&texture).unwrap(),
+        before,
+        "the texture is untouched"
+    );
+    assert!(!list.exists(), "no CSV is written when the plot is refused");
+}
+
 /// On the smithsonian scan of ../shared (100k faces, 2048 x 2048 texture), when it is there: a
 /// grid of two levels of detail at two position bits, sized as its manifest says, where the
 /// 31k-face level at 11 bits is seen as better than the 2000-face level at 8 bits.

@@ -15,6 +15,13 @@ use crate::front::Point;
 use crate::stimuli::Stimulus;
 use crate::RdError;
 
+/// The stimuli's points, and every file their meshes were read from (the files themselves,
+/// their buffers, material libraries and textures): what the outputs must not overwrite.
+pub struct Scored {
+    pub points: Vec<Point>,
+    pub files_read: Vec<PathBuf>,
+}
+
 /// What scores the stimuli.
 pub struct Scorer<'a> {
     pub metric: &'a Metric,
@@ -31,7 +38,7 @@ impl Scorer<'_> {
         source: &Mesh,
         stimuli: &[Stimulus],
         progress: &(dyn Fn() + Sync),
-    ) -> Result<Vec<Point>, RdError> {
+    ) -> Result<Scored, RdError> {
         let model = &self.metric.model;
         let mapping = model.mos.ok_or_else(|| {
             RdError::Usage(format!(
@@ -65,15 +72,23 @@ impl Scorer<'_> {
                     &mut Timings::default(),
                 )?;
                 progress();
-                Ok(Point {
+                let point = Point {
                     series: stimulus.series.clone(),
                     file: stimulus.file.display().to_string(),
                     bytes,
                     score: scored.score,
                     mos: mapping.mos(scored.score),
-                })
+                };
+                Ok((point, mesh.source_files))
             })
-            .collect()
+            .collect::<Result<Vec<_>, RdError>>()
+            .map(|scored| {
+                let (points, files): (Vec<Point>, Vec<Vec<PathBuf>>) = scored.into_iter().unzip();
+                Scored {
+                    points,
+                    files_read: files.concat(),
+                }
+            })
     }
 }
 

@@ -25,7 +25,11 @@ impl Inputs {
     }
 
     pub fn add_mesh(&mut self, mesh: &Mesh) {
-        self.files.extend(mesh.source_files.iter().cloned());
+        self.add_files(mesh.source_files.iter().cloned());
+    }
+
+    pub fn add_files(&mut self, files: impl IntoIterator<Item = PathBuf>) {
+        self.files.extend(files);
     }
 
     /// Refuses `output` if it is one of the inputs (the same file, by any path or hard link)

@@ -144,7 +144,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let source_mesh = common::load_mesh(&args.source, false)?;
     let (csv_path, plot_path) = (args.output.join("rd.csv"), args.output.join("rd.png"));
     let mut inputs = Inputs::new(
-        std::iter::once(args.source.as_path()).chain(encoded.iter().map(|s| s.file.as_path())),
+        std::iter::once(args.source.as_path())
+            .chain(args.list.as_deref())
+            .chain(encoded.iter().map(|s| s.file.as_path())),
     );
     inputs.add_mesh(&source_mesh);
     inputs.check_all([csv_path.as_path(), plot_path.as_path()])?;
@@ -193,10 +195,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         views: args.views.map_or(ViewSet::Main, ViewSet::Around),
         rule: metric.patch_rule(None, false),
     };
-    let points = scorer
+    let scored = scorer
         .score(&source_mesh, &all, &|| bar.inc(1))
         .map_err(rd_error)?;
     bar.finish_and_clear();
+    // The encoded stimuli's own files (an OBJ's textures, a glTF's buffers) are known once
+    // they are read: checked again before anything is written.
+    inputs.add_files(scored.files_read);
+    inputs.check_all([csv_path.as_path(), plot_path.as_path()])?;
+    let points = scored.points;
     let scoring_s = scoring.elapsed().as_secs_f64();
 
     let series = tmqa_rd::series(&points);
