@@ -1,0 +1,1 @@
+//! What matters in a scored grid of stimuli (paper section 6): the ANOVA of the distortion parameters and their two-way interactions, per-parameter distributions, interaction plots, and how each source's sensitivity relates to its content (SI_geo, SI_col, VAC).

@@ -1,0 +1,1 @@
+//! CMDM, the colour mesh distortion measure (Nehmé, Dupont, Farrugia, Le Callet and Lavoué, IEEE TVCG 2021): a model-based distance between two coloured meshes from local geometry and colour statistics, global and per vertex.

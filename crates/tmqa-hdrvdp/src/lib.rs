@@ -1,0 +1,1 @@
+//! HDR-VDP-2.2 (Mantiuk, Kim, Rempel and Heidrich, ACM TOG 2011; the 2.2 release): the probability that a person sees the difference between two images, and a quality correlate Q, for a stated display and viewing distance.
