@@ -74,6 +74,29 @@ pub const VIDEO_FPS: u32 = 30;
 pub const VIDEO_SECONDS: f64 = 8.0;
 pub const VIDEO_BITRATE_KBPS: u32 = 5000;
 
+/// The screen and viewing distance assumed for the crowdsourced study (ours: paper section
+/// 4.2 only asks for at least 1920 x 1080, the size that shows the two 650 x 550 videos side
+/// by side): a common 24-inch full-HD monitor seen from 0.6 m, a usual desktop distance.
+/// `pixels_per_degree` follows from them by `hdrvdp_pix_per_deg.m` (the screen height's
+/// pixels over the angle it subtends); it sets HDR-VDP-2's angular resolution
+/// (`docs/metrics.md`, section HDR-VDP-2).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Screen {
+    pub width_px: u32,
+    pub height_px: u32,
+    pub diagonal_inches: f64,
+    pub distance_m: f64,
+    pub pixels_per_degree: f64,
+}
+
+pub const STUDY_SCREEN: Screen = Screen {
+    width_px: 1920,
+    height_px: 1080,
+    diagonal_inches: 24.0,
+    distance_m: 0.6,
+    pixels_per_degree: 38.61238790594677,
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -133,6 +156,43 @@ mod tests {
             v["video"]["bitrate_kbps"].as_u64(),
             Some(VIDEO_BITRATE_KBPS as u64)
         );
+        let screen = &v["study_screen"];
+        assert_eq!(
+            screen["width_px"].as_u64(),
+            Some(STUDY_SCREEN.width_px as u64)
+        );
+        assert_eq!(
+            screen["height_px"].as_u64(),
+            Some(STUDY_SCREEN.height_px as u64)
+        );
+        assert_eq!(
+            screen["diagonal_inches"].as_f64(),
+            Some(STUDY_SCREEN.diagonal_inches)
+        );
+        assert_eq!(screen["distance_m"].as_f64(), Some(STUDY_SCREEN.distance_m));
+        assert_eq!(
+            screen["pixels_per_degree"].as_f64(),
+            Some(STUDY_SCREEN.pixels_per_degree)
+        );
+    }
+
+    #[test]
+    fn study_screen_shows_both_videos_and_its_angle_gives_its_ppd() {
+        let (w, h) = (
+            crate::contract::RENDER_WIDTH,
+            crate::contract::RENDER_HEIGHT,
+        );
+        assert!(STUDY_SCREEN.width_px >= 2 * w && STUDY_SCREEN.height_px >= h);
+        // 24" 16:9: 298.86 mm high; at 0.6 m that subtends 27.97 degrees.
+        let aspect = STUDY_SCREEN.width_px as f64 / STUDY_SCREEN.height_px as f64;
+        let height_mm = STUDY_SCREEN.diagonal_inches * 25.4 / (1.0 + aspect * aspect).sqrt();
+        let degrees = 2.0
+            * (height_mm / 2.0 / (STUDY_SCREEN.distance_m * 1000.0))
+                .atan()
+                .to_degrees();
+        assert!((height_mm - 298.863).abs() < 1e-3);
+        let ppd = STUDY_SCREEN.height_px as f64 / degrees;
+        assert!((ppd - STUDY_SCREEN.pixels_per_degree).abs() < 1e-9, "{ppd}");
     }
 
     #[test]
