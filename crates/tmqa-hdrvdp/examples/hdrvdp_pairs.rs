@@ -13,7 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if args.len() != 4 {
         return Err("usage: hdrvdp_pairs LIST PPD OUTDIR".into());
     }
-    let list = std::fs::read_to_string(&args[1])?;
+    let list = std::fs::read_to_string(&args[1]).map_err(|e| format!("{}: {e}", args[1]))?;
     let display = tmqa_hdrvdp::Display::srgb(args[2].parse()?);
     let out = std::path::Path::new(&args[3]);
     let mut tsv = std::fs::File::create(out.join("ours.tsv"))?;

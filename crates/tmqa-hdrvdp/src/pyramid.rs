@@ -57,19 +57,27 @@ fn correlate_padded(
     (oh, ow): (usize, usize),
 ) -> Plane {
     let mut out = Plane::new(oh, ow, 0.0);
+    let pw = padded.w;
+    let phase_len = pw.div_ceil(step);
     out.d.par_chunks_mut(ow).enumerate().for_each(|(i, row)| {
+        // The padded row split into its `step` column phases, so that every tap reads a
+        // contiguous run: src[j * step + c] = phases[c % step][j + c / step].
+        let mut phases = vec![0.0; step * phase_len];
         for r in (0..n).filter(|&r| nonzero[i * step + r]) {
-            let src = &padded.d[(i * step + r) * padded.w..(i * step + r + 1) * padded.w];
+            let src = &padded.d[(i * step + r) * pw..(i * step + r + 1) * pw];
+            let src = if step == 1 {
+                src
+            } else {
+                for (x, &v) in src.iter().enumerate() {
+                    phases[(x % step) * phase_len + x / step] = v;
+                }
+                &phases[..]
+            };
             for c in 0..n {
                 let k = filt[r * n + c];
-                if step == 1 {
-                    for (o, &s) in row.iter_mut().zip(&src[c..c + ow]) {
-                        *o += k * s;
-                    }
-                } else {
-                    for (j, o) in row.iter_mut().enumerate() {
-                        *o += k * src[j * step + c];
-                    }
+                let start = (c % step) * phase_len + c / step;
+                for (o, &s) in row.iter_mut().zip(&src[start..start + ow]) {
+                    *o += k * s;
                 }
             }
         }
