@@ -100,16 +100,20 @@ impl Camera {
     }
 
     pub fn new(normalization: Normalization, view: View) -> Self {
-        let half_fov = (CONDITIONS.fov_y_degrees.to_radians()) * 0.5;
-        // A unit sphere at distance d subtends asin(1/d); make it fill `sphere_fill` of the
-        // vertical field of view.
-        let distance = 1.0 / (half_fov * CONDITIONS.sphere_fill).sin();
         Camera {
             normalization,
             view,
             fov_y_degrees: CONDITIONS.fov_y_degrees,
-            distance,
+            distance: Self::orbit_distance(),
         }
+    }
+
+    /// The eye's distance from the normalised object's centre, the same for every camera.
+    pub fn orbit_distance() -> f32 {
+        let half_fov = (CONDITIONS.fov_y_degrees.to_radians()) * 0.5;
+        // A unit sphere at distance d subtends asin(1/d); make it fill `sphere_fill` of the
+        // vertical field of view.
+        1.0 / (half_fov * CONDITIONS.sphere_fill).sin()
     }
 
     pub fn with_view(self, view: View) -> Self {

@@ -7,7 +7,7 @@ use wgpu::util::DeviceExt;
 
 use crate::conditions::srgb_to_linear;
 use crate::gpu_mesh::{texture_view, Vertex};
-use crate::{Camera, Conditions, GpuMesh, Mode, RenderError, CONDITIONS};
+use crate::{Camera, Conditions, GpuMesh, Lighting, Mode, RenderError, CONDITIONS};
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -27,6 +27,9 @@ struct FrameUniform {
     view_from_object: [[f32; 4]; 4],
     light_direction: [f32; 4],
     params: [f32; 4],
+    spot_position: [f32; 4],
+    spot_axis: [f32; 4],
+    surface: [f32; 4],
 }
 
 /// Render targets of one size, kept between frames so that steady-state rendering allocates
@@ -41,7 +44,8 @@ struct Targets {
     padded_row: u32,
 }
 
-/// An open headless device with the Lambertian pipeline. Create one per process and reuse it:
+/// An open headless device with the shading pipeline, rendering under the canonical conditions
+/// unless [`Renderer::with_lighting`] sets others. Create one per process and reuse it:
 /// opening the device and compiling the pipeline is most of the first frame's cost.
 pub struct Renderer {
     pub(crate) device: wgpu::Device,
@@ -54,6 +58,7 @@ pub struct Renderer {
     sample_count: u32,
     targets: Mutex<Option<Targets>>,
     info: AdapterInfo,
+    lighting: Lighting,
 }
 
 impl Renderer {
@@ -152,7 +157,7 @@ impl Renderer {
             ],
         });
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("tmqa lambert"),
+            label: Some("tmqa shading"),
             source: wgpu::ShaderSource::Wgsl(
                 (Mode::wgsl_constants() + include_str!("shader.wgsl")).into(),
             ),
@@ -163,7 +168,7 @@ impl Renderer {
             immediate_size: 0,
         });
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("tmqa lambert"),
+            label: Some("tmqa shading"),
             layout: Some(&layout),
             vertex: wgpu::VertexState {
                 module: &shader,
@@ -226,6 +231,7 @@ impl Renderer {
             sample_count,
             targets: Mutex::new(None),
             info,
+            lighting: Lighting::CANONICAL,
         })
     }
 
@@ -233,10 +239,27 @@ impl Renderer {
         &self.info
     }
 
-    /// The conditions this renderer applies: [`CONDITIONS`] with its actual sample count.
+    /// This renderer with another light or material (paper section 5.5's robustness test);
+    /// a parameter out of range is a [`RenderError::Request`] naming it.
+    pub fn with_lighting(mut self, lighting: Lighting) -> Result<Self, RenderError> {
+        lighting.validate().map_err(RenderError::Request)?;
+        self.lighting = lighting;
+        Ok(self)
+    }
+
+    pub fn lighting(&self) -> Lighting {
+        self.lighting
+    }
+
+    /// The conditions this renderer applies: [`CONDITIONS`] with its actual sample count, the
+    /// direction towards its light (at the reference's centre, for a spot) and the light's
+    /// diffuse factor (diffuse x intensity); under [`Lighting::CANONICAL`] exactly
+    /// [`CONDITIONS`]' values.
     pub fn conditions(&self) -> Conditions {
         Conditions {
             msaa_samples: self.sample_count,
+            light_direction_view: self.lighting.direction_view(Camera::orbit_distance()),
+            diffuse: CONDITIONS.diffuse * self.lighting.intensity,
             ..CONDITIONS
         }
     }
@@ -306,17 +329,20 @@ impl Renderer {
         let view_from_object = camera.view_from_scaled_object(mesh.position_exponent);
         let clip_from_object =
             camera.clip_from_view(width as f32 / height as f32) * view_from_object;
-        let [lx, ly, lz] = CONDITIONS.light_direction_view;
+        let lighting = self.lighting.shader(camera.distance);
         let frame = FrameUniform {
             clip_from_object: clip_from_object.to_cols_array_2d(),
             view_from_object: view_from_object.to_cols_array_2d(),
-            light_direction: [lx, ly, lz, 0.0],
+            light_direction: lighting.light,
             params: [
                 CONDITIONS.ambient,
-                CONDITIONS.diffuse,
+                lighting.diffuse,
                 mode.shader_id(),
-                0.0,
+                lighting.surface_model,
             ],
+            spot_position: lighting.spot_position,
+            spot_axis: lighting.spot_axis,
+            surface: lighting.surface,
         };
         let frame_buffer = self
             .device

@@ -1,14 +1,25 @@
-// Lambertian shading of a textured, optionally vertex-coloured, mesh (tmqa-render). The
-// numbers are tmqa-conditions's; the MODE_* constants are put before this source from
-// tmqa-render's Mode.
+// Shading of a textured, optionally vertex-coloured, mesh (tmqa-render): Lambertian under a
+// directional light (the canonical conditions), or a spot light and glTF 2.0's
+// metallic-roughness BRDF (src/lighting.rs, docs/lighting.md). The numbers are
+// tmqa-conditions's; the MODE_* constants are put before this source from tmqa-render's Mode.
+
+const PI: f32 = 3.14159265;
 
 struct Frame {
     clip_from_object: mat4x4<f32>,
     view_from_object: mat4x4<f32>,
-    // Direction towards the light, camera space.
+    // xyz: direction towards a directional light, camera space; w: 1 for a spot light.
     light_direction: vec4<f32>,
-    // x: ambient, y: diffuse, z: mode (one of the MODE_* constants).
+    // x: ambient, y: diffuse x intensity, z: mode (one of the MODE_* constants),
+    // w: 1 for the metallic-roughness BRDF.
     params: vec4<f32>,
+    // xyz: spot position, camera space; w: cosine of the cone's half-angle.
+    spot_position: vec4<f32>,
+    // xyz: spot axis; w: cosine of the fully lit inner half-angle.
+    spot_axis: vec4<f32>,
+    // x: roughness, y: metallic, z: the spot's distance to the nearest point of the
+    // reference's bounding sphere.
+    surface: vec4<f32>,
 };
 
 struct MaterialParams {
@@ -51,6 +62,45 @@ fn vs_main(v: VertexIn) -> VertexOut {
     return out;
 }
 
+// A spot light at `p` (camera space): the direction towards it (xyz) and the factor on the
+// light's diffuse term (w): the squared smooth cone of KHR_lights_punctual times the
+// inverse-square falloff, 1 at the nearest point of the reference's bounding sphere.
+fn spot_light(p: vec3<f32>) -> vec4<f32> {
+    let to_light = frame.spot_position.xyz - p;
+    let d = length(to_light);
+    let l = to_light / d;
+    let cos_outer = frame.spot_position.w;
+    let cos_inner = frame.spot_axis.w;
+    let cone = clamp((dot(-l, frame.spot_axis.xyz) - cos_outer) / max(cos_inner - cos_outer, 1e-4), 0.0, 1.0);
+    let near = frame.surface.z;
+    return vec4<f32>(l, cone * cone * (near * near) / (d * d));
+}
+
+// glTF 2.0 metallic-roughness (specification, Appendix B "BRDF Implementation"): the BRDF
+// times pi, so that with the light's diffuse factor e (= E / pi) the radiance is
+// e x max(0, n.l) x this, and metallic 0, roughness 1 is close to the Lambertian shading.
+fn metallic_roughness(albedo: vec3<f32>, n: vec3<f32>, l: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
+    let roughness = frame.surface.x;
+    let metallic = frame.surface.y;
+    let c_diff = mix(albedo, vec3<f32>(0.0), metallic);
+    let f0 = mix(vec3<f32>(0.04), albedo, metallic);
+    let alpha = roughness * roughness;
+    let a2 = alpha * alpha;
+    let h = normalize(l + v);
+    let nl = max(dot(n, l), 0.0);
+    let nv = max(dot(n, v), 1e-4);
+    let nh = max(dot(n, h), 0.0);
+    let vh = max(dot(v, h), 0.0);
+    // Schlick's Fresnel.
+    let fresnel = f0 + (vec3<f32>(1.0) - f0) * pow(1.0 - vh, 5.0);
+    // GGX / Trowbridge-Reitz distribution.
+    let t = nh * nh * (a2 - 1.0) + 1.0;
+    let distribution = a2 / (PI * t * t);
+    // Smith-GGX visibility, G / (4 |n.l| |n.v|), separable form.
+    let visibility = 1.0 / ((nl + sqrt(a2 + (1.0 - a2) * nl * nl)) * (nv + sqrt(a2 + (1.0 - a2) * nv * nv)));
+    return (vec3<f32>(1.0) - fresnel) * c_diff + PI * fresnel * distribution * visibility;
+}
+
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     // Sampled before any branch: implicit derivatives need uniform control flow.
@@ -78,6 +128,28 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     if dot(n, -in.view_position) < 0.0 {
         n = -n;
     }
-    let lambert = max(dot(n, frame.light_direction.xyz), 0.0);
-    return vec4<f32>(albedo * (frame.params.x + frame.params.y * lambert), 1.0);
+    // Lambertian under a directional light (the canonical conditions among them): this
+    // expression is the one renders were always made with, so they stay byte-identical.
+    if frame.light_direction.w < 0.5 && frame.params.w < 0.5 {
+        let lambert = max(dot(n, frame.light_direction.xyz), 0.0);
+        return vec4<f32>(albedo * (frame.params.x + frame.params.y * lambert), 1.0);
+    }
+    var l = frame.light_direction.xyz;
+    var e = frame.params.y;
+    if frame.light_direction.w > 0.5 {
+        let spot = spot_light(in.view_position);
+        l = spot.xyz;
+        e = e * spot.w;
+    }
+    let nl = max(dot(n, l), 0.0);
+    if frame.params.w < 0.5 {
+        return vec4<f32>(albedo * (frame.params.x + e * nl), 1.0);
+    }
+    let v = normalize(-in.view_position);
+    // The ambient light, a uniform environment, is reflected by the diffuse colour and the
+    // specular colour at normal incidence (the specular lobe's integral over a uniform
+    // environment is about F0 when it is energy-conserving).
+    let f0 = mix(vec3<f32>(0.04), albedo, frame.surface.y);
+    let ambient = frame.params.x * (mix(albedo, vec3<f32>(0.0), frame.surface.y) + f0);
+    return vec4<f32>(ambient + e * nl * metallic_roughness(albedo, n, l, v), 1.0);
 }

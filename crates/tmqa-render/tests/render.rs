@@ -2,7 +2,9 @@
 
 use glam::{Vec2, Vec3};
 use tmqa_mesh::{procedural, Material, Mesh};
-use tmqa_render::{Camera, Mode, Renderer, View, CONDITIONS};
+use tmqa_render::{
+    Camera, Light, Lighting, Mode, Renderer, Spot, Surface, View, CONDITIONS, SPOT_FALLOFF,
+};
 
 const W: u32 = tmqa_conditions::contract::RENDER_WIDTH;
 const H: u32 = tmqa_conditions::contract::RENDER_HEIGHT;
@@ -42,23 +44,32 @@ fn textured_quad(image: image::RgbaImage) -> Mesh {
     procedural::quad(1.0, 4, material)
 }
 
-/// A white sphere: every pixel's intensity must be ambient + diffuse x cos(n, l), with n the
-/// analytic normal where the pixel's ray meets the sphere.
-#[test]
-fn sphere_intensity_matches_lambert() {
-    let r = renderer();
-    let albedo = 0.5f32;
-    let sphere = procedural::sphere(2.0, 256, 128, Material::flat("grey", [albedo; 3]), |_| 1.0);
+/// A pixel of a sphere render whose ray meets the sphere away from its silhouette.
+struct SpherePixel {
+    at: (u32, u32),
+    /// The pixel, linear RGB.
+    linear: [f32; 3],
+    /// Where the pixel's ray meets the sphere, camera space (the eye at the origin).
+    point: Vec3,
+    /// The sphere's analytic normal there.
+    normal: Vec3,
+}
+
+/// A sphere of radius 2 (the reference, normalised to radius 1) in the main view.
+fn test_sphere(albedo: [f32; 3]) -> (Mesh, Camera) {
+    let sphere = procedural::sphere(2.0, 256, 128, Material::flat("s", albedo), |_| 1.0);
     let camera = Camera::from_reference(&sphere, View::MAIN);
     assert!((camera.normalization.radius - 2.0).abs() < 1e-4);
-    let image = render(&r, &sphere, &camera, Mode::Full, W, H);
+    (sphere, camera)
+}
 
+/// Every 25th pixel of `image`, a render of [`test_sphere`] seen by `camera`, whose ray meets
+/// the sphere; pixels well outside the sphere must be the background.
+fn sphere_pixels(image: &image::RgbImage, camera: &Camera) -> Vec<SpherePixel> {
     let tan = (camera.fov_y_degrees.to_radians() * 0.5).tan();
     let aspect = W as f32 / H as f32;
-    let light = Vec3::from(CONDITIONS.light_direction_view);
     let centre = Vec3::new(0.0, 0.0, -camera.distance);
-    let mut checked = 0;
-    let mut worst = 0.0f32;
+    let mut out = Vec::new();
     for py in (5..H).step_by(25) {
         for px in (5..W).step_by(25) {
             let x = (2.0 * (px as f32 + 0.5) / W as f32 - 1.0) * tan * aspect;
@@ -77,27 +88,308 @@ fn sphere_intensity_matches_lambert() {
                 }
                 continue;
             }
-            let t = b - disc.sqrt();
-            let normal = (dir * t - centre).normalize();
+            let point = dir * (b - disc.sqrt());
+            let normal = (point - centre).normalize();
             // Stay away from the silhouette, where MSAA mixes in the background.
             if normal.dot(-dir) < 0.2 {
                 continue;
             }
-            let expected =
-                albedo * (CONDITIONS.ambient + CONDITIONS.diffuse * normal.dot(light).max(0.0));
-            for (c, &channel) in pixel[..3].iter().enumerate() {
-                let got = srgb_to_linear(channel);
-                worst = worst.max((got - expected).abs());
-                assert!(
-                    (got - expected).abs() < 0.01,
-                    "pixel ({px}, {py}) channel {c}: got {got}, expected {expected}"
-                );
-            }
-            checked += 1;
+            out.push(SpherePixel {
+                at: (px, py),
+                linear: pixel.map(srgb_to_linear),
+                point,
+                normal,
+            });
         }
     }
-    assert!(checked > 150, "only {checked} pixels on the sphere");
-    println!("{checked} sphere pixels within {worst:.4} (linear) of ambient + diffuse x cos");
+    assert!(out.len() > 150, "only {} pixels on the sphere", out.len());
+    out
+}
+
+/// Renders [`test_sphere`] of `albedo` under `lighting` and checks every sampled pixel
+/// against `expected` (linear RGB of a pixel, before the 8-bit target clips it at 1) within
+/// `tolerance`; returns the pixels.
+fn check_sphere(
+    albedo: [f32; 3],
+    lighting: Lighting,
+    tolerance: f32,
+    expected: impl Fn(&SpherePixel) -> Vec3,
+) -> Vec<SpherePixel> {
+    let r = renderer().with_lighting(lighting).unwrap();
+    let (sphere, camera) = test_sphere(albedo);
+    let image = render(&r, &sphere, &camera, Mode::Full, W, H);
+    let pixels = sphere_pixels(&image, &camera);
+    let mut worst = 0.0f32;
+    for p in &pixels {
+        let want = expected(p).min(Vec3::ONE);
+        for c in 0..3 {
+            let error = (p.linear[c] - want[c]).abs();
+            worst = worst.max(error);
+            assert!(
+                error < tolerance,
+                "{lighting:?}: pixel {:?} channel {c}: got {}, expected {}",
+                p.at,
+                p.linear[c],
+                want[c]
+            );
+        }
+    }
+    println!(
+        "{} sphere pixels within {worst:.4} (linear) of the formula",
+        pixels.len()
+    );
+    pixels
+}
+
+/// albedo x (ambient + e x max(0, n.l)): the Lambertian shading with the light's diffuse
+/// factor `e`.
+fn lambert(albedo: Vec3, e: f32, n: Vec3, l: Vec3) -> Vec3 {
+    albedo * (CONDITIONS.ambient + e * n.dot(l).max(0.0))
+}
+
+/// A white sphere: every pixel's intensity must be ambient + diffuse x cos(n, l), with n the
+/// analytic normal where the pixel's ray meets the sphere.
+#[test]
+fn sphere_intensity_matches_lambert() {
+    let light = Vec3::from(CONDITIONS.light_direction_view);
+    check_sphere([0.5; 3], Lighting::CANONICAL, 0.01, |p| {
+        lambert(Vec3::splat(0.5), CONDITIONS.diffuse, p.normal, light)
+    });
+}
+
+/// A directional light at yaw -90, pitch 0 lights the sphere from the left, l = (-1, 0, 0):
+/// the formula holds and the right half gets the ambient term only.
+#[test]
+fn light_from_the_left_darkens_the_right_side() {
+    let left = Lighting {
+        light: Light::Directional {
+            yaw_degrees: -90.0,
+            pitch_degrees: 0.0,
+        },
+        ..Lighting::CANONICAL
+    };
+    let pixels = check_sphere([0.5; 3], left, 0.01, |p| {
+        lambert(Vec3::splat(0.5), CONDITIONS.diffuse, p.normal, -Vec3::X)
+    });
+    let right: Vec<f32> = pixels
+        .iter()
+        .filter(|p| p.normal.x > 0.05)
+        .map(|p| p.linear[0])
+        .collect();
+    assert!(right.len() > 50);
+    for value in right {
+        assert!((value - 0.5 * CONDITIONS.ambient).abs() < 0.01, "{value}");
+    }
+}
+
+/// Intensity 0.5 halves the diffuse term and keeps the ambient one.
+#[test]
+fn dimmed_light_halves_the_diffuse_term() {
+    let dimmed = Lighting {
+        intensity: 0.5,
+        ..Lighting::CANONICAL
+    };
+    let light = Vec3::from(CONDITIONS.light_direction_view);
+    check_sphere([0.8; 3], dimmed, 0.01, |p| {
+        lambert(Vec3::splat(0.8), 0.5 * CONDITIONS.diffuse, p.normal, light)
+    });
+}
+
+/// glTF 2.0's metallic-roughness BRDF (specification, Appendix B) under a light of diffuse
+/// factor `e` from `l`, written here independently of the shader, with the ambient term of
+/// docs/lighting.md.
+fn metallic_roughness(albedo: Vec3, surface: Surface, e: f32, n: Vec3, l: Vec3, v: Vec3) -> Vec3 {
+    let Surface::MetallicRoughness {
+        roughness,
+        metallic,
+    } = surface
+    else {
+        panic!("not a metallic-roughness surface")
+    };
+    let c_diff = albedo * (1.0 - metallic);
+    let f0 = Vec3::splat(0.04) * (1.0 - metallic) + albedo * metallic;
+    let a2 = roughness.powi(4);
+    let h = (l + v).normalize();
+    let (nl, nv, nh, vh) = (
+        n.dot(l).max(0.0),
+        n.dot(v),
+        n.dot(h).max(0.0),
+        v.dot(h).max(0.0),
+    );
+    let f = f0 + (Vec3::ONE - f0) * (1.0 - vh).powi(5);
+    let d = a2 / (std::f32::consts::PI * (nh * nh * (a2 - 1.0) + 1.0).powi(2));
+    let vis = 1.0
+        / ((nl + (a2 + (1.0 - a2) * nl * nl).sqrt()) * (nv + (a2 + (1.0 - a2) * nv * nv).sqrt()));
+    let brdf_pi = (Vec3::ONE - f) * c_diff + std::f32::consts::PI * f * d * vis;
+    CONDITIONS.ambient * (c_diff + f0) + e * nl * brdf_pi
+}
+
+/// Where the highlight of a directional light `l` sits on the unit sphere centred at
+/// (0, 0, -distance): the point whose normal is the half-vector of `l` and the direction to
+/// the eye (a fixed point, found by iterating from the sphere's front).
+fn highlight_point(l: Vec3, distance: f32) -> Vec3 {
+    let centre = Vec3::new(0.0, 0.0, -distance);
+    let mut point = centre + Vec3::Z;
+    for _ in 0..50 {
+        point = centre + (l + (-point).normalize()).normalize();
+    }
+    point
+}
+
+/// The pixel of a camera-space point.
+fn pixel_of_view_point(camera: &Camera, p: Vec3) -> (f32, f32) {
+    let tan = (camera.fov_y_degrees.to_radians() * 0.5).tan();
+    let aspect = W as f32 / H as f32;
+    let (x, y) = (p.x / -p.z / (tan * aspect), p.y / -p.z / tan);
+    ((x + 1.0) * 0.5 * W as f32, (1.0 - y) * 0.5 * H as f32)
+}
+
+/// The paper's glossy material (roughness 0.2, metallic 0): every pixel follows the BRDF, and
+/// the highlight (the pixels the 8-bit target saturates) is centred where the half-vector
+/// formula puts it.
+#[test]
+fn glossy_sphere_follows_the_brdf_with_the_highlight_at_the_half_vector() {
+    let glossy = Lighting {
+        surface: Surface::GLOSSY,
+        ..Lighting::CANONICAL
+    };
+    let light = Vec3::from(CONDITIONS.light_direction_view);
+    let albedo = Vec3::splat(0.3);
+    // The interpolated normals of the 256 x 128 sphere move a sharp highlight by a little.
+    check_sphere(albedo.into(), glossy, 0.03, |p| {
+        metallic_roughness(
+            albedo,
+            Surface::GLOSSY,
+            CONDITIONS.diffuse,
+            p.normal,
+            light,
+            (-p.point).normalize(),
+        )
+    });
+    let r = renderer().with_lighting(glossy).unwrap();
+    let (sphere, camera) = test_sphere(albedo.into());
+    let image = render(&r, &sphere, &camera, Mode::Full, W, H);
+    let saturated: Vec<(f32, f32)> = image
+        .enumerate_pixels()
+        .filter(|(_, _, p)| p.0 == [255; 3])
+        .map(|(x, y, _)| (x as f32 + 0.5, y as f32 + 0.5))
+        .collect();
+    assert!(saturated.len() > 20, "{} saturated pixels", saturated.len());
+    let n = saturated.len() as f32;
+    let centroid = (
+        saturated.iter().map(|p| p.0).sum::<f32>() / n,
+        saturated.iter().map(|p| p.1).sum::<f32>() / n,
+    );
+    let want = pixel_of_view_point(&camera, highlight_point(light, camera.distance));
+    let off = ((centroid.0 - want.0).powi(2) + (centroid.1 - want.1).powi(2)).sqrt();
+    assert!(
+        off < 6.0,
+        "highlight centred at {centroid:?}, the half-vector puts it at {want:?}"
+    );
+    // It is on the upper right, towards the light.
+    assert!(want.0 > W as f32 / 2.0 + 50.0 && want.1 < H as f32 / 2.0 - 50.0);
+}
+
+/// The specular reflection of a metal takes the albedo's colour (F0 = albedo), a dielectric's
+/// stays white (F0 = 0.04): on a red sphere under a dim light (so that nothing clips), the
+/// highlight's excess over the ambient and diffuse terms is red for the paper's metallic
+/// material and grey for a dielectric of the same roughness; both follow the BRDF.
+#[test]
+fn metallic_tints_the_specular_by_the_albedo() {
+    let albedo = Vec3::new(0.8, 0.1, 0.1);
+    let light = Vec3::from(CONDITIONS.light_direction_view);
+    let dielectric = Surface::MetallicRoughness {
+        roughness: 0.4,
+        metallic: 0.0,
+    };
+    let mut excess_ratio = Vec::new();
+    for surface in [Surface::METALLIC, dielectric] {
+        let lighting = Lighting {
+            intensity: 0.1,
+            surface,
+            ..Lighting::CANONICAL
+        };
+        let e = 0.1 * CONDITIONS.diffuse;
+        let pixels = check_sphere(albedo.into(), lighting, 0.02, |p| {
+            metallic_roughness(albedo, surface, e, p.normal, light, (-p.point).normalize())
+        });
+        // The sampled pixel nearest the highlight, and its specular excess.
+        let (_, camera) = test_sphere(albedo.into());
+        let h = highlight_point(light, camera.distance);
+        let p = pixels
+            .iter()
+            .min_by(|a, b| a.point.distance(h).total_cmp(&b.point.distance(h)))
+            .unwrap();
+        let Surface::MetallicRoughness { metallic, .. } = surface else {
+            unreachable!()
+        };
+        let c_diff = albedo * (1.0 - metallic);
+        let f0 = Vec3::splat(0.04) * (1.0 - metallic) + albedo * metallic;
+        let without_specular = CONDITIONS.ambient * (c_diff + f0)
+            + e * p.normal.dot(light) * (Vec3::ONE - f0) * c_diff;
+        let excess = Vec3::from(p.linear) - without_specular;
+        assert!(excess.x > 0.02, "{surface:?}: no highlight ({excess})");
+        excess_ratio.push(excess.x / excess.y);
+    }
+    assert!(
+        excess_ratio[0] > 4.0,
+        "metallic highlight red/green {}",
+        excess_ratio[0]
+    );
+    assert!(
+        (0.7..1.4).contains(&excess_ratio[1]),
+        "dielectric highlight red/green {}",
+        excess_ratio[1]
+    );
+}
+
+/// A spot light at the eye (the default place), aimed at the centre with an 8 degree cone
+/// fading over its outer half (the default 15 degrees reaches the outline of the sphere,
+/// which subtends 15 degrees from the eye): the formula of docs/lighting.md holds; the
+/// sphere's front point (at the nearest distance, n.l = 1) gets the canonical light's full
+/// irradiance and pixels more than 8 degrees off the axis only the ambient term.
+#[test]
+fn spot_light_lights_the_middle_and_fades_at_the_cone() {
+    let angle = 8.0f32;
+    let spot = Spot {
+        position: None,
+        angle_degrees: angle,
+        falloff: SPOT_FALLOFF,
+    };
+    let lighting = Lighting {
+        light: Light::Spot(spot),
+        ..Lighting::CANONICAL
+    };
+    let (_, camera) = test_sphere([0.5; 3]);
+    let near = camera.distance - 1.0;
+    let (cos_outer, cos_inner) = (
+        angle.to_radians().cos(),
+        (angle * (1.0 - SPOT_FALLOFF)).to_radians().cos(),
+    );
+    let pixels = check_sphere([0.5; 3], lighting, 0.01, |p| {
+        let d = p.point.length();
+        let l = -p.point / d;
+        let cone = ((l.dot(Vec3::Z) - cos_outer) / (cos_inner - cos_outer)).clamp(0.0, 1.0);
+        let e = CONDITIONS.diffuse * cone * cone * near * near / (d * d);
+        lambert(Vec3::splat(0.5), e, p.normal, l)
+    });
+    let front = pixels
+        .iter()
+        .min_by(|a, b| a.point.length().total_cmp(&b.point.length()))
+        .unwrap();
+    assert!(
+        (front.linear[0] - 0.5).abs() < 0.01,
+        "front {:?}",
+        front.linear
+    );
+    let outside: Vec<_> = pixels
+        .iter()
+        .filter(|p| (-p.point.normalize()).dot(Vec3::Z) < cos_outer - 0.001)
+        .collect();
+    assert!(outside.len() > 20);
+    for p in outside {
+        assert!((p.linear[0] - 0.5 * CONDITIONS.ambient).abs() < 0.01);
+    }
 }
 
 /// The texel at image row 0, column 0 (v = 1, u = 0 in OBJ terms) must land on the quad's
