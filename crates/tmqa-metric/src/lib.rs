@@ -5,7 +5,8 @@
 //! ([`patches`]), runs a two-graph ONNX model on them ([`model`], [`backend`]) and aggregates
 //! per-patch distances into a score ([`score`]); a model may add a third graph that fuses the patch distance with
 //! whole-render measures ([`measures`]) into the view's distance, and a mapping from the
-//! distance to a predicted MOS. It also holds the image baselines (PSNR, SSIM, MS-SSIM), the
+//! distance to a predicted MOS. It also holds the image baselines (PSNR, SSIM, MS-SSIM) and
+//! the paper's colour-image difference iCID ([`icid`]), the
 //! spatial information and visual attention complexity measures. Rendering meshes and
 //! scoring them end to end is `tmqa-pipeline`'s job.
 //! The embedded models ([`model::EMBEDDED`]) were trained by `python/train` on the TMQA
@@ -26,6 +27,7 @@ mod error;
 pub mod features;
 mod fusion;
 pub mod heatmap;
+pub mod icid;
 pub mod measures;
 pub mod model;
 pub mod patches;
