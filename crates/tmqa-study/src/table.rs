@@ -121,7 +121,8 @@ impl Table {
     }
 }
 
-fn split_fields(line: &str) -> Result<Vec<String>, String> {
+/// The fields of one CSV line (RFC 4180 quoting; no line breaks inside fields).
+pub fn split_fields(line: &str) -> Result<Vec<String>, String> {
     let mut fields = Vec::new();
     let mut field = String::new();
     let mut chars = line.chars().peekable();
