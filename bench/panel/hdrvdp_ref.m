@@ -1,20 +1,17 @@
-function hdrvdp_ref(list, ppd, outdir)
-% Dev-only driver of bench/panel/hdrvdp_compare.sh: runs the reference HDR-VDP (on the
-% Octave path set up by the script) on each "test.png reference.png" line of LIST, compares
-% with tmqa-hdrvdp's outputs in OUTDIR (ours.tsv, pmap_<i>.f32) and writes OUTDIR/compare.tsv:
-% i Q_ref Q_ours P_det_ref P_det_ours max|P_map diff| t_ref t_ours
+function hdrvdp_ref(list, ppd, refdir)
+% Dev-only driver of bench/panel/hdrvdp_compare.sh: runs the reference HDR-VDP (on the Octave
+% path set up by hdrvdp_env.sh) on each "test.png reference.png" line of LIST and writes, for
+% pair i, REFDIR/pmap_<i>.f32 (P_map, little-endian float32, row-major) and a line
+% "i Q P_det seconds" to REFDIR/ref.tsv: the layout of tmqa-hdrvdp's hdrvdp_pairs example.
 pkg load image
 fid = fopen(list); C = textscan(fid, '%s %s'); fclose(fid);
-ours = dlmread(fullfile(outdir, 'ours.tsv'));
-out = fopen(fullfile(outdir, 'compare.tsv'), 'w');
+out = fopen(fullfile(refdir, 'ref.tsv'), 'w');
 for i = 1:numel(C{1})
   T = double(imread(C{1}{i})) / 255; R = double(imread(C{2}{i})) / 255;
   T = T(:, :, 1:3); R = R(:, :, 1:3);
   tic; res = hdrvdp(T, R, 'sRGB-display', ppd); t = toc;
-  f = fopen(sprintf('%s/pmap_%d.f32', outdir, i)); m = fread(f, Inf, 'single=>double'); fclose(f);
-  m = reshape(m, size(T, 2), size(T, 1))';   % ours is row-major
-  fprintf(out, '%d %.12g %.12g %.12g %.12g %.6g %.4f %.4f\n', i, res.Q, ours(i, 2), ...
-          res.P_det, ours(i, 3), max(abs(m(:) - res.P_map(:))), t, ours(i, 4));
+  f = fopen(sprintf('%s/pmap_%d.f32', refdir, i), 'w'); fwrite(f, res.P_map', 'single'); fclose(f);
+  fprintf(out, '%d %.17g %.17g %.6f\n', i, res.Q, res.P_det, t);
   fflush(out);
 end
 fclose(out);

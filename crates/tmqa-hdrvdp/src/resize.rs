@@ -1,8 +1,9 @@
 //! `imresize(A, [rows cols])` with its defaults, as HDR-VDP calls it: bicubic (Keys,
 //! a = -0.5), antialiased when shrinking (the kernel is stretched by 1/scale), half-sample
 //! symmetric edges, and each output pixel's weights normalised to sum to one (MATLAB's
-//! `contributions`). Octave's image package (2.14) omits that normalisation; the difference
-//! is below 2e-5 of the value for the pyramid's scales (see bench/panel/hdrvdp_results.md).
+//! `contributions`). Octave's image package (2.14) omits that normalisation (feature
+//! `octave-imresize`); the difference is below 2e-5 of the value for the pyramid's scales
+//! (see bench/panel/hdrvdp_results.md).
 
 use crate::plane::Plane;
 
@@ -44,9 +45,14 @@ fn contributions(n_in: usize, n_out: usize) -> Vec<Vec<(usize, f64)>> {
                 })
                 .filter(|&(_, weight)| weight != 0.0)
                 .collect();
-            let sum: f64 = w.iter().map(|&(_, weight)| weight).sum();
-            for (_, weight) in &mut w {
-                *weight /= sum;
+            // MATLAB normalises each output pixel's weights. Octave's image package, which
+            // the bench's reference run uses, does not: the `octave-imresize` feature follows
+            // it, for that comparison only.
+            if !cfg!(feature = "octave-imresize") {
+                let sum: f64 = w.iter().map(|&(_, weight)| weight).sum();
+                for (_, weight) in &mut w {
+                    *weight /= sum;
+                }
             }
             w
         })
@@ -93,8 +99,14 @@ mod tests {
 
     #[test]
     fn keeps_constants_and_halves_a_ramp() {
+        // Octave's unnormalised weights sum to 1 within 1.3e-5 at these scales (measured there).
+        let tol = if cfg!(feature = "octave-imresize") {
+            4e-5
+        } else {
+            1e-12
+        };
         let c = imresize(&Plane::new(275, 325, 3.0), 138, 163);
-        assert!(c.d.iter().all(|&v| (v - 3.0).abs() < 1e-12));
+        assert!(c.d.iter().all(|&v| (v - 3.0).abs() < tol));
         // Shrinking a linear ramp by 2 gives the ramp at the output pixel centres, away from
         // the edges: output x (0-based) sits at input 2x + 0.5.
         let mut r = Plane::new(1, 40, 0.0);

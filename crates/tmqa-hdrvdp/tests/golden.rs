@@ -1,6 +1,7 @@
 //! tmqa-hdrvdp against outputs of the reference HDR-VDP 2.2.2 MATLAB code run under GNU
 //! Octave (`tests/golden/values.json`; `tests/golden/README.md` has the command that made
-//! them): Q, P_det and P_map to 1e-3, and the errors for bad input.
+//! them): Q, P_det and P_map to 1e-3 (1e-6 with feature `octave-imresize`), and the errors
+//! for bad input.
 
 use serde_json::Value;
 use std::path::Path;
@@ -23,16 +24,24 @@ fn load(name: &str) -> image::RgbImage {
         .to_rgb8()
 }
 
-/// |ours - reference| within 1e-3 of the reference's magnitude (1e-6 absolute near zero).
+/// The tolerance: 1e-3 as shipped (MATLAB's imresize, which the Octave run lacks); built with
+/// Octave's imresize (feature `octave-imresize`) the crate must match the run to rounding.
+const TOL: f64 = if cfg!(feature = "octave-imresize") {
+    1e-6
+} else {
+    1e-3
+};
+
+/// |ours - reference| within TOL of the reference's magnitude (TOL * 1e-3 near zero).
 fn close(ours: f64, reference: f64) -> bool {
-    (ours - reference).abs() <= 1e-3 * reference.abs().max(1e-3)
+    (ours - reference).abs() <= TOL * reference.abs().max(1e-3)
 }
 
 #[test]
 fn agrees_with_the_reference_on_the_golden_pairs() {
     let g = golden();
     let pairs = g["pairs"].as_array().expect("pairs");
-    assert!(pairs.len() >= 3);
+    assert!(pairs.len() >= 5);
     for p in pairs {
         let name = p["name"].as_str().unwrap();
         let test = load(p["test"].as_str().unwrap());
@@ -75,7 +84,7 @@ fn agrees_with_the_reference_on_the_golden_pairs() {
             .zip(&ref_grid)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        assert!(worst <= 1e-3, "{name}: P_map differs by {worst}");
+        assert!(worst <= TOL, "{name}: P_map differs by {worst}");
     }
 }
 
