@@ -12,7 +12,7 @@ set -euo pipefail
 repo="$(cd "$(dirname "$0")/../.." && pwd)"
 shared="${TMQA_SHARED:-$repo/../shared}"
 out="$(mkdir -p "${1:-/work/panel-pairs}" && cd "${1:-/work/panel-pairs}" && pwd)"
-tmqa="$repo/target/release/tmqa"
+tmqa="${TMQA_BIN:-$repo/target/release/tmqa}"
 [ -x "$tmqa" ] || cargo build --release -p tmqa-cli --manifest-path "$repo/Cargo.toml"
 rm -f "$out/READY"
 # (lod qp qt ts tq) per stimulus: mild to severe, every parameter moving.
@@ -36,8 +36,8 @@ for dir in "$shared"/models/*/; do
     name="${model}_simpL${lod}_qp${qp}_qt${qt}_decompJPEG_${ts}x${ts}_Q${tq}"
     stim="$out/$model/$name"
     if [ ! -f "$stim.png" ]; then
-      "$tmqa" distort "$source" --lod "L$lod" --qp "$qp" --qt "$qt" --ts "$ts" --tq "$tq" \
-        --model "$model" -o "$stim" >/dev/null
+      "$tmqa" distort "$source" --lod "$lod" --qp "$qp" --qt "$qt" --ts "$ts" --tq "$tq" \
+        --name "$model" -o "$stim" >/dev/null
       "$tmqa" render "$(ls "$stim"/*.obj | head -n 1)" --reference "$source" -o "$stim.png" >/dev/null
     fi
     echo "$pair,$model,$name,$out/$model/reference.png,$stim.png,$source,$(ls "$stim"/*.obj | head -n 1)" >> "$out/pairs.csv.tmp"

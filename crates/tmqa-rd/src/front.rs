@@ -15,6 +15,9 @@ pub struct Point {
     pub score: f64,
     /// The predicted MOS (1..5 impairment scale).
     pub mos: f64,
+    /// The panel metrics asked for, by column name (`tmqa rd --metrics=LIST`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub metrics: Vec<(String, f64)>,
 }
 
 /// The indices of the points of `points` that no other point dominates (as small or
@@ -59,6 +62,7 @@ mod tests {
             bytes,
             score: 0.0,
             mos,
+            metrics: Vec::new(),
         }
     }
 

@@ -138,10 +138,14 @@ pub fn bd_report(
     })
 }
 
-/// The CSV of `points`: series, file, bytes, score, mos; a file name with a comma or quote
-/// is quoted.
+/// The CSV of `points`: series, file, bytes, score, mos, then the panel metrics' columns
+/// when they were asked for; a file name with a comma or quote is quoted.
 pub fn csv(points: &[Point]) -> String {
-    let mut text = String::from("series,file,bytes,score,mos\n");
+    let mut text = String::from("series,file,bytes,score,mos");
+    for (name, _) in points.first().map_or(&[][..], |p| &p.metrics) {
+        text += &format!(",{name}");
+    }
+    text.push('\n');
     for p in points {
         let file = if p.file.contains([',', '"', '\n']) {
             format!("\"{}\"", p.file.replace('"', "\"\""))
@@ -149,9 +153,13 @@ pub fn csv(points: &[Point]) -> String {
             p.file.clone()
         };
         text += &format!(
-            "{},{file},{},{:.6},{:.6}\n",
+            "{},{file},{},{:.6},{:.6}",
             p.series, p.bytes, p.score, p.mos
         );
+        for (_, value) in &p.metrics {
+            text += &format!(",{value}");
+        }
+        text.push('\n');
     }
     text
 }
@@ -175,6 +183,7 @@ mod tests {
             bytes,
             score: 0.1,
             mos,
+            metrics: Vec::new(),
         }
     }
 

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use rayon::prelude::*;
 use tmqa_mesh::{LoadOptions, Mesh};
 use tmqa_metric::{Metric, PatchRule, Timings};
+use tmqa_pipeline::panel::{self, PanelMetric};
 use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
 use tmqa_render::Renderer;
 
@@ -28,6 +29,8 @@ pub struct Scorer<'a> {
     pub renderer: &'a Renderer,
     pub views: ViewSet,
     pub rule: PatchRule,
+    /// Panel metrics computed beside the predicted MOS (`tmqa rd --metrics=LIST`).
+    pub panel: Vec<PanelMetric>,
 }
 
 impl Scorer<'_> {
@@ -71,6 +74,21 @@ impl Scorer<'_> {
                     false,
                     &mut Timings::default(),
                 )?;
+                let metrics = if self.panel.is_empty() {
+                    Vec::new()
+                } else {
+                    let panel = panel::score_stimulus(
+                        &self.panel,
+                        (source, &prepared.renders),
+                        (&mesh, &scored.renders),
+                        &prepared.cameras,
+                        false,
+                    )?;
+                    self.panel
+                        .iter()
+                        .map(|&m| (m.column().to_owned(), panel.value(m).unwrap_or(f64::NAN)))
+                        .collect()
+                };
                 progress();
                 let point = Point {
                     series: stimulus.series.clone(),
@@ -78,6 +96,7 @@ impl Scorer<'_> {
                     bytes,
                     score: scored.score,
                     mos: mapping.mos(scored.score),
+                    metrics,
                 };
                 Ok((point, mesh.source_files))
             })

@@ -26,6 +26,9 @@ pub enum Mapping {
     ModelMos,
     /// 1 + 4 x rank / (N - 1), oriented to agree with the pivot.
     Rank,
+    /// 1 + 4 x rank / (N - 1), oriented by the measure's own direction: the pivot's mapping
+    /// when it is not the scoring model's distance and no calibration is given.
+    DirectedRank { higher_is_better: bool },
 }
 
 impl Mapping {
@@ -42,6 +45,14 @@ impl Mapping {
                 "rank mapping onto 1..5 (no calibration given), oriented to agree with the pivot"
                     .into()
             }
+            Mapping::DirectedRank { higher_is_better } => format!(
+                "rank mapping onto 1..5 (no calibration given), {}",
+                if *higher_is_better {
+                    "higher is better"
+                } else {
+                    "higher is worse"
+                }
+            ),
         }
     }
 }
@@ -85,14 +96,21 @@ fn measure_column(table: &Table, measure: &str) -> Result<Vec<Option<f64>>, Form
         .collect())
 }
 
+/// The scores' column of the scoring model's distance, whose pseudo-MOS without a
+/// calibration is the model's own MOS mapping (the `mos` column).
+pub const MODEL_SCORE: &str = "score";
+
 /// Joins a manifest and its scores by stimulus; stimuli without both measures are left out.
 /// `calibrate`: a rated CSV with both measures and `mos` (1..5) to fit the logistics on.
+/// Without it a pivot other than [`MODEL_SCORE`] is mapped by its rank, which needs
+/// `pivot_higher_is_better`, the pivot's direction (known for the panel's metrics).
 pub fn load_plane(
     manifest: &Table,
     scores: &Table,
     pivot: &str,
     other: &str,
     calibrate: Option<&Table>,
+    pivot_higher_is_better: Option<bool>,
 ) -> Result<Plane, FormatError> {
     let (stimulus_m, model_m) = (manifest.column("stimulus")?, manifest.column("model")?);
     let parameter_columns: Vec<(String, usize)> = PARAMETERS
@@ -184,6 +202,16 @@ pub fn load_plane(
                 },
             )
         }
+        None if pivot != MODEL_SCORE => {
+            let Some(higher_is_better) = pivot_higher_is_better else {
+                return Err(scores.invalid(format!(
+                    "`{pivot}` is not a metric of known direction, so it has no pseudo-MOS without a calibration: give --calibrate RATED.csv with `{pivot}`, `{other}` and `mos`"
+                )));
+            };
+            rank_pivot(&mut candidates, higher_is_better);
+            rank_map(&mut candidates);
+            (Mapping::DirectedRank { higher_is_better }, Mapping::Rank)
+        }
         None => {
             if model_pseudo.iter().any(Option::is_none) {
                 return Err(scores.invalid(format!(
@@ -205,6 +233,22 @@ pub fn load_plane(
         pivot_mapping,
         other_mapping,
     })
+}
+
+/// The pivot's pseudo-MOS from its rank: 1 for the worst candidate, 5 for the best.
+fn rank_pivot(candidates: &mut [Candidate], higher_is_better: bool) {
+    let n = candidates.len();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        candidates[a]
+            .pivot
+            .total_cmp(&candidates[b].pivot)
+            .then(candidates[a].stimulus.cmp(&candidates[b].stimulus))
+    });
+    for (rank, &i) in order.iter().enumerate() {
+        let up = 1.0 + 4.0 * rank as f64 / (n - 1) as f64;
+        candidates[i].pseudo_mos = if higher_is_better { up } else { 6.0 - up };
+    }
 }
 
 fn rank_map(candidates: &mut [Candidate]) {
@@ -819,6 +863,7 @@ pub(crate) mod tests {
             "score",
             "ms_ssim",
             Some(&table(&rated)),
+            None,
         )
         .unwrap();
         assert_eq!(plane.candidates.len(), 40);
@@ -835,12 +880,52 @@ pub(crate) mod tests {
                 "{c:?}"
             );
         }
-        let without =
-            load_plane(&table(&manifest), &table(&scores), "score", "ms_ssim", None).unwrap_err();
+        let without = load_plane(
+            &table(&manifest),
+            &table(&scores),
+            "score",
+            "ms_ssim",
+            None,
+            None,
+        )
+        .unwrap_err();
         assert!(
             without.to_string().contains("give --calibrate"),
             "{without}"
         );
+        // A pivot of known direction (ms_ssim: higher is better) is rank-mapped: its best
+        // candidate gets 5, its worst 1, and the other measure agrees with it.
+        let ranked = load_plane(
+            &table(&manifest),
+            &table(&scores),
+            "ms_ssim",
+            "score",
+            None,
+            Some(true),
+        )
+        .unwrap();
+        assert_eq!(
+            ranked.pivot_mapping,
+            Mapping::DirectedRank {
+                higher_is_better: true
+            }
+        );
+        let best = ranked
+            .candidates
+            .iter()
+            .max_by(|a, b| a.pivot.total_cmp(&b.pivot))
+            .unwrap();
+        assert_eq!((best.pseudo_mos, best.pseudo_mos_other), (5.0, 5.0));
+        let unknown = load_plane(
+            &table(&manifest),
+            &table(&scores),
+            "ms_ssim",
+            "score",
+            None,
+            None,
+        )
+        .unwrap_err();
+        assert!(unknown.to_string().contains("known direction"), "{unknown}");
     }
 
     #[test]

@@ -11,6 +11,7 @@ use serde_json::json;
 use tmqa_distort::dataset::Source;
 use tmqa_metric::model::DEFAULT_MODEL;
 use tmqa_metric::{BackendChoice, Metric};
+use tmqa_pipeline::panel::PanelList;
 use tmqa_pipeline::stimulus::ViewSet;
 use tmqa_rd::bd::{Method, MIN_POINTS};
 use tmqa_rd::scoring::Scorer;
@@ -67,6 +68,10 @@ pub struct Args {
     /// Print JSON: the points, each series' Pareto front, the delta, the files written, timings
     #[arg(long)]
     json: bool,
+    /// Also compute these metrics of the comparison panel for every point (columns of rd.csv,
+    /// fields of the JSON points): psnr, ssim, ms-ssim, hdrvdp2, icid, cmdm, cmdm-visible
+    #[arg(long, value_name = "LIST")]
+    metrics: Option<PanelList>,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -194,6 +199,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         renderer: &renderer,
         views: args.views.map_or(ViewSet::Main, ViewSet::Around),
         rule: metric.patch_rule(None, false),
+        panel: args.metrics.clone().unwrap_or_default().0,
     };
     let scored = scorer
         .score(&source_mesh, &all, &|| bar.inc(1))

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+use tmqa_pipeline::panel::{Direction, PanelMetric};
 use tmqa_study::select::{balance, load_plane, plot_plane, select, write_selection, SelectOptions};
 use tmqa_study::table::Table;
 
@@ -12,10 +13,16 @@ use crate::exit::BadInput;
 #[derive(clap::Args)]
 #[command(
     after_help = "Each measure becomes a pseudo-MOS (1..5): with --calibrate, by a logistic fitted on the \
-rated CSV (the paper calibrated on another rated dataset); without it, the pivot by the scoring model's own MOS \
-mapping (the scores' mos column) and the other by its rank. The plane of the two is sampled regularly, uniformly \
-over the pivot's range; each sample point takes, of its nearest candidates, the one that keeps sources (equal \
-within 1) and every level of every parameter balanced.\n\nExample:\n  tmqa score --manifest data/manifest.csv --metrics\n  tmqa select --manifest data/manifest.csv --n 300 -o selection.csv   # + selection.png"
+rated CSV (the paper calibrated on another rated dataset); without it, a pivot `score` by the scoring model's own \
+MOS mapping (the scores' mos column), a pivot of the comparison panel (e.g. hdrvdp2) by its rank in its own \
+direction, and the other measure by its rank, oriented to agree with the pivot. The plane of the two is sampled \
+regularly, uniformly over the pivot's range; each sample point takes, of its nearest candidates, the one that \
+keeps sources (equal within 1) and every level of every parameter balanced.\n\nThe default pivot is `score`, the \
+scoring model's distance, because every `tmqa score --manifest` run has it and the default model maps it to a MOS \
+(no rated data needed). The paper's procedure (section 4.1) pivots on HDR-VDP-2 and pairs it with LPIPS, each \
+through a logistic fitted on a rated dataset:\n  tmqa score --manifest data/manifest.csv --model lpips-alex --metrics=hdrvdp2\n  \
+tmqa select --manifest data/manifest.csv --pivot hdrvdp2 --other score --calibrate rated.csv -o selection.csv\n\n\
+Example (defaults):\n  tmqa score --manifest data/manifest.csv --metrics\n  tmqa select --manifest data/manifest.csv --n 300 -o selection.csv   # + selection.png"
 )]
 pub struct Args {
     /// The `tmqa dataset` manifest
@@ -24,10 +31,10 @@ pub struct Args {
     /// Its scores (`tmqa score --manifest --metrics`); default: <manifest stem>_scores.csv beside it
     #[arg(long)]
     scores: Option<PathBuf>,
-    /// The pivot measure, a column of the scores file
-    #[arg(long, default_value = "score")]
+    /// The pivot measure, a column of the scores file (the paper's: hdrvdp2)
+    #[arg(long, default_value = tmqa_study::select::MODEL_SCORE)]
     pivot: String,
-    /// The second measure, a column of the scores file
+    /// The second measure, a column of the scores file (the paper's: LPIPS, the `score` of --model lpips-alex)
     #[arg(long, default_value = "ms_ssim")]
     other: String,
     /// A rated CSV with both measures' columns and `mos` (1..5) to fit the two logistics on
@@ -59,7 +66,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let manifest = Table::read(&args.manifest)?;
     let scores = Table::read(&scores_path)?;
     let rated = args.calibrate.as_deref().map(Table::read).transpose()?;
-    let plane = load_plane(&manifest, &scores, &args.pivot, &args.other, rated.as_ref())?;
+    // The panel's metrics have a known direction, so they can pivot without a calibration.
+    let pivot_higher_is_better = args
+        .pivot
+        .parse::<PanelMetric>()
+        .ok()
+        .map(|m| m.direction() == Direction::HigherIsBetter);
+    let plane = load_plane(
+        &manifest,
+        &scores,
+        &args.pivot,
+        &args.other,
+        rated.as_ref(),
+        pivot_higher_is_better,
+    )?;
     let options = SelectOptions {
         n: args.n,
         seed: args.seed,
