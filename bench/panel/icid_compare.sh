@@ -32,10 +32,11 @@ with open(sys.argv[3], "w") as f:
 EOF
 
 cargo build --release -q -p tmqa-metric --example panel_pairs --manifest-path "$repo/Cargo.toml"
-"$repo/target/release/examples/panel_pairs" icid "$out/list.csv" > "$out/ours.csv"
+RAYON_NUM_THREADS=1 /usr/bin/time -f "%U %S" -o "$out/ours.cpu" \
+  "$repo/target/release/examples/panel_pairs" icid "$out/list.csv" > "$out/ours.csv"
 
 octave_run() {
-  octave --no-gui --quiet "$repo/bench/panel/icid_octave.m" "$ICID_REF" "$out/list.csv" "$@" 2>&1 \
+  /usr/bin/time -f "%U %S" -o "${1%.csv}.cpu" octave --no-gui --quiet "$repo/bench/panel/icid_octave.m" "$ICID_REF" "$out/list.csv" "$@" 2>&1 \
     | grep -v 'X11 DISPLAY\|disabling GUI\|execution_exception' || true
 }
 octave_run "$out/octave.csv" "$repo/bench/panel/octave_matlab_compat"
@@ -44,18 +45,26 @@ octave_run "$out/octave.csv" "$repo/bench/panel/octave_matlab_compat"
 python3 - "$out" <<'EOF'
 import csv, os, statistics, sys
 out = sys.argv[1]
+def cpu(name):
+    user, sys_ = open(os.path.join(out, name)).read().split()[-2:]
+    return float(user) + float(sys_)
 def load(name):
     return {r["pair"]: (float(r["value"]), float(r["seconds"])) for r in csv.DictReader(open(os.path.join(out, name)))}
 ours = load("ours.csv")
 t_ours = statistics.mean(s for _, s in ours.values())
-print(f"{'reference':<34} {'pairs':>5} {'max rel diff':>12} {'median rel':>10} {'ours s/pair':>11} {'ref s/pair':>10} {'ratio':>6}")
+c_ours = cpu("ours.cpu") / len(ours)
+print(f"{'reference':<34} {'pairs':>5} {'max rel diff':>12} {'median rel':>10}"
+      f" {'wall s/pair ours':>16} {'ref':>6} {'CPU s/pair ours':>15} {'ref':>6}")
 for name, label in [("octave.csv", "iCID.m, Octave, MATLAB semantics"), ("octave_raw.csv", "iCID.m, Octave as is")]:
     if not os.path.exists(os.path.join(out, name)):
         continue
     ref = load(name)
     rel = [abs(ours[p][0] - v) / abs(v) for p, (v, _) in ref.items()]
     t_ref = statistics.mean(s for _, s in ref.values())
-    print(f"{label:<34} {len(rel):>5} {max(rel):>12.2e} {statistics.median(rel):>10.2e} {t_ours:>11.4f} {t_ref:>10.3f} {t_ref / t_ours:>5.0f}x")
+    c_ref = cpu(name.replace(".csv", ".cpu")) / len(ref)
+    print(f"{label:<34} {len(rel):>5} {max(rel):>12.2e} {statistics.median(rel):>10.2e}"
+          f" {t_ours:>16.3f} {t_ref:>6.2f} {c_ours:>15.3f} {c_ref:>6.2f}")
 vals = [v for v, _ in ours.values()]
+print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
 print(f"iCID over the pairs: min {min(vals):.4g}, median {statistics.median(vals):.4g}, max {max(vals):.4g}")
 EOF

@@ -35,7 +35,8 @@ def save(name, ref, dist, options=""):
     cases.append((name, name, options))
 
 # Crops of two real pairs (a mild and a severe stimulus), 160 x 128 around the image centre.
-for name, row in (("render_mild", rows[0]), ("render_severe", rows[4 % len(rows)])):
+# First stimulus of the first model, fifth of the fifth (the models' order of pairs.csv).
+for name, row in (("render_mild", rows[0]), ("render_severe", rows[min(28, len(rows) - 1)])):
     ref = np.asarray(Image.open(row["reference_png"]).convert("RGB"))
     dist = np.asarray(Image.open(row["distorted_png"]).convert("RGB"))
     y0, x0 = ref.shape[0] // 2 - 64, ref.shape[1] // 2 - 80
