@@ -43,6 +43,8 @@ enum Command {
     Study(commands::study::Args),
     /// Rate-quality curves of a source's stimuli (built-in grid or your encoders' files), Pareto fronts, Bjontegaard delta
     Rd(commands::rd::Args),
+    /// What matters in a scored table (paper section 6): ANOVA of the parameters, boxplots, interactions, content influence
+    Analyze(commands::analyze::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -74,6 +76,7 @@ fn main() -> std::process::ExitCode {
         Command::Mos(args) => commands::mos::run(args),
         Command::Study(args) => commands::study::run(args),
         Command::Rd(args) => commands::rd::run(args),
+        Command::Analyze(args) => commands::analyze::run(args),
     };
     exit::report(result)
 }

@@ -1,3 +1,4 @@
+pub mod analyze;
 pub mod characterize;
 pub mod common;
 pub mod dataset;
