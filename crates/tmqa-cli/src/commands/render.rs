@@ -9,10 +9,10 @@ use serde::Serialize;
 use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
 use tmqa_conditions::viewing::{CONDITIONS, VIDEO_BITRATE_KBPS, VIDEO_FPS, VIEW_INDEPENDENT_VIEWS};
 use tmqa_render::{
-    render_turntable, Camera, Conditions, Mode, Normalization, Renderer, VideoEncoder, View,
+    render_turntable, Camera, Conditions, Lighting, Mode, Normalization, VideoEncoder, View,
 };
 
-use super::common::{load_mesh, with_suffix, write_png};
+use super::common::{load_mesh, with_suffix, write_png, LightingArgs};
 use super::outputs::Inputs;
 use crate::exit::Usage;
 
@@ -64,6 +64,8 @@ pub struct Args {
     /// Render materials whose texture file is missing with their Kd colour instead of failing
     #[arg(long)]
     pub missing_texture_kd: bool,
+    #[command(flatten)]
+    pub lighting: LightingArgs,
 }
 
 /// The largest render side: the renderer asks for the device's own 2D texture limit, which is
@@ -100,6 +102,10 @@ struct Sidecar<'a> {
     height: u32,
     normalization: Normalization,
     conditions: Conditions,
+    /// Only when not the canonical conditions (docs/lighting.md), so that a canonical
+    /// render's sidecar is the one it always was.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lighting: Option<Lighting>,
     device: &'a tmqa_render::AdapterInfo,
     triangles: usize,
     frames: Vec<Frame>,
@@ -126,6 +132,7 @@ struct Frame {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let lighting = args.lighting.record()?;
     let mut timings = Timings::default();
     let clock = Instant::now();
     let mesh = load_mesh(&args.mesh, args.missing_texture_kd)?;
@@ -143,7 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     timings.load_s = clock.elapsed().as_secs_f64();
     let sidecar_path = with_suffix(&args.output, "", "json");
     let clock = Instant::now();
-    let renderer = Renderer::with_samples(args.msaa)?;
+    let renderer = args.lighting.renderer(args.msaa)?;
     timings.device_s = clock.elapsed().as_secs_f64();
     let clock = Instant::now();
     let gpu_mesh = renderer.upload(&mesh)?;
@@ -232,6 +239,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         height: args.height,
         normalization,
         conditions: renderer.conditions(),
+        lighting,
         device: renderer.adapter_info(),
         triangles: gpu_mesh.triangle_count,
         frames,
