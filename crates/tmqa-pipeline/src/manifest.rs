@@ -25,6 +25,7 @@ use tmqa_metric::contract::MEASURE_NAMES;
 use tmqa_metric::score::{Metric, PatchRule, Timings};
 
 use crate::error::{PipelineError, Result};
+use crate::panel::{self, PanelMetric};
 use crate::stimulus::{cameras, PreparedReference, ViewSet};
 
 /// A kept render, written atomically with fast PNG compression (thousands are written).
@@ -73,6 +74,8 @@ pub struct Options {
     pub rule: PatchRule,
     /// Also the baselines and whole-render measures of every view.
     pub with_measures: bool,
+    /// The panel metrics to add, each a column before `metric` (none: today's columns).
+    pub panel: Vec<PanelMetric>,
     /// Off only to measure what caching saves: every stimulus re-renders its reference and
     /// recomputes its features.
     pub cache_references: bool,
@@ -96,13 +99,33 @@ pub struct Summary {
 
 /// Columns of the results file: the distance, each view's distance and patch score, the
 /// predicted MOS (when the model maps to one), the baselines, each measure per view
-/// (`;`-separated), and the metric that made the row.
-fn result_header() -> String {
-    let measures: Vec<&str> = MEASURE_NAMES.to_vec();
+/// (`;`-separated), the panel metrics asked for (their means over views), and the metric
+/// that made the row.
+fn result_header(panel: &[PanelMetric]) -> String {
+    let columns: Vec<&str> = MEASURE_NAMES
+        .iter()
+        .copied()
+        .chain(panel_columns(panel).map(PanelMetric::column))
+        .collect();
     format!(
         "stimulus,model,score,view_scores,patches,mos,psnr,ssim,ms_ssim,{},metric",
-        measures.join(",")
+        columns.join(",")
     )
+}
+
+/// The panel metrics with a column of their own: the baselines have theirs already.
+fn panel_columns(panel: &[PanelMetric]) -> impl Iterator<Item = PanelMetric> + '_ {
+    panel.iter().copied().filter(|m| !m.is_baseline())
+}
+
+/// What the `metric` column says made a row: the model, and the panel metrics with a column
+/// (so that a rerun with other metrics does not mix rows of different columns).
+fn metric_id(metric: &Metric, panel: &[PanelMetric]) -> String {
+    let mut id = format!("{} {}", metric.model.name, metric.model.version);
+    for m in panel_columns(panel) {
+        id.push_str(&format!(" +{m}"));
+    }
+    id
 }
 
 /// Where the results of `shard` of `manifest` are written.
@@ -246,9 +269,14 @@ fn done_rows(results: &Path, metric_id: &str) -> Result<Vec<String>> {
 
 /// The results table: the rows of `entries` in manifest order, then the kept rows of
 /// stimuli not among them, in their earlier order.
-fn results_text(entries: &[Entry], rows: &HashMap<String, String>, kept: &[String]) -> String {
+fn results_text(
+    entries: &[Entry],
+    rows: &HashMap<String, String>,
+    kept: &[String],
+    panel: &[PanelMetric],
+) -> String {
     let ours: HashSet<&str> = entries.iter().map(|e| e.stimulus.as_str()).collect();
-    let mut text = format!("{}\n", result_header());
+    let mut text = format!("{}\n", result_header(panel));
     let others = kept.iter().filter(|row| !ours.contains(row_stimulus(row)));
     for row in entries
         .iter()
@@ -319,7 +347,12 @@ pub fn score_manifest(
             ));
         }
     }
-    let metric_id = format!("{} {}", metric.model.name, metric.model.version);
+    let mut metric_id = metric_id(metric, &options.panel);
+    // Scores made under other lighting (docs/lighting.md) are never resumed or merged as
+    // canonical ones: the conditions are part of what made the row.
+    if let Some(lighting) = renderer.lighting().tag() {
+        metric_id = format!("{metric_id} {lighting}");
+    }
     let kept = done_rows(&results, &metric_id)?;
     let ours: HashSet<&str> = entries.iter().map(|e| e.stimulus.as_str()).collect();
     let rows: HashMap<String, String> = kept
@@ -336,8 +369,11 @@ pub fn score_manifest(
     let timings = Mutex::new(Timings::default());
 
     let write = |rows: &HashMap<String, String>| -> Result<()> {
-        atomic_write_bytes(&results, results_text(entries, rows, &kept).as_bytes())
-            .map_err(file_error(&results))
+        atomic_write_bytes(
+            &results,
+            results_text(entries, rows, &kept, &options.panel).as_bytes(),
+        )
+        .map_err(file_error(&results))
     };
 
     let models: std::collections::BTreeSet<&str> =
@@ -408,6 +444,16 @@ pub fn score_manifest(
                     .as_ref()
                     .map(|b| b.iter().filter_map(pick).sum::<f64>() / b.len() as f64)
             };
+            let panel = match options.panel.as_slice() {
+                [] => None,
+                list => Some(panel::score_stimulus(
+                    list,
+                    (&reference, &prepared.renders),
+                    (&stimulus, &score.renders),
+                    &prepared.cameras,
+                    false,
+                )?),
+            };
             let measures: Vec<String> = (0..MEASURE_NAMES.len())
                 .map(|i| match &score.measures {
                     Some(views) => views
@@ -417,6 +463,14 @@ pub fn score_manifest(
                         .join(";"),
                     None => String::new(),
                 })
+                // Shortest round-trip digits: CMDM's values are small and HDR-VDP-2's Q is
+                // compared with its reference to 1e-3 relative.
+                .chain(panel_columns(&options.panel).map(|m| {
+                    panel
+                        .as_ref()
+                        .and_then(|p| p.value(m))
+                        .map_or(String::new(), |v| v.to_string())
+                }))
                 .collect();
             let line = format!(
                 "{},{},{:.6},{},{},{},{},{},{},{},{}",

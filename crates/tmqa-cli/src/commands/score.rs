@@ -8,8 +8,8 @@ use clap::Args as ClapArgs;
 use serde_json::json;
 use tmqa_conditions::contract::{MASK_THRESHOLD, MIN_COVERAGE};
 use tmqa_conditions::viewing::{
-    AUTO_VIEW_PITCHES_DEGREES, AUTO_VIEW_YAWS, MAIN_VIEW_PITCH_DEGREES, MAIN_VIEW_YAW_DEGREES,
-    VIEW_INDEPENDENT_VIEWS,
+    AUTO_VIEW_PITCHES_DEGREES, AUTO_VIEW_YAWS, CONDITIONS, MAIN_VIEW_PITCH_DEGREES,
+    MAIN_VIEW_YAW_DEGREES, VIEW_INDEPENDENT_VIEWS,
 };
 use tmqa_distort::dataset::Shard;
 use tmqa_metric::baselines::{self, Baselines};
@@ -18,10 +18,10 @@ use tmqa_metric::model::{impairment_label, DEFAULT_MODEL, EMBEDDED};
 use tmqa_metric::patches::ObjectMask;
 use tmqa_metric::{heatmap, BackendChoice, Metric, ReferenceView, Timings, ViewScore};
 use tmqa_pipeline::manifest;
+use tmqa_pipeline::panel::{self, PanelList, PanelMetric, PanelScores};
 use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
-use tmqa_render::Renderer;
 
-use crate::commands::common::{load_mesh, write_png};
+use crate::commands::common::{load_mesh, write_png, LightingArgs};
 use crate::commands::dataset::scheduler_shard;
 use crate::commands::outputs::Inputs;
 use crate::commands::progress;
@@ -55,9 +55,20 @@ pub struct Args {
     /// Print JSON: score (the distance), mos, mos_label, model, per-view scores, measures and patches, baselines, timings
     #[arg(long)]
     json: bool,
-    /// Also compute PSNR, SSIM and MS-SSIM on the same renders
-    #[arg(long)]
-    metrics: bool,
+    /// Also compute PSNR, SSIM and MS-SSIM (and the whole-render measures) on the same renders;
+    /// --metrics=LIST adds the named metrics of the comparison panel too: psnr, ssim, ms-ssim,
+    /// hdrvdp2, icid, cmdm, cmdm-visible (docs/metrics.md)
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "", value_name = "LIST", value_parser = metrics_list)]
+    metrics: Option<PanelList>,
+    /// With --metrics=LIST: write the metrics' maps into this folder (HDR-VDP-2's probability of
+    /// detection per view as PNG, CMDM's per-vertex values as CSV)
+    #[arg(
+        long,
+        value_name = "DIR",
+        requires = "metrics",
+        conflicts_with = "manifest"
+    )]
+    metric_maps: Option<PathBuf>,
     /// Write the per-patch scores over the (main view's) stimulus render to this PNG
     #[arg(long, value_name = "OUT.png")]
     heatmap: Option<PathBuf>,
@@ -81,12 +92,23 @@ pub struct Args {
     /// Re-render each reference for every stimulus (to measure what caching saves)
     #[arg(long, hide = true, requires = "manifest")]
     no_reference_cache: bool,
+    #[command(flatten)]
+    lighting: LightingArgs,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum ViewChoice {
     Main,
     Auto,
+}
+
+/// `--metrics` alone is the baselines (an empty list); `--metrics=LIST` names panel metrics.
+fn metrics_list(value: &str) -> Result<PanelList, String> {
+    if value.is_empty() {
+        Ok(PanelList::default())
+    } else {
+        value.parse()
+    }
 }
 
 fn fraction(value: &str) -> Result<f64, String> {
@@ -119,6 +141,11 @@ pub fn model_name(value: &str) -> Result<String, String> {
 }
 
 impl Args {
+    /// The panel metrics named by `--metrics=LIST` (none for a bare `--metrics`).
+    fn panel(&self) -> &[PanelMetric] {
+        self.metrics.as_ref().map_or(&[], |list| &list.0)
+    }
+
     fn view_set(&self) -> ViewSet {
         match (self.views, self.view) {
             (Some(n), _) => ViewSet::Around(n),
@@ -134,7 +161,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let setup = Instant::now();
     match (&args.manifest, args.inputs.as_slice()) {
         (Some(path), _) => score_manifest(&load_metric(&args)?, path, &args),
+        (None, [_, _]) if args.images && args.panel().iter().any(|m| m.needs_meshes()) => {
+            let metric = args.panel().iter().find(|m| m.needs_meshes()).unwrap();
+            Err(anyhow::anyhow!(
+                "{metric} compares meshes, not images: score the meshes instead of --images"
+            )
+            .context(Usage))
+        }
         (None, [reference, distorted]) if args.images => {
+            args.lighting
+                .refuse("--images scores the images given, it renders nothing")?;
             let inputs = Inputs::new(
                 [reference, distorted]
                     .into_iter()
@@ -226,10 +262,10 @@ fn score_images(
     };
     let load_s = load.elapsed().as_secs_f64();
     let mut timings = Timings::default();
-    let rule = metric.patch_rule(args.min_coverage, args.metrics);
+    let rule = metric.patch_rule(args.min_coverage, args.metrics.is_some());
     let view = ReferenceView::new(metric, &reference_image, &mask, rule, &mut timings)?;
     let scored = view.score(metric, &distorted_image, &mut timings)?;
-    let need_measures = args.metrics || metric.fusion.is_some();
+    let need_measures = args.metrics.is_some() || metric.fusion.is_some();
     let baselines =
         need_measures.then(|| vec![baselines::baselines(&reference_image, &distorted_image)]);
     // Without meshes there is no stimulus mask: the reference's stands in, so the silhouette
@@ -238,11 +274,21 @@ fn score_images(
         .as_ref()
         .map(|b| vec![Measures::new(&scored, &b[0], &mask, &mask)]);
     let distances = metric.view_distances(std::slice::from_ref(&scored), measures.as_deref())?;
+    let panel = match args.panel() {
+        [] => None,
+        list => Some(panel::score_images(
+            list,
+            &reference_image,
+            &distorted_image,
+            args.metric_maps.is_some(),
+        )?),
+    };
     let scored = Scored {
         distances,
         views: vec![scored],
         baselines,
         measures,
+        panel,
     };
     report(
         metric,
@@ -265,7 +311,8 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
     let (setup_s, started, [reference_load, distorted_load]) = std::thread::scope(|s| {
         let loads = [reference, distorted].map(|path| s.spawn(move || timed_load(path)));
         let setup = Instant::now();
-        let started = load_metric(args).and_then(|metric| Ok((metric, Renderer::new()?)));
+        let started = load_metric(args)
+            .and_then(|metric| Ok((metric, args.lighting.renderer(CONDITIONS.msaa_samples)?)));
         let setup_s = setup.elapsed().as_secs_f64();
         (
             setup_s,
@@ -283,7 +330,7 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
     let load_s = reference_s.max(distorted_s);
     let mut timings = Timings::default();
     let cameras = cameras(&renderer, &reference_mesh, args.view_set(), &mut timings)?;
-    let rule = metric.patch_rule(args.min_coverage, args.metrics);
+    let rule = metric.patch_rule(args.min_coverage, args.metrics.is_some());
     let prepared = PreparedReference::new(
         &metric,
         &renderer,
@@ -296,15 +343,26 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
         &metric,
         &renderer,
         &distorted_mesh,
-        args.metrics,
+        args.metrics.is_some(),
         &mut timings,
     )?;
     let views_json = json!(prepared.cameras.iter().map(|c| c.view).collect::<Vec<_>>());
+    let panel = match args.panel() {
+        [] => None,
+        list => Some(panel::score_stimulus(
+            list,
+            (&reference_mesh, &prepared.renders),
+            (&distorted_mesh, &s.renders),
+            &prepared.cameras,
+            args.metric_maps.is_some(),
+        )?),
+    };
     let scored = Scored {
         distances: s.distances,
         views: s.views,
         baselines: s.baselines,
         measures: s.measures,
+        panel,
     };
     report(
         &metric,
@@ -322,6 +380,8 @@ struct Scored {
     views: Vec<ViewScore>,
     baselines: Option<Vec<Baselines>>,
     measures: Option<Vec<Measures>>,
+    /// The panel metrics `--metrics=LIST` named.
+    panel: Option<PanelScores>,
 }
 
 fn report(
@@ -339,6 +399,10 @@ fn report(
     if let Some(out) = &args.heatmap {
         write_png(out, &heatmap::draw(&renders[0], &views[0], mos))?;
     }
+    let maps = match (&args.metric_maps, &scored.panel) {
+        (Some(dir), Some(panel)) => write_metric_maps(dir, panel, &renders[0])?,
+        _ => Vec::new(),
+    };
     let cameras = times.get_mut("cameras").map(serde_json::Value::take);
     if let Some(map) = times.as_object_mut() {
         map.remove("cameras");
@@ -378,6 +442,14 @@ fn report(
             "baselines": scored.baselines,
             "timings": times,
         });
+        let mut out = out;
+        if let Some(lighting) = args.lighting.record()? {
+            out["lighting"] = json!(lighting);
+        }
+        if let Some(panel) = &scored.panel {
+            out["panel"] = json!(panel.scores);
+            out["metric_maps"] = json!(maps);
+        }
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
@@ -411,7 +483,53 @@ fn report(
             b.psnr, b.ssim
         );
     }
+    for s in scored.panel.iter().flat_map(|p| &p.scores) {
+        let direction = match s.metric.direction {
+            panel::Direction::HigherIsBetter => "higher is better",
+            panel::Direction::HigherIsWorse => "higher is worse",
+        };
+        println!(
+            "{:<13}{:.6} ({direction}; {})",
+            s.metric.name, s.value, s.metric.version
+        );
+    }
+    for path in &maps {
+        println!("map   {}", path.display());
+    }
     Ok(())
+}
+
+/// Writes the panel's maps into `dir`: each view's HDR-VDP-2 probability of detection as a
+/// grey PNG (white = certainly seen) of the render's size, and each CMDM variant's
+/// per-vertex values of the reference's vertices as a CSV.
+fn write_metric_maps(
+    dir: &Path,
+    panel: &PanelScores,
+    render: &image::RgbImage,
+) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+    let mut written = Vec::new();
+    for (k, map) in panel.detection_maps.iter().enumerate() {
+        let path = dir.join(format!("hdrvdp2_pmap_v{k}.png"));
+        let gray = image::GrayImage::from_fn(render.width(), render.height(), |x, y| {
+            let p = map[(y * render.width() + x) as usize];
+            image::Luma([(p.clamp(0.0, 1.0) * 255.0).round() as u8])
+        });
+        write_png(&path, &image::DynamicImage::ImageLuma8(gray).to_rgb8())?;
+        written.push(path);
+    }
+    for (metric, values) in &panel.vertex_maps {
+        let path = dir.join(format!("{}_vertices.csv", metric.column()));
+        let mut text = format!("vertex,{}\n", metric.column());
+        for (i, v) in values.iter().enumerate() {
+            text.push_str(&format!("{i},{v:.6}\n"));
+        }
+        tmqa_mesh::atomic_write_bytes(&path, text.as_bytes())
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        written.push(path);
+    }
+    Ok(written)
 }
 
 fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<()> {
@@ -427,12 +545,13 @@ fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<(
             other => other?,
         }
     }
-    let renderer = Renderer::new()?;
+    let renderer = args.lighting.renderer(CONDITIONS.msaa_samples)?;
     let bar = progress::bar(0, "scoring");
     let options = manifest::Options {
         views: args.view_set(),
-        rule: metric.patch_rule(args.min_coverage, args.metrics),
-        with_measures: args.metrics,
+        rule: metric.patch_rule(args.min_coverage, args.metrics.is_some()),
+        with_measures: args.metrics.is_some(),
+        panel: args.panel().to_vec(),
         cache_references: !args.no_reference_cache,
         save_renders: args.save_renders.clone(),
         shard,
@@ -445,12 +564,11 @@ fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<(
     bar.finish_and_clear();
     let wall_s = start.elapsed().as_secs_f64();
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(
-                &json!({"summary": summary, "wall_s": wall_s, "model": metric.model, "backend": metric.backend_name()})
-            )?
-        );
+        let mut out = json!({"summary": summary, "wall_s": wall_s, "model": metric.model, "backend": metric.backend_name()});
+        if let Some(lighting) = args.lighting.record()? {
+            out["lighting"] = json!(lighting);
+        }
+        println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!(
             "scored {} stimuli ({} already done) in {wall_s:.1} s with {} {} on {}: {}",
