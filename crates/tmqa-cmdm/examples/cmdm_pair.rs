@@ -4,7 +4,11 @@
 //! computes CMDM, writes its per-vertex maps in the OFF's vertex order, and prints one JSON
 //! line with the scores and the time.
 //!
-//! `cargo run --release -p tmqa-cmdm --example cmdm_pair -- REF DIST OUT_PREFIX`
+//! `cargo run --release -p tmqa-cmdm --example cmdm_pair -- REF DIST OUT_PREFIX [--manifold]`
+//!
+//! `--manifold` first drops the triangles MEPP2 would have to copy vertices for
+//! (`tmqa_cmdm::manifold_triangles`), from both meshes, so both sides score the same clean
+//! meshes (MEPP2 crashes on some meshes whose extra faces it cannot build at all).
 
 use std::io::Write;
 use std::path::Path;
@@ -56,12 +60,21 @@ fn write_map(map: &[f64], mesh: &Mesh, path: &Path) -> std::io::Result<()> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    let (manifold, args): (Vec<&String>, Vec<&String>) =
+        args.iter().partition(|a| *a == "--manifold");
     let [reference, distorted, prefix] = args.as_slice() else {
-        return Err("usage: cmdm_pair REFERENCE DISTORTED OUT_PREFIX".into());
+        return Err("usage: cmdm_pair REFERENCE DISTORTED OUT_PREFIX [--manifold]".into());
     };
     let t0 = Instant::now();
-    let r = load_mesh(Path::new(reference), LoadOptions::default())?;
-    let d = load_mesh(Path::new(distorted), LoadOptions::default())?;
+    let mut r = load_mesh(Path::new(reference.as_str()), LoadOptions::default())?;
+    let mut d = load_mesh(Path::new(distorted.as_str()), LoadOptions::default())?;
+    if !manifold.is_empty() {
+        for m in [&mut r, &mut d] {
+            let keep = tmqa_cmdm::manifold_triangles(m);
+            let mut k = keep.iter();
+            m.triangles.retain(|_| *k.next().unwrap_or(&false));
+        }
+    }
     let load_s = t0.elapsed().as_secs_f64();
     write_off(&r, Path::new(&format!("{prefix}.reference.off")))?;
     write_off(&d, Path::new(&format!("{prefix}.distorted.off")))?;

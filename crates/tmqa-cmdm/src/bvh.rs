@@ -282,20 +282,11 @@ mod tests {
     #[test]
     fn closest_point_in_each_region() {
         let t = [DVec3::ZERO, DVec3::X, DVec3::Y];
-        assert_eq!(
-            closest_on_triangle(DVec3::new(0.2, 0.2, 1.0), &t),
-            DVec3::new(0.2, 0.2, 0.0)
-        );
-        assert_eq!(
-            closest_on_triangle(DVec3::new(-1.0, -1.0, 0.0), &t),
-            DVec3::ZERO
-        );
-        assert_eq!(
-            closest_on_triangle(DVec3::new(0.5, -1.0, 0.0), &t),
-            DVec3::new(0.5, 0.0, 0.0)
-        );
-        let q = closest_on_triangle(DVec3::new(1.0, 1.0, 0.0), &t);
-        assert!((q - DVec3::new(0.5, 0.5, 0.0)).length() < 1e-15);
+        let near = |p: DVec3, want: DVec3| (closest_on_triangle(p, &t) - want).length() < 1e-15;
+        assert!(near(DVec3::new(0.2, 0.2, 1.0), DVec3::new(0.2, 0.2, 0.0)));
+        assert!(near(DVec3::new(-1.0, -1.0, 0.0), DVec3::ZERO));
+        assert!(near(DVec3::new(0.5, -1.0, 0.0), DVec3::new(0.5, 0.0, 0.0)));
+        assert!(near(DVec3::new(1.0, 1.0, 0.0), DVec3::new(0.5, 0.5, 0.0)));
     }
 
     #[test]

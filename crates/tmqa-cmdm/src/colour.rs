@@ -274,18 +274,19 @@ mod tests {
 
     #[test]
     fn cielab_of_known_colours() {
-        // White is L = 100, a = b = 0 with the white point MEPP2 uses (to its coefficients'
-        // precision); sRGB red is about (53.24, 80.09, 67.20).
+        // White is L = 100, a = b = 0 to the precision of MEPP2's matrix and white point
+        // (it gives 99.9983, 0.0101, -0.0166); sRGB red is the textbook (53.24, 80.09, 67.20)
+        // to 0.05 (MATLAB's white point moves it by 0.03).
         let white = srgb_to_lab([1.0, 1.0, 1.0]);
         assert!(
-            (white[0] - 100.0).abs() < 1e-3 && white[1].abs() < 0.01 && white[2].abs() < 0.01,
+            (white[0] - 100.0).abs() < 0.01 && white[1].abs() < 0.02 && white[2].abs() < 0.02,
             "{white:?}"
         );
         let red = srgb_to_lab([1.0, 0.0, 0.0]);
         assert!(
-            (red[0] - 53.24).abs() < 0.01
-                && (red[1] - 80.09).abs() < 0.02
-                && (red[2] - 67.20).abs() < 0.02,
+            (red[0] - 53.24).abs() < 0.05
+                && (red[1] - 80.09).abs() < 0.05
+                && (red[2] - 67.20).abs() < 0.05,
             "{red:?}"
         );
         assert_eq!(srgb_to_lab([0.0, 0.0, 0.0]), [0.0, 0.0, 0.0]);

@@ -270,6 +270,15 @@ impl Pair {
     }
 }
 
+/// One flag per triangle of `mesh`: whether MEPP2's mesh building takes it as it is, in
+/// order; the others make an edge or a vertex non-manifold (or repeat a corner), and MEPP2
+/// copies vertices to fit them (counted in [`Cmdm::copied_vertices`]). Keeping only the
+/// flagged triangles gives a mesh both implementations read without copies.
+pub fn manifold_triangles(mesh: &Mesh) -> Vec<bool> {
+    let triangles: Vec<[u32; 3]> = mesh.triangles.iter().map(|t| t.position).collect();
+    surface::faces_taken_as_they_are(mesh.positions.len(), &triangles)
+}
+
 /// Checks a mesh and builds MEPP2's surface of it.
 fn prepare(mesh: &Mesh, name: &'static str) -> Result<Surface, Error> {
     if mesh.triangles.is_empty() {

@@ -79,6 +79,28 @@ impl Builder {
     }
 }
 
+/// Which of `triangles` (over `vertices` vertices) MEPP2's mesh building takes as they are,
+/// in order, without copying a vertex: the rest are the faces that make an edge or a vertex
+/// non-manifold (or repeat a corner).
+pub(crate) fn faces_taken_as_they_are(vertices: usize, triangles: &[[u32; 3]]) -> Vec<bool> {
+    let mut b = Builder {
+        directed: HashMap::with_capacity(triangles.len() * 3),
+        neighbours: vec![Vec::new(); vertices],
+    };
+    let mut added = 0;
+    triangles
+        .iter()
+        .map(|&f| {
+            let ok = b.can_add(f);
+            if ok {
+                b.add(f, added);
+                added += 1;
+            }
+            ok
+        })
+        .collect()
+}
+
 impl Surface {
     /// `positions`/`colours` of the input vertices and its triangles (input indices).
     /// Vertices no triangle uses are left out (MEPP2 cannot walk around them); `origin`
