@@ -9,7 +9,7 @@ use std::time::Instant;
 fn main() {
     let mut args = std::env::args().skip(1);
     let (Some(metric), Some(csv)) = (args.next(), args.next()) else {
-        eprintln!("usage: panel_pairs METRIC PAIRS.csv [LIMIT]   (METRIC: icid)");
+        eprintln!("usage: panel_pairs METRIC PAIRS.csv [LIMIT]   (METRIC: icid, gmsd, vif)");
         std::process::exit(2);
     };
     let limit: usize = args
@@ -37,6 +37,8 @@ fn main() {
         let start = Instant::now();
         let value = match metric.as_str() {
             "icid" => tmqa_metric::icid::icid(&r, &d),
+            "gmsd" => tmqa_metric::gmsd::gmsd(&r, &d),
+            "vif" => tmqa_metric::vif::vif_p(&r, &d),
             other => panic!("unknown metric {other}"),
         }
         .unwrap_or_else(|e| panic!("pair {}: {e}", f[c_pair]));

@@ -6,7 +6,7 @@
 //! per-patch distances into a score ([`score`]); a model may add a third graph that fuses the patch distance with
 //! whole-render measures ([`measures`]) into the view's distance, and a mapping from the
 //! distance to a predicted MOS. It also holds the image baselines (PSNR, SSIM, MS-SSIM) and
-//! the paper's colour-image difference iCID ([`icid`]), the
+//! the paper's colour-image difference iCID ([`icid`]), GMSD ([`gmsd`]), VIFp ([`vif`]), the
 //! spatial information and visual attention complexity measures. Rendering meshes and
 //! scoring them end to end is `tmqa-pipeline`'s job.
 //! The embedded models ([`model::EMBEDDED`]) were trained by `python/train` on the TMQA
@@ -26,6 +26,7 @@ pub use tmqa_conditions::contract;
 mod error;
 pub mod features;
 mod fusion;
+pub mod gmsd;
 pub mod heatmap;
 pub mod icid;
 pub mod measures;
@@ -33,6 +34,7 @@ pub mod model;
 pub mod patches;
 pub mod score;
 pub mod spatial;
+pub mod vif;
 
 pub use backend::BackendChoice;
 pub use error::{MetricError, Result};
