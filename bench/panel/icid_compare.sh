@@ -33,7 +33,7 @@ EOF
 
 cargo build --release -q -p tmqa-metric --example panel_pairs --manifest-path "$repo/Cargo.toml"
 RAYON_NUM_THREADS=1 /usr/bin/time -f "%U %S" -o "$out/ours.cpu" \
-  "$repo/target/release/examples/panel_pairs" icid "$out/list.csv" > "$out/ours.csv"
+  "${CARGO_TARGET_DIR:-$repo/target}/release/examples/panel_pairs" icid "$out/list.csv" > "$out/ours.csv"
 
 octave_run() {
   /usr/bin/time -f "%U %S" -o "${1%.csv}.cpu" octave --no-gui --quiet "$repo/bench/panel/icid_octave.m" "$ICID_REF" "$out/list.csv" "$@" 2>&1 \
