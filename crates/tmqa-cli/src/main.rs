@@ -43,6 +43,8 @@ enum Command {
     Study(commands::study::Args),
     /// Rate-quality curves of a source's stimuli (built-in grid or your encoders' files), Pareto fronts, Bjontegaard delta
     Rd(commands::rd::Args),
+    /// How well each metric of a scores table predicts MOS, per fold: PLCC, SROCC, KROCC, RMSE, Krasula AUCs, figures
+    Evaluate(commands::evaluate::Args),
     /// What matters in a scored table (paper section 6): ANOVA of the parameters, boxplots, interactions, content influence
     Analyze(commands::analyze::Args),
 }
@@ -76,6 +78,7 @@ fn main() -> std::process::ExitCode {
         Command::Mos(args) => commands::mos::run(args),
         Command::Study(args) => commands::study::run(args),
         Command::Rd(args) => commands::rd::run(args),
+        Command::Evaluate(args) => commands::evaluate::run(args),
         Command::Analyze(args) => commands::analyze::run(args),
     };
     exit::report(result)

@@ -4,6 +4,7 @@ pub mod common;
 pub mod dataset;
 pub mod demo;
 pub mod distort;
+pub mod evaluate;
 pub mod merge;
 pub mod mos;
 pub mod outputs;
