@@ -19,6 +19,14 @@ Candidates (issue 10):
 (a)-(c) are trained on a FeatureBank of the set's patches (16 positions per source) and
 scored as the mean over those positions; everything else uses the CLI's exact numbers.
 Per-fold results are kept in --work, so a rerun only computes what is missing.
+
+With --panel SCORES.csv (`tmqa score --manifest SUB.csv --metrics=hdrvdp2,icid,cmdm-visible`
+on a sub-manifest of the transfer set, default model), the rows are those stimuli only and
+the table gains the comparison panel (docs/metrics.md): HDR-VDP-2's Q, iCID, CMDM on the
+visible vertices, and the shipped default as the CLI scores it (`score`), beside the rest:
+
+    ~/.venvs/tmqa/bin/python bench/fidelity.py --data /work/transfer --no-bank \
+        --panel /work/transfer/dataset/panel_manifest_scores.csv --out bench/panel/fidelity_panel.md
 """
 import argparse
 import csv
@@ -80,6 +88,34 @@ def load(data):
     for r in rows:
         r["fold"] = fold_of[r["model"]]
     return rows, sources
+
+
+# The panel's columns of a `tmqa score --manifest --metrics=LIST` table: candidate name, column,
+# and the sign that makes it a distance (higher = worse), from each metric's direction.
+PANEL = (("tmqa-fused (the shipped default, CLI)", "score", 1), ("hdrvdp2", "hdrvdp2", -1),
+         ("icid", "icid", 1), ("cmdm-visible", "cmdm_visible", 1))
+
+
+def panel_rows(rows, scores_csv):
+    """The rows of the stimuli `scores_csv` scored, each with its panel columns."""
+    scored = {r["stimulus"]: r for r in csv.DictReader(open(scores_csv, newline=""))}
+    out = []
+    for r in rows:
+        if r["stimulus"] in scored:
+            out.append(r | {f"panel:{col}": scored[r["stimulus"]][col] for _, col, _ in PANEL
+                            if col in scored[r["stimulus"]]})
+    return out
+
+
+def panel_conclusion(results):
+    """Where the shipped default stands against the paper's panel on these rows."""
+    mean = {k: summary(v)["SROCC"] for k, v in results.items()}
+    default = mean[PANEL[0][0]]
+    others = ", ".join(f"{name} {mean[name]:.3f}" for name, _, _ in PANEL[1:] if name in mean)
+    best_image = max(mean[k] for k in ("psnr", "ssim", "ms-ssim"))
+    return (f"The shipped default's mean per-source SROCC here is {default:.3f}, against the paper's panel: "
+            f"{others}; the best image baseline has {best_image:.3f} and the HRC parameters alone "
+            f"{mean['hrc-only']:.3f} (the transferred labels cap content-aware metrics near 0.6).")
 
 
 def per_source(rows, score):
@@ -215,7 +251,7 @@ def summary(table):
     return {k: float(np.nanmean([v[k] for v in table.values()])) for k in keys}
 
 
-def write_markdown(out, results, rows, sources, notes, views=None):
+def write_markdown(out, results, rows, sources, notes, views=None, conclusion=CONCLUSION):
     lines = ["# Fidelity of the candidate default models", "",
              "5-fold leave-sources-out cross-validation over the transfer training set (issue 10): "
              f"{len(rows)} stimuli of {len(sources)} sources, each labelled with the normalised MOS that "
@@ -243,7 +279,7 @@ def write_markdown(out, results, rows, sources, notes, views=None):
                   "| view set | " + " | ".join(cands) + " |", "|---" * (len(cands) + 1) + "|"]
         for label, table in views.items():
             lines.append(f"| {label} | " + " | ".join(f"{summary(table[c])['SROCC']:.3f}" for c in cands) + " |")
-    lines += [""] + notes + ["", CONCLUSION]
+    lines += [""] + notes + ["", conclusion]
     Path(out).write_text("\n".join(lines) + "\n")
     print(f"wrote {out}")
 
@@ -256,13 +292,17 @@ def main():
     p.add_argument("--bank", default=None, help="feature bank folder (default DATA/bank)")
     p.add_argument("--no-bank", action="store_true", help="skip candidates (a)-(c)")
     p.add_argument("--threads", type=int, default=0)
+    p.add_argument("--panel", default=None, help="scores of a sub-manifest with the comparison panel (see above)")
     a = p.parse_args()
     if a.threads:
         import torch
         torch.set_num_threads(a.threads)
-    work = Path(a.work or Path(a.data) / "fidelity")
+    work = Path(a.work or Path(a.data) / ("fidelity-panel" if a.panel else "fidelity"))
     work.mkdir(parents=True, exist_ok=True)
     rows, sources = load(a.data)
+    if a.panel:
+        rows = panel_rows(rows, a.panel)
+        sources = sorted({r["model"] for r in rows})
     def neg(key):
         return np.array([-float(r[key]) for r in rows])
     results = {
@@ -272,6 +312,10 @@ def main():
         "ms-ssim": per_source(rows, neg("ms_ssim")),
         "hrc-only": per_source(rows, cross_validate(rows, hrc_only, "hrc-only", work)),
     }
+    if a.panel:
+        for name, col, sign in PANEL:
+            if f"panel:{col}" in rows[0]:
+                results[name] = per_source(rows, np.array([sign * float(r[f"panel:{col}"]) for r in rows]))
     for name, (names, within) in FUSIONS.items():
         results[f"(d) {name}"] = per_source(rows, cross_validate(rows, fusion_fit_predict(names, within), name, work))
     notes = []
@@ -290,8 +334,14 @@ def main():
                      "set's 16 patch positions per source that pass the candidate's coverage threshold. Epochs are "
                      "fewer than the paper's 5 + 5 because the heads cost 31 MFLOP per patch pair and step on 2 CPU "
                      "cores: one epoch of one fold (6400 stimuli x 16 patches) takes about 5 minutes.")
-    views = view_tables(a.data, rows, DEFAULT_FUSION, work)
-    write_markdown(a.out, results, rows, sources, notes, views)
+    views = {} if a.panel else view_tables(a.data, rows, DEFAULT_FUSION, work)
+    if a.panel:
+        notes.append(f"Panel run: the {len(rows)} stimuli of {Path(a.panel).name} ({len(rows) // len(sources)} "
+                     "HRCs per source), each candidate as above; the panel's values are the CLI's "
+                     "(`tmqa score --manifest --metrics=hdrvdp2,icid,cmdm-visible`, default model), HDR-VDP-2's Q "
+                     "and the shipped default's score taken as they are (Q negated: higher is better).")
+    write_markdown(a.out, results, rows, sources, notes, views,
+                   conclusion=panel_conclusion(results) if a.panel else CONCLUSION)
     (work / "summary.json").write_text(json.dumps({k: summary(v) | {"per_source": v} for k, v in results.items()}, indent=1))
 
 

@@ -36,7 +36,7 @@ fn image_panel_values_are_the_libraries_with_their_descriptions() {
         "--json",
         "--backend",
         "tract",
-        "--metrics=icid,hdrvdp2,ssim",
+        "--metrics=vif-p,icid,hdrvdp2,ssim,gmsd",
     ])
     .arg(&reference)
     .arg(&distorted)
@@ -50,7 +50,7 @@ fn image_panel_values_are_the_libraries_with_their_descriptions() {
         .iter()
         .map(|e| e["name"].as_str().unwrap())
         .collect();
-    assert_eq!(names, ["ssim", "hdrvdp2", "icid"]);
+    assert_eq!(names, ["ssim", "hdrvdp2", "icid", "gmsd", "vif-p"]);
     let (r, d) = (rgb(&reference), rgb(&distorted));
 
     // HDR-VDP-2 is not symmetric: the distorted image is its test, on the study's screen.
@@ -80,6 +80,15 @@ fn image_panel_values_are_the_libraries_with_their_descriptions() {
         Some(tmqa_metric::icid::icid(&r, &d).unwrap())
     );
     assert_eq!(icid["direction"], "higher_is_worse");
+    assert_eq!(
+        panel_entry(&json, "gmsd")["value"].as_f64(),
+        Some(tmqa_metric::gmsd::gmsd(&r, &d).unwrap())
+    );
+    assert_eq!(
+        panel_entry(&json, "vif-p")["value"].as_f64(),
+        Some(tmqa_metric::vif::vif_p(&r, &d).unwrap())
+    );
+    assert_eq!(panel_entry(&json, "vif-p")["direction"], "higher_is_better");
     assert_eq!(
         panel_entry(&json, "ssim")["value"].as_f64(),
         json["baselines"][0]["ssim"].as_f64()
@@ -165,7 +174,8 @@ fn bad_metric_lists_and_pairs_are_refused_with_their_codes() {
     assert_eq!(unknown.status.code(), Some(2));
     let stderr = text(&unknown.stderr);
     assert!(
-        stderr.contains("no metric \"hdrvdp3\"") && stderr.contains("hdrvdp2, icid, cmdm"),
+        stderr.contains("no metric \"hdrvdp3\"")
+            && stderr.contains("hdrvdp2, icid, gmsd, vif-p, cmdm"),
         "{stderr}"
     );
 

@@ -19,7 +19,9 @@ use tmqa_conditions::viewing::STUDY_SCREEN;
 use tmqa_hdrvdp::{hdrvdp, Display};
 use tmqa_mesh::Mesh;
 use tmqa_metric::baselines;
+use tmqa_metric::gmsd::{gmsd, GMSD_VERSION};
 use tmqa_metric::icid::{icid, IcidParams, ICID_VERSION};
+use tmqa_metric::vif::{vif_p, VIF_VERSION};
 use tmqa_render::Camera;
 
 use crate::error::{PipelineError, Result};
@@ -40,6 +42,8 @@ pub enum PanelMetric {
     MsSsim,
     Hdrvdp2,
     Icid,
+    Gmsd,
+    VifP,
     Cmdm,
     CmdmVisible,
 }
@@ -56,12 +60,14 @@ pub struct Description {
 }
 
 impl PanelMetric {
-    pub const ALL: [PanelMetric; 7] = [
+    pub const ALL: [PanelMetric; 9] = [
         PanelMetric::Psnr,
         PanelMetric::Ssim,
         PanelMetric::MsSsim,
         PanelMetric::Hdrvdp2,
         PanelMetric::Icid,
+        PanelMetric::Gmsd,
+        PanelMetric::VifP,
         PanelMetric::Cmdm,
         PanelMetric::CmdmVisible,
     ];
@@ -74,6 +80,8 @@ impl PanelMetric {
             PanelMetric::MsSsim => "ms-ssim",
             PanelMetric::Hdrvdp2 => "hdrvdp2",
             PanelMetric::Icid => "icid",
+            PanelMetric::Gmsd => "gmsd",
+            PanelMetric::VifP => "vif-p",
             PanelMetric::Cmdm => "cmdm",
             PanelMetric::CmdmVisible => "cmdm-visible",
         }
@@ -83,6 +91,7 @@ impl PanelMetric {
     pub fn column(self) -> &'static str {
         match self {
             PanelMetric::MsSsim => "ms_ssim",
+            PanelMetric::VifP => "vif_p",
             PanelMetric::CmdmVisible => "cmdm_visible",
             other => other.name(),
         }
@@ -103,12 +112,15 @@ impl PanelMetric {
 
     pub fn direction(self) -> Direction {
         match self {
-            PanelMetric::Psnr | PanelMetric::Ssim | PanelMetric::MsSsim | PanelMetric::Hdrvdp2 => {
-                Direction::HigherIsBetter
-            }
-            PanelMetric::Icid | PanelMetric::Cmdm | PanelMetric::CmdmVisible => {
-                Direction::HigherIsWorse
-            }
+            PanelMetric::Psnr
+            | PanelMetric::Ssim
+            | PanelMetric::MsSsim
+            | PanelMetric::Hdrvdp2
+            | PanelMetric::VifP => Direction::HigherIsBetter,
+            PanelMetric::Icid
+            | PanelMetric::Gmsd
+            | PanelMetric::Cmdm
+            | PanelMetric::CmdmVisible => Direction::HigherIsWorse,
         }
     }
 
@@ -139,6 +151,16 @@ impl PanelMetric {
                 ICID_VERSION.to_owned(),
                 "Preiss, Fernandes and Urban, iCID, IEEE TIP 2014 (the authors' iCID.m)",
                 json!(IcidParams::default()),
+            ),
+            PanelMetric::Gmsd => (
+                GMSD_VERSION.to_owned(),
+                "Xue, Zhang, Mou and Bovik, GMSD, IEEE TIP 2014, as piq computes it",
+                json!({"luma": "Y of YIQ on RGB / 255", "t": "170 / 255^2", "pooling": "2 x 2 average"}),
+            ),
+            PanelMetric::VifP => (
+                VIF_VERSION.to_owned(),
+                "Sheikh and Bovik, VIF in the pixel domain, IEEE TIP 2006, as piq computes it",
+                json!({"luma": "Y of YIQ on RGB / 255", "sigma_n_sq": 2.0, "scales": 4}),
             ),
             PanelMetric::Cmdm => (
                 CMDM_VERSION.to_owned(),
@@ -277,6 +299,8 @@ fn image_scores(
                     ))
                 })?,
                 PanelMetric::Icid => icid(r, d)?,
+                PanelMetric::Gmsd => gmsd(r, d)?,
+                PanelMetric::VifP => vif_p(r, d)?,
                 PanelMetric::Hdrvdp2 => {
                     let out = hdrvdp(d, r, &study_display())
                         .map_err(|e| PipelineError::Input(format!("HDR-VDP-2: {e}")))?;

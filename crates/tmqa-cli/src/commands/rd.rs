@@ -69,7 +69,7 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// Also compute these metrics of the comparison panel for every point (columns of rd.csv,
-    /// fields of the JSON points): psnr, ssim, ms-ssim, hdrvdp2, icid, cmdm, cmdm-visible
+    /// fields of the JSON points): psnr, ssim, ms-ssim, hdrvdp2, icid, gmsd, vif-p, cmdm, cmdm-visible
     #[arg(long, value_name = "LIST")]
     metrics: Option<PanelList>,
 }

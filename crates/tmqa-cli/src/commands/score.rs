@@ -57,7 +57,7 @@ pub struct Args {
     json: bool,
     /// Also compute PSNR, SSIM and MS-SSIM (and the whole-render measures) on the same renders;
     /// --metrics=LIST adds the named metrics of the comparison panel too: psnr, ssim, ms-ssim,
-    /// hdrvdp2, icid, cmdm, cmdm-visible (docs/metrics.md)
+    /// hdrvdp2, icid, gmsd, vif-p, cmdm, cmdm-visible (docs/metrics.md)
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "", value_name = "LIST", value_parser = metrics_list)]
     metrics: Option<PanelList>,
     /// With --metrics=LIST: write the metrics' maps into this folder (HDR-VDP-2's probability of
