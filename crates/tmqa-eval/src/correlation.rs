@@ -66,6 +66,11 @@ pub fn kendall(x: &[f64], y: &[f64]) -> f64 {
     if n < 2 {
         return f64::NAN;
     }
+    // + 0.0 makes -0.0 into 0.0: they are equal, and total_cmp would part them, breaking a
+    // run of ties in x into two that are each sorted by y
+    let x: Vec<f64> = x.iter().map(|v| v + 0.0).collect();
+    let y: Vec<f64> = y.iter().map(|v| v + 0.0).collect();
+    let (x, y) = (&x[..], &y[..]);
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| x[a].total_cmp(&x[b]).then(y[a].total_cmp(&y[b])));
     // pairs tied in x (tx), and tied in both (txy)
@@ -215,6 +220,12 @@ mod tests {
         let x: Vec<f64> = (0..300).map(|i| ((i * 37) % 23) as f64).collect();
         let y: Vec<f64> = (0..300).map(|i| ((i * 11) % 17 + i % 3) as f64).collect();
         assert!((kendall(&x, &y) - kendall_by_pairs(&x, &y)).abs() < 1e-14);
+        // negative zeros tie with zeros: (0, -0) and (-0, 0) tied in x, ordered in y
+        let signed_zero = kendall(&[0.0, -0.0, 0.0, 1.0], &[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(
+            signed_zero,
+            kendall(&[0.0, 0.0, 0.0, 1.0], &[1.0, 2.0, 3.0, 4.0])
+        );
         // scipy.stats.kendalltau(x, y)[0]
         assert!((kendall(&x, &y) - 0.003_133_395_943_848_142_6).abs() < 1e-15);
     }
