@@ -67,13 +67,15 @@ fn canonical_sidecar_has_no_lighting_and_the_canonical_light() {
     assert!(sidecar.get("lighting").is_none(), "{sidecar:#}");
     let conditions = &sidecar["conditions"];
     let canonical = tmqa_conditions::viewing::CONDITIONS;
+    // The sidecar writes f32s in their shortest form: compare them as f32.
+    let direction: Vec<f32> = floats(&conditions["light_direction_view"])
+        .into_iter()
+        .map(|x| x as f32)
+        .collect();
+    assert_eq!(direction, canonical.light_direction_view);
     assert_eq!(
-        floats(&conditions["light_direction_view"]),
-        canonical.light_direction_view.map(f64::from)
-    );
-    assert_eq!(
-        conditions["diffuse"].as_f64(),
-        Some(canonical.diffuse as f64)
+        conditions["diffuse"].as_f64().map(|x| x as f32),
+        Some(canonical.diffuse)
     );
 }
 
