@@ -212,7 +212,7 @@ impl Lab2000hl {
 
     /// sRGB to LAB2000HL: MEPP2's `lab2000hl_conversion` (linear interpolation in L, bilinear
     /// on the integer (a, b) grid).
-    pub(crate) fn from_srgb(&self, rgb: [f32; 3]) -> [f64; 3] {
+    pub(crate) fn lab2000hl_of(&self, rgb: [f32; 3]) -> [f64; 3] {
         let [l, a, b] = srgb_to_lab(rgb.map(f64::from));
         // std::upper_bound: the first grid value above l.
         let position = self.l_grid.partition_point(|&g| g <= l).max(1);

@@ -190,16 +190,14 @@ fn symmetric_eigenvalues(m: &[[f64; 3]; 3]) -> [f64; 3] {
             let c = 1.0 / (t * t + 1.0).sqrt();
             let sn = t * c;
             // a <- J^T a J with the rotation in the (p, q) plane.
-            for k in 0..3 {
-                let (akp, akq) = (a[k][p], a[k][q]);
-                a[k][p] = c * akp - sn * akq;
-                a[k][q] = sn * akp + c * akq;
+            for row in &mut a {
+                let (x, y) = (row[p], row[q]);
+                row[p] = c * x - sn * y;
+                row[q] = sn * x + c * y;
             }
-            for k in 0..3 {
-                let (apk, aqk) = (a[p][k], a[q][k]);
-                a[p][k] = c * apk - sn * aqk;
-                a[q][k] = sn * apk + c * aqk;
-            }
+            let (rp, rq) = (a[p], a[q]);
+            a[p] = [0, 1, 2].map(|k| c * rp[k] - sn * rq[k]);
+            a[q] = [0, 1, 2].map(|k| sn * rp[k] + c * rq[k]);
         }
     }
     [a[0][0], a[1][1], a[2][2]]

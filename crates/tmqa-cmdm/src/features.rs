@@ -169,8 +169,9 @@ fn neighbourhood(a: &Surface, f: &Fields, vd: u32, radius: f64, out: &mut Vec<Sa
 /// features with a weight: the weighted local distortion at this scale.
 fn local_distortion(samples: &[Sample], centre1: DVec3, centre2: DVec3, radius: f64) -> f64 {
     let sigma = radius / 3.0;
-    let gauss =
-        |d: f64| 1.0 / sigma / (2.0 * 3.141592f64).sqrt() * (-(d * d) / 2.0 / sigma / sigma).exp();
+    // MEPP2's weight is this times 1 / (sigma sqrt(2 pi)); every use divides by the sum of
+    // the weights, so the constant cancels.
+    let gauss = |d: f64| (-(d * d) / 2.0 / sigma / sigma).exp();
     let (mut sw1, mut sw2) = (0.0, 0.0);
     let (mut k1, mut k2, mut l1, mut l2, mut ch1, mut ch2) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     let chroma = |c: [f64; 3]| (c[1] * c[1] + c[2] * c[2]).sqrt();

@@ -229,7 +229,7 @@ impl Pair {
         let lab = |s: &Surface| {
             s.colours
                 .iter()
-                .map(|&c| tables.from_srgb(c))
+                .map(|&c| tables.lab2000hl_of(c))
                 .collect::<Vec<_>>()
         };
         let (lab_r, lab_d) = (lab(&r), lab(&d));
@@ -299,7 +299,7 @@ fn prepare(mesh: &Mesh, name: &'static str) -> Result<Surface, Error> {
             what: "no triangle could be built into a surface".into(),
         });
     }
-    if !(s.max_bb_size() > 0.0) {
+    if s.max_bb_size() <= 0.0 {
         return Err(Error::NoExtent { mesh: name });
     }
     Ok(s)
