@@ -75,7 +75,8 @@ pub fn boxes(
     chart
 }
 
-/// One line per series over categorical x positions (NaN leaves a gap), with a legend.
+/// One line per series over categorical x positions (NaN leaves a gap), with a legend of
+/// the named series.
 pub fn lines(
     size: (u32, u32),
     title: &str,
@@ -116,7 +117,11 @@ pub fn lines(
     let widest = series.iter().map(|(n, _)| n.len()).max().unwrap_or(0) as i64;
     let left = right - 24 - CHAR_WIDTH * widest - 8;
     let top = chart.py(y.1) + 4;
-    for (s, (name, _)) in series.iter().enumerate() {
+    for (s, (name, _)) in series
+        .iter()
+        .enumerate()
+        .filter(|(_, (n, _))| !n.is_empty())
+    {
         let color = PALETTE[s % PALETTE.len()];
         let row = top + 14 * s as i64;
         chart.fill(left, row + 3, left + 16, row + 6, color);

@@ -328,10 +328,11 @@ pub fn render(obs: &Observations, analysis: &Analysis) -> Result<Report, Analysi
         ));
     }
     {
+        // Bare numbers: a small panel has no room for "L10".
         let lod_names: Vec<String> = obs.factors[0]
             .levels
             .iter()
-            .map(|&v| level_name(obs, 0, v))
+            .map(|&v| level_label(v))
             .collect();
         let curve_range = padded_range(analysis.lod_curves.iter().flat_map(|c| c.means.clone()));
         let charts: Vec<_> = analysis
