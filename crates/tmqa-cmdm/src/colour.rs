@@ -6,6 +6,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
+use tmqa_metric::icid;
+
 use glam::Vec3;
 use tmqa_mesh::{linear_to_srgb, srgb_to_linear, Mesh};
 
@@ -144,18 +146,18 @@ const TABLE_FILES: [&str; 5] = [
 pub const LAB2000HL_ENV: &str = "TMQA_LAB2000HL";
 
 impl Lab2000hl {
-    /// The tables from `dir` (or `$TMQA_LAB2000HL`), read once per folder per process.
+    /// The tables from `dir` (or `$TMQA_LAB2000HL`), read once per folder per process; with
+    /// neither, the tables tmqa ships for iCID ([`Lab2000hl::embedded`]).
     pub(crate) fn load(dir: Option<&Path>) -> Result<&'static Lab2000hl, Error> {
-        let dir: PathBuf = match dir {
-            Some(d) => d.to_path_buf(),
-            None => std::env::var_os(LAB2000HL_ENV)
-                .map(PathBuf::from)
-                .ok_or(Error::Lab2000hl(format!(
-                    "no LAB2000HL tables: set Options::lab2000hl_dir or ${LAB2000HL_ENV} to the \
-                     folder holding {} (MEPP2's FEVV/Filters/CGAL/Surface_mesh/CMDM/resources; \
-                     the tables are LGPL data and are not shipped with tmqa)",
-                    TABLE_FILES.join(", ")
-                )))?,
+        let dir: PathBuf = match dir
+            .map(Path::to_path_buf)
+            .or_else(|| std::env::var_os(LAB2000HL_ENV).map(PathBuf::from))
+        {
+            Some(dir) => dir,
+            None => {
+                static EMBEDDED: OnceLock<Lab2000hl> = OnceLock::new();
+                return Ok(EMBEDDED.get_or_init(Lab2000hl::embedded));
+            }
         };
         static LOADED: OnceLock<Mutex<Vec<(PathBuf, &'static Lab2000hl)>>> = OnceLock::new();
         let mut loaded = LOADED
@@ -208,6 +210,28 @@ impl Lab2000hl {
             l_values,
             ab,
         })
+    }
+
+    /// The same space from the tables `tmqa-metric` holds for iCID: LAB2000HL.mat's (a, b)
+    /// grid, which MEPP2's `RegularGrid_0_0_*.h` print to 4 decimals (they agree to 5.2e-5),
+    /// and the lightness integral of CIEDE2000's 1/S_L, which MEPP2's `L_data.h` tabulates.
+    fn embedded() -> Lab2000hl {
+        let (lightness, chroma) = (icid::lightness_table(), icid::chroma_table());
+        let side = icid::CHROMA_SIDE;
+        debug_assert_eq!((side, lightness.len()), (AB_SIDE, L_SIZE));
+        // The chroma table is channel-major, then b*, then a*; `ab` is a*-major.
+        let ab = (0..AB_SIDE * AB_SIDE)
+            .map(|k| {
+                let (i, j) = (k / AB_SIDE, k % AB_SIDE);
+                let at = j * side + i;
+                (f64::from(chroma[at]), f64::from(chroma[side * side + at]))
+            })
+            .collect();
+        Lab2000hl {
+            l_grid: (0..L_SIZE).map(|i| i as f64 * 0.001).collect(),
+            l_values: lightness.to_vec(),
+            ab,
+        }
     }
 
     /// sRGB to LAB2000HL: MEPP2's `lab2000hl_conversion` (linear interpolation in L, bilinear

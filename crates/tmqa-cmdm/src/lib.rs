@@ -12,8 +12,9 @@
 //!
 //! [`cmdm`] gives the score and both per-vertex maps; [`cmdm_visible`] pools the maps over
 //! the vertices a view shows (paper section 5.4, CMDM_vis), found by [`visible_vertices`].
-//! The LAB2000HL tables are MEPP2's (LGPL data, read at run time from its `resources`
-//! folder: [`Options::lab2000hl_dir`], [`LAB2000HL_ENV`]).
+//! The LAB2000HL colour space comes from the tables `tmqa-metric` holds for iCID (the same
+//! space MEPP2 tabulates, to 5.2e-5); MEPP2's own tables can be read instead from its
+//! `resources` folder ([`Options::lab2000hl_dir`], [`LAB2000HL_ENV`]).
 
 mod bvh;
 mod colour;
@@ -47,7 +48,8 @@ pub struct Options {
     /// What each further scale adds to that fraction.
     pub radius_step: f64,
     /// The folder with MEPP2's LAB2000HL tables (`L_data.h`, `RegularGrid*.h`: MEPP2's
-    /// `FEVV/Filters/CGAL/Surface_mesh/CMDM/resources`); `None` reads `$TMQA_LAB2000HL`.
+    /// `FEVV/Filters/CGAL/Surface_mesh/CMDM/resources`); `None` reads `$TMQA_LAB2000HL`, and
+    /// without it uses the embedded tables.
     pub lab2000hl_dir: Option<PathBuf>,
 }
 

@@ -21,7 +21,7 @@ fn rel(ours: f64, theirs: f64, scale: f64) -> f64 {
 }
 
 fn check(pair: &str, copies: (usize, usize)) {
-    let Some(dir) = tables() else { return };
+    let dir = tables();
     let reference = mesh_from_off(&golden(&format!("{pair}_reference.off")));
     let distorted = mesh_from_off(&golden(&format!("{pair}_distorted.off")));
     let want: Reference = serde_json::from_str(
@@ -29,7 +29,7 @@ fn check(pair: &str, copies: (usize, usize)) {
     )
     .unwrap();
     let options = Options {
-        lab2000hl_dir: Some(dir),
+        lab2000hl_dir: dir.clone(),
         ..Options::default()
     };
     let got = cmdm(&reference, &distorted, &options).unwrap();
@@ -69,9 +69,12 @@ fn check(pair: &str, copies: (usize, usize)) {
                 }
         );
         let scale = theirs.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        // The embedded LAB2000HL tables differ from MEPP2's 4-decimal ones by up to 5.2e-5,
+        // which moves single vertices' local values by up to about 1e-4 relative.
+        let tolerance = if dir.is_some() { 1e-4 } else { 1e-3 };
         for (v, (a, b)) in ours.iter().zip(theirs).enumerate() {
             assert!(
-                rel(*a, *b, scale) < 1e-4,
+                rel(*a, *b, scale) < tolerance,
                 "{pair} {side} map, vertex {v}: ours {a}, MEPP2 {b}"
             );
         }
@@ -109,10 +112,10 @@ fn open_surface_with_a_fin_and_a_collapsed_edge_agrees_with_mepp2() {
 
 #[test]
 fn identical_meshes_score_zero_and_half_visible_pools_half() {
-    let Some(dir) = tables() else { return };
+    let dir = tables();
     let m = mesh_from_off(&golden("noise_reference.off"));
     let options = Options {
-        lab2000hl_dir: Some(dir),
+        lab2000hl_dir: dir,
         ..Options::default()
     };
     let same = cmdm(&m, &m, &options).unwrap();

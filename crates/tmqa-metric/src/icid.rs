@@ -455,7 +455,7 @@ fn xyz_to_lab(p: [f64; 3]) -> [f64; 3] {
 /// LAB2000HL lightness on L* = 0, 0.001, ..., 100: the integral of 1/S_L, S_L being
 /// CIEDE2000's lightness weighting (Lissner and Urban 2012), by 3-point Gauss-Legendre on
 /// each step. LAB2000HL.mat's `L` holds the same values to 7e-10.
-fn lightness_table() -> &'static [f64] {
+pub fn lightness_table() -> &'static [f64] {
     static TABLE: OnceLock<Vec<f64>> = OnceLock::new();
     TABLE.get_or_init(|| {
         let inv_sl = |l: f64| {
@@ -481,7 +481,7 @@ fn lightness_table() -> &'static [f64] {
 
 /// LAB2000HL.mat's RegularGrid: a and b of LAB2000HL at CIELAB (a*, b*) on the integer grid
 /// -128..128, channel-major, then b*, then a*.
-fn chroma_table() -> &'static [f32] {
+pub fn chroma_table() -> &'static [f32] {
     static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
     TABLE.get_or_init(|| {
         include_bytes!("../data/lab2000hl_ab.f32le")
@@ -491,7 +491,8 @@ fn chroma_table() -> &'static [f32] {
     })
 }
 
-const CHROMA_SIDE: usize = 257;
+/// The side of [`chroma_table`]'s grid: a* and b* from -128 to 128.
+pub const CHROMA_SIDE: usize = 257;
 
 /// ImageXYZ2LAB2000HL.m: CIELAB, clipped, then LAB2LAB2000HL.m's interp1 / interp2.
 fn xyz_to_lab2000hl(xyz: &[Plane; 3]) -> [Plane; 3] {

@@ -46,18 +46,15 @@ pub fn golden(name: &str) -> PathBuf {
         .join(name)
 }
 
-/// MEPP2's LAB2000HL tables (its CMDM/resources folder), from `$TMQA_LAB2000HL`; `None`
-/// (and the test prints `skipped`) when it is not set: the tables are not shipped.
+/// The LAB2000HL tables the golden tests use: MEPP2's own (its CMDM/resources folder) when
+/// `$TMQA_LAB2000HL` names it, else `None`, the tables tmqa ships (iCID's, which MEPP2's
+/// print to 4 decimals); the goldens hold with either.
 pub fn tables() -> Option<PathBuf> {
     let dir = std::env::var_os(tmqa_cmdm::LAB2000HL_ENV).map(PathBuf::from);
-    match dir {
-        Some(d) if d.join("L_data.h").is_file() => Some(d),
-        _ => {
-            println!(
-                "skipped: ${} does not name MEPP2's CMDM/resources folder",
-                tmqa_cmdm::LAB2000HL_ENV
-            );
-            None
-        }
-    }
+    println!(
+        "LAB2000HL tables: {}",
+        dir.as_ref()
+            .map_or("the embedded ones".to_owned(), |d| d.display().to_string())
+    );
+    dir
 }
