@@ -30,7 +30,10 @@ def sphere(nu, nv):
             vs.append((math.sin(th) * math.cos(ph), math.cos(th), math.sin(th) * math.sin(ph)))
     vs.append((0.0, -1.0, 0.0))
     south = len(vs) - 1
-    ring = lambda i, j: 1 + (i - 1) * nu + (j % nu)
+
+    def ring(i, j):
+        return 1 + (i - 1) * nu + (j % nu)
+
     fs = []
     for j in range(nu):
         fs.append((0, ring(1, j + 1), ring(1, j)))
@@ -65,11 +68,11 @@ def clamp(c):
 
 def write(name, vs, cols, fs):
     with open(name, "w") as f:
-        f.write("COFF\n%d %d 0\n" % (len(vs), len(fs)))
+        f.write(f"COFF\n{len(vs)} {len(fs)} 0\n")
         for v, c in zip(vs, cols):
-            f.write("%.6f %.6f %.6f %.6f %.6f %.6f\n" % (v + c))
+            f.write(" ".join(f"{x:.6f}" for x in v + c) + "\n")
         for a, b, c in fs:
-            f.write("3 %d %d %d\n" % (a, b, c))
+            f.write(f"3 {a} {b} {c}\n")
 
 
 # 1. Same connectivity: geometry noise and colour noise.
