@@ -115,7 +115,9 @@ def panel_conclusion(results):
     best_image = max(mean[k] for k in ("psnr", "ssim", "ms-ssim"))
     return (f"The shipped default's mean per-source SROCC here is {default:.3f}, against the paper's panel: "
             f"{others}; the best image baseline has {best_image:.3f} and the HRC parameters alone "
-            f"{mean['hrc-only']:.3f} (the transferred labels cap content-aware metrics near 0.6).")
+            f"{mean['hrc-only']:.3f}. These are per-source correlations over each source's first 40 HRCs; "
+            "bench/panel/evaluate_transfer/ has the same stimuli pooled per fold (two sources a fold), and "
+            "bench/fidelity_results.md the full 8000-stimulus set without the panel.")
 
 
 def per_source(rows, score):
