@@ -165,6 +165,23 @@ fn detection_maps_are_written_where_asked() {
 }
 
 #[test]
+fn a_map_named_like_an_input_is_refused_and_the_input_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let reference = dir.path().join("hdrvdp2_pmap_v0.png");
+    std::fs::copy(vectors("blur_ref.png"), &reference).unwrap();
+    let before = std::fs::read(&reference).unwrap();
+    let run = command(&["score", "--images", "--metrics=hdrvdp2", "--metric-maps"])
+        .arg(dir.path())
+        .arg(&reference)
+        .arg(vectors("blur_dist.png"))
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2), "{}", text(&run.stderr));
+    assert!(text(&run.stderr).contains("is an input of this command"));
+    assert_eq!(std::fs::read(&reference).unwrap(), before);
+}
+
+#[test]
 fn bad_metric_lists_and_pairs_are_refused_with_their_codes() {
     let unknown = command(&["score", "--images", "--metrics=hdrvdp3"])
         .arg(vectors("blur_ref.png"))

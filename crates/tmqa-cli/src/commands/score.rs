@@ -178,7 +178,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     .map(PathBuf::as_path),
             );
             inputs.check_all(args.heatmap.as_deref())?;
-            score_images(&load_metric(&args)?, reference, distorted, &args, setup)
+            score_images(
+                &load_metric(&args)?,
+                &inputs,
+                reference,
+                distorted,
+                &args,
+                setup,
+            )
         }
         (None, [reference, distorted]) => score_meshes(reference, distorted, &args),
         (None, given) => {
@@ -223,6 +230,7 @@ fn mask_gray(mask: &image::DynamicImage) -> image::GrayImage {
 
 fn score_images(
     metric: &Metric,
+    inputs: &Inputs,
     reference: &Path,
     distorted: &Path,
     args: &Args,
@@ -291,6 +299,7 @@ fn score_images(
         panel,
     };
     report(
+        inputs,
         metric,
         &scored,
         &[distorted_image],
@@ -365,6 +374,7 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
         panel,
     };
     report(
+        &inputs,
         &metric,
         &scored,
         &s.renders,
@@ -385,6 +395,7 @@ struct Scored {
 }
 
 fn report(
+    inputs: &Inputs,
     metric: &Metric,
     scored: &Scored,
     renders: &[image::RgbImage],
@@ -396,13 +407,19 @@ fn report(
     let views = &scored.views;
     let model = &metric.model;
     let mos = model.mos.map(|m| m.mos(score));
+    let maps = match (&args.metric_maps, &scored.panel) {
+        (Some(dir), Some(panel)) => metric_map_paths(dir, panel),
+        _ => Vec::new(),
+    };
+    // Every output is checked before any is written: a map named like an input is refused.
+    inputs.check_all(maps.iter().map(|(path, _)| path.as_path()))?;
     if let Some(out) = &args.heatmap {
         write_png(out, &heatmap::draw(&renders[0], &views[0], mos))?;
     }
-    let maps = match (&args.metric_maps, &scored.panel) {
-        (Some(dir), Some(panel)) => write_metric_maps(dir, panel, &renders[0])?,
-        _ => Vec::new(),
-    };
+    if let Some(panel) = &scored.panel {
+        write_metric_maps(&maps, panel, &renders[0])?;
+    }
+    let maps: Vec<PathBuf> = maps.into_iter().map(|(path, _)| path).collect();
     let cameras = times.get_mut("cameras").map(serde_json::Value::take);
     if let Some(map) = times.as_object_mut() {
         map.remove("cameras");
@@ -499,37 +516,70 @@ fn report(
     Ok(())
 }
 
-/// Writes the panel's maps into `dir`: each view's HDR-VDP-2 probability of detection as a
-/// grey PNG (white = certainly seen) of the render's size, and each CMDM variant's
-/// per-vertex values of the reference's vertices as a CSV.
+/// Which map a metric-maps file holds.
+enum MapFile {
+    /// HDR-VDP-2's probability of detection of view k.
+    Detection(usize),
+    /// The per-vertex values of the k-th mesh metric of the panel.
+    Vertices(usize),
+}
+
+/// The files `--metric-maps DIR` writes: each view's HDR-VDP-2 probability of detection
+/// (`hdrvdp2_pmap_v<k>.png`) and each CMDM variant's per-vertex values of the reference's
+/// vertices (`<column>_vertices.csv`).
+fn metric_map_paths(dir: &Path, panel: &PanelScores) -> Vec<(PathBuf, MapFile)> {
+    let detection = (0..panel.detection_maps.len()).map(|k| {
+        (
+            dir.join(format!("hdrvdp2_pmap_v{k}.png")),
+            MapFile::Detection(k),
+        )
+    });
+    let vertices = panel
+        .vertex_maps
+        .iter()
+        .enumerate()
+        .map(|(k, (metric, _))| {
+            (
+                dir.join(format!("{}_vertices.csv", metric.column())),
+                MapFile::Vertices(k),
+            )
+        });
+    detection.chain(vertices).collect()
+}
+
+/// Writes the maps of [`metric_map_paths`]: a detection map as a grey PNG of the render's size
+/// (white = certainly seen), vertex values as a CSV.
 fn write_metric_maps(
-    dir: &Path,
+    maps: &[(PathBuf, MapFile)],
     panel: &PanelScores,
     render: &image::RgbImage,
-) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
-    let mut written = Vec::new();
-    for (k, map) in panel.detection_maps.iter().enumerate() {
-        let path = dir.join(format!("hdrvdp2_pmap_v{k}.png"));
-        let gray = image::GrayImage::from_fn(render.width(), render.height(), |x, y| {
-            let p = map[(y * render.width() + x) as usize];
-            image::Luma([(p.clamp(0.0, 1.0) * 255.0).round() as u8])
-        });
-        write_png(&path, &image::DynamicImage::ImageLuma8(gray).to_rgb8())?;
-        written.push(path);
-    }
-    for (metric, values) in &panel.vertex_maps {
-        let path = dir.join(format!("{}_vertices.csv", metric.column()));
-        let mut text = format!("vertex,{}\n", metric.column());
-        for (i, v) in values.iter().enumerate() {
-            text.push_str(&format!("{i},{v:.6}\n"));
+) -> anyhow::Result<()> {
+    for (path, map) in maps {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
         }
-        tmqa_mesh::atomic_write_bytes(&path, text.as_bytes())
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
-        written.push(path);
+        match map {
+            MapFile::Detection(k) => {
+                let p_map = &panel.detection_maps[*k];
+                let gray = image::GrayImage::from_fn(render.width(), render.height(), |x, y| {
+                    let p = p_map[(y * render.width() + x) as usize];
+                    image::Luma([(p.clamp(0.0, 1.0) * 255.0).round() as u8])
+                });
+                write_png(path, &image::DynamicImage::ImageLuma8(gray).to_rgb8())?;
+            }
+            MapFile::Vertices(k) => {
+                let (metric, values) = &panel.vertex_maps[*k];
+                let mut text = format!("vertex,{}\n", metric.column());
+                for (i, v) in values.iter().enumerate() {
+                    text.push_str(&format!("{i},{v:.6}\n"));
+                }
+                tmqa_mesh::atomic_write_bytes(path, text.as_bytes())
+                    .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+            }
+        }
     }
-    Ok(written)
+    Ok(())
 }
 
 fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<()> {
