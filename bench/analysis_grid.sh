@@ -8,15 +8,16 @@
 #
 # OUT defaults to /tmp/tmqa-analysis-grid (kept: the stimuli take a few hundred MB), TMQA to
 # target/release/tmqa. The grid: every LoD (10) and qp (5), qt 6, 8 and 10, T_S 2048 and 512,
-# T_Q 90 and 10: 600 stimuli per source (sized for about 25 minutes of 2 cores). MODELS (space-separated folders of ../shared/models)
-# overrides the sources. Each step is skipped when its output exists, so a stopped run resumes
+# T_Q 90 and 10: 600 stimuli per source, 4800 for the eight default sources (about 25 minutes
+# of 2 busy cores at 3-7 stimuli per second). MODELS (space-separated folders of
+# ../shared/models) overrides the sources. Each step is skipped when its output exists, so a stopped run resumes
 # (`tmqa score --manifest` resumes by itself).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 out="${1:-/tmp/tmqa-analysis-grid}"
 tmqa="${2:-${CARGO_TARGET_DIR:-$here/../target}/release/tmqa}"
 shared="$here/../../shared/models"
-models=(${MODELS:-spot_cow inciprocal_steampunk_rabbit nefertiti})
+models=(${MODELS:-spot_cow inciprocal_steampunk_rabbit nefertiti kemps_ridley_turtle khronos_avocado fuze_bottle ycb_banana khronos_damagedhelmet})
 [[ -x "$tmqa" ]] || { echo "no tmqa binary at $tmqa" >&2; exit 2; }
 mkdir -p "$out"
 sources=()
