@@ -2,7 +2,8 @@
 //!
 //! 0 success; 1 a failure while working (rendering, inference, writing); 2 bad usage (clap's
 //! own code); 3 bad input data (a missing, corrupt or inconsistent mesh, texture, image or
-//! model); 4 no usable graphics device.
+//! model); 4 no usable graphics device; 5 a quality gate that failed (`score --fail-below` /
+//! `--fail-above`, `target` finding no setting that meets its target).
 
 use std::process::ExitCode;
 
@@ -31,18 +32,52 @@ impl std::fmt::Display for BadInput {
 
 impl std::error::Error for BadInput {}
 
+/// Marks a quality gate that failed (exit code 5): the work was done and its result is
+/// below what the user asked for, which a pipeline must tell apart from an error.
+#[derive(Debug)]
+pub struct QualityGate;
+
+impl std::fmt::Display for QualityGate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("quality gate failed")
+    }
+}
+
+impl std::error::Error for QualityGate {}
+
 pub fn report(result: anyhow::Result<()>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", message(&err));
             ExitCode::from(code_for(&err))
         }
     }
 }
 
+/// The error and its causes, `: `-separated as anyhow's `{:#}`, but a cause that its error
+/// already printed (an error whose text ends with its source's, as `path: {source}` does)
+/// only once.
+fn message(err: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in err.chain() {
+        let part = cause.to_string();
+        if text.ends_with(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text += ": ";
+        }
+        text += &part;
+    }
+    text
+}
+
 fn code_for(err: &anyhow::Error) -> u8 {
     // `.context(BadInput)` is found by downcasting the error itself, not its chain.
+    if err.downcast_ref::<QualityGate>().is_some() {
+        return 5;
+    }
     if err.downcast_ref::<Usage>().is_some() {
         return 2;
     }

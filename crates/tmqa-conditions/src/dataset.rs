@@ -56,6 +56,15 @@ pub fn texture_dir(root: &Path, model: &str, ts: u32, tq: u8) -> PathBuf {
         .join(format!("JPEG_resize{ts}x{ts}_quality{tq}"))
 }
 
+/// `<root>/<model>/distortions/untextured`: the folder of the stimuli of a source without a
+/// texture (plain or vertex-coloured), whose grid has no texture levels: TS, TQ and QT (its
+/// texture coordinates, if any, map no texture) are not applicable, their columns are empty.
+pub fn untextured_dir(root: &Path, model: &str) -> PathBuf {
+    model_dir(root, model)
+        .join("distortions")
+        .join("untextured")
+}
+
 /// The scores table of the stimuli table `stimuli`, beside it: `<stem><tag>_scores.csv`,
 /// `tag` naming a shard (empty for the whole table).
 pub fn scores_table(stimuli: &Path, tag: &str) -> PathBuf {
@@ -87,6 +96,8 @@ mod tests {
             "JPEG_resize<ts>x<ts>_quality<tq>",
         );
         assert_eq!(d["distortions"].as_str(), Some(written.as_str()));
+        let untextured = untextured_dir(root, "<model>").join("<model>_simpL<lod>_qp<qp>.obj");
+        assert_eq!(d["untextured_distortions"].as_str(), untextured.to_str());
         assert_eq!(d["stimuli_table"].as_str(), Some(STIMULI_TABLE));
         let columns: Vec<&str> = d["stimuli_columns"]
             .as_array()

@@ -74,6 +74,12 @@ pub const VIDEO_FPS: u32 = 30;
 pub const VIDEO_SECONDS: f64 = 8.0;
 pub const VIDEO_BITRATE_KBPS: u32 = 5000;
 
+/// The largest side of a render or video frame, in pixels: the one limit that `tmqa render`,
+/// `tmqa videos` (a playlist file's video size) and the renderer itself enforce. Not a fact
+/// of the paper (its renders are 1920 x 1080) but a bound on memory: at 8192 x 8192 the 4x
+/// MSAA colour and depth targets alone take 2 GiB.
+pub const MAX_RENDER_SIDE: u32 = 8192;
+
 /// The screen and viewing distance assumed for the crowdsourced study (ours: paper section
 /// 4.2 only asks for at least 1920 x 1080, the size that shows the two 650 x 550 videos side
 /// by side): a common 24-inch full-HD monitor seen from 0.6 m, a usual desktop distance.

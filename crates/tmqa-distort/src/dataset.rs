@@ -130,24 +130,53 @@ pub struct Summary {
 }
 
 /// A (model, LoD, qp, qt) unit of work: one mesh, hard-linked into every texture folder.
+/// `qt` is `None` for an untextured source (see [`Folder`]).
 #[derive(Clone, Copy, Debug)]
 struct Unit {
     model: usize,
     lod: LevelOfDetail,
     qp: QuantizationBits,
-    qt: QuantizationBits,
+    qt: Option<QuantizationBits>,
 }
 
 impl Unit {
-    fn distortion(&self, ts: Option<TextureSize>, tq: Option<JpegQuality>) -> Distortion {
+    fn distortion(&self, folder: Folder) -> Distortion {
         Distortion {
             lod: Some(self.lod),
             qp: Some(self.qp),
-            qt: Some(self.qt),
-            ts,
-            tq,
+            qt: self.qt,
+            ts: folder.map(|(ts, _)| ts),
+            tq: folder.map(|(_, tq)| tq),
         }
     }
+
+    fn mesh_name(&self, model: &str) -> String {
+        self.distortion(None).mesh_name(model)
+    }
+}
+
+/// A distortion folder: the (TS, TQ) of its one texture, or `None` for the one folder of an
+/// untextured source (plain or vertex-coloured). Such a source has no texture levels: its
+/// grid is LoD x qp only (QT quantizes texture coordinates, which then map no texture), its
+/// stimuli are `<model>_simpL<k>_qp<qp>` in `distortions/untextured/`, and its manifest rows
+/// leave `qt`, `ts` and `tq` empty with `texture_bytes` 0.
+type Folder = Option<(TextureSize, JpegQuality)>;
+
+/// Whether a mesh has a texture, so that its grid has texture levels.
+fn is_textured(mesh: &Mesh) -> bool {
+    mesh.materials.iter().any(|m| m.texture.is_some())
+}
+
+/// The distortion folders of a source's grid: every (TS, TQ) when it is textured, else one.
+fn folders(textured: bool, levels: &GridLevels) -> Vec<Folder> {
+    if !textured {
+        return vec![None];
+    }
+    levels
+        .sizes
+        .iter()
+        .flat_map(|&ts| levels.qualities.iter().map(move |&tq| Some((ts, tq))))
+        .collect()
 }
 
 /// Where one model's files go.
@@ -155,11 +184,21 @@ struct ModelLayout {
     name: String,
     dataset_root: PathBuf,
     root: PathBuf,
+    textured: bool,
 }
 
 impl ModelLayout {
-    fn texture_dir(&self, ts: TextureSize, tq: JpegQuality) -> PathBuf {
-        layout::texture_dir(&self.dataset_root, &self.name, ts.get(), tq.get())
+    fn folder_dir(&self, folder: Folder) -> PathBuf {
+        match folder {
+            Some((ts, tq)) => {
+                layout::texture_dir(&self.dataset_root, &self.name, ts.get(), tq.get())
+            }
+            None => layout::untextured_dir(&self.dataset_root, &self.name),
+        }
+    }
+
+    fn folders(&self, levels: &GridLevels) -> Vec<Folder> {
+        folders(self.textured, levels)
     }
 
     fn source_dir(&self) -> PathBuf {
@@ -197,25 +236,37 @@ pub fn generate(
             allowed: "every parameter needs at least one level",
         });
     }
-    // A source Draco cannot quantize is refused before anything is written under the root.
+    // A source Draco cannot quantize, or that a GLB stimulus cannot hold, is refused before
+    // anything is written under the root.
     for source in sources {
         for &qp in &levels.qps {
             crate::stimulus::check_quantizable(&source.mesh, qp).map_err(|reason| {
                 DistortError::Unquantizable(format!("source '{}': {reason}", source.name))
             })?;
         }
+        if format == StimulusFormat::Glb {
+            crate::stimulus::glb_material(&source.mesh).map_err(|e| match e {
+                DistortError::Unsupported(reason) => {
+                    DistortError::Unsupported(format!("source '{}': {reason}", source.name))
+                }
+                other => other,
+            })?;
+        }
     }
+    let shapes = shapes(sources);
     let layouts: Vec<ModelLayout> = sources
         .iter()
-        .map(|s| ModelLayout {
+        .zip(&shapes)
+        .map(|(s, shape)| ModelLayout {
             name: s.name.clone(),
             dataset_root: root.to_path_buf(),
             root: layout::model_dir(root, &s.name),
+            textured: shape.textured,
         })
         .collect();
-    let all_units = units(sources.len(), levels);
-    let units = &all_units[shard.range_by_cost(&unit_costs(&faces(sources), levels))];
-    let textures_per_mesh = levels.sizes.len() * levels.qualities.len();
+    let all_units = units(&shapes, levels);
+    let units = &all_units[shard.range_by_cost(&unit_costs(&all_units, &shapes, levels))];
+    let stimuli_of = |u: &Unit| layouts[u.model].folders(levels).len();
     let models: Vec<usize> = dedup_sorted(units.iter().map(|u| u.model));
 
     // Source identity and the split are shared with concurrent runs: checked under the lock.
@@ -254,7 +305,14 @@ pub fn generate(
         .map(|u| complete_record(u, &layouts[u.model], levels, format))
         .collect();
     let done = records.iter().filter(|r| r.is_some()).count();
-    progress(done * textures_per_mesh);
+    progress(
+        units
+            .iter()
+            .zip(&records)
+            .filter(|(_, r)| r.is_some())
+            .map(|(u, _)| stimuli_of(u))
+            .sum(),
+    );
     let made = AtomicUsize::new(0);
     let mut records = records;
     for &m in &models {
@@ -279,7 +337,7 @@ pub fn generate(
                     .expect("level simplified")];
                 let record = make_unit(unit, level, &sources[m].mesh, &layouts[m], levels, format)?;
                 made.fetch_add(1, Ordering::Relaxed);
-                progress(textures_per_mesh);
+                progress(stimuli_of(unit));
                 Ok((i, record))
             })
             .collect::<Result<_, DistortError>>()?;
@@ -292,7 +350,7 @@ pub fn generate(
         root, shard, units, &records, sources, &layouts, levels, format,
     )?;
     Ok(Summary {
-        stimuli: units.len() * textures_per_mesh,
+        stimuli: units.iter().map(stimuli_of).sum(),
         meshes_made: made.into_inner(),
         meshes_skipped: done,
         textures_made,
@@ -300,40 +358,54 @@ pub fn generate(
     })
 }
 
-/// Every (model, LoD, qp, qt) unit of the grid, in grid order.
-fn units(models: usize, levels: &GridLevels) -> Vec<Unit> {
-    (0..models)
-        .flat_map(|model| {
-            levels.lods.iter().flat_map(move |&lod| {
-                levels.qps.iter().flat_map(move |&qp| {
-                    levels
-                        .qts
-                        .iter()
-                        .map(move |&qt| Unit { model, lod, qp, qt })
-                })
-            })
+/// What the grid of a source depends on: its faces (the costs) and whether it is textured
+/// (its folders and QT levels).
+#[derive(Clone, Copy, Debug)]
+struct Shape {
+    faces: usize,
+    textured: bool,
+}
+
+fn shapes(sources: &[Source]) -> Vec<Shape> {
+    sources
+        .iter()
+        .map(|s| Shape {
+            faces: s.mesh.triangles.len(),
+            textured: is_textured(&s.mesh),
         })
         .collect()
 }
 
-fn faces(sources: &[Source]) -> Vec<usize> {
-    sources.iter().map(|s| s.mesh.triangles.len()).collect()
+/// Every (model, LoD, qp, qt) unit of the grid, in grid order (one `qt`, none, for an
+/// untextured source).
+fn units(shapes: &[Shape], levels: &GridLevels) -> Vec<Unit> {
+    let mut units = Vec::new();
+    for (model, shape) in shapes.iter().enumerate() {
+        let qts: Vec<Option<QuantizationBits>> = if shape.textured {
+            levels.qts.iter().copied().map(Some).collect()
+        } else {
+            vec![None]
+        };
+        for &lod in &levels.lods {
+            for &qp in &levels.qps {
+                units.extend(qts.iter().map(|&qt| Unit { model, lod, qp, qt }));
+            }
+        }
+    }
+    units
 }
 
 /// The cost of each unit of [`units`], for balancing shards: its stimuli times what one of
 /// them costs to score with its level's faces ([`crate::shard::stimulus_cost`]). The task
 /// that makes a shard usually scores it too (deploy/slurm/annotate.sbatch), and scoring is
 /// nearly all of the work; making a unit also grows with its level's faces.
-fn unit_costs(faces: &[usize], levels: &GridLevels) -> Vec<u64> {
-    let stimuli = (levels.sizes.len() * levels.qualities.len()) as u64;
-    faces
+fn unit_costs(units: &[Unit], shapes: &[Shape], levels: &GridLevels) -> Vec<u64> {
+    let targets: Vec<[usize; 10]> = shapes.iter().map(|s| lod_face_targets(s.faces)).collect();
+    units
         .iter()
-        .flat_map(|&f| {
-            let targets = lod_face_targets(f);
-            levels.lods.iter().flat_map(move |lod| {
-                let cost = stimuli * stimulus_cost(targets[lod.get() as usize - 1] as u64);
-                std::iter::repeat_n(cost, levels.qps.len() * levels.qts.len())
-            })
+        .map(|u| {
+            let stimuli = folders(shapes[u.model].textured, levels).len() as u64;
+            stimuli * stimulus_cost(targets[u.model][u.lod.get() as usize - 1] as u64)
         })
         .collect()
 }
@@ -341,11 +413,12 @@ fn unit_costs(faces: &[usize], levels: &GridLevels) -> Vec<u64> {
 /// How many stimuli `shard` of the grid `levels` of `sources` holds.
 pub fn stimuli_in_shard(sources: &[Source], levels: &GridLevels, shard: Shard) -> usize {
     let levels = levels.without_repeats();
-    shard
-        .range_by_cost(&unit_costs(&faces(sources), &levels))
-        .len()
-        * levels.sizes.len()
-        * levels.qualities.len()
+    let shapes = shapes(sources);
+    let all = units(&shapes, &levels);
+    all[shard.range_by_cost(&unit_costs(&all, &shapes, &levels))]
+        .iter()
+        .map(|u| folders(shapes[u.model].textured, &levels).len())
+        .sum()
 }
 
 fn lock_root(root: &Path) -> Result<tmqa_mesh::FileLock, DistortError> {
@@ -360,6 +433,14 @@ struct SourceRecord {
     name: String,
     faces: usize,
     hash: String,
+    /// Whether its grid has texture levels; records written before untextured sources made
+    /// grids are of textured ones.
+    #[serde(default = "textured_by_default")]
+    textured: bool,
+}
+
+fn textured_by_default() -> bool {
+    true
 }
 
 impl SourceRecord {
@@ -368,6 +449,7 @@ impl SourceRecord {
             name: source.name.clone(),
             faces: source.mesh.triangles.len(),
             hash: content_hash(&source.mesh),
+            textured: is_textured(&source.mesh),
         }
     }
 }
@@ -510,11 +592,16 @@ impl SplitRecord {
     /// Every stimulus of the grid with its shard, in grid order.
     fn stimuli(&self) -> Result<Vec<(String, Shard)>, DistortError> {
         let levels = self.levels()?;
-        let all = units(self.sources.len(), &levels);
-        let costs = unit_costs(
-            &self.sources.iter().map(|s| s.faces).collect::<Vec<_>>(),
-            &levels,
-        );
+        let shapes: Vec<Shape> = self
+            .sources
+            .iter()
+            .map(|s| Shape {
+                faces: s.faces,
+                textured: s.textured,
+            })
+            .collect();
+        let all = units(&shapes, &levels);
+        let costs = unit_costs(&all, &shapes, &levels);
         let mut stimuli = Vec::new();
         for index in 0..self.shards {
             let shard = Shard {
@@ -522,14 +609,12 @@ impl SplitRecord {
                 count: self.shards,
             };
             for unit in &all[shard.range_by_cost(&costs)] {
-                for &ts in &levels.sizes {
-                    for &tq in &levels.qualities {
-                        stimuli.push((
-                            unit.distortion(Some(ts), Some(tq))
-                                .stimulus_name(&self.sources[unit.model].name),
-                            shard,
-                        ));
-                    }
+                for folder in folders(shapes[unit.model].textured, &levels) {
+                    stimuli.push((
+                        unit.distortion(folder)
+                            .stimulus_name(&self.sources[unit.model].name),
+                        shard,
+                    ));
                 }
             }
         }
@@ -694,21 +779,21 @@ fn write_grid_textures(
     levels: &GridLevels,
 ) -> Result<usize, DistortError> {
     let names = grid_texture_names(mesh, &layout.name);
-    let missing = |ts, tq| {
+    let missing = |folder| {
         names
             .iter()
             .flatten()
-            .any(|n| !layout.texture_dir(ts, tq).join(n).exists())
+            .any(|n| !layout.folder_dir(folder).join(n).exists())
     };
-    let todo: Vec<(TextureSize, JpegQuality)> = levels
-        .sizes
-        .iter()
-        .flat_map(|&ts| levels.qualities.iter().map(move |&tq| (ts, tq)))
-        .filter(|&(ts, tq)| missing(ts, tq))
+    let todo: Vec<(TextureSize, JpegQuality)> = layout
+        .folders(levels)
+        .into_iter()
+        .flatten()
+        .filter(|&folder| missing(Some(folder)))
         .collect();
     todo.par_iter().try_for_each(|&(ts, tq)| {
         let textures = distort_textures(mesh, Some(ts), Some(tq))?;
-        let dir = layout.texture_dir(ts, tq);
+        let dir = layout.folder_dir(Some((ts, tq)));
         create_dir(&dir)?;
         write_textures(&dir, &textures, &names)
     })?;
@@ -732,7 +817,7 @@ fn complete_record(
     levels: &GridLevels,
     format: StimulusFormat,
 ) -> Option<MeshRecord> {
-    let name = unit.distortion(None, None).mesh_name(&layout.name);
+    let name = unit.mesh_name(&layout.name);
     let record: MeshRecord =
         serde_json::from_slice(&std::fs::read(layout.record_path(&name)).ok()?).ok()?;
     let all_there = texture_dirs(layout, levels).all(|dir| match format {
@@ -748,12 +833,10 @@ fn texture_dirs<'a>(
     layout: &'a ModelLayout,
     levels: &'a GridLevels,
 ) -> impl Iterator<Item = PathBuf> + 'a {
-    levels.sizes.iter().flat_map(move |&ts| {
-        levels
-            .qualities
-            .iter()
-            .map(move |&tq| layout.texture_dir(ts, tq))
-    })
+    layout
+        .folders(levels)
+        .into_iter()
+        .map(move |folder| layout.folder_dir(folder))
 }
 
 /// Quantizes and sizes one (LoD, qp, qt) mesh and saves its record after writing its files:
@@ -767,9 +850,12 @@ fn make_unit(
     levels: &GridLevels,
     format: StimulusFormat,
 ) -> Result<MeshRecord, DistortError> {
-    let distorted = distort_mesh(simplified, Some(unit.qp), Some(unit.qt))?;
-    let name = unit.distortion(None, None).mesh_name(&layout.name);
+    let distorted = distort_mesh(simplified, Some(unit.qp), unit.qt)?;
+    let name = unit.mesh_name(&layout.name);
     let names = grid_texture_names(source, &layout.name);
+    // A textured folder was made with its texture; an untextured source's one folder is
+    // made here.
+    texture_dirs(layout, levels).try_for_each(|dir| create_dir(&dir))?;
     match format {
         StimulusFormat::Obj => {
             let mut dirs = texture_dirs(layout, levels);
@@ -863,30 +949,28 @@ fn write_manifest(
         let record = record.expect("every unit of the shard is complete");
         let layout = &layouts[unit.model];
         let names = grid_texture_names(&sources[unit.model].mesh, &layout.name);
-        for &ts in &levels.sizes {
-            for &tq in &levels.qualities {
-                let distortion = unit.distortion(Some(ts), Some(tq));
-                let dir = layout.texture_dir(ts, tq);
-                let texture_bytes = grid_texture_bytes(&dir, &names)?;
-                let file = dir.join(format!(
-                    "{}.{}",
-                    distortion.mesh_name(&layout.name),
-                    format.extension()
-                ));
-                let relative = file
-                    .strip_prefix(root)
-                    .unwrap_or(&file)
-                    .to_string_lossy()
-                    .into_owned();
-                let mut row =
-                    StimulusRecord::new(&layout.name, distortion, record, texture_bytes, relative);
-                if format == StimulusFormat::Glb {
-                    row.total_bytes = std::fs::metadata(&file)
-                        .map_err(|e| DistortError::io(&file, e))?
-                        .len() as usize;
-                }
-                rows.push(row);
+        for folder in layout.folders(levels) {
+            let distortion = unit.distortion(folder);
+            let dir = layout.folder_dir(folder);
+            let texture_bytes = grid_texture_bytes(&dir, &names)?;
+            let file = dir.join(format!(
+                "{}.{}",
+                distortion.mesh_name(&layout.name),
+                format.extension()
+            ));
+            let relative = file
+                .strip_prefix(root)
+                .unwrap_or(&file)
+                .to_string_lossy()
+                .into_owned();
+            let mut row =
+                StimulusRecord::new(&layout.name, distortion, record, texture_bytes, relative);
+            if format == StimulusFormat::Glb {
+                row.total_bytes = std::fs::metadata(&file)
+                    .map_err(|e| DistortError::io(&file, e))?
+                    .len() as usize;
             }
+            rows.push(row);
         }
     }
     let mut csv = Vec::new();

@@ -274,6 +274,22 @@ impl StimulusFormat {
     }
 }
 
+/// The one material a GLB stimulus of `mesh` gets: a GLB stimulus holds one Draco primitive,
+/// so a mesh whose triangles use several materials cannot be one (simplifying and quantizing
+/// keep every material's triangles, so a source is checked before its grid is made).
+pub fn glb_material(mesh: &Mesh) -> Result<usize, DistortError> {
+    let used: std::collections::BTreeSet<usize> =
+        mesh.triangles.iter().map(|t| t.material as usize).collect();
+    let material = *used.first().ok_or(DistortError::EmptyMesh)?;
+    if used.len() > 1 {
+        return Err(DistortError::Unsupported(format!(
+            "a GLB stimulus holds one Draco primitive with one material, and this mesh's triangles use {} materials; write it as OBJ",
+            used.len()
+        )));
+    }
+    Ok(material)
+}
+
 /// One GLB stimulus (see [`tmqa_mesh::draco_glb`]): `mesh`'s Draco bitstream as it is, with
 /// the material its triangles use and that material's texture file from `textures` (one
 /// per material, as [`distort_textures`] makes them) embedded byte for byte. A Draco stream
@@ -283,19 +299,7 @@ pub fn stimulus_glb(
     textures: &[Option<TextureFile>],
 ) -> Result<Vec<u8>, DistortError> {
     let materials = &mesh.mesh.materials;
-    let used: std::collections::BTreeSet<usize> = mesh
-        .mesh
-        .triangles
-        .iter()
-        .map(|t| t.material as usize)
-        .collect();
-    let material = *used.first().ok_or(DistortError::EmptyMesh)?;
-    if used.len() > 1 {
-        return Err(DistortError::Unsupported(format!(
-            "a GLB stimulus holds one Draco primitive with one material, and this mesh's triangles use {} materials; write it as OBJ",
-            used.len()
-        )));
-    }
+    let material = glb_material(&mesh.mesh)?;
     // Found by type; `draco_encode` adds them in this order, so their unique ids are 0, then
     // 1 for the texture coordinates when there are any, then the colours.
     let ids = tmqa_draco::AttributeIds {

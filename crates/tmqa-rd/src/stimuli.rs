@@ -64,12 +64,19 @@ pub fn from_list(list: &Path) -> Result<Vec<Stimulus>, RdError> {
         .columns(["series", "file"])
         .map_err(|e| RdError::Input(e.to_string()))?;
     let folder = list.parent().unwrap_or(Path::new("."));
+    // A file listed twice in a series would be scored twice and counted twice on its front.
+    table
+        .unique("series and file", |row| {
+            Some((row[series].trim().to_owned(), row[file].trim().to_owned()))
+        })
+        .map_err(|e| RdError::Input(e.to_string()))?;
     let mut stimuli = Vec::new();
     for (i, row) in table.rows.iter().enumerate() {
         let path = folder.join(row[file].trim());
         stimuli.extend(
-            encoded(row[series].trim(), std::slice::from_ref(&path))
-                .map_err(|e| RdError::Input(format!("{}: line {}: {e}", list.display(), i + 2)))?,
+            encoded(row[series].trim(), std::slice::from_ref(&path)).map_err(|e| {
+                RdError::Input(format!("{}: line {}: {e}", list.display(), table.lines[i]))
+            })?,
         );
     }
     if stimuli.is_empty() {

@@ -309,9 +309,10 @@ impl Renderer {
         width: u32,
         height: u32,
     ) -> Result<RgbaImage, RenderError> {
-        if width == 0 || height == 0 || width > 8192 || height > 8192 {
+        let max = tmqa_conditions::viewing::MAX_RENDER_SIDE;
+        if width == 0 || height == 0 || width > max || height > max {
             return Err(RenderError::Request(format!(
-                "image size {width}x{height} is outside 1..8192"
+                "image size {width}x{height} is outside 1..{max}"
             )));
         }
         let mut guard = self

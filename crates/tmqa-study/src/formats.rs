@@ -265,17 +265,44 @@ pub(crate) fn save_chart(chart: &tmqa_plot::Chart, path: &Path) -> Result<(), Fo
 /// Reads a ratings CSV (columns found by name, see [`RATINGS_COLUMNS`]); scores must be
 /// 1..5 and kinds known.
 pub fn read_ratings(path: &Path) -> Result<Vec<Rating>, FormatError> {
-    crate::table::Table::read_rows(
-        path,
-        RATINGS_COLUMNS,
-        |table, i, [participant, playlist, trial, stimulus, kind, score, time]| {
+    let table = crate::table::Table::read(path)?;
+    let [participant, playlist, trial, stimulus, kind, score, time] =
+        table.columns(RATINGS_COLUMNS)?;
+    table.require_rows("ratings")?;
+    // One rating per trial of a participant, one of each stimulus (but the golden unit shown
+    // twice, gu_repeat), and each participant in one playlist: a row twice (a file appended
+    // to itself, two exports concatenated) would otherwise weigh twice in the MOS.
+    let field = |row: &[String], c: usize| row[c].trim().to_owned();
+    table.unique("participant's trial", |row| {
+        Some((field(row, participant), field(row, trial)))
+    })?;
+    table.unique("participant's rating of the stimulus", |row| {
+        (field(row, kind) != TrialKind::GuRepeat.as_str())
+            .then(|| (field(row, participant), field(row, stimulus)))
+    })?;
+    let mut playlists: std::collections::HashMap<String, (String, usize)> = Default::default();
+    for (i, row) in table.rows.iter().enumerate() {
+        let (who, list) = (field(row, participant), field(row, playlist));
+        let (first, line) = playlists
+            .entry(who.clone())
+            .or_insert((list.clone(), table.lines[i]));
+        if *first != list {
+            return Err(table.invalid_at(
+                i,
+                format!("participant {who:?} in playlist {list:?}, and in {first:?} on line {line}: one participant rates one playlist"),
+            ));
+        }
+    }
+    (0..table.rows.len())
+        .map(|i| {
+            let table = &table;
             let row = &table.rows[i];
             let kind_text = row[kind].trim();
             let parsed_kind = TrialKind::parse(kind_text).ok_or_else(|| {
-                table.invalid(format!(
-                    "line {}: kind {kind_text:?} is not stimulus, gu_poor, gu_high or gu_repeat",
-                    i + 2
-                ))
+                table.invalid_at(
+                    i,
+                    format!("kind {kind_text:?} is not stimulus, gu_poor, gu_high or gu_repeat"),
+                )
             })?;
             let score_text = row[score].trim();
             let parsed_score = score_text
@@ -283,10 +310,7 @@ pub fn read_ratings(path: &Path) -> Result<Vec<Rating>, FormatError> {
                 .ok()
                 .filter(|s| (1..=5).contains(s))
                 .ok_or_else(|| {
-                    table.invalid(format!(
-                        "line {}: score {score_text:?} is not an integer 1..5",
-                        i + 2
-                    ))
+                    table.invalid_at(i, format!("score {score_text:?} is not an integer 1..5"))
                 })?;
             Ok(Rating {
                 participant: row[participant].clone(),
@@ -297,8 +321,8 @@ pub fn read_ratings(path: &Path) -> Result<Vec<Rating>, FormatError> {
                 score: parsed_score,
                 time: row[time].clone(),
             })
-        },
-    )
+        })
+        .collect()
 }
 
 /// The ratings CSV's text: a header of the [`RATINGS_COLUMNS`], one row per rating (fields

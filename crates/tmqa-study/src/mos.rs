@@ -94,15 +94,12 @@ pub fn read_mos_table(path: &Path) -> Result<Vec<MosRow>, FormatError> {
         |table, i, [stimulus, mos, sd, n, ci]| {
             let count = table.number(i, n)?;
             if count < 1.0 || count.fract() != 0.0 {
-                return Err(table.invalid(format!(
-                    "line {}: freq {count} is not a positive integer",
-                    i + 2
-                )));
+                return Err(table.invalid_at(i, format!("freq {count} is not a positive integer")));
             }
             Ok(MosRow {
                 stimulus: table.rows[i][stimulus].clone(),
-                mos: table.number(i, mos)?,
-                sd: table.number(i, sd)?,
+                mos: table.number_in(i, mos, 1.0..=5.0, "the 1..5 rating scale")?,
+                sd: table.number_in(i, sd, 0.0..=f64::MAX, "0.. (a standard deviation)")?,
                 n: count as usize,
                 ci: table.number(i, ci)?,
             })

@@ -81,19 +81,32 @@ pub struct Plane {
     pub other_mapping: Mapping,
 }
 
+/// A measure's values, one per row: `None` for an empty field (the stimulus lacks that
+/// measure). Text, NaN or an infinity is an error naming the line, and so is a value outside
+/// the measure's range where it has one (see [`measure_range`]).
 fn measure_column(table: &Table, measure: &str) -> Result<Vec<Option<f64>>, FormatError> {
     let column = table.column(measure)?;
-    Ok(table
-        .rows
-        .iter()
-        .map(|row| {
-            row[column]
-                .trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
+    (0..table.rows.len())
+        .map(|i| {
+            let value = table.optional_number(i, column)?;
+            match (value, measure_range(measure)) {
+                (Some(v), Some((range, why))) if !range.contains(&v) => {
+                    Err(table.invalid_at(i, format!("`{measure}` is {v}, outside {why}")))
+                }
+                _ => Ok(value),
+            }
         })
-        .collect())
+        .collect()
+}
+
+/// The values a measure can take, where tmqa knows them: the scoring model's distance is
+/// not negative, a MOS is on the DSIS scale (paper section 4.3: 1..5).
+fn measure_range(measure: &str) -> Option<(std::ops::RangeInclusive<f64>, &'static str)> {
+    match measure {
+        MODEL_SCORE => Some((0.0..=f64::MAX, "0.. (a distance)")),
+        "mos" => Some((1.0..=5.0, "the 1..5 rating scale")),
+        _ => None,
+    }
 }
 
 /// The scores' column of the scoring model's distance, whose pseudo-MOS without a
@@ -118,6 +131,8 @@ pub fn load_plane(
         .filter_map(|p| manifest.find(p).map(|c| (p.to_string(), c)))
         .collect();
     let stimulus_s = scores.column("stimulus")?;
+    manifest.unique("stimulus", |row| Some(row[stimulus_m].clone()))?;
+    scores.unique("stimulus", |row| Some(row[stimulus_s].clone()))?;
     let (pivot_values, other_values) = (
         measure_column(scores, pivot)?,
         measure_column(scores, other)?,
@@ -177,6 +192,18 @@ pub fn load_plane(
                     .unzip();
                 if xs.len() < 8 {
                     return Err(rated.invalid(format!("{} rated rows with the measures and `mos`; at least 8 are needed to fit a logistic", xs.len())));
+                }
+                // A logistic through constant ratings or a constant measure is any flat
+                // line: the fit would "succeed" and map every stimulus to one pseudo-MOS.
+                let spread = |v: &[f64]| v.iter().any(|&a| a != v[0]);
+                if !spread(&ys) {
+                    return Err(rated.invalid(format!(
+                        "every rated row has `mos` {}: a logistic needs ratings that differ",
+                        ys[0]
+                    )));
+                }
+                if !spread(&xs) {
+                    return Err(rated.invalid(format!("every rated row has the same measure value {}: a logistic needs values that differ", xs[0])));
                 }
                 Ok(Logistic::fit(&xs, &ys))
             };
@@ -725,36 +752,31 @@ pub fn read_selection(path: &Path) -> Result<Vec<SelectionRow>, FormatError> {
         "pseudo_mos_other",
         "selected",
     ];
-    Table::read_rows(
-        path,
-        columns,
-        |table, i, [stimulus, model, pm, pmo, selected]| {
-            let pseudo_mos = table.number(i, pm)?;
-            if !(1.0..=5.0).contains(&pseudo_mos) {
-                return Err(table.invalid(format!(
-                    "line {}: pseudo_mos {pseudo_mos} is outside 1..5",
-                    i + 2
-                )));
-            }
+    let table = Table::read(path)?;
+    let [stimulus, model, pm, pmo, selected] = table.columns(columns)?;
+    table.require_rows("stimuli")?;
+    table.unique("stimulus", |row| Some(row[stimulus].trim().to_owned()))?;
+    (0..table.rows.len())
+        .map(|i| {
+            let pseudo_mos = table.number_in(i, pm, 1.0..=5.0, "1..5")?;
             let flag = match table.rows[i][selected].trim() {
                 "1" => true,
                 "0" => false,
                 other => {
-                    return Err(table.invalid(format!(
-                        "line {}: selected is {other:?}, expected 0 or 1",
-                        i + 2
-                    )))
+                    return Err(
+                        table.invalid_at(i, format!("selected is {other:?}, expected 0 or 1"))
+                    )
                 }
             };
             Ok(SelectionRow {
                 stimulus: table.rows[i][stimulus].clone(),
                 model: table.rows[i][model].clone(),
                 pseudo_mos,
-                pseudo_mos_other: table.number(i, pmo)?,
+                pseudo_mos_other: table.number_in(i, pmo, 1.0..=5.0, "1..5")?,
                 selected: flag,
             })
-        },
-    )
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -11,6 +11,8 @@ pub struct Table {
     pub path: PathBuf,
     pub header: Vec<String>,
     pub rows: Vec<Vec<String>>,
+    /// The 1-based line of each row in the file (blank lines are skipped, so not row + 2).
+    pub lines: Vec<usize>,
 }
 
 impl Table {
@@ -40,6 +42,7 @@ impl Table {
             .map(|h| h.trim().to_owned())
             .collect();
         let mut rows = Vec::new();
+        let mut numbers = Vec::new();
         for (index, line) in lines {
             let fields =
                 split_fields(line).map_err(|m| invalid(format!("line {}: {m}", index + 1)))?;
@@ -52,11 +55,13 @@ impl Table {
                 )));
             }
             rows.push(fields);
+            numbers.push(index + 1);
         }
         Ok(Table {
             path: path.to_owned(),
             header,
             rows,
+            lines: numbers,
         })
     }
 
@@ -65,6 +70,42 @@ impl Table {
             path: self.path.display().to_string(),
             message: message.to_string(),
         }
+    }
+
+    /// An error at row `row` (0-based, below the header): `<file>: line <n>: <message>`.
+    pub fn invalid_at(&self, row: usize, message: impl std::fmt::Display) -> FormatError {
+        self.invalid(format!("line {}: {message}", self.lines[row]))
+    }
+
+    /// Refuses a table with a header and no rows: `what` names what its rows would be.
+    pub fn require_rows(&self, what: &str) -> Result<(), FormatError> {
+        if self.rows.is_empty() {
+            return Err(self.invalid(format!("no {what}: the file has a header and no rows")));
+        }
+        Ok(())
+    }
+
+    /// Refuses a value of `key` (e.g. a stimulus name) that is on two rows, naming both
+    /// lines; `what` says what the value is. Rows whose key is `None` are not compared.
+    pub fn unique<K: Eq + std::hash::Hash + std::fmt::Debug>(
+        &self,
+        what: &str,
+        key: impl Fn(&[String]) -> Option<K>,
+    ) -> Result<(), FormatError> {
+        let mut first: std::collections::HashMap<K, usize> = std::collections::HashMap::new();
+        for (i, row) in self.rows.iter().enumerate() {
+            let Some(k) = key(row) else {
+                continue;
+            };
+            if let Some(&j) = first.get(&k) {
+                return Err(self.invalid_at(
+                    i,
+                    format!("{what} {k:?} again (first on line {})", self.lines[j]),
+                ));
+            }
+            first.insert(k, i);
+        }
+        Ok(())
     }
 
     /// The index of a column that must exist.
@@ -104,20 +145,47 @@ impl Table {
         self.header.iter().position(|h| h == name)
     }
 
-    /// A number in row `row` (0-based, below the header), column `column`.
+    /// A finite number in row `row` (0-based, below the header), column `column`.
     pub fn number(&self, row: usize, column: usize) -> Result<f64, FormatError> {
         let text = self.rows[row][column].trim();
         text.parse::<f64>()
             .ok()
-            .filter(|v| !v.is_nan())
+            .filter(|v| v.is_finite())
             .ok_or_else(|| {
-                self.invalid(format!(
-                    "line {}: `{}` is {:?}, not a number",
-                    row + 2,
-                    self.header[column],
-                    text
-                ))
+                self.invalid_at(
+                    row,
+                    format!(
+                        "`{}` is {:?}, not a finite number",
+                        self.header[column], text
+                    ),
+                )
             })
+    }
+
+    /// [`Table::number`] that must lie in `range`; `why` says what the range is.
+    pub fn number_in(
+        &self,
+        row: usize,
+        column: usize,
+        range: std::ops::RangeInclusive<f64>,
+        why: &str,
+    ) -> Result<f64, FormatError> {
+        let value = self.number(row, column)?;
+        if !range.contains(&value) {
+            return Err(self.invalid_at(
+                row,
+                format!("`{}` is {value}, outside {why}", self.header[column]),
+            ));
+        }
+        Ok(value)
+    }
+
+    /// A number, or `None` for an empty field (a measure left out of that row).
+    pub fn optional_number(&self, row: usize, column: usize) -> Result<Option<f64>, FormatError> {
+        if self.rows[row][column].trim().is_empty() {
+            return Ok(None);
+        }
+        self.number(row, column).map(Some)
     }
 }
 
@@ -211,7 +279,7 @@ mod tests {
             .number(0, 1)
             .unwrap_err()
             .to_string()
-            .contains("line 2: `b` is \"x\", not a number"));
+            .contains("line 2: `b` is \"x\", not a finite number"));
         assert_eq!(table.number(0, 0).unwrap(), 1.0);
     }
 }

@@ -9,6 +9,8 @@ use tmqa_study::mos::{mos_table, plot_ci_boxes, plot_histograms, significant15, 
 use tmqa_study::screening::{participants, screen, Bt500};
 use tmqa_study::table::line;
 
+use super::outputs::Inputs;
+
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum Bt500Arg {
     /// The paper's summary: outside = beyond 2 sd
@@ -68,6 +70,21 @@ fn source_of(stimulus: &str) -> String {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let report_path = args
+        .report
+        .clone()
+        .unwrap_or_else(|| with_suffix(&args.output, "_screening"));
+    let participants_path = with_suffix(&args.output, "_participants");
+    let figures = args
+        .plots
+        .as_ref()
+        .map(|dir| ["raw_scores.png", "mos.png", "ci_per_source.png"].map(|name| dir.join(name)));
+    let mut outputs = vec![args.output.as_path(), report_path.as_path()];
+    if args.method == Method::Mle {
+        outputs.push(&participants_path);
+    }
+    outputs.extend(figures.iter().flatten().map(PathBuf::as_path));
+    Inputs::new([args.ratings.as_path()]).check_all(outputs)?;
     let ratings = tmqa_study::read_ratings(&args.ratings)?;
     let people = participants(&ratings);
     let bt500 = match args.bt500 {
@@ -83,10 +100,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map(|(p, _)| p)
         .collect();
     let rows = mos_table(kept.iter().copied());
-    let report_path = args
-        .report
-        .clone()
-        .unwrap_or_else(|| with_suffix(&args.output, "_screening"));
     let mut text = "participant,playlist,bt500_trials,bt500_high,bt500_low,bt500_rejected,golden_unit_failed,rejected\n".to_owned();
     for v in &report.verdicts {
         let (trials, high, low) = v
@@ -138,22 +151,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 ]);
                 subjects.push('\n');
             }
-            tmqa_mesh::atomic_write_bytes(
-                &with_suffix(&args.output, "_participants"),
-                subjects.as_bytes(),
-            )?;
+            tmqa_mesh::atomic_write_bytes(&participants_path, subjects.as_bytes())?;
         }
     }
-    if let Some(dir) = &args.plots {
+    if let (Some(dir), Some([raw, mos, ci])) = (&args.plots, &figures) {
         std::fs::create_dir_all(dir)
             .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
-        plot_histograms(
-            &dir.join("raw_scores.png"),
-            &dir.join("mos.png"),
-            &kept,
-            &rows,
-        )?;
-        plot_ci_boxes(&dir.join("ci_per_source.png"), &rows, source_of)?;
+        plot_histograms(raw, mos, &kept, &rows)?;
+        plot_ci_boxes(ci, &rows, source_of)?;
     }
     let mean_ci = rows.iter().map(|r| r.ci).sum::<f64>() / rows.len().max(1) as f64;
     if args.json {

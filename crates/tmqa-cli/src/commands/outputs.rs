@@ -1,6 +1,8 @@
 //! The rule every command follows before it writes: never over one of its inputs, never over
-//! anything that is not a regular file. Refusals are usage errors (exit code 2), found before
-//! any work is done where the outputs are known then.
+//! anything that is not a regular file (a folder, a device, a symbolic link, which the atomic
+//! rename would replace rather than write through), never two outputs onto one path.
+//! Refusals are usage errors (exit code 2), found before any work is done where the outputs
+//! are known then.
 
 use std::path::{Path, PathBuf};
 
@@ -33,14 +35,20 @@ impl Inputs {
     }
 
     /// Refuses `output` if it is one of the inputs (the same file, by any path or hard link)
-    /// or exists and is not a regular file (a folder, a device such as /dev/full).
+    /// or exists and is not a regular file (a folder, a device such as /dev/full, a symbolic
+    /// link).
     pub fn check(&self, output: &Path) -> anyhow::Result<()> {
         let refuse = |why: String| {
             Err(anyhow!("{}: {why}; not writing there", output.display()).context(Usage))
         };
-        let Ok(meta) = std::fs::metadata(output) else {
+        let Ok(meta) = std::fs::symlink_metadata(output) else {
             return Ok(());
         };
+        if meta.file_type().is_symlink() {
+            return refuse(
+                "is a symbolic link (an output replaces it, never writes through it)".into(),
+            );
+        }
         if !meta.is_file() {
             return refuse("exists and is not a regular file".into());
         }
@@ -50,10 +58,25 @@ impl Inputs {
         Ok(())
     }
 
+    /// [`Inputs::check`] for every output, and no two outputs onto the same path (the second
+    /// would replace the first).
     pub fn check_all<'a>(&self, outputs: impl IntoIterator<Item = &'a Path>) -> anyhow::Result<()> {
-        outputs
-            .into_iter()
-            .try_for_each(|output| self.check(output))
+        let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
+        for output in outputs {
+            self.check(output)?;
+            let absolute = std::path::absolute(output).unwrap_or_else(|_| output.to_path_buf());
+            if let Some((_, first)) = seen.iter().find(|(a, _)| *a == absolute) {
+                return Err(anyhow!(
+                    "{}: two outputs of this command would be written there ({} and {}): name them apart",
+                    output.display(),
+                    first.display(),
+                    output.display()
+                )
+                .context(Usage));
+            }
+            seen.push((absolute, output));
+        }
+        Ok(())
     }
 }
 

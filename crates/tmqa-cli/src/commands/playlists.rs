@@ -8,6 +8,7 @@ use tmqa_study::playlists::{build, PlaylistOptions, PAPER_VIDEO};
 use tmqa_study::select::read_selection;
 use tmqa_study::write_playlist_file;
 
+use super::outputs::Inputs;
 use crate::exit::BadInput;
 
 #[derive(clap::Args)]
@@ -38,6 +39,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    Inputs::new([args.selection.as_path()]).check(&args.output)?;
     let rows = read_selection(&args.selection)?;
     let options = PlaylistOptions {
         size: args.size as usize,

@@ -7,7 +7,9 @@ use anyhow::Context;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use serde::Serialize;
 use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
-use tmqa_conditions::viewing::{CONDITIONS, VIDEO_BITRATE_KBPS, VIDEO_FPS, VIEW_INDEPENDENT_VIEWS};
+use tmqa_conditions::viewing::{
+    CONDITIONS, MAX_RENDER_SIDE, VIDEO_BITRATE_KBPS, VIDEO_FPS, VIEW_INDEPENDENT_VIEWS,
+};
 use tmqa_render::{
     render_turntable, Camera, Conditions, Lighting, Mode, Normalization, VideoEncoder, View,
 };
@@ -50,11 +52,9 @@ pub struct Args {
     /// Camera pitch, degrees (positive looks down from above), within -89..89
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = pitch_degrees)]
     pub pitch: f32,
-    /// Image width in pixels (1..16384)
-    #[arg(long, default_value_t = RENDER_WIDTH, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE))]
+    #[arg(long, help = format!("Image width in pixels (1..{MAX_RENDER_SIDE})"), default_value_t = RENDER_WIDTH, value_parser = clap::value_parser!(u32).range(1..=MAX_RENDER_SIDE as i64))]
     pub width: u32,
-    /// Image height in pixels (1..16384)
-    #[arg(long, default_value_t = RENDER_HEIGHT, value_parser = clap::value_parser!(u32).range(1..=MAX_IMAGE_SIDE))]
+    #[arg(long, help = format!("Image height in pixels (1..{MAX_RENDER_SIDE})"), default_value_t = RENDER_HEIGHT, value_parser = clap::value_parser!(u32).range(1..=MAX_RENDER_SIDE as i64))]
     pub height: u32,
     #[arg(long, help = format!("MSAA samples per pixel: {} (default, anti-aliased) or 1 (about 3x faster on a CPU)", CONDITIONS.msaa_samples), default_value_t = CONDITIONS.msaa_samples, value_parser = PossibleValuesParser::new(["1", "4"]).map(|s| s.parse::<u32>().unwrap()))]
     pub msaa: u32,
@@ -67,10 +67,6 @@ pub struct Args {
     #[command(flatten)]
     pub lighting: LightingArgs,
 }
-
-/// The largest render side: the renderer asks for the device's own 2D texture limit, which is
-/// 16384 on Lavapipe and on most GPUs.
-const MAX_IMAGE_SIDE: i64 = 16384;
 
 fn finite_degrees(value: &str) -> Result<f32, String> {
     let degrees: f32 = value.parse().map_err(|e| format!("{e}"))?;

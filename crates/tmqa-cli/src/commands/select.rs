@@ -8,6 +8,7 @@ use tmqa_pipeline::panel::{Direction, PanelMetric};
 use tmqa_study::select::{balance, load_plane, plot_plane, select, write_selection, SelectOptions};
 use tmqa_study::table::Table;
 
+use super::outputs::Inputs;
 use crate::exit::BadInput;
 
 #[derive(clap::Args)]
@@ -41,8 +42,8 @@ pub struct Args {
     #[arg(long)]
     calibrate: Option<PathBuf>,
     /// How many stimuli to select (the paper: 3000)
-    #[arg(long, default_value_t = 3000)]
-    n: usize,
+    #[arg(long, default_value_t = 3000, value_parser = clap::value_parser!(u64).range(1..))]
+    n: u64,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// How many nearest candidates of each sample point compete on balance
@@ -63,6 +64,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let scores_path = args.scores.clone().unwrap_or_else(|| {
         tmqa_pipeline::manifest::results_path(&args.manifest, tmqa_distort::shard::Shard::WHOLE)
     });
+    let plot = args
+        .plot
+        .clone()
+        .unwrap_or_else(|| args.output.with_extension("png"));
+    let inputs = Inputs::new(
+        [args.manifest.as_path(), scores_path.as_path()]
+            .into_iter()
+            .chain(args.calibrate.as_deref()),
+    );
+    inputs.check_all([args.output.as_path(), plot.as_path()])?;
     let manifest = Table::read(&args.manifest)?;
     let scores = Table::read(&scores_path)?;
     let rated = args.calibrate.as_deref().map(Table::read).transpose()?;
@@ -81,7 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         pivot_higher_is_better,
     )?;
     let options = SelectOptions {
-        n: args.n,
+        n: args.n as usize,
         seed: args.seed,
         neighbours: args.neighbours as usize,
     };
@@ -89,10 +100,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map_err(anyhow::Error::msg)
         .context(BadInput)?;
     write_selection(&args.output, &plane, &chosen)?;
-    let plot = args
-        .plot
-        .clone()
-        .unwrap_or_else(|| args.output.with_extension("png"));
     plot_plane(&plot, &plane, &chosen)?;
     let checks = balance(&plane, &chosen);
     if args.json {

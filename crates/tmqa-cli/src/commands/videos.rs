@@ -6,11 +6,12 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use rayon::prelude::*;
 use tmqa_conditions::contract::{RENDER_HEIGHT, RENDER_WIDTH};
-use tmqa_conditions::viewing::{VIDEO_BITRATE_KBPS, VIDEO_FPS, VIDEO_SECONDS};
+use tmqa_conditions::viewing::{MAX_RENDER_SIDE, VIDEO_BITRATE_KBPS, VIDEO_FPS, VIDEO_SECONDS};
 use tmqa_pipeline::manifest::{read_manifest, reference_path};
 use tmqa_render::{render_turntable, Mode, Normalization, Renderer, VideoEncoder, View};
 
 use super::common::load_mesh;
+use super::outputs::Inputs;
 use super::progress;
 use crate::exit::BadInput;
 
@@ -66,9 +67,38 @@ fn meshes_of(
     Ok((mesh, reference))
 }
 
+/// Refuses a video format that cannot be rendered or encoded (ffmpeg would die on a zero
+/// frame rate, the renderer on a frame above [`MAX_RENDER_SIDE`]), naming the playlist file.
+fn check_video_format(path: &Path, video: &tmqa_study::VideoSpec) -> anyhow::Result<()> {
+    let side = 1..=MAX_RENDER_SIDE;
+    let problem = if !side.contains(&video.width) || !side.contains(&video.height) {
+        Some(format!(
+            "video size {} x {} is outside 1..{MAX_RENDER_SIDE} pixels a side",
+            video.width, video.height
+        ))
+    } else if video.fps == 0 {
+        Some("video fps is 0".to_owned())
+    } else if !(video.seconds.is_finite() && video.seconds > 0.0) {
+        Some(format!(
+            "video seconds is {}, not a positive duration",
+            video.seconds
+        ))
+    } else if video.bitrate_kbps == 0 {
+        Some("video bitrate_kbps is 0".to_owned())
+    } else {
+        None
+    };
+    match problem {
+        Some(problem) => Err(anyhow::anyhow!("{}: {problem}", path.display()).context(BadInput)),
+        None => Ok(()),
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let file = tmqa_study::read_playlist_file(&args.playlists)?;
-    let stimuli: std::collections::HashMap<String, PathBuf> = read_manifest(&args.manifest)?
+    check_video_format(&args.playlists, &file.video)?;
+    let stimuli: std::collections::HashMap<String, PathBuf> = read_manifest(&args.manifest)
+        .context(BadInput)?
         .into_iter()
         .map(|e| (e.stimulus, e.path))
         .collect();
@@ -80,6 +110,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok((args.output.join(video), mesh, reference))
         })
         .collect::<anyhow::Result<_>>()?;
+    let mut inputs = Inputs::new([args.playlists.as_path(), args.manifest.as_path()]);
+    inputs.add_files(
+        jobs.iter()
+            .flat_map(|(_, mesh, reference)| [mesh.clone(), reference.clone()]),
+    );
+    inputs.check_all(jobs.iter().map(|(out, _, _)| out.as_path()))?;
     let todo: Vec<_> = jobs
         .into_iter()
         .filter(|(out, _, _)| !out.is_file())
