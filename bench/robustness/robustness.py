@@ -33,11 +33,12 @@ from tmqa_train import metrics as M  # noqa: E402
 from tmqa_train.transfer import HRC_KEYS, rated_hrcs, stratified_sample  # noqa: E402
 
 SOURCES = ["spot_cow", "kemps_ridley_turtle", "nefertiti", "khronos_avocado"]
-# 5 x 2 x 2 x 3 x 3 = 180 HRCs, 112 of them rated.
-SUBGRID = {"lod": [3, 4, 5, 9, 10], "qp": [8, 11], "qt": [6, 7], "ts": [512, 1440, 2048], "tq": [25, 75, 90]}
-PER_SOURCE = 40
+# 4 x 5 x 3 x 2 x 3 = 360 HRCs, 178 of them rated: every qp, and qt from the coarsest to the
+# finest level, so that the labels span the range the transfer set's do.
+SUBGRID = {"lod": [1, 4, 9, 10], "qp": [7, 8, 9, 10, 11], "qt": [6, 8, 10], "ts": [512, 2048], "tq": [10, 50, 90]}
+PER_SOURCE = 100
 SEED = 0
-SWEEP = [-90, -60, -30, 0, 30, 60, 90]
+SWEEP = [-90, -45, 0, 45, 90]
 CANONICAL = "canonical"
 
 # name -> (tmqa score options, what it is). The paper's dimmed light comes from the left; its
@@ -98,9 +99,16 @@ def build_subset(tmqa, models, root, mos_csv):
 def score_condition(tmqa, subset, name, options):
     manifest = subset.with_name(f"robustness_{slug(name)}.csv")
     manifest.write_bytes(subset.read_bytes())
+    scores = manifest.with_name(manifest.stem + "_scores.csv")
+    # The scoring time is kept beside the scores, so that a rerun (which finds them done)
+    # still reports how long they took.
+    seconds = manifest.with_name(manifest.stem + "_seconds.txt")
+    if scores.is_file() and seconds.is_file():
+        return scores, float(seconds.read_text())
     start = time.time()
     run([tmqa, "score", "--manifest", manifest, *options])
-    return manifest.with_name(manifest.stem + "_scores.csv"), time.time() - start
+    seconds.write_text(f"{time.time() - start:.1f}\n")
+    return scores, float(seconds.read_text())
 
 
 def correlations(rows, labels):
@@ -121,34 +129,70 @@ def correlations(rows, labels):
     return out
 
 
-def figure(results, out_png):
+def paired_bootstrap(rows_of, labels, n=2000, seed=0):
+    """95 % intervals of each condition's SROCC (mean per source, and pooled) and of its
+    difference from the canonical one, by resampling the stimuli with replacement within each
+    source, the same draw for every condition (the conditions score the same stimuli, so their
+    differences are paired). SROCC only: the logistic behind the PLCC would have to be refitted
+    on every draw. Returns {condition: {"mean": (lo, hi), "pooled": ..., "d_mean": ...,
+    "d_pooled": ...}}."""
+    rng = np.random.default_rng(seed)
+    names = list(rows_of)
+    stimuli = [r["stimulus"] for r in rows_of[CANONICAL]]
+    source = np.array([r["model"] for r in rows_of[CANONICAL]])
+    label = np.array([labels[r["hrc"]]["mos"] for r in rows_of[CANONICAL]])
+    score = {c: np.array([float({q["stimulus"]: q for q in rows_of[c]}[s]["score"]) for s in stimuli]) for c in names}
+    members = [np.flatnonzero(source == src) for src in SOURCES]
+    draws = {c: {"mean": [], "pooled": []} for c in names}
+    for _ in range(n):
+        picks = [rng.choice(m, len(m)) for m in members]
+        pooled = np.concatenate(picks)
+        for c in names:
+            draws[c]["mean"].append(np.mean([M.srocc(score[c][i], label[i]) for i in picks]))
+            draws[c]["pooled"].append(M.srocc(score[c][pooled], label[pooled]))
+    out = {}
+    for c in names:
+        out[c] = {}
+        for k in ("mean", "pooled"):
+            v = np.array(draws[c][k])
+            d = v - np.array(draws[CANONICAL][k])
+            out[c][k] = tuple(np.percentile(v, [2.5, 97.5]))
+            out[c]["d_" + k] = tuple(np.percentile(d, [2.5, 97.5]))
+    return out
+
+
+def figure(results, intervals, out_png):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    base = results[CANONICAL]["mean"]
     fig, axes = plt.subplots(1, 3, figsize=(13, 4), gridspec_kw={"width_ratios": [3, 3, 2]})
     for ax, sweep in zip(axes[:2], ("horizontal", "vertical")):
-        for key, marker in (("PLCC", "o-"), ("SROCC", "s--")):
-            ys = [results[f"horizontal {a:+d}" if (sweep == "horizontal" or a == 0) else f"{sweep} {a:+d}"]["mean"][key]
-                  for a in SWEEP]
-            ax.plot(SWEEP, ys, marker, label=f"mean per-source {key}")
-            ax.axhline(base[key], color="C0" if key == "PLCC" else "C1", lw=0.8, ls=":",
-                       label=f"canonical {key}")
+        names = [f"horizontal {a:+d}" if (sweep == "horizontal" or a == 0) else f"{sweep} {a:+d}" for a in SWEEP]
+        for key, colour, marker in (("mean", "C0", "o-"), ("pooled", "C1", "s--")):
+            ys = [results[n][key]["SROCC"] for n in names]
+            lo = [y - intervals[n][key][0] for y, n in zip(ys, names)]
+            hi = [intervals[n][key][1] - y for y, n in zip(ys, names)]
+            label = "mean per-source SROCC" if key == "mean" else "pooled SROCC"
+            ax.errorbar(SWEEP, ys, yerr=[lo, hi], fmt=marker, color=colour, capsize=3, label=label)
+            ax.axhline(results[CANONICAL][key]["SROCC"], color=colour, lw=0.8, ls=":",
+                       label=f"canonical ({key})")
         ax.set_xticks(SWEEP)
+        ax.set_ylim(0.45, 0.85)
         ax.set_xlabel("yaw (degrees, pitch 0)" if sweep == "horizontal" else "pitch (degrees, yaw 0)")
         ax.set_title(f"light moved {sweep}ly (0 = from the eye)")
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("correlation with the transfer labels")
+    axes[0].set_ylabel("SROCC with the transfer labels (95 % bootstrap)")
     axes[0].legend(fontsize=7, loc="lower left")
     names = [CANONICAL, "dimmed", "spot", "glossy", "metallic"]
     x = np.arange(len(names))
-    axes[2].bar(x - 0.2, [results[n]["mean"]["PLCC"] for n in names], 0.4, label="PLCC")
-    axes[2].bar(x + 0.2, [results[n]["mean"]["SROCC"] for n in names], 0.4, label="SROCC")
+    for off, key, label in ((-0.2, "mean", "mean per-source SROCC"), (0.2, "pooled", "pooled SROCC")):
+        ys = [results[n][key]["SROCC"] for n in names]
+        err = [[y - intervals[n][key][0] for y, n in zip(ys, names)], [intervals[n][key][1] - y for y, n in zip(ys, names)]]
+        axes[2].bar(x + off, ys, 0.4, yerr=err, capsize=3, label=label)
     axes[2].set_xticks(x, names, rotation=30)
-    lo = min(min(results[n]["mean"].values()) for n in names)
-    axes[2].set_ylim(max(0.0, lo - 0.1), None)
+    axes[2].set_ylim(0.45, 0.85)
     axes[2].set_title("other lights and materials")
     axes[2].legend(fontsize=7)
     axes[2].grid(alpha=0.3, axis="y")
@@ -156,14 +200,23 @@ def figure(results, out_png):
     fig.savefig(out_png, dpi=110)
 
 
-def write_markdown(path, results, seconds, n_stimuli, command):
+def write_markdown(path, results, intervals, seconds, n_stimuli, command):
     sources = SOURCES
     lines = [
         "| condition | options | " + " | ".join(f"{s} SROCC / PLCC" for s in sources)
-        + " | mean SROCC | mean PLCC | d PLCC vs canonical | pooled SROCC / PLCC | paper PLCC | scoring s |",
-        "|---" * (len(sources) + 8) + "|",
+        + " | mean SROCC | mean PLCC | d PLCC vs canonical | pooled SROCC / PLCC"
+        + " | d mean SROCC [95 %] | d pooled SROCC [95 %] | paper PLCC | scoring s |",
+        "|---" * (len(sources) + 10) + "|",
     ]
     base = results[CANONICAL]["mean"]["PLCC"]
+
+    def delta(r, key):
+        return f"{r[key]['SROCC'] - results[CANONICAL][key]['SROCC']:+.3f}"
+
+    def ci(name, key):
+        lo, hi = intervals[name][key]
+        return f"{lo:+.3f}, {hi:+.3f}"
+
     for name, (options, _) in CONDITIONS.items():
         r = results[name]
         cells = [f"{r[s]['SROCC']:.3f} / {r[s]['PLCC']:.3f}" for s in sources]
@@ -171,7 +224,9 @@ def write_markdown(path, results, seconds, n_stimuli, command):
         lines.append(
             f"| {name} | `{' '.join(options) or '(none)'}` | " + " | ".join(cells)
             + f" | {r['mean']['SROCC']:.3f} | {r['mean']['PLCC']:.3f} | {r['mean']['PLCC'] - base:+.3f}"
-            + f" | {r['pooled']['SROCC']:.3f} / {r['pooled']['PLCC']:.3f} | {paper if paper else ''} | {seconds[name]:.0f} |"
+            + f" | {r['pooled']['SROCC']:.3f} / {r['pooled']['PLCC']:.3f}"
+            + f" | {delta(r, 'mean')} [{ci(name, 'd_mean')}] | {delta(r, 'pooled')} [{ci(name, 'd_pooled')}]"
+            + f" | {paper if paper else ''} | {seconds[name]:.0f} |"
         )
     path.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
@@ -194,21 +249,23 @@ def main():
     subset, labels = build_subset(args.tmqa, models, root, mos_csv)
     chosen = read_csv(subset)
     hrc_of = {r["stimulus"]: tuple(int(r[k]) for k in HRC_KEYS) for r in chosen}
-    results, seconds = {}, {}
+    results, seconds, rows_of = {}, {}, {}
     for name, (options, _) in CONDITIONS.items():
         if args.only and name not in args.only:
             continue
         scores, seconds[name] = score_condition(args.tmqa, subset, name, options)
         rows = [dict(r, hrc=hrc_of[r["stimulus"]]) for r in read_csv(scores) if r["stimulus"] in hrc_of]
         assert len(rows) == len(chosen), f"{scores}: {len(rows)} of {len(chosen)} stimuli scored"
+        rows_of[name] = rows
         c = correlations(rows, labels)
         c["mean"] = {k: float(np.mean([c[s][k] for s in SOURCES])) for k in ("SROCC", "PLCC")}
         results[name] = c
     if args.only:
         return
     args.out.mkdir(parents=True, exist_ok=True)
-    write_markdown(args.out / "table.md", results, seconds, len(chosen), " ".join(sys.argv))
-    figure(results, args.out / "robustness.png")
+    intervals = paired_bootstrap(rows_of, labels)
+    write_markdown(args.out / "table.md", results, intervals, seconds, len(chosen), " ".join(sys.argv))
+    figure(results, intervals, args.out / "robustness.png")
 
 
 if __name__ == "__main__":
