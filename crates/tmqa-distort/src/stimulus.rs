@@ -9,6 +9,7 @@ use std::sync::Arc;
 
 use tmqa_mesh::{Mesh, Triangle};
 
+use crate::dataset::{MeshRecord, StimulusRecord};
 use crate::quantize::{quantize_mesh, COLOUR_QUANTIZATION_BITS};
 use crate::texture::{decode_jpeg, encode_jpeg, resize_lanczos, rgba_to_rgb};
 use crate::{
@@ -408,6 +409,32 @@ impl Stimulus {
         let path = dir.join(format!("{}.{}", self.name, format.extension()));
         tmqa_mesh::atomic_write_bytes(&path, &glb)?;
         Ok((path, glb.len()))
+    }
+
+    /// Writes the stimulus into `dir` in `format` (as [`Self::write_as`]) and returns its row
+    /// of the stimuli table: parameters, faces, vertices, sizes and the written file's path.
+    /// `model` is the model name the stimulus was made with.
+    pub fn write_record(
+        &self,
+        model: &str,
+        dir: &Path,
+        format: StimulusFormat,
+    ) -> Result<StimulusRecord, DistortError> {
+        let (written, total_bytes) = self.write_as(dir, format)?;
+        let mesh = MeshRecord {
+            faces: self.mesh.faces(),
+            vertices: self.mesh.vertices(),
+            mesh_bytes: self.mesh.draco_bytes,
+        };
+        let mut record = StimulusRecord::new(
+            model,
+            self.distortion,
+            mesh,
+            self.texture_bytes(),
+            written.display().to_string(),
+        );
+        record.total_bytes = total_bytes;
+        Ok(record)
     }
 
     /// Every file the stimulus is written to in `dir` in `format`: the OBJ, its MTL and the

@@ -222,3 +222,42 @@ impl PreparedReference {
         })
     }
 }
+
+/// Two images' score, as [`PreparedReference::score`] gives a stimulus's, for one view.
+pub struct ImagesScore {
+    /// The distance of the one view (fused with a fusion model, else the patch score).
+    pub distances: Vec<f64>,
+    pub views: Vec<ViewScore>,
+    pub baselines: Option<Vec<Baselines>>,
+    pub measures: Option<Vec<Measures>>,
+}
+
+/// Scores `distorted` against `reference`, images of one size, with the object `mask`
+/// (the whole image when the caller has none); with `with_measures` also the baselines and
+/// whole-render measures (always computed when the model fuses them).
+pub fn score_images(
+    metric: &Metric,
+    reference: &RgbImage,
+    distorted: &RgbImage,
+    mask: &ObjectMask,
+    rule: PatchRule,
+    with_measures: bool,
+    timings: &mut Timings,
+) -> Result<ImagesScore> {
+    let view = ReferenceView::new(metric, reference, mask, rule, timings)?;
+    let scored = view.score(metric, distorted, timings)?;
+    let need_measures = with_measures || metric.fusion.is_some();
+    let baselines = need_measures.then(|| vec![baselines::baselines(reference, distorted)]);
+    // Without meshes there is no stimulus mask: the reference's stands in, so the silhouette
+    // change is 0 and only the patches see the silhouette.
+    let measures = baselines
+        .as_ref()
+        .map(|b| vec![Measures::new(&scored, &b[0], mask, mask)]);
+    let distances = metric.view_distances(std::slice::from_ref(&scored), measures.as_deref())?;
+    Ok(ImagesScore {
+        distances,
+        views: vec![scored],
+        baselines,
+        measures,
+    })
+}

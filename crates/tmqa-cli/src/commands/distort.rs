@@ -6,7 +6,6 @@ use tmqa_conditions::distortions::{
     list, DRACO_COMPRESSION_LEVEL, FACES_AT_LAST_LEVEL, GRID_QP, GRID_QT, GRID_TQ, GRID_TS,
     LEVELS_OF_DETAIL,
 };
-use tmqa_distort::dataset::{MeshRecord, StimulusRecord};
 use tmqa_distort::stimulus::{Stimulus, StimulusFormat};
 use tmqa_distort::{
     DistortError, Distortion, JpegQuality, LevelOfDetail, QuantizationBits, TextureSize,
@@ -100,22 +99,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .iter()
             .map(PathBuf::as_path),
     )?;
-    let (written, total_bytes) = stimulus
-        .write_as(&args.output, format)
+    let record = stimulus
+        .write_record(&model, &args.output, format)
         .map_err(distort_error)?;
-    let mesh_record = MeshRecord {
-        faces: stimulus.mesh.faces(),
-        vertices: stimulus.mesh.vertices(),
-        mesh_bytes: stimulus.mesh.draco_bytes,
-    };
-    let mut record = StimulusRecord::new(
-        &model,
-        distortion,
-        mesh_record,
-        stimulus.texture_bytes(),
-        written.display().to_string(),
-    );
-    record.total_bytes = total_bytes;
     if args.json {
         println!("{}", serde_json::to_string(&record)?);
     } else {

@@ -12,11 +12,11 @@ use tmqa_conditions::viewing::{
     MAIN_VIEW_YAW_DEGREES, VIEW_INDEPENDENT_VIEWS,
 };
 use tmqa_distort::dataset::Shard;
-use tmqa_metric::baselines::{self, Baselines};
+use tmqa_metric::baselines::Baselines;
 use tmqa_metric::measures::Measures;
 use tmqa_metric::model::{impairment_label, DEFAULT_MODEL, EMBEDDED};
 use tmqa_metric::patches::ObjectMask;
-use tmqa_metric::{heatmap, BackendChoice, Metric, ReferenceView, Timings, ViewScore};
+use tmqa_metric::{heatmap, BackendChoice, Metric, Timings, ViewScore};
 use tmqa_pipeline::manifest;
 use tmqa_pipeline::panel::{self, PanelList, PanelMetric, PanelScores};
 use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
@@ -271,17 +271,15 @@ fn score_images(
     let load_s = load.elapsed().as_secs_f64();
     let mut timings = Timings::default();
     let rule = metric.patch_rule(args.min_coverage, args.metrics.is_some());
-    let view = ReferenceView::new(metric, &reference_image, &mask, rule, &mut timings)?;
-    let scored = view.score(metric, &distorted_image, &mut timings)?;
-    let need_measures = args.metrics.is_some() || metric.fusion.is_some();
-    let baselines =
-        need_measures.then(|| vec![baselines::baselines(&reference_image, &distorted_image)]);
-    // Without meshes there is no stimulus mask: the reference's stands in, so the silhouette
-    // change is 0 and only the patches see the silhouette.
-    let measures = baselines
-        .as_ref()
-        .map(|b| vec![Measures::new(&scored, &b[0], &mask, &mask)]);
-    let distances = metric.view_distances(std::slice::from_ref(&scored), measures.as_deref())?;
+    let s = tmqa_pipeline::stimulus::score_images(
+        metric,
+        &reference_image,
+        &distorted_image,
+        &mask,
+        rule,
+        args.metrics.is_some(),
+        &mut timings,
+    )?;
     let panel = match args.panel() {
         [] => None,
         list => Some(panel::score_images(
@@ -292,10 +290,10 @@ fn score_images(
         )?),
     };
     let scored = Scored {
-        distances,
-        views: vec![scored],
-        baselines,
-        measures,
+        distances: s.distances,
+        views: s.views,
+        baselines: s.baselines,
+        measures: s.measures,
         panel,
     };
     report(
