@@ -4,6 +4,7 @@
 //! `tmqa-metric`.
 
 mod commands;
+mod embedded_onnxruntime;
 mod exit;
 
 use clap::{Parser, Subcommand};
@@ -63,6 +64,7 @@ fn main() -> std::process::ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    embedded_onnxruntime::register();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => commands::render::run(args),

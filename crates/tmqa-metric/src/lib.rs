@@ -14,8 +14,9 @@
 //! which cannot be had here.
 //!
 //! Inference runs on ONNX Runtime when its library can be found ([`backend::find_library`]:
-//! `ORT_DYLIB_PATH`, or the `onnxruntime` wheel of the active virtual environment) and on the
-//! built-in tract otherwise. `ort` 2.0.0-rc.15 needs ONNX Runtime 1.17 or newer; tested with
+//! `ORT_DYLIB_PATH`, the copy an executable embeds ([`backend::EmbeddedLibrary`], as `tmqa`
+//! does), or the `onnxruntime` wheel of the active virtual environment) and on the built-in
+//! tract otherwise. `ort` 2.0.0-rc.15 needs ONNX Runtime 1.17 or newer; tested with
 //! PyPI's `onnxruntime==1.32.0`.
 
 pub mod attention;

@@ -1,9 +1,11 @@
 //! Inference backends for the two graphs of the contract.
 //!
-//! ONNX Runtime (through `ort`, loaded at run time from the user's `libonnxruntime.so`) is
-//! the fast path; tract is built in and always works, so the executable scores with nothing
-//! else installed. Both take the same graphs and agree to float rounding.
+//! ONNX Runtime (through `ort`, loaded at run time: the copy embedded into `tmqa` at build
+//! time, or the user's `libonnxruntime.so`) is the fast path; tract is built in and always
+//! works, so the executable scores with nothing else installed. Both take the same graphs and
+//! agree to float rounding.
 
+mod library_search;
 mod onnxruntime;
 mod tract;
 
@@ -11,7 +13,7 @@ use crate::error::Result;
 use crate::features::Features;
 use crate::model::OnnxModel;
 
-pub use onnxruntime::{find_library, OrtBackend};
+pub use onnxruntime::{embed_library, find_library, EmbeddedLibrary, OrtBackend};
 pub use tract::TractBackend;
 
 /// Which backend to use; `Auto` prefers ONNX Runtime and falls back to tract.

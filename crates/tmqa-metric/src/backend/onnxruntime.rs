@@ -1,8 +1,9 @@
 //! The fast backend: ONNX Runtime through `ort`, loaded at run time (`load-dynamic`).
 //!
-//! Nothing is downloaded at build time; the user supplies `libonnxruntime.so`, normally the
-//! one inside PyPI's `onnxruntime` wheel. [`find_library`] says where it is looked for.
-//! ONNX Runtime threads each run itself, so a batch goes in whole.
+//! Nothing is downloaded at build time. The library is normally the one inside PyPI's
+//! `onnxruntime` wheel: `tmqa` carries the copy its build found ([`EmbeddedLibrary`]), and
+//! the user's own one is used too; [`find_library`] says where it is looked for. ONNX
+//! Runtime threads each run itself, so a batch goes in whole.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
@@ -10,7 +11,7 @@ use std::sync::{Mutex, OnceLock};
 use ort::session::{builder::GraphOptimizationLevel, Session};
 use ort::value::TensorRef;
 
-use super::Backend;
+use super::{library_search, Backend};
 use crate::contract::{
     FEATURES_INPUT, FEATURE_OUTPUTS, HEAD_DIST_INPUTS, HEAD_OUTPUT, HEAD_REF_INPUTS, PATCH_SIZE,
 };
@@ -29,10 +30,11 @@ fn backend_error(message: impl std::fmt::Display) -> MetricError {
 }
 
 /// Where `libonnxruntime.so*` is looked for, in order: `$ORT_DYLIB_PATH` (only there when it
-/// is set); the executable's directory; the `onnxruntime/capi/` folder of the site-packages
-/// of the active Python environment (`$VIRTUAL_ENV`), of the project's environment made by
-/// `python/train/setup_venv.sh` (`$TMQA_VENV`, default `~/` + `scripts/venv-path`) and of the user's
-/// `~/.local`; `/usr/local/lib`, `/usr/lib/x86_64-linux-gnu` and `/usr/lib`.
+/// is set); the executable's directory; the copy embedded into the executable
+/// ([`embed_library`]), extracted into the user's cache; then
+/// [`library_search::environment_dirs`]: the onnxruntime wheel of the active Python
+/// environment, of the project's environment made by `python/train/setup_venv.sh` and of
+/// `~/.local`, and the system's library folders.
 pub fn find_library() -> Result<PathBuf> {
     if let Some(path) = std::env::var_os(DYLIB_ENV) {
         let path = PathBuf::from(path);
@@ -45,57 +47,105 @@ pub fn find_library() -> Result<PathBuf> {
             )))
         };
     }
-    let mut dirs: Vec<PathBuf> = Vec::new();
-    if let Some(exe_dir) = std::env::current_exe()
+    let exe_dir = std::env::current_exe()
         .ok()
-        .and_then(|exe| exe.parent().map(Path::to_path_buf))
-    {
-        dirs.push(exe_dir);
+        .and_then(|exe| exe.parent().map(Path::to_path_buf));
+    if let Some(found) = exe_dir.and_then(|dir| library_search::first_library(&[dir])) {
+        return Ok(found);
     }
-    let home = std::env::var_os("HOME").map(PathBuf::from);
-    let project_venv = std::env::var_os("TMQA_VENV")
+    let embedded_failure = match EMBEDDED.get() {
+        Some(library) => match cache_root() {
+            Some(root) => match library.extract(&root) {
+                Ok(path) => return Ok(path),
+                Err(err) => Some(err.to_string()),
+            },
+            None => Some("the embedded copy has no cache folder to go to (neither $XDG_CACHE_HOME nor $HOME is set)".to_owned()),
+        },
+        None => None,
+    };
+    library_search::first_library(&library_search::environment_dirs(
+        tmqa_conditions::default_venv_under_home(),
+    ))
+    .ok_or_else(|| {
+        let why = embedded_failure.map_or_else(
+            || "this tmqa was built without an embedded copy".to_owned(),
+            |failure| format!("the embedded copy cannot be used: {failure}"),
+        );
+        backend_error(format!(
+            "libonnxruntime.so not found ({why}; set {DYLIB_ENV}, or `pip install onnxruntime>=1.{}` into the active virtual environment)",
+            ort::MINOR_VERSION
+        ))
+    })
+}
+
+/// An ONNX Runtime library carried inside an executable (gzip-compressed; `tmqa-cli`'s build
+/// script embeds the one it finds), so that the fast backend is there for a user who has no
+/// library of their own. It is written out once per user, into
+/// `<cache>/tmqa/onnxruntime-<hash>/`, because the loader maps libraries from files only.
+#[derive(Clone, Copy, Debug)]
+pub struct EmbeddedLibrary {
+    /// The library's file name, e.g. `libonnxruntime.so.1.32.0`; the extracted copy keeps it,
+    /// since it names the version when the build info does not.
+    pub file_name: &'static str,
+    /// The library, gzip-compressed.
+    pub gzip: &'static [u8],
+    /// The length of the library itself.
+    pub len: u64,
+    /// [`library_search::fnv1a64`] of the library itself.
+    pub hash: u64,
+}
+
+static EMBEDDED: OnceLock<EmbeddedLibrary> = OnceLock::new();
+
+/// Makes `library` the one [`find_library`] extracts when `$ORT_DYLIB_PATH` and the
+/// executable's folder have none; an executable calls it first thing, once (a second call
+/// is ignored).
+pub fn embed_library(library: EmbeddedLibrary) {
+    let _ = EMBEDDED.set(library);
+}
+
+/// `$XDG_CACHE_HOME/tmqa` (when absolute, as the XDG rules require), else `~/.cache/tmqa`.
+fn cache_root() -> Option<PathBuf> {
+    let xdg = std::env::var_os("XDG_CACHE_HOME")
         .map(PathBuf::from)
-        .or_else(|| {
-            home.as_ref()
-                .map(|h| h.join(tmqa_conditions::default_venv_under_home()))
-        });
-    let site_packages_roots = [
-        std::env::var_os("VIRTUAL_ENV").map(|v| PathBuf::from(v).join("lib")),
-        project_venv.map(|v| v.join("lib")),
-        home.map(|h| h.join(".local/lib")),
-    ];
-    for lib in site_packages_roots.into_iter().flatten() {
-        for python in read_dir_sorted(&lib)
-            .into_iter()
-            .filter(|p| file_name_starts(p, "python3"))
-        {
-            dirs.push(python.join("site-packages/onnxruntime/capi"));
+        .filter(|p| p.is_absolute());
+    let home = || std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache"));
+    xdg.or_else(home).map(|cache| cache.join("tmqa"))
+}
+
+impl EmbeddedLibrary {
+    /// The library as a file under `root` (`onnxruntime-<hash>/<file_name>`), written there
+    /// if it is not there yet: decompressed, checked against its length and hash, then
+    /// renamed into place, so that a file under the final name is always whole (two
+    /// processes extracting at once each rename a whole copy).
+    pub fn extract(&self, root: &Path) -> Result<PathBuf> {
+        let dir = root.join(format!("onnxruntime-{:016x}", self.hash));
+        let path = dir.join(self.file_name);
+        if std::fs::metadata(&path).is_ok_and(|m| m.is_file() && m.len() == self.len) {
+            return Ok(path);
         }
-    }
-    dirs.extend(["/usr/local/lib", "/usr/lib/x86_64-linux-gnu", "/usr/lib"].map(PathBuf::from));
-    dirs.iter()
-        .flat_map(|dir| read_dir_sorted(dir))
-        .find(|p| file_name_starts(p, "libonnxruntime.so") && p.is_file())
-        .ok_or_else(|| {
+        let cannot = |what: &str, e: &dyn std::fmt::Display| {
             backend_error(format!(
-                "libonnxruntime.so not found (set {DYLIB_ENV}, or `pip install onnxruntime>=1.{}` into the active virtual environment)",
-                ort::MINOR_VERSION
+                "cannot {what} the embedded ONNX Runtime library in {}: {e}",
+                dir.display()
             ))
-        })
-}
-
-fn read_dir_sorted(dir: &Path) -> Vec<PathBuf> {
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|rd| rd.flatten().map(|e| e.path()).collect())
-        .unwrap_or_default();
-    entries.sort();
-    entries
-}
-
-fn file_name_starts(path: &Path, prefix: &str) -> bool {
-    path.file_name()
-        .and_then(|n| n.to_str())
-        .is_some_and(|n| n.starts_with(prefix))
+        };
+        let mut bytes = Vec::with_capacity(self.len as usize);
+        std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(self.gzip), &mut bytes)
+            .map_err(|e| cannot("decompress", &e))?;
+        if bytes.len() as u64 != self.len || library_search::fnv1a64(&bytes) != self.hash {
+            return Err(cannot("check", &"it is damaged (length or hash differ)"));
+        }
+        std::fs::create_dir_all(&dir).map_err(|e| cannot("write", &e))?;
+        let mut file = tempfile::Builder::new()
+            .prefix(".extracting-")
+            .tempfile_in(&dir)
+            .map_err(|e| cannot("write", &e))?;
+        std::io::Write::write_all(&mut file, &bytes).map_err(|e| cannot("write", &e))?;
+        file.as_file().sync_all().map_err(|e| cannot("write", &e))?;
+        file.persist(&path).map_err(|e| cannot("write", &e.error))?;
+        Ok(path)
+    }
 }
 
 /// The loaded library: its environment (which sessions are created in) and version.
