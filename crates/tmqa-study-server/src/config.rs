@@ -20,6 +20,8 @@ pub struct StudyConfig {
     pub scale: Scale,
     pub checks: Checks,
     pub limits: Limits,
+    pub connections: Connections,
+    pub proxy: Proxy,
 }
 
 /// How long each part of a pair is shown (paper section 4.3).
@@ -41,14 +43,18 @@ pub struct Scale {
 }
 
 /// The device checks every participant passes before a playlist is assigned (paper
-/// section 4.3: a screen of at least 1920 x 1080 at 100% zoom, in full screen).
+/// section 4.3: a screen of at least 1920 x 1080 at 100% zoom, in full screen). What they
+/// protect is that each video is shown pixel for pixel: the page sizes a video at its width
+/// divided by `devicePixelRatio` CSS pixels, so a Retina screen or 125-200% OS scaling passes
+/// while a browser zoom does not.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Checks {
+    /// The screen's size in device pixels (CSS size times devicePixelRatio).
     pub min_screen_width: u32,
     pub min_screen_height: u32,
-    /// The page must be shown at 100% zoom (window.devicePixelRatio 1), so the 650 x 550
-    /// videos are displayed pixel for pixel.
+    /// The browser's own zoom must be 100% (the window's outer width over its inner width),
+    /// and the videos must come out at their native size in device pixels.
     pub require_zoom_100: bool,
     /// Full screen must be entered, and leaving it pauses the test until it is restored.
     pub require_fullscreen: bool,
@@ -67,6 +73,41 @@ pub struct Limits {
     /// Requests per minute from one address that carry no valid session (arrivals, admin,
     /// videos, bad tokens).
     pub requests_per_minute_per_address: u32,
+    /// Distinct (source, route, participant, reason) rows the refusal log keeps; refusals
+    /// of a new kind beyond them are only counted, so a flood cannot fill the disk.
+    pub max_refusal_sources: usize,
+}
+
+/// Bounds on connections, so that slow, stalled or half-open clients cannot hold the server
+/// or its shutdown.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Connections {
+    /// Connections served at once; further ones wait in the kernel's queue. Lowered at start
+    /// to what the open-file limit allows (two files a connection: its socket and a video).
+    pub max_connections: usize,
+    /// Connections at once from one address (a browser opens about 6); a trusted proxy's
+    /// are not bounded by it.
+    pub max_connections_per_address: usize,
+    /// From the moment the server waits for a request (a new connection, or a kept-alive
+    /// one between requests) to the end of its headers.
+    pub header_seconds: f64,
+    /// To receive a request's body.
+    pub body_seconds: f64,
+    /// A connection on which no byte moved either way for this long is closed (a client
+    /// that stopped reading a video).
+    pub idle_seconds: f64,
+    /// On Ctrl-C or SIGTERM, how long requests in flight may take to finish.
+    pub shutdown_grace_seconds: f64,
+}
+
+/// Reverse proxies in front of the server (the TLS terminator): only a request whose peer is
+/// one of them has its client address taken from `Forwarded` or `X-Forwarded-For`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Proxy {
+    /// Addresses (`127.0.0.1`) or networks (`10.0.0.0/8`, `fd00::/8`).
+    pub trusted: Vec<String>,
 }
 
 impl Default for StudyConfig {
@@ -78,6 +119,8 @@ impl Default for StudyConfig {
             scale: Scale::default(),
             checks: Checks::default(),
             limits: Limits::default(),
+            connections: Connections::default(),
+            proxy: Proxy::default(),
         }
     }
 }
@@ -124,6 +167,20 @@ impl Default for Limits {
             max_body_bytes: 16 * 1024,
             requests_per_minute_per_session: 600,
             requests_per_minute_per_address: 600,
+            max_refusal_sources: 10_000,
+        }
+    }
+}
+
+impl Default for Connections {
+    fn default() -> Self {
+        Connections {
+            max_connections: 4096,
+            max_connections_per_address: 64,
+            header_seconds: 10.0,
+            body_seconds: 10.0,
+            idle_seconds: 30.0,
+            shutdown_grace_seconds: 5.0,
         }
     }
 }
@@ -165,6 +222,25 @@ impl StudyConfig {
                 "limits: max_body_bytes must be at least 256 and the request rates at least 1"
                     .into(),
             );
+        }
+        if self.limits.max_refusal_sources == 0 {
+            return Err("limits: max_refusal_sources must be at least 1".into());
+        }
+        let c = &self.connections;
+        let durations = [
+            c.header_seconds,
+            c.body_seconds,
+            c.idle_seconds,
+            c.shutdown_grace_seconds,
+        ];
+        if c.max_connections == 0
+            || c.max_connections_per_address == 0
+            || !durations.iter().all(|d| *d > 0.0 && *d <= 86_400.0)
+        {
+            return Err("connections: the bounds must be at least 1 and the durations above 0 s and at most a day".into());
+        }
+        for network in &self.proxy.trusted {
+            crate::net::Network::parse(network).map_err(|e| format!("proxy: {e}"))?;
         }
         Ok(())
     }

@@ -2,15 +2,23 @@
 //! process serving the participant's pages (embedded in the binary), the study's videos and
 //! a JSON API, with every rating stored durably in SQLite; and the export of those ratings
 //! as the ratings CSV that `tmqa mos` reads. The playlist and ratings formats come from
-//! `tmqa-study`.
+//! `tmqa-study`. It is meant to face the public internet behind a TLS proxy: connections are
+//! bounded in number and time, the log of refused requests is bounded in size, and what a
+//! browser loads names no stimulus (docs/study-server.md).
 
 mod clock;
 mod config;
+mod conn;
+mod mp4;
+mod net;
 mod order;
+mod refusals;
 mod server;
 mod store;
 
-pub use config::{Checks, Limits, Scale, StudyConfig, Timings};
+pub use config::{Checks, Connections, Limits, Proxy, Scale, StudyConfig, Timings};
+pub use conn::raise_open_file_limit;
+pub use mp4::duration_seconds as video_duration_seconds;
 pub use order::trial_order;
 pub use server::{serve, Listening, Study};
 pub use store::{export_ratings, ExportScope};

@@ -3,15 +3,15 @@
 //! a blocking thread holding the one connection, so each request's checks and its write see
 //! the same state.
 
-use std::collections::{HashMap, HashSet};
-use std::net::SocketAddr;
+use std::collections::HashMap;
+use std::net::{IpAddr, SocketAddr};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use axum::body::{to_bytes, Body, Bytes};
-use axum::extract::{ConnectInfo, Path as UrlPath, Request, State};
+use axum::extract::{ConnectInfo, Extension, MatchedPath, Path as UrlPath, Request, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
@@ -19,11 +19,14 @@ use axum::routing::{get, post};
 use axum::Router;
 use serde::Deserialize;
 use serde_json::{json, Value};
-use tmqa_study::{PlaylistFile, Trial};
+use tmqa_study::{PlaylistFile, Trial, VideoSpec};
 
 use crate::clock::now_ms;
-use crate::config::StudyConfig;
+use crate::config::{Checks, StudyConfig};
+use crate::conn::{connections_allowed, raise_open_file_limit, serve_connections, Bounds};
+use crate::net::{source_of, TrustedProxies};
 use crate::order::{fnv1a, trial_order};
+use crate::refusals::RefusalLog;
 use crate::store::{NewRating, Session, Store};
 use crate::ServerError;
 
@@ -43,12 +46,14 @@ pub struct Study {
     file: PlaylistFile,
     config: StudyConfig,
     videos_dir: PathBuf,
-    videos: HashSet<String>,
+    proxies: TrustedProxies,
     fingerprint: String,
 }
 
 impl Study {
-    /// Checks that every video the playlist file lists is a file in `videos_dir`.
+    /// Checks that every video the playlist file lists is a file in `videos_dir` that lasts
+    /// at least `play_seconds` (a rating sooner than that after its start is refused, so
+    /// with shorter videos no rating could ever be accepted).
     pub fn new(
         file: PlaylistFile,
         config: StudyConfig,
@@ -59,22 +64,34 @@ impl Study {
                 "the playlist file has no playlists".into(),
             ));
         }
+        let play_seconds = config.timings.play_seconds;
+        if play_seconds > file.video.seconds {
+            return Err(ServerError::Input(format!(
+                "the config's play_seconds {play_seconds} is longer than the videos ({} s in the playlist file)",
+                file.video.seconds
+            )));
+        }
+        // One frame of leeway: an encoder may end the last frame a little early.
+        let shortest = play_seconds - 1.0 / f64::from(file.video.fps.max(1));
         for video in &file.videos {
-            if !videos_dir.join(video).is_file() {
+            let path = videos_dir.join(video);
+            if !path.is_file() {
                 return Err(ServerError::Input(format!(
                     "{}: video {video} is listed but missing",
                     videos_dir.display()
                 )));
             }
+            let seconds = crate::mp4::duration_seconds(&path)
+                .map_err(|e| ServerError::Input(format!("{}: {e}", path.display())))?;
+            if seconds < shortest {
+                return Err(ServerError::Input(format!(
+                    "{}: the video lasts {seconds:.2} s, less than play_seconds {play_seconds}: no rating could be accepted \
+                     (make the videos as long as the playlist file says, or lower [timings] play_seconds)",
+                    path.display()
+                )));
+            }
         }
-        // A rating sooner than play_seconds after its start is refused, so with videos
-        // shorter than that no rating could ever be accepted.
-        if config.timings.play_seconds > file.video.seconds {
-            return Err(ServerError::Input(format!(
-                "the config's play_seconds {} is longer than the videos ({} s in the playlist file)",
-                config.timings.play_seconds, file.video.seconds
-            )));
-        }
+        let proxies = TrustedProxies::new(&config.proxy.trusted).map_err(ServerError::Input)?;
         let fingerprint = format!(
             "{:016x}",
             fnv1a(
@@ -84,10 +101,10 @@ impl Study {
             )
         );
         Ok(Study {
-            videos: file.videos.iter().cloned().collect(),
             file,
             config,
             videos_dir: videos_dir.to_path_buf(),
+            proxies,
             fingerprint,
         })
     }
@@ -101,11 +118,17 @@ impl Study {
     }
 }
 
-/// Where the server listens and the admin token it made, for the caller to print.
+/// Where the server listens, the admin token it made and its connection bound, for the
+/// caller to print.
 pub struct Listening {
     pub address: SocketAddr,
     pub admin_token: String,
+    pub max_connections: usize,
+    pub open_file_limit: u64,
 }
+
+/// How often the refusal counts are written to the database.
+const REFUSAL_FLUSH: Duration = Duration::from_secs(1);
 
 /// Serves the study until Ctrl-C or SIGTERM, on a listener bound to `address` (port 0 picks
 /// a free port). `on_listening` is called once the port is open.
@@ -116,33 +139,96 @@ pub fn serve(
     on_listening: impl FnOnce(&Listening),
 ) -> Result<(), ServerError> {
     let store = Store::open(db, &study.fingerprint)?;
-    let tokens: HashSet<String> = store.tokens()?.into_iter().collect();
+    let tokens: HashMap<String, String> = store.tokens()?.into_iter().collect();
+    let video_ids = store.video_ids(&study.file.videos, || random_hex(12))?;
+    let (refused, dropped) = store.refusal_counts()?;
+    let refusals = RefusalLog::new(study.config.limits.max_refusal_sources, refused, dropped);
+    let open_file_limit = raise_open_file_limit();
+    let max_connections =
+        connections_allowed(study.config.connections.max_connections, open_file_limit);
+    let bounds = Bounds::new(&study.config.connections, max_connections);
     let app = Arc::new(App {
         admin_token: random_hex(16)?,
+        videos_by_id: video_ids
+            .iter()
+            .map(|(p, id)| (id.clone(), p.clone()))
+            .collect(),
+        video_ids,
         study,
         store: Mutex::new(store),
         tokens: Mutex::new(tokens),
         limiter: RateLimiter::new(),
         rate_limited: AtomicU64::new(0),
+        refusals,
+        open_connections: Arc::new(AtomicUsize::new(0)),
+        max_connections,
     });
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()?;
-    runtime.block_on(async move {
+    let served = runtime.block_on(async {
         let listener = tokio::net::TcpListener::bind(address).await?;
         on_listening(&Listening {
             address: listener.local_addr()?,
             admin_token: app.admin_token.clone(),
+            max_connections,
+            open_file_limit,
         });
-        let router = router(app);
-        axum::serve(
+        let flusher = tokio::spawn(flush_refusals_every(app.clone(), REFUSAL_FLUSH));
+        let over_bound = {
+            let app = app.clone();
+            move |ip: IpAddr| {
+                app.refusals.note(
+                    &source_of(ip),
+                    "(connection)",
+                    None,
+                    "too many connections from one address",
+                    &format!(
+                        "over {} connections at once from this address",
+                        app.study.config.connections.max_connections_per_address
+                    ),
+                    now_ms(),
+                )
+            }
+        };
+        serve_connections(
             listener,
-            router.into_make_service_with_connect_info::<SocketAddr>(),
+            router(app.clone()),
+            bounds.clone(),
+            app.open_connections.clone(),
+            app.study.proxies.clone(),
+            over_bound,
+            shutdown_signal(),
         )
-        .with_graceful_shutdown(shutdown_signal())
-        .await?;
-        Ok(())
-    })
+        .await;
+        flusher.abort();
+        Ok::<_, ServerError>(())
+    });
+    // Handlers still running on blocking threads get the grace period too, then the counts
+    // of refusals are written a last time.
+    runtime.shutdown_timeout(bounds.grace);
+    flush_refusals(&app)?;
+    served
+}
+
+async fn flush_refusals_every(app: Arc<App>, every: Duration) {
+    let mut interval = tokio::time::interval(every);
+    loop {
+        interval.tick().await;
+        let app = app.clone();
+        let flushed = tokio::task::spawn_blocking(move || flush_refusals(&app)).await;
+        if let Ok(Err(e)) = flushed {
+            eprintln!("error: {e}");
+        }
+    }
+}
+
+fn flush_refusals(app: &App) -> Result<(), ServerError> {
+    let changes = app.refusals.take_changes();
+    if changes.rows.is_empty() && changes.dropped.is_none() {
+        return Ok(());
+    }
+    app.store().save_refusals(&changes)
 }
 
 async fn shutdown_signal() {
@@ -157,11 +243,18 @@ async fn shutdown_signal() {
 struct App {
     study: Study,
     store: Mutex<Store>,
-    /// The live session tokens: requests with one are rate-limited per session, others per address.
-    tokens: Mutex<HashSet<String>>,
+    /// The live session tokens and their participants: requests with one are rate-limited
+    /// per session, others per address.
+    tokens: Mutex<HashMap<String, String>>,
     admin_token: String,
     limiter: RateLimiter,
     rate_limited: AtomicU64,
+    refusals: RefusalLog,
+    /// Each video's opaque id (its URL), and back: no stimulus name reaches a browser.
+    video_ids: HashMap<String, String>,
+    videos_by_id: HashMap<String, String>,
+    open_connections: Arc<AtomicUsize>,
+    max_connections: usize,
 }
 
 impl App {
@@ -170,7 +263,15 @@ impl App {
             .lock()
             .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
+
+    fn tokens(&self) -> MutexGuard<'_, HashMap<String, String>> {
+        self.tokens.lock().unwrap_or_else(|p| p.into_inner())
+    }
 }
+
+/// The client a request comes from (through a trusted proxy, the one it names).
+#[derive(Clone, Copy)]
+struct Client(IpAddr);
 
 fn router(app: Arc<App>) -> Router {
     Router::new()
@@ -194,7 +295,7 @@ fn router(app: Arc<App>) -> Router {
             "/admin.js",
             get(|| async { page(ADMIN_JS, "text/javascript; charset=utf-8") }),
         )
-        .route("/videos/{*path}", get(video))
+        .route("/videos/{id}", get(video))
         .route("/api/session", post(|s, c, r| api(s, c, r, create_session)))
         .route("/api/state", get(|s, c, r| api(s, c, r, state)))
         .route("/api/checks", post(|s, c, r| api(s, c, r, checks)))
@@ -207,6 +308,10 @@ fn router(app: Arc<App>) -> Router {
         .route(
             "/api/admin/progress",
             get(|s, c, r| api(s, c, r, admin_progress)),
+        )
+        .route(
+            "/api/admin/participant",
+            post(|s, c, r| api(s, c, r, admin_participant)),
         )
         .layer(middleware::from_fn_with_state(app.clone(), bound_rate))
         .with_state(app)
@@ -246,45 +351,46 @@ impl RateLimiter {
     }
 }
 
-/// Rate bound and security headers for every request.
+/// The client's address, the rate bound and security headers, for every request.
 async fn bound_rate(
     State(app): State<Arc<App>>,
     ConnectInfo(peer): ConnectInfo<SocketAddr>,
-    request: Request,
+    mut request: Request,
     next: Next,
 ) -> Response {
+    let client = app.study.proxies.client(peer.ip(), request.headers());
+    request.extensions_mut().insert(Client(client));
     let presented = request
         .headers()
         .get(SESSION_HEADER)
         .and_then(|v| v.to_str().ok());
-    let session = presented.filter(|token| {
-        app.tokens
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .contains(*token)
-    });
+    let session = presented.filter(|token| app.tokens().contains_key(*token));
     let limits = &app.study.config.limits;
-    let (key, limit) = match session {
+    let (key, limit, per) = match session {
         Some(token) => (
             format!("session {token}"),
             limits.requests_per_minute_per_session,
+            "session",
         ),
         None => (
-            format!("address {}", peer.ip()),
+            format!("address {client}"),
             limits.requests_per_minute_per_address,
+            "address",
         ),
     };
     let count = app.limiter.count(&key);
     if count > limit {
         app.rate_limited.fetch_add(1, Ordering::Relaxed);
-        // One line per key and minute: logging every refused request would let a flood fill the log.
-        if count == limit + 1 {
-            eprintln!(
-                "refused: {} {} over {limit} requests a minute from {key}",
-                peer.ip(),
-                request.uri().path()
-            );
-        }
+        // The token is a secret: the log names the session by its participant.
+        let participant = session.and_then(|token| app.tokens().get(token).cloned());
+        app.refusals.note(
+            &source_of(client),
+            &route_of(&request),
+            participant.as_deref(),
+            "over the rate limit",
+            &format!("over {limit} requests a minute from this {per}"),
+            now_ms(),
+        );
         return (
             StatusCode::TOO_MANY_REQUESTS,
             axum::Json(json!({"error": "too many requests, wait a minute"})),
@@ -312,27 +418,33 @@ async fn bound_rate(
     response
 }
 
-/// Serves a video only if the playlist file lists it: no other file can be reached.
+/// The route a request matched (its pattern, never the path the client sent).
+fn route_of(request: &Request) -> String {
+    request
+        .extensions()
+        .get::<MatchedPath>()
+        .map_or("(no route)", |p| p.as_str())
+        .to_string()
+}
+
+/// Serves a video by its opaque id: only the study's videos can be reached, and nothing in
+/// the URL names the stimulus.
 async fn video(
     State(app): State<Arc<App>>,
-    ConnectInfo(peer): ConnectInfo<SocketAddr>,
-    UrlPath(path): UrlPath<String>,
+    Extension(client): Extension<Client>,
+    UrlPath(id): UrlPath<String>,
 ) -> Response {
-    if !app.study.videos.contains(&path) {
+    let Some(path) = app.videos_by_id.get(&id) else {
         let failure = Failure::refused(
             StatusCode::NOT_FOUND,
             None,
-            format!("video {path:?} is not one of the study's"),
+            "not one of the study's videos",
+            format!("video {id:?} is not one of the study's"),
         );
-        let app = app.clone();
-        return tokio::task::spawn_blocking(move || {
-            respond(&app.store(), peer, "/videos", Err(failure))
-        })
-        .await
-        .unwrap_or_else(|_| StatusCode::INTERNAL_SERVER_ERROR.into_response());
-    }
+        return respond(&app, client, "/videos/{id}", Err(failure));
+    };
     let opened = async {
-        let file = tokio::fs::File::open(app.study.videos_dir.join(&path)).await?;
+        let file = tokio::fs::File::open(app.study.videos_dir.join(path)).await?;
         let length = file.metadata().await?.len();
         Ok::<_, std::io::Error>((file, length))
     };
@@ -355,10 +467,12 @@ async fn video(
 
 /// Why a request was not carried out.
 enum Failure {
-    /// The request broke a rule: answered with `status` and logged as a refusal.
+    /// The request broke a rule: answered with `status` and counted in the refusal log
+    /// under its `kind` (a fixed text; `reason` may quote the request).
     Refused {
         status: StatusCode,
         participant: Option<String>,
+        kind: &'static str,
         reason: String,
     },
     /// The server failed (the database): answered 500.
@@ -369,13 +483,20 @@ impl Failure {
     fn refused(
         status: StatusCode,
         participant: Option<&Session>,
+        kind: &'static str,
         reason: impl Into<String>,
     ) -> Failure {
         Failure::Refused {
             status,
             participant: participant.map(|s| s.participant.clone()),
+            kind,
             reason: reason.into(),
         }
+    }
+
+    /// A refusal whose reason is its kind.
+    fn plain(status: StatusCode, participant: Option<&Session>, reason: &'static str) -> Failure {
+        Failure::refused(status, participant, reason, reason)
     }
 }
 
@@ -401,15 +522,18 @@ impl Call<'_> {
             .get(SESSION_HEADER)
             .and_then(|v| v.to_str().ok());
         let Some(token) = token else {
-            return Err(Failure::refused(
+            return Err(Failure::plain(
                 StatusCode::UNAUTHORIZED,
                 None,
                 "no session token",
             ));
         };
-        self.store.session(token)?.ok_or_else(|| {
-            Failure::refused(StatusCode::UNAUTHORIZED, None, "unknown session token")
-        })
+        let unknown = || Failure::plain(StatusCode::UNAUTHORIZED, None, "unknown session token");
+        // Guessed tokens are told apart in memory: a flood of them never reaches the database.
+        if !self.app.tokens().contains_key(token) {
+            return Err(unknown());
+        }
+        self.store.session(token)?.ok_or_else(unknown)
     }
 
     fn parse<T: serde::de::DeserializeOwned>(
@@ -420,6 +544,7 @@ impl Call<'_> {
             Failure::refused(
                 StatusCode::BAD_REQUEST,
                 session,
+                "malformed request body",
                 format!("malformed request body: {e}"),
             )
         })
@@ -428,71 +553,82 @@ impl Call<'_> {
 
 type Handler = fn(&mut Call) -> Result<Value, Failure>;
 
-/// Runs an API handler on a blocking thread with the database, after bounding its body.
+/// Runs an API handler on a blocking thread with the database, once its body is in: at
+/// most `max_body_bytes`, within `body_seconds`.
 async fn api(
     State(app): State<Arc<App>>,
-    ConnectInfo(peer): ConnectInfo<SocketAddr>,
+    Extension(client): Extension<Client>,
     request: Request,
     handler: Handler,
 ) -> Response {
-    let route = request.uri().path().to_string();
+    let route = route_of(&request);
     let (parts, body) = request.into_parts();
-    let body = to_bytes(Body::new(body), app.study.config.limits.max_body_bytes).await;
-    tokio::task::spawn_blocking(move || {
-        let mut store = app.store();
-        let result = match &body {
-            Ok(body) => {
-                let mut call = Call {
-                    app: &app,
-                    store: &mut store,
-                    headers: &parts.headers,
-                    body,
-                    now_ms: now_ms(),
-                };
-                handler(&mut call)
+    let limits = &app.study.config.limits;
+    let wait = Duration::from_secs_f64(app.study.config.connections.body_seconds);
+    let body =
+        match tokio::time::timeout(wait, to_bytes(Body::new(body), limits.max_body_bytes)).await {
+            Ok(Ok(body)) => body,
+            Ok(Err(_)) => {
+                let reason = format!("request body over {} bytes", limits.max_body_bytes);
+                let failure = Failure::refused(
+                    StatusCode::PAYLOAD_TOO_LARGE,
+                    None,
+                    "request body too large",
+                    reason,
+                );
+                return respond(&app, client, &route, Err(failure));
             }
-            Err(_) => Err(Failure::refused(
-                StatusCode::PAYLOAD_TOO_LARGE,
-                None,
-                format!(
-                    "request body over {} bytes",
-                    app.study.config.limits.max_body_bytes
-                ),
-            )),
+            Err(_) => {
+                let reason = format!(
+                    "request body not received within {:.1} s",
+                    wait.as_secs_f64()
+                );
+                let failure = Failure::refused(
+                    StatusCode::REQUEST_TIMEOUT,
+                    None,
+                    "request body too slow",
+                    reason,
+                );
+                return respond(&app, client, &route, Err(failure));
+            }
         };
-        respond(&store, peer, &route, result)
+    let blocking = app.clone();
+    let result = tokio::task::spawn_blocking(move || {
+        let app = blocking;
+        let mut store = app.store();
+        let mut call = Call {
+            app: &app,
+            store: &mut store,
+            headers: &parts.headers,
+            body: &body,
+            now_ms: now_ms(),
+        };
+        handler(&mut call)
     })
-    .await
-    .unwrap_or_else(|_| StatusCode::INTERNAL_SERVER_ERROR.into_response())
+    .await;
+    match result {
+        Ok(result) => respond(&app, client, &route, result),
+        Err(_) => StatusCode::INTERNAL_SERVER_ERROR.into_response(),
+    }
 }
 
-fn respond(
-    store: &Store,
-    peer: SocketAddr,
-    route: &str,
-    result: Result<Value, Failure>,
-) -> Response {
+fn respond(app: &App, client: Client, route: &str, result: Result<Value, Failure>) -> Response {
     match result {
         Ok(value) => axum::Json(value).into_response(),
         Err(Failure::Refused {
             status,
             participant,
+            kind,
             reason,
         }) => {
-            eprintln!(
-                "refused: {} {route} {}: {reason}",
-                peer.ip(),
-                participant.as_deref().unwrap_or("-")
-            );
-            if let Err(e) = store.log_refusal(
-                &peer.ip().to_string(),
+            app.refusals.note(
+                &source_of(client.0),
                 route,
                 participant.as_deref(),
+                kind,
                 &reason,
                 now_ms(),
-            ) {
-                eprintln!("error: {e}");
-            }
+            );
             (status, axum::Json(json!({ "error": reason }))).into_response()
         }
         Err(Failure::Internal(e)) => {
@@ -513,14 +649,6 @@ fn random_hex(bytes: usize) -> Result<String, ServerError> {
     Ok(buffer.iter().map(|b| format!("{b:02x}")).collect())
 }
 
-/// A recruiting service's participant id: short, and safe to show and to put in a CSV.
-fn valid_participant_id(id: &str) -> bool {
-    (1..=64).contains(&id.len())
-        && id
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b))
-}
-
 fn create_session(call: &mut Call) -> Result<Value, Failure> {
     #[derive(Deserialize)]
     #[serde(deny_unknown_fields)]
@@ -529,15 +657,16 @@ fn create_session(call: &mut Call) -> Result<Value, Failure> {
         consent: bool,
     }
     let arrival: Arrival = call.parse(None)?;
-    if !valid_participant_id(&arrival.participant) {
-        return Err(Failure::refused(
+    // A recruiting service's participant id: short, and safe to show and to put in a CSV.
+    if !tmqa_study::valid_id(&arrival.participant) {
+        return Err(Failure::plain(
             StatusCode::UNPROCESSABLE_ENTITY,
             None,
             "participant id must be 1-64 letters, digits, '-', '_' or '.'",
         ));
     }
     if !arrival.consent {
-        return Err(Failure::refused(
+        return Err(Failure::plain(
             StatusCode::UNPROCESSABLE_ENTITY,
             None,
             "consent not given",
@@ -550,16 +679,15 @@ fn create_session(call: &mut Call) -> Result<Value, Failure> {
     {
         Some(_) => {
             call.app
-                .tokens
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .insert(token.clone());
+                .tokens()
+                .insert(token.clone(), arrival.participant.clone());
             Ok(json!({ "token": token }))
         }
         None => Err(Failure::Refused {
             status: StatusCode::CONFLICT,
             participant: Some(arrival.participant),
-            reason: "this participant id already has a session (in another browser?)".into(),
+            kind: "participant already has a session",
+            reason: "this participant id already has a session (in another browser?); the study's admin can release it".into(),
         }),
     }
 }
@@ -573,7 +701,7 @@ fn state(call: &mut Call) -> Result<Value, Failure> {
 fn session_state(app: &App, session: &Session, full: Option<bool>) -> Value {
     let study = &app.study;
     let config = &study.config;
-    let video_url = |path: &str| format!("/videos/{path}");
+    let video_url = |path: &String| format!("/videos/{}", app.video_ids[path]);
     let trials: Vec<Value> = session
         .playlist
         .as_deref()
@@ -620,18 +748,99 @@ fn session_state(app: &App, session: &Session, full: Option<bool>) -> Value {
     })
 }
 
+/// What the page measured of the participant's screen, all in CSS pixels but the ratio.
+#[derive(Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+struct Device {
+    /// `screen.width`, `screen.height`.
+    screen_width: f64,
+    screen_height: f64,
+    /// Device pixels per CSS pixel: OS scaling times the browser's zoom.
+    device_pixel_ratio: f64,
+    /// `window.outerWidth` over `window.innerWidth` is the browser's zoom (Chromium and
+    /// Safari keep the outer width in screen pixels).
+    window_outer_width: f64,
+    window_inner_width: f64,
+    /// A video of the player as laid out for this screen, and the whole pair with captions.
+    video_css_width: f64,
+    video_css_height: f64,
+    layout_css_width: f64,
+    layout_css_height: f64,
+    fullscreen: bool,
+    #[serde(default)]
+    user_agent: String,
+}
+
+/// Why a device fails the checks (paper section 4.3), none if it passes. What matters is
+/// that each video is shown pixel for pixel: its CSS size times devicePixelRatio is its
+/// native size, so OS scaling (a Retina screen, a laptop at 150%) is fine.
+fn device_failures(device: &Device, checks: &Checks, video: &VideoSpec) -> Vec<String> {
+    let ratio = device.device_pixel_ratio;
+    let measured = [
+        device.screen_width,
+        device.screen_height,
+        ratio,
+        device.window_outer_width,
+        device.window_inner_width,
+        device.video_css_width,
+        device.video_css_height,
+        device.layout_css_width,
+        device.layout_css_height,
+    ];
+    if !measured.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return vec!["the page could not measure the screen".into()];
+    }
+    let mut reasons = Vec::new();
+    let (width, height) = (device.screen_width * ratio, device.screen_height * ratio);
+    if width.round() < f64::from(checks.min_screen_width)
+        || height.round() < f64::from(checks.min_screen_height)
+    {
+        reasons.push(format!(
+            "screen {} x {} is smaller than the {} x {} pixels this study needs",
+            width.round(),
+            height.round(),
+            checks.min_screen_width,
+            checks.min_screen_height
+        ));
+    }
+    if checks.require_zoom_100 {
+        let zoom = device.window_outer_width / device.window_inner_width;
+        // Chromium's zoom levels nearest 100% are 90% and 110%.
+        if (zoom - 1.0).abs() > 0.02 {
+            reasons.push(format!(
+                "browser zoom is {:.0}%, it must be 100% (Ctrl+0 resets it)",
+                zoom * 100.0
+            ));
+        }
+        let shown = (
+            device.video_css_width * ratio,
+            device.video_css_height * ratio,
+        );
+        if (shown.0 - f64::from(video.width)).abs() > 1.0
+            || (shown.1 - f64::from(video.height)).abs() > 1.0
+        {
+            reasons.push(format!(
+                "the videos would be shown at {:.0} x {:.0} pixels instead of their {} x {}",
+                shown.0, shown.1, video.width, video.height
+            ));
+        }
+    }
+    if device.layout_css_width > device.screen_width
+        || device.layout_css_height > device.screen_height
+    {
+        reasons.push(format!(
+            "the screen ({:.0} x {:.0} at scale {ratio}) cannot show the two videos side by side at their real size ({:.0} x {:.0} needed)",
+            device.screen_width, device.screen_height, device.layout_css_width, device.layout_css_height
+        ));
+    }
+    if checks.require_fullscreen && !device.fullscreen {
+        reasons.push("the page is not in full screen".into());
+    }
+    reasons
+}
+
 /// The device checks (paper section 4.3); a device that passes gets a playlist.
 fn checks(call: &mut Call) -> Result<Value, Failure> {
-    #[derive(Deserialize, serde::Serialize)]
-    #[serde(deny_unknown_fields)]
-    struct Device {
-        screen_width: u32,
-        screen_height: u32,
-        device_pixel_ratio: f64,
-        fullscreen: bool,
-        #[serde(default)]
-        user_agent: String,
-    }
     let session = call.session()?;
     if session.playlist.is_some() {
         return Ok(
@@ -640,28 +849,11 @@ fn checks(call: &mut Call) -> Result<Value, Failure> {
     }
     let device: Device = call.parse(Some(&session))?;
     let device_json = serde_json::to_string(&device).expect("device facts serialise");
-    let checks = &call.app.study.config.checks;
-    let mut reasons = Vec::new();
-    if device.screen_width < checks.min_screen_width
-        || device.screen_height < checks.min_screen_height
-    {
-        reasons.push(format!(
-            "screen {} x {} is smaller than the {} x {} this study needs",
-            device.screen_width,
-            device.screen_height,
-            checks.min_screen_width,
-            checks.min_screen_height
-        ));
-    }
-    if checks.require_zoom_100 && (device.device_pixel_ratio - 1.0).abs() > 0.01 {
-        reasons.push(format!(
-            "page zoom is {:.0}%, it must be 100%",
-            device.device_pixel_ratio * 100.0
-        ));
-    }
-    if checks.require_fullscreen && !device.fullscreen {
-        reasons.push("the page is not in full screen".into());
-    }
+    let reasons = device_failures(
+        &device,
+        &call.app.study.config.checks,
+        &call.app.study.file.video,
+    );
     if !reasons.is_empty() {
         call.store
             .record_rejection(session.id, &reasons.join("; "), &device_json, call.now_ms)?;
@@ -715,7 +907,7 @@ fn training(call: &mut Call) -> Result<Value, Failure> {
     let session = call.session()?;
     let seen: Seen = call.parse(Some(&session))?;
     if session.playlist.is_none() {
-        return Err(Failure::refused(
+        return Err(Failure::plain(
             StatusCode::CONFLICT,
             Some(&session),
             "the device checks are not passed yet",
@@ -726,9 +918,27 @@ fn training(call: &mut Call) -> Result<Value, Failure> {
         return Err(Failure::refused(
             StatusCode::CONFLICT,
             Some(&session),
+            "training pair out of order",
             format!(
                 "training pair {} out of order (next is {} of {pairs})",
                 seen.pair, session.training_seen
+            ),
+        ));
+    }
+    // A training pair is both videos, then the scale for training_scale_seconds: it cannot
+    // end sooner after the previous step (the checks, or the previous pair) ended. The
+    // videos get the rating's 5% leeway for the browser's event timing.
+    let timings = &call.app.study.config.timings;
+    let shortest = (timings.play_seconds * 950.0 + timings.training_scale_seconds * 1000.0) as i64;
+    let elapsed = call.now_ms - session.step_started_ms.unwrap_or(i64::MIN / 2);
+    if elapsed < shortest {
+        return Err(Failure::refused(
+            StatusCode::CONFLICT,
+            Some(&session),
+            "training pair ended too early",
+            format!(
+                "training pair {} ended {elapsed} ms after the previous step, before its videos and scale could have been shown ({shortest} ms)",
+                seen.pair
             ),
         ));
     }
@@ -742,7 +952,7 @@ fn training(call: &mut Call) -> Result<Value, Failure> {
 fn next_trial<'a>(app: &'a App, session: &Session, trial: &str) -> Result<&'a Trial, Failure> {
     let study = &app.study;
     if session.playlist.is_none() || session.training_seen < study.file.training.len() {
-        return Err(Failure::refused(
+        return Err(Failure::plain(
             StatusCode::CONFLICT,
             Some(session),
             "the checks and training are not finished",
@@ -756,6 +966,7 @@ fn next_trial<'a>(app: &'a App, session: &Session, trial: &str) -> Result<&'a Tr
         return Err(Failure::refused(
             StatusCode::FORBIDDEN,
             Some(session),
+            "trial not in the playlist",
             format!("trial {trial:?} is not in your playlist"),
         ));
     };
@@ -768,6 +979,7 @@ fn next_trial<'a>(app: &'a App, session: &Session, trial: &str) -> Result<&'a Tr
         return Err(Failure::refused(
             StatusCode::CONFLICT,
             Some(session),
+            "trial already rated",
             format!("trial {trial} is already rated"),
         ));
     }
@@ -775,6 +987,7 @@ fn next_trial<'a>(app: &'a App, session: &Session, trial: &str) -> Result<&'a Tr
         return Err(Failure::refused(
             StatusCode::CONFLICT,
             Some(session),
+            "trial out of order",
             format!(
                 "trial {trial} is out of order (next is {})",
                 session.trial_order[session.rated]
@@ -815,6 +1028,7 @@ fn rating(call: &mut Call) -> Result<Value, Failure> {
         return Err(Failure::refused(
             StatusCode::UNPROCESSABLE_ENTITY,
             Some(&session),
+            "score outside 1..5",
             format!("score {} is outside 1..5", rate.score),
         ));
     }
@@ -826,6 +1040,7 @@ fn rating(call: &mut Call) -> Result<Value, Failure> {
             return Err(Failure::refused(
                 StatusCode::CONFLICT,
                 Some(&session),
+                "trial never started",
                 format!("trial {} was never started", rate.trial),
             ))
         }
@@ -842,6 +1057,7 @@ fn rating(call: &mut Call) -> Result<Value, Failure> {
         return Err(Failure::refused(
             StatusCode::CONFLICT,
             Some(&session),
+            "rating before both videos ended",
             format!(
                 "rating sent before both videos ended ({elapsed} ms after the start, played {} and {} ms of {play_ms})",
                 rate.reference_played_ms, rate.stimulus_played_ms
@@ -869,6 +1085,7 @@ fn rating(call: &mut Call) -> Result<Value, Failure> {
         return Err(Failure::refused(
             StatusCode::CONFLICT,
             Some(&session),
+            "trial already rated",
             format!("trial {} is already rated", rate.trial),
         ));
     }
@@ -877,20 +1094,30 @@ fn rating(call: &mut Call) -> Result<Value, Failure> {
     )
 }
 
-/// Progress per playlist, completions, check rejections and recent refusals: admin token only.
-fn admin_progress(call: &mut Call) -> Result<Value, Failure> {
+/// Refuses a request without the admin token.
+fn require_admin(call: &Call) -> Result<(), Failure> {
     let presented = call
         .headers
         .get(ADMIN_HEADER)
         .and_then(|v| v.to_str().ok())
         .unwrap_or("");
-    if !same_secret(presented, &call.app.admin_token) {
-        return Err(Failure::refused(
+    if same_secret(presented, &call.app.admin_token) {
+        Ok(())
+    } else {
+        Err(Failure::plain(
             StatusCode::UNAUTHORIZED,
             None,
             "admin endpoint without the admin token",
-        ));
+        ))
     }
+}
+
+/// Refused requests the admin page lists: the most recently seen sources.
+const ADMIN_REFUSALS: usize = 100;
+
+/// Progress per playlist, completions, check rejections and recent refusals: admin token only.
+fn admin_progress(call: &mut Call) -> Result<Value, Failure> {
+    require_admin(call)?;
     let config = &call.app.study.config;
     let counts = call
         .store
@@ -912,13 +1139,53 @@ fn admin_progress(call: &mut Call) -> Result<Value, Failure> {
         .into_iter()
         .map(|(reason, count)| json!({"reason": reason, "count": count}))
         .collect();
+    let (refusals, refusals_dropped) = call.app.refusals.latest(ADMIN_REFUSALS);
     Ok(json!({
         "playlists": playlists,
         "completions": call.store.completions()?,
         "rejections": rejections,
-        "refusals": call.store.refusals(100)?,
+        "refusals": refusals,
+        "refusals_dropped": refusals_dropped,
         "rate_limited": call.app.rate_limited.load(Ordering::Relaxed),
+        "connections": {"open": call.app.open_connections.load(Ordering::Relaxed), "max": call.app.max_connections},
     }))
+}
+
+/// Frees a participant who lost their session (cleared the browser's storage, changed
+/// browser): `release` keeps their progress and lets their next arrival take the session
+/// over; `reset` deletes an unfinished session and its ratings, so they start again.
+fn admin_participant(call: &mut Call) -> Result<Value, Failure> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields, rename_all = "lowercase")]
+    enum Action {
+        Release,
+        Reset,
+    }
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Order {
+        participant: String,
+        action: Action,
+    }
+    require_admin(call)?;
+    let order: Order = call.parse(None)?;
+    let outcome = match order.action {
+        Action::Release => call.store.release(&order.participant)?,
+        Action::Reset => call.store.reset(&order.participant)?,
+    };
+    let old_token = match outcome {
+        Ok(token) => token,
+        Err(why) => {
+            return Err(Failure::refused(
+                StatusCode::CONFLICT,
+                None,
+                "admin action refused",
+                format!("participant {:?}: {why}", order.participant),
+            ))
+        }
+    };
+    call.app.tokens().remove(&old_token);
+    Ok(json!({"participant": order.participant, "done": true}))
 }
 
 /// Compares secrets in time independent of where they differ.
@@ -929,4 +1196,84 @@ fn same_secret(presented: &str, secret: &str) -> bool {
             .zip(secret.bytes())
             .fold(0u8, |diff, (a, b)| diff | (a ^ b))
             == 0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What the page measures on a screen of `css` CSS pixels at `ratio`, in full screen, at
+    /// browser zoom `zoom`, for the paper's 650 x 550 videos laid out two abreast.
+    fn device(css: (f64, f64), ratio: f64, zoom: f64) -> Device {
+        let video = (650.0 / ratio, 550.0 / ratio);
+        Device {
+            screen_width: css.0,
+            screen_height: css.1,
+            device_pixel_ratio: ratio,
+            window_outer_width: css.0,
+            window_inner_width: css.0 / zoom,
+            video_css_width: video.0,
+            video_css_height: video.1,
+            layout_css_width: 2.0 * video.0 + 40.0,
+            layout_css_height: video.1 + 130.0,
+            fullscreen: true,
+            user_agent: String::new(),
+        }
+    }
+
+    fn failures(device: &Device) -> Vec<String> {
+        let video = VideoSpec {
+            width: 650,
+            height: 550,
+            fps: 30,
+            seconds: 8.0,
+            bitrate_kbps: 3000,
+        };
+        device_failures(device, &Checks::default(), &video)
+    }
+
+    #[test]
+    fn scaled_screens_pass_and_zoom_small_screens_and_shrunk_videos_fail() {
+        // A 1920 x 1080 monitor; a Retina MacBook (1440 x 900 CSS pixels at 2x); a 1920 x 1080
+        // laptop at 125% and a 4K screen at 200% OS scaling: each shows the videos pixel for pixel.
+        for (css, ratio) in [
+            ((1920.0, 1080.0), 1.0),
+            ((1440.0, 900.0), 2.0),
+            ((1536.0, 864.0), 1.25),
+            ((1920.0, 1080.0), 2.0),
+        ] {
+            assert_eq!(
+                failures(&device(css, ratio, 1.0)),
+                Vec::<String>::new(),
+                "{css:?} at {ratio}"
+            );
+        }
+        // Browser zoom 110% on the monitor: devicePixelRatio 1.1 and a narrower viewport.
+        assert_eq!(
+            failures(&device((1920.0, 1080.0), 1.1, 1.1)),
+            ["browser zoom is 110%, it must be 100% (Ctrl+0 resets it)"]
+        );
+        // A 1366 x 768 laptop at 100%.
+        let small = failures(&device((1366.0, 768.0), 1.0, 1.0));
+        assert_eq!(
+            small,
+            ["screen 1366 x 768 is smaller than the 1920 x 1080 pixels this study needs"]
+        );
+        // Videos squeezed by the page's layout; a layout that does not fit; not in full screen.
+        let mut squeezed = device((1920.0, 1080.0), 1.0, 1.0);
+        squeezed.video_css_width = 600.0;
+        squeezed.layout_css_width = 2000.0;
+        squeezed.fullscreen = false;
+        assert_eq!(
+            failures(&squeezed),
+            [
+                "the videos would be shown at 600 x 550 pixels instead of their 650 x 550",
+                "the screen (1920 x 1080 at scale 1) cannot show the two videos side by side at their real size (2000 x 680 needed)",
+                "the page is not in full screen",
+            ]
+        );
+        let mut broken = device((1920.0, 1080.0), 1.0, 1.0);
+        broken.device_pixel_ratio = f64::NAN;
+        assert_eq!(failures(&broken), ["the page could not measure the screen"]);
+    }
 }

@@ -1,5 +1,5 @@
-//! The study's SQLite database: sessions, ratings, device-check rejections and refused
-//! requests.
+//! The study's SQLite database: sessions, ratings, device-check rejections, the counts of
+//! refused requests and the videos' opaque ids.
 //!
 //! Durability: the database is in WAL mode with `synchronous = FULL`, so every commit is
 //! fsynced to the write-ahead log before the server answers. A rating that got its answer is
@@ -14,6 +14,7 @@ use rusqlite::{params, Connection, OpenFlags, OptionalExtension};
 use tmqa_study::{Rating, TrialKind};
 
 use crate::clock::rfc3339_ms;
+use crate::refusals::{Changes, RefusalCount, RefusalKey};
 use crate::ServerError;
 
 const SCHEMA: &str = "
@@ -57,15 +58,25 @@ CREATE TABLE IF NOT EXISTS rejections (
     reason TEXT NOT NULL,
     device TEXT NOT NULL
 );
-CREATE TABLE IF NOT EXISTS refusals (
-    id INTEGER PRIMARY KEY,
-    time_ms INTEGER NOT NULL,
-    address TEXT NOT NULL,
+CREATE TABLE IF NOT EXISTS refused_requests (
+    source TEXT NOT NULL,
     route TEXT NOT NULL,
-    participant TEXT,
-    reason TEXT NOT NULL
+    participant TEXT NOT NULL,
+    kind TEXT NOT NULL,
+    count INTEGER NOT NULL,
+    first_ms INTEGER NOT NULL,
+    last_ms INTEGER NOT NULL,
+    reason TEXT NOT NULL,
+    PRIMARY KEY (source, route, participant, kind)
 );
+CREATE TABLE IF NOT EXISTS videos (path TEXT PRIMARY KEY, id TEXT NOT NULL UNIQUE);
 ";
+
+/// Columns added to `sessions` since its first version, added to an older database on open:
+/// when the session's current step began (the checks passed, a training pair ended), and
+/// when the admin released it.
+const ADDED_SESSION_COLUMNS: [(&str, &str); 2] =
+    [("step_started_ms", "INTEGER"), ("released_ms", "INTEGER")];
 
 /// One participant's session as stored.
 #[derive(Debug, Clone)]
@@ -79,6 +90,8 @@ pub struct Session {
     pub current_trial: Option<String>,
     pub current_started_ms: Option<i64>,
     pub current_starts: u32,
+    /// When the current training step began: the checks passed or the previous pair ended.
+    pub step_started_ms: Option<i64>,
     pub rated: usize,
     pub completion_code: Option<String>,
 }
@@ -111,15 +124,6 @@ pub struct Completion {
     pub time: String,
 }
 
-#[derive(Debug, serde::Serialize)]
-pub struct Refusal {
-    pub time: String,
-    pub address: String,
-    pub route: String,
-    pub participant: Option<String>,
-    pub reason: String,
-}
-
 /// Which sessions' ratings an export includes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ExportScope {
@@ -148,6 +152,20 @@ impl Store {
             .execute_batch("PRAGMA journal_mode = WAL; PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 5000;")
             .map_err(database)?;
         connection.execute_batch(SCHEMA).map_err(database)?;
+        for (column, kind) in ADDED_SESSION_COLUMNS {
+            let present: bool = connection
+                .query_row(
+                    "SELECT COUNT(*) FROM pragma_table_info('sessions') WHERE name = ?1",
+                    [column],
+                    |row| row.get(0),
+                )
+                .map_err(database)?;
+            if !present {
+                connection
+                    .execute_batch(&format!("ALTER TABLE sessions ADD COLUMN {column} {kind}"))
+                    .map_err(database)?;
+            }
+        }
         let stored: Option<String> = connection
             .query_row(
                 "SELECT value FROM meta WHERE key = 'playlist_fingerprint'",
@@ -185,19 +203,53 @@ impl Store {
         }
     }
 
-    /// Every session token, to tell a live session from a guessed one before the database is asked.
-    pub fn tokens(&self) -> Result<Vec<String>, ServerError> {
+    /// Every live session's token and participant, to tell a live session from a guessed
+    /// one before the database is asked.
+    pub fn tokens(&self) -> Result<Vec<(String, String)>, ServerError> {
         let mut statement = self
             .connection
-            .prepare("SELECT token FROM sessions")
+            .prepare("SELECT token, participant FROM sessions WHERE released_ms IS NULL")
             .map_err(|e| self.error(e))?;
         let tokens = statement
-            .query_map([], |row| row.get(0))
+            .query_map([], |row| Ok((row.get(0)?, row.get(1)?)))
             .and_then(Iterator::collect);
         tokens.map_err(|e| self.error(e))
     }
 
-    /// A new session; `None` if the participant already has one.
+    /// Each video's opaque id, made by `new_id` the first time the study starts and kept, so
+    /// a restart keeps the browsers' cached videos valid.
+    pub fn video_ids(
+        &self,
+        videos: &[String],
+        mut new_id: impl FnMut() -> Result<String, ServerError>,
+    ) -> Result<HashMap<String, String>, ServerError> {
+        let mut ids: HashMap<String, String> = {
+            let mut statement = self
+                .connection
+                .prepare("SELECT path, id FROM videos")
+                .map_err(|e| self.error(e))?;
+            let rows = statement
+                .query_map([], |row| Ok((row.get(0)?, row.get(1)?)))
+                .and_then(Iterator::collect);
+            rows.map_err(|e| self.error(e))?
+        };
+        for video in videos {
+            if !ids.contains_key(video) {
+                let id = new_id()?;
+                self.connection
+                    .execute(
+                        "INSERT INTO videos (path, id) VALUES (?1, ?2)",
+                        params![video, id],
+                    )
+                    .map_err(|e| self.error(e))?;
+                ids.insert(video.clone(), id);
+            }
+        }
+        Ok(ids)
+    }
+
+    /// A new session, or the participant's released one taken over with the new token;
+    /// `None` if the participant already has a session.
     pub fn create_session(
         &self,
         participant: &str,
@@ -207,7 +259,9 @@ impl Store {
         let inserted = self
             .connection
             .execute(
-                "INSERT INTO sessions (token, participant, created_ms, last_seen_ms) VALUES (?1, ?2, ?3, ?3) ON CONFLICT (participant) DO NOTHING",
+                "INSERT INTO sessions (token, participant, created_ms, last_seen_ms) VALUES (?1, ?2, ?3, ?3)
+                 ON CONFLICT (participant) DO UPDATE SET token = excluded.token, released_ms = NULL, last_seen_ms = excluded.last_seen_ms
+                 WHERE sessions.released_ms IS NOT NULL",
                 params![token, participant, now_ms],
             )
             .map_err(|e| self.error(e))?;
@@ -222,8 +276,8 @@ impl Store {
             .connection
             .query_row(
                 "SELECT id, participant, playlist, trial_order, training_seen, current_trial, current_started_ms, current_starts,
-                        completion_code, (SELECT COUNT(*) FROM ratings WHERE session = sessions.id)
-                 FROM sessions WHERE token = ?1",
+                        completion_code, (SELECT COUNT(*) FROM ratings WHERE session = sessions.id), step_started_ms
+                 FROM sessions WHERE token = ?1 AND released_ms IS NULL",
                 [token],
                 |row| {
                     let order: Option<String> = row.get(3)?;
@@ -238,6 +292,7 @@ impl Store {
                         current_starts: row.get(7)?,
                         completion_code: row.get(8)?,
                         rated: row.get::<_, i64>(9)? as usize,
+                        step_started_ms: row.get(10)?,
                     })
                 },
             )
@@ -298,7 +353,7 @@ impl Store {
     ) -> Result<(), ServerError> {
         self.connection
             .execute(
-                "UPDATE sessions SET playlist = ?2, trial_order = ?3, device = ?4, last_seen_ms = ?5 WHERE id = ?1 AND playlist IS NULL",
+                "UPDATE sessions SET playlist = ?2, trial_order = ?3, device = ?4, last_seen_ms = ?5, step_started_ms = ?5 WHERE id = ?1 AND playlist IS NULL",
                 params![session, playlist, trial_order.join(","), device, now_ms],
             )
             .map_err(|e| self.error(e))?;
@@ -308,7 +363,7 @@ impl Store {
     pub fn training_seen(&self, session: i64, seen: usize, now_ms: i64) -> Result<(), ServerError> {
         self.connection
             .execute(
-                "UPDATE sessions SET training_seen = ?2, last_seen_ms = ?3 WHERE id = ?1",
+                "UPDATE sessions SET training_seen = ?2, last_seen_ms = ?3, step_started_ms = ?3 WHERE id = ?1",
                 params![session, seen as i64, now_ms],
             )
             .map_err(|e| self.error(e))?;
@@ -385,21 +440,130 @@ impl Store {
         Ok(true)
     }
 
-    pub fn log_refusal(
+    /// The participant's session id, token and whether they finished, if they have one.
+    fn participant_session(
         &self,
-        address: &str,
-        route: &str,
-        participant: Option<&str>,
-        reason: &str,
-        now_ms: i64,
-    ) -> Result<(), ServerError> {
+        participant: &str,
+    ) -> Result<Option<(i64, String, bool)>, ServerError> {
+        self.connection
+            .query_row(
+                "SELECT id, token, completed_ms IS NOT NULL FROM sessions WHERE participant = ?1",
+                [participant],
+                |row| Ok((row.get(0)?, row.get(1)?, row.get(2)?)),
+            )
+            .optional()
+            .map_err(|e| self.error(e))
+    }
+
+    /// Releases the participant's session: its token stops working and their next arrival
+    /// takes the session over where it was. The old token, or why not.
+    pub fn release(&self, participant: &str) -> Result<Result<String, String>, ServerError> {
+        let Some((id, token, _)) = self.participant_session(participant)? else {
+            return Ok(Err("no such participant".into()));
+        };
+        // The column is unique and never empty: an unguessable placeholder until the next arrival.
         self.connection
             .execute(
-                "INSERT INTO refusals (time_ms, address, route, participant, reason) VALUES (?1, ?2, ?3, ?4, ?5)",
-                params![now_ms, address, route, participant, reason],
+                "UPDATE sessions SET released_ms = ?2, token = 'released-' || id || '-' || hex(randomblob(16)) WHERE id = ?1",
+                params![id, crate::clock::now_ms()],
             )
             .map_err(|e| self.error(e))?;
-        Ok(())
+        Ok(Ok(token))
+    }
+
+    /// Deletes an unfinished session with its ratings and check rejections. The old token,
+    /// or why not (a finished participant's ratings are the study's data).
+    pub fn reset(&mut self, participant: &str) -> Result<Result<String, String>, ServerError> {
+        let Some((id, token, completed)) = self.participant_session(participant)? else {
+            return Ok(Err("no such participant".into()));
+        };
+        if completed {
+            return Ok(Err(
+                "has finished the study; their ratings are kept (release them instead)".into(),
+            ));
+        }
+        let path = self.path.clone();
+        let database = |source| ServerError::Database {
+            path: path.clone(),
+            source,
+        };
+        let transaction = self.connection.transaction().map_err(database)?;
+        for table in ["ratings", "rejections"] {
+            transaction
+                .execute(&format!("DELETE FROM {table} WHERE session = ?1"), [id])
+                .map_err(database)?;
+        }
+        transaction
+            .execute("DELETE FROM sessions WHERE id = ?1", [id])
+            .map_err(database)?;
+        transaction.commit().map_err(database)?;
+        Ok(Ok(token))
+    }
+
+    /// The refusal log as stored, and how many refusals it could not keep.
+    pub fn refusal_counts(&self) -> Result<(Vec<(RefusalKey, RefusalCount)>, u64), ServerError> {
+        let mut statement = self
+            .connection
+            .prepare("SELECT source, route, participant, kind, count, first_ms, last_ms, reason FROM refused_requests")
+            .map_err(|e| self.error(e))?;
+        let rows = statement
+            .query_map([], |row| {
+                Ok((
+                    RefusalKey {
+                        source: row.get(0)?,
+                        route: row.get(1)?,
+                        participant: row.get(2)?,
+                        kind: row.get(3)?,
+                    },
+                    RefusalCount {
+                        count: row.get(4)?,
+                        first_ms: row.get(5)?,
+                        last_ms: row.get(6)?,
+                        reason: row.get(7)?,
+                    },
+                ))
+            })
+            .and_then(Iterator::collect);
+        let rows = rows.map_err(|e| self.error(e))?;
+        let dropped: Option<String> = self
+            .connection
+            .query_row(
+                "SELECT value FROM meta WHERE key = 'refusals_dropped'",
+                [],
+                |row| row.get(0),
+            )
+            .optional()
+            .map_err(|e| self.error(e))?;
+        Ok((rows, dropped.and_then(|d| d.parse().ok()).unwrap_or(0)))
+    }
+
+    /// Writes the refusal log's changes in one transaction.
+    pub fn save_refusals(&mut self, changes: &Changes) -> Result<(), ServerError> {
+        let path = self.path.clone();
+        let database = |source| ServerError::Database {
+            path: path.clone(),
+            source,
+        };
+        let transaction = self.connection.transaction().map_err(database)?;
+        for (key, row) in &changes.rows {
+            transaction
+                .execute(
+                    "INSERT INTO refused_requests (source, route, participant, kind, count, first_ms, last_ms, reason)
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)
+                     ON CONFLICT (source, route, participant, kind) DO UPDATE SET count = excluded.count, last_ms = excluded.last_ms, reason = excluded.reason",
+                    params![key.source, key.route, key.participant, key.kind, row.count, row.first_ms, row.last_ms, row.reason],
+                )
+                .map_err(database)?;
+        }
+        if let Some(dropped) = changes.dropped {
+            transaction
+                .execute(
+                    "INSERT INTO meta (key, value) VALUES ('refusals_dropped', ?1) ON CONFLICT (key) DO UPDATE SET value = excluded.value",
+                    [dropped.to_string()],
+                )
+                .map_err(database)?;
+        }
+        transaction.commit().map_err(database)
     }
 
     pub fn completions(&self) -> Result<Vec<Completion>, ServerError> {
@@ -428,26 +592,6 @@ impl Store {
             .map_err(|e| self.error(e))?;
         let rows = statement
             .query_map([], |row| Ok((row.get(0)?, row.get(1)?)))
-            .and_then(Iterator::collect);
-        rows.map_err(|e| self.error(e))
-    }
-
-    /// The latest refused requests, newest first.
-    pub fn refusals(&self, limit: u32) -> Result<Vec<Refusal>, ServerError> {
-        let mut statement = self
-            .connection
-            .prepare("SELECT time_ms, address, route, participant, reason FROM refusals ORDER BY id DESC LIMIT ?1")
-            .map_err(|e| self.error(e))?;
-        let rows = statement
-            .query_map([limit], |row| {
-                Ok(Refusal {
-                    time: rfc3339_ms(row.get(0)?),
-                    address: row.get(1)?,
-                    route: row.get(2)?,
-                    participant: row.get(3)?,
-                    reason: row.get(4)?,
-                })
-            })
             .and_then(Iterator::collect);
         rows.map_err(|e| self.error(e))
     }

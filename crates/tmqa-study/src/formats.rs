@@ -146,8 +146,22 @@ pub enum FormatError {
     },
 }
 
+/// The character set of playlist and trial ids, which the platform stores in lists, URLs
+/// and the ratings CSV.
+const ID_RULE: &str = "ids must be 1-64 ASCII letters, digits, '-', '_' or '.'";
+
+/// Whether `id` is 1-64 ASCII letters, digits, '-', '_' or '.': safe in a list, a URL, a
+/// CSV field and a log line (the study platform's participant ids follow it too).
+pub fn valid_id(id: &str) -> bool {
+    (1..=64).contains(&id.len())
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b))
+}
+
 impl PlaylistFile {
-    /// Checks what the platform relies on: the format tag, unique playlist and trial ids,
+    /// Checks what the platform relies on: the format tag, playlist and trial ids unique and
+    /// of 1-64 ASCII letters, digits, '-', '_' or '.',
     /// every video listed, training levels 1..5, repeated golden units shown exactly twice.
     pub fn validate(&self) -> Result<(), String> {
         if self.format != PLAYLIST_FORMAT {
@@ -192,6 +206,15 @@ impl PlaylistFile {
         }
         let mut playlist_ids = HashSet::new();
         for playlist in &self.playlists {
+            if !valid_id(&playlist.id) {
+                return Err(format!("playlist id {:?}: {ID_RULE}", playlist.id));
+            }
+            if let Some(bad) = playlist.trials.iter().find(|t| !valid_id(&t.trial)) {
+                return Err(format!(
+                    "playlist {}: trial id {:?}: {ID_RULE}",
+                    playlist.id, bad.trial
+                ));
+            }
             if !playlist_ids.insert(playlist.id.as_str()) {
                 return Err(format!("playlist id {:?} appears twice", playlist.id));
             }

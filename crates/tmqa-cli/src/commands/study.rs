@@ -28,7 +28,8 @@ enum StudyCommand {
 #[command(
     after_help = "Participants arrive at http://HOST:PORT/?PROLIFIC_PID=<id> (the recruiting service fills in the id). \
 The admin page's address, with a token made at each start, is printed on start. Put a TLS reverse proxy in front for a public \
-study. Every acknowledged rating is on disk (SQLite WAL, synchronous FULL); restarting on the same --db resumes the study."
+study and list it in the config's [proxy] trusted. Every video must last at least play_seconds (checked at start). Every \
+acknowledged rating is on disk (SQLite WAL, synchronous FULL); restarting on the same --db resumes the study."
 )]
 pub struct ServeArgs {
     /// The playlist file (written by `tmqa playlists`)
@@ -99,6 +100,10 @@ fn run_serve(args: ServeArgs) -> anyhow::Result<()> {
         |listening| {
             let url = format!("http://{}", listening.address);
             println!("tmqa study: {summary}, database {}", args.db.display());
+            println!(
+                "connections: at most {} at once (open-file limit {})",
+                listening.max_connections, listening.open_file_limit
+            );
             println!("participants: {url}/?PROLIFIC_PID=<participant id>");
             println!("admin page: {url}/admin#{}", listening.admin_token);
             println!("listening on {url}");

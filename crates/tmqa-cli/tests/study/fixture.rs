@@ -88,19 +88,7 @@ impl Fixture {
         // Two encodings (a sharp reference, a blurred stimulus), copied to every listed path.
         let encode = |name: &str, filter: &str| {
             let path = dir.path().join(name);
-            let status = Command::new("ffmpeg")
-                .args(["-loglevel", "error", "-y", "-f", "lavfi", "-i"])
-                .arg(format!(
-                    "testsrc=size={}x{}:rate={}:duration={}",
-                    VIDEO.width, VIDEO.height, VIDEO.fps, VIDEO.seconds
-                ))
-                .args([
-                    "-vf", filter, "-c:v", "libx264", "-pix_fmt", "yuv420p", "-b:v", "500k",
-                ])
-                .arg(&path)
-                .status()
-                .expect("ffmpeg runs (bash scripts/system-deps installs it)");
-            assert!(status.success());
+            encode_video(&path, VIDEO.seconds, filter);
             path
         };
         let sharp = encode("sharp.mp4", "null");
@@ -131,6 +119,15 @@ impl Fixture {
 
     pub fn videos(&self) -> PathBuf {
         self.dir.path().join("videos")
+    }
+
+    /// Rewrites the playlist file (after a test changed `file`, bypassing validation).
+    pub fn write_playlists(&self, file: &PlaylistFile) {
+        std::fs::write(
+            self.dir.path().join("playlists.json"),
+            serde_json::to_string_pretty(file).unwrap(),
+        )
+        .unwrap();
     }
 
     fn serve_command(&self) -> Command {
@@ -195,6 +192,23 @@ impl Fixture {
             })
             .collect()
     }
+}
+
+/// Encodes a test pattern of `seconds` at the paper's video size and frame rate.
+pub fn encode_video(path: &std::path::Path, seconds: f64, filter: &str) {
+    let status = Command::new("ffmpeg")
+        .args(["-loglevel", "error", "-y", "-f", "lavfi", "-i"])
+        .arg(format!(
+            "testsrc=size={}x{}:rate={}:duration={seconds}",
+            VIDEO.width, VIDEO.height, VIDEO.fps
+        ))
+        .args([
+            "-vf", filter, "-c:v", "libx264", "-pix_fmt", "yuv420p", "-b:v", "500k",
+        ])
+        .arg(path)
+        .status()
+        .expect("ffmpeg runs (bash scripts/system-deps installs it)");
+    assert!(status.success());
 }
 
 /// `tmqa study serve` running as a child process on a free port.
@@ -265,6 +279,18 @@ impl Server {
         self.child.kill().unwrap();
         self.child.wait().unwrap();
     }
+
+    /// SIGTERM, as a service manager stops it: how long the server took to exit, and its status.
+    pub fn terminate(&mut self) -> (Duration, std::process::ExitStatus) {
+        let sent = std::time::Instant::now();
+        let status = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let exit = self.child.wait().unwrap();
+        (sent.elapsed(), exit)
+    }
 }
 
 impl Drop for Server {
@@ -274,9 +300,20 @@ impl Drop for Server {
     }
 }
 
-/// The device facts of a screen that passes the paper's checks.
+/// What the page measures on a 1920 x 1080 screen at 100%, in full screen: the checks pass.
 pub fn device_ok() -> Value {
-    json!({"screen_width": 1920, "screen_height": 1080, "device_pixel_ratio": 1.0, "fullscreen": true, "user_agent": "test"})
+    json!({"screen_width": 1920, "screen_height": 1080, "device_pixel_ratio": 1.0,
+           "window_outer_width": 1920, "window_inner_width": 1920,
+           "video_css_width": VIDEO.width, "video_css_height": VIDEO.height,
+           "layout_css_width": 1340, "layout_css_height": 680,
+           "fullscreen": true, "user_agent": "test"})
+}
+
+/// How long the page takes over a training pair: both videos, then the scale.
+fn training_pair_time(state: &Value) -> Duration {
+    Duration::from_secs_f64(
+        state["play_seconds"].as_f64().unwrap() + state["training_scale_seconds"].as_f64().unwrap(),
+    )
 }
 
 #[derive(Clone)]
@@ -337,6 +374,15 @@ impl Client {
             .unwrap()
     }
 
+    pub fn post_admin(&self, path: &str, admin_token: &str, body: &Value) -> (u16, Value) {
+        let request = self
+            .agent
+            .post(format!("{}{path}", self.base))
+            .header("content-type", "application/json")
+            .header("x-admin-token", admin_token);
+        answer(request.send(body.to_string())).unwrap()
+    }
+
     pub fn post(&self, path: &str, token: Option<&str>, body: &Value) -> (u16, Value) {
         self.post_text(path, token, &body.to_string())
     }
@@ -365,6 +411,7 @@ impl Client {
             "{checked}"
         );
         for pair in 0..training {
+            std::thread::sleep(training_pair_time(&checked["state"]));
             assert_eq!(
                 self.post("/api/training", Some(token), &json!({"pair": pair}))
                     .0,
@@ -400,6 +447,7 @@ impl Client {
         }
         let seen = state["training_seen"].as_u64().unwrap() as usize;
         for pair in seen..training {
+            std::thread::sleep(training_pair_time(&state));
             ok(self.try_post(
                 "/api/training",
                 Some(token),

@@ -1,8 +1,10 @@
 //! `tmqa study serve` and `tmqa study export` end to end: the security refusals, a load test
-//! of 200 simulated participants, a crash test (kill -9 mid-load, restart on the same
-//! database) and the export read back. The playlist file is built here, with tiny videos
-//! made by ffmpeg. The real-browser test is in `browser.rs`.
+//! of 200 simulated participants beside 2,000 half-open connections, a crash test (kill -9
+//! mid-load, restart on the same database), the admin's release and reset, and the export
+//! read back. The playlist file is built here, with tiny videos made by ffmpeg. The
+//! real-browser test is in `browser.rs`, the flood test and the slow clients in `attack.rs`.
 
+mod attack;
 mod browser;
 #[path = "../common/mod.rs"]
 mod common;
@@ -17,7 +19,10 @@ use serde_json::{json, Value};
 
 #[test]
 fn every_forbidden_request_is_refused_and_logged() {
-    let fixture = Fixture::new(1, "[timings]\nplay_seconds = 0.3\n");
+    let fixture = Fixture::new(
+        1,
+        "[timings]\nplay_seconds = 0.3\ntraining_scale_seconds = 0\n",
+    );
     let server = Server::start(&fixture);
     let client = server.client();
 
@@ -65,11 +70,15 @@ fn every_forbidden_request_is_refused_and_logged() {
     );
     assert_eq!(client.get("/api/state", Some(&bob)).1["participant"], "bob");
 
-    // A failing device gets its reasons and no playlist.
+    // A failing device gets its reasons and no playlist: a 1366 x 768 screen at 125% browser
+    // zoom (the page sizes the videos for the ratio, so they still come out at 650 x 550).
     let (status, small) = client.post(
         "/api/checks",
         Some(&alice),
-        &json!({"screen_width": 1366, "screen_height": 768, "device_pixel_ratio": 1.25, "fullscreen": false}),
+        &json!({"screen_width": 1366, "screen_height": 768, "device_pixel_ratio": 1.25,
+                "window_outer_width": 1366, "window_inner_width": 1092.8,
+                "video_css_width": 520, "video_css_height": 440, "layout_css_width": 1080, "layout_css_height": 560,
+                "fullscreen": false}),
     );
     assert_eq!(status, 200);
     assert_eq!(small["passed"], false);
@@ -80,11 +89,15 @@ fn every_forbidden_request_is_refused_and_logged() {
         .map(|r| r.as_str().unwrap())
         .collect();
     assert_eq!(reasons.len(), 3, "{reasons:?}");
-    assert!(
-        reasons[0].contains("1366 x 768")
-            && reasons[1].contains("125%")
-            && reasons[2].contains("full screen")
+    assert_eq!(
+        reasons[0],
+        "screen 1708 x 960 is smaller than the 1920 x 1080 pixels this study needs"
     );
+    assert_eq!(
+        reasons[1],
+        "browser zoom is 125%, it must be 100% (Ctrl+0 resets it)"
+    );
+    assert_eq!(reasons[2], "the page is not in full screen");
     assert_eq!(client.get("/api/state", Some(&alice)).1["stage"], "checks");
 
     // Rating before the checks and training are done.
@@ -99,7 +112,35 @@ fn every_forbidden_request_is_refused_and_logged() {
         (409, "the checks and training are not finished")
     );
 
+    // A training pair acknowledged before its videos could have played.
+    assert_eq!(
+        client
+            .post("/api/checks", Some(&alice), &fixture::device_ok())
+            .1["passed"],
+        true
+    );
+    let (status, early_training) = client.post("/api/training", Some(&alice), &json!({"pair": 0}));
+    assert_eq!(status, 409);
+    assert!(
+        early_training["error"]
+            .as_str()
+            .unwrap()
+            .contains("before its videos and scale could have been shown (285 ms)"),
+        "{early_training}"
+    );
     let state = client.pass_checks_and_training(&alice, fixture.file.training.len());
+    // What the browser loads names no stimulus and no video file: videos have opaque ids.
+    let text = state.to_string();
+    for trial in &fixture.file.playlists[0].trials {
+        assert!(
+            !text.contains(&trial.stimulus),
+            "{} in {text}",
+            trial.stimulus
+        );
+    }
+    for video in &fixture.file.videos {
+        assert!(!text.contains(video.as_str()), "{video} in {text}");
+    }
     let order: Vec<String> = state["trials"]
         .as_array()
         .unwrap()
@@ -196,14 +237,17 @@ fn every_forbidden_request_is_refused_and_logged() {
         413
     );
 
-    // Videos: listed ones only, nothing else in or outside the folder.
-    let listed = &fixture.file.videos[0];
-    assert_eq!(client.get(&format!("/videos/{listed}"), None).0, 200);
-    assert_eq!(client.get("/videos/secret.txt", None).0, 404);
-    assert_eq!(
-        client.get("/videos/m/..%2F..%2Fplaylists.json", None).0,
-        404
+    // Videos: by the ids the state gives only; neither a file's name nor anything else in or
+    // outside the folder.
+    let url = state["trials"][0]["reference"].as_str().unwrap();
+    assert!(
+        url.starts_with("/videos/") && url.len() == "/videos/".len() + 24,
+        "{url}"
     );
+    assert_eq!(client.get(url, None).0, 200);
+    assert_eq!(client.get("/videos/secret.txt", None).0, 404);
+    assert_eq!(client.get("/videos/m%2Freference.mp4", None).0, 404);
+    assert_eq!(client.get("/videos/..%2F..%2Fplaylists.json", None).0, 404);
 
     // Admin: only with the token; its page lists every refusal above.
     assert_eq!(client.get("/api/admin/progress", None).0, 401);
@@ -224,6 +268,7 @@ fn every_forbidden_request_is_refused_and_logged() {
         "unknown session token",
         "is not in your playlist",
         "never started",
+        "before its videos and scale could have been shown",
         "rating sent before both videos ended",
         "score 6 is outside 1..5",
         "is already rated",
@@ -239,9 +284,21 @@ fn every_forbidden_request_is_refused_and_logged() {
     }
     assert_eq!(admin["rejections"][0]["count"], 1);
     assert_eq!(admin["playlists"][0]["in_progress"], 1);
-    assert!(server
-        .stderr()
-        .contains("refused: 127.0.0.1 /api/rating alice: score 0 is outside 1..5"));
+    // Each kind of refusal is logged once per source, and no session token is written.
+    let stderr = server.stderr();
+    assert!(stderr.contains("refused: 127.0.0.1 /api/rating alice: score 0 is outside 1..5"));
+    assert!(!stderr.contains("score 6 is outside"), "{stderr}");
+    assert!(!stderr.contains(&alice) && !stderr.contains(&bob));
+    let scores = admin["refusals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["reason"] == "score 6 is outside 1..5")
+        .unwrap();
+    assert_eq!(
+        (&scores["count"], &scores["participant"], &scores["route"]),
+        (&json!(2), &json!("alice"), &json!("/api/rating"))
+    );
 }
 
 #[test]
@@ -267,19 +324,55 @@ fn request_rates_are_bounded_per_session_and_per_address() {
         "{statuses:?}"
     );
     assert!(statuses[14..].iter().all(|&s| s == 429));
-    assert!(server
-        .stderr()
-        .contains("over 10 requests a minute from session"));
+    let stderr = server.stderr();
+    assert!(stderr.contains(
+        "refused: 127.0.0.1 /api/state carol: over 10 requests a minute from this session"
+    ));
+    assert!(!stderr.contains(&token), "the session token is a secret");
 }
 
 /// One simulated participant's acknowledged ratings: trial id to score.
 type Acknowledged = HashMap<String, i64>;
 
 #[test]
-fn two_hundred_participants_at_once_lose_no_rating() {
+fn two_hundred_participants_complete_beside_two_thousand_half_open_connections() {
     const PARTICIPANTS: usize = 200;
+    let slow = attack::sized("TMQA_SLOW_CLIENTS", 2000);
+    // The test process holds the slow connections too.
+    tmqa_study_server::raise_open_file_limit();
     let fixture = Fixture::new(4, LOAD_CONFIG);
-    let server = Server::start(&fixture);
+    let mut server = Server::start(&fixture);
+    let address = attack::address(&server);
+
+    // One address gets at most 64 connections at once: the rest are closed at once.
+    let greedy: Vec<std::net::TcpStream> = (0..100)
+        .map(|_| attack::connect_from(attack::source(4, 0), address).unwrap())
+        .collect();
+    std::thread::sleep(Duration::from_millis(500));
+    let closed_at_once = greedy
+        .iter()
+        .filter(|stream| {
+            stream.set_nonblocking(true).unwrap();
+            match std::io::Read::read(&mut &**stream, &mut [0u8; 1]) {
+                Err(e) => e.kind() != std::io::ErrorKind::WouldBlock,
+                Ok(_) => true,
+            }
+        })
+        .count();
+    assert_eq!(closed_at_once, 36);
+    drop(greedy);
+
+    // Half-open connections from 40 addresses, held (and opened again when the server's
+    // header timeout closes them) while everyone takes the study.
+    let slow_clients = attack::SlowClients::start(address, slow, slow.div_ceil(40));
+    let client = server.client();
+    let (_, admin) = client.get_admin("/api/admin/progress", &server.admin_token);
+    assert!(
+        admin["connections"]["open"].as_u64().unwrap() >= slow as u64,
+        "{}",
+        admin["connections"]
+    );
+    let started = std::time::Instant::now();
     let results: Vec<(String, Acknowledged, Vec<Duration>)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..PARTICIPANTS)
             .map(|i| {
@@ -304,12 +397,14 @@ fn two_hundred_participants_at_once_lose_no_rating() {
             .collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
+    let study_seconds = started.elapsed().as_secs_f64();
     let mut latencies: Vec<Duration> = results.iter().flat_map(|r| r.2.iter().copied()).collect();
     latencies.sort();
     let percentile =
         |p: f64| latencies[((latencies.len() as f64 * p).ceil() as usize).min(latencies.len()) - 1];
     println!(
-        "load test: {PARTICIPANTS} participants, {} ratings; rating request latency p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms",
+        "load test: {PARTICIPANTS} participants beside {slow} half-open connections, {} ratings in {study_seconds:.1} s; \
+         rating request latency p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms",
         latencies.len(),
         percentile(0.5).as_secs_f64() * 1e3,
         percentile(0.99).as_secs_f64() * 1e3,
@@ -351,9 +446,33 @@ fn two_hundred_participants_at_once_lose_no_rating() {
             "{row:?}"
         );
     }
+
+    // By now the 5 s header timeout has closed each half-open connection (which was opened again).
+    if let Some(wait) = Duration::from_millis(6500).checked_sub(started.elapsed()) {
+        std::thread::sleep(wait);
+    }
+    // SIGTERM with the slow connections still held: the server is gone within its 1 s grace
+    // period (plus the time to write the last counts), not after the clients' 5 s timeout.
+    let (report, held) = slow_clients.stop();
+    let (stopping, status) = server.terminate();
+    drop(held);
+    println!(
+        "slow clients: {} held, closed by the header timeout and reopened {} times; SIGTERM to exit {:.2} s",
+        report.open,
+        report.reopened,
+        stopping.as_secs_f64()
+    );
+    assert!(report.fewest_closes >= 1, "{report:?}");
+    assert!(status.success(), "{status}");
+    assert!(stopping < Duration::from_millis(2500), "{stopping:?}");
 }
 
-const LOAD_CONFIG: &str = "completions_per_playlist = 50\n[timings]\nplay_seconds = 0.2\ntraining_scale_seconds = 0\n[limits]\nrequests_per_minute_per_address = 100000\n";
+/// 200 participants at once: short videos, a 5 s header timeout and a 1 s shutdown grace
+/// period. They all come from 127.0.0.1, as if through the study's TLS proxy: its
+/// connections are not bounded per address, and its requests get a high rate bound.
+const LOAD_CONFIG: &str = "completions_per_playlist = 50\n[timings]\nplay_seconds = 0.2\ntraining_scale_seconds = 0\n\
+[limits]\nrequests_per_minute_per_address = 100000\n[connections]\nheader_seconds = 5\nshutdown_grace_seconds = 1\n\
+[proxy]\ntrusted = [\"127.0.0.1\"]\n";
 
 #[test]
 fn a_killed_server_keeps_every_acknowledged_rating_and_participants_resume() {
@@ -491,7 +610,10 @@ fn a_killed_server_keeps_every_acknowledged_rating_and_participants_resume() {
 
 #[test]
 fn export_writes_the_ratings_csv_of_completed_participants() {
-    let fixture = Fixture::new(1, "[timings]\nplay_seconds = 0.05\n");
+    let fixture = Fixture::new(
+        1,
+        "[timings]\nplay_seconds = 0.05\ntraining_scale_seconds = 0\n",
+    );
     let server = Server::start(&fixture);
     let client = server.client();
     let finished = client.new_session("finished");
@@ -622,4 +744,152 @@ fn serve_refuses_a_missing_video_impossible_timings_and_a_foreign_database() {
     assert_eq!(output.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&output.stderr)
         .contains("belongs to a study with another playlist file"));
+}
+
+#[test]
+fn serve_refuses_a_video_shorter_than_play_seconds_and_an_id_outside_the_character_set() {
+    let fixture = Fixture::new(1, "[timings]\nplay_seconds = 1.0\n");
+    // The duration read from the container is ffprobe's.
+    let video = fixture.videos().join(&fixture.file.videos[0]);
+    let probed = std::process::Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-show_entries",
+            "format=duration",
+            "-of",
+            "csv=p=0",
+        ])
+        .arg(&video)
+        .output()
+        .unwrap();
+    let ffprobe: f64 = String::from_utf8_lossy(&probed.stdout)
+        .trim()
+        .parse()
+        .unwrap();
+    let read = tmqa_study_server::video_duration_seconds(&video).unwrap();
+    assert!(
+        (read - ffprobe).abs() < 1e-3 && (read - 1.0).abs() < 0.05,
+        "{read} vs {ffprobe}"
+    );
+
+    // `tmqa videos --frames 12` makes half-second videos; the playlist file still says 1 s.
+    let short = fixture.videos().join(&fixture.file.videos[3]);
+    fixture::encode_video(&short, 0.5, "null");
+    let output = fixture.run_serve(&[]);
+    assert_eq!(output.status.code(), Some(3));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "{}: the video lasts 0.50 s, less than play_seconds 1",
+            short.display()
+        )),
+        "{stderr}"
+    );
+    fixture::encode_video(&short, 1.0, "null");
+
+    // A hand-made playlist whose trial id has a comma: refused before any participant stalls on it.
+    let mut comma = fixture.file.clone();
+    comma.playlists[0].trials[4].trial = "t04,x".into();
+    fixture.write_playlists(&comma);
+    let output = fixture.run_serve(&[]);
+    assert_eq!(output.status.code(), Some(3));
+    assert!(
+        String::from_utf8_lossy(&output.stderr).contains(
+            "playlist p000: trial id \"t04,x\": ids must be 1-64 ASCII letters, digits, '-', '_' or '.'"
+        ),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+#[test]
+fn the_admin_releases_or_resets_a_participant_who_lost_their_session() {
+    let fixture = Fixture::new(
+        1,
+        "[timings]\nplay_seconds = 0.05\ntraining_scale_seconds = 0\n",
+    );
+    let server = Server::start(&fixture);
+    let client = server.client();
+    let admin = |participant: &str, action: &str, token: &str| {
+        client.post_admin(
+            "/api/admin/participant",
+            token,
+            &json!({"participant": participant, "action": action}),
+        )
+    };
+    // Carol rates two pairs, then clears her browser's storage: a new arrival is refused.
+    let carol = client.new_session("carol");
+    let state = client.pass_checks_and_training(&carol, fixture.file.training.len());
+    for trial in &state["trials"].as_array().unwrap()[..2] {
+        let id = trial["trial"].as_str().unwrap();
+        assert_eq!(
+            client
+                .post("/api/trial/start", Some(&carol), &json!({"trial": id}))
+                .0,
+            200
+        );
+        std::thread::sleep(Duration::from_millis(60));
+        let rated = client.post(
+            "/api/rating",
+            Some(&carol),
+            &json!({"trial": id, "score": 4, "reference_played_ms": 50, "stimulus_played_ms": 50}),
+        );
+        assert_eq!(rated.0, 200, "{}", rated.1);
+    }
+    let arrival = json!({"participant": "carol", "consent": true});
+    assert_eq!(client.post("/api/session", None, &arrival).0, 409);
+    // Only the admin may release her.
+    assert_eq!(admin("carol", "release", "wrong").0, 401);
+    assert_eq!(admin("nobody", "release", &server.admin_token).0, 409);
+    assert_eq!(admin("carol", "release", &server.admin_token).0, 200);
+    // The old token no longer works; her next arrival continues at her third pair.
+    assert_eq!(client.get("/api/state", Some(&carol)).0, 401);
+    let again = client.new_session("carol");
+    let (_, resumed) = client.get("/api/state", Some(&again));
+    assert_eq!(
+        (&resumed["stage"], &resumed["rated"]),
+        (&json!("test"), &json!(2))
+    );
+    assert_eq!(
+        client.post("/api/session", None, &arrival).0,
+        409,
+        "released once"
+    );
+
+    // Reset: Dave's unfinished session and ratings are deleted and he starts from the consent.
+    let dave = client.new_session("dave");
+    client.pass_checks_and_training(&dave, fixture.file.training.len());
+    assert_eq!(admin("dave", "reset", &server.admin_token).0, 200);
+    assert_eq!(client.get("/api/state", Some(&dave)).0, 401);
+    let fresh = client.new_session("dave");
+    let (_, state) = client.get("/api/state", Some(&fresh));
+    assert_eq!(
+        (&state["stage"], &state["rated"]),
+        (&json!("checks"), &json!(0))
+    );
+
+    // A participant who finished keeps their ratings: reset is refused.
+    let mut acknowledged = Acknowledged::new();
+    let token = client.new_session("erin");
+    assert_eq!(
+        client.run_participant(
+            "erin",
+            &token,
+            fixture.file.training.len(),
+            &mut acknowledged,
+            &mut |_| ()
+        ),
+        Ok(())
+    );
+    let (status, refused) = admin("erin", "reset", &server.admin_token);
+    assert_eq!(status, 409);
+    assert!(
+        refused["error"]
+            .as_str()
+            .unwrap()
+            .contains("has finished the study"),
+        "{refused}"
+    );
+    assert_eq!(fixture.export().len(), 33);
 }

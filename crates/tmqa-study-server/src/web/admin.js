@@ -27,9 +27,24 @@ async function refresh() {
   fill("admin-playlists", data.playlists.map((p) => [p.playlist, p.completed, p.in_progress, p.target]));
   fill("admin-rejections", data.rejections.map((r) => [r.reason, r.count]));
   fill("admin-completions", data.completions.map((c) => [c.participant, c.playlist, c.completion_code, c.time]));
-  fill("admin-refusals", data.refusals.map((r) => [r.time, r.address, r.route, r.participant, r.reason]));
-  document.getElementById("admin-rate-limited").textContent = data.rate_limited + " requests refused for going over the rate limits since the start.";
+  fill("admin-refusals", data.refusals.map((r) => [r.last, r.first, r.count, r.source, r.route, r.participant, r.reason]));
+  document.getElementById("admin-rate-limited").textContent = data.rate_limited + " requests refused for going over the rate limits since the start; " +
+    data.refusals_dropped + " refusals not kept because the log was full.";
 }
+
+async function act(action) {
+  const participant = document.getElementById("admin-participant").value.trim();
+  const response = await fetch("/api/admin/participant", {
+    method: "POST",
+    headers: { "x-admin-token": adminToken, "content-type": "application/json" },
+    body: JSON.stringify({ participant, action }),
+  });
+  const data = await response.json().catch(() => ({}));
+  document.getElementById("admin-action-result").textContent = response.ok ? (action === "reset" ? "reset " : "released ") + participant : (data.error || String(response.status));
+  refresh();
+}
+document.getElementById("admin-release").addEventListener("click", () => act("release"));
+document.getElementById("admin-reset").addEventListener("click", () => act("reset"));
 
 refresh();
 setInterval(refresh, 5000);

@@ -58,7 +58,7 @@ $("consent-box").addEventListener("change", () => { $("consent-continue").disabl
 $("consent-continue").addEventListener("click", async () => {
   const response = await api("POST", "/api/session", { participant, consent: true });
   if (response.status === 409) {
-    message("You already have a session", "This participant id started the study in another browser. Please continue there.");
+    message("You already have a session", "This participant id started the study in another browser. Please continue there, or ask the study's organiser to release your session and reload this page.");
     return;
   }
   if (!response.ok) return fail(response);
@@ -73,7 +73,7 @@ function showChecks(checks) {
   const list = $("check-list");
   list.replaceChildren();
   const items = ["a screen of at least " + checks.min_screen_width + " x " + checks.min_screen_height + " pixels"];
-  if (checks.require_zoom_100) items.push("the browser's zoom at 100%");
+  if (checks.require_zoom_100) items.push("the browser's zoom at 100%, so the videos are shown pixel for pixel");
   if (checks.require_fullscreen) items.push("full screen for the whole study");
   for (const text of items) list.appendChild(Object.assign(document.createElement("li"), { textContent: text }));
   show("checks");
@@ -84,14 +84,47 @@ async function enterFullscreen() {
   try { await document.documentElement.requestFullscreen(); } catch (e) { /* refused: the check reports it */ }
 }
 
+// A video's CSS size that shows it pixel for pixel: with OS scaling (a Retina screen, a
+// laptop at 150%) a CSS pixel is several device pixels.
+function sizeVideo(video, width, height) {
+  video.style.width = width / window.devicePixelRatio + "px";
+  video.style.height = height / window.devicePixelRatio + "px";
+}
+
+// Lays out a copy of the player, hidden, to measure how large a video and the whole pair come
+// out on this screen.
+function measurePlayer(width, height) {
+  const probe = document.createElement("div");
+  probe.style.cssText = "position: fixed; left: 0; top: 0; visibility: hidden; width: max-content;";
+  const player = $("player").cloneNode(true);
+  player.removeAttribute("id");
+  player.hidden = false;
+  for (const element of player.querySelectorAll("[id]")) element.removeAttribute("id");
+  probe.appendChild(player);
+  document.body.appendChild(probe);
+  const videos = player.querySelectorAll("video");
+  for (const video of videos) sizeVideo(video, width, height);
+  const shown = videos[0].getBoundingClientRect();
+  const layout = player.getBoundingClientRect();
+  probe.remove();
+  return { video: shown, layout };
+}
+
 async function runChecks() {
   await enterFullscreen();
   // Let the screen settle into full screen before measuring.
   await new Promise((resolve) => setTimeout(resolve, 300));
+  const measured = measurePlayer(state.video.width, state.video.height);
   const device = {
     screen_width: screen.width,
     screen_height: screen.height,
     device_pixel_ratio: window.devicePixelRatio,
+    window_outer_width: window.outerWidth,
+    window_inner_width: window.innerWidth,
+    video_css_width: measured.video.width,
+    video_css_height: measured.video.height,
+    layout_css_width: measured.layout.width,
+    layout_css_height: measured.layout.height,
     fullscreen: Boolean(document.fullscreenElement),
     user_agent: navigator.userAgent.slice(0, 400),
   };
@@ -201,7 +234,7 @@ function playBoth(pair, caption) {
   $("player-caption").textContent = caption;
   const players = [$("video-reference"), $("video-stimulus")];
   const sources = [pair.reference, pair.stimulus];
-  for (const video of players) { video.width = state.video.width; video.height = state.video.height; }
+  for (const video of players) sizeVideo(video, state.video.width, state.video.height);
   show("player");
   return new Promise((resolve) => {
     let ended = 0;
