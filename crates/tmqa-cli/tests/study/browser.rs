@@ -1,9 +1,12 @@
 //! The whole participant path in a real headless browser: Debian's Chromium driven through
 //! chromedriver's WebDriver API, with a screenshot of each page.
 //!
-//! The device checks run for real: Chromium is started with a 1920 x 1080 screen
-//! (`--screen-info`) and window, zoom 100%, and enters full screen through the page's own
-//! button (a WebDriver click is a user gesture). No test hook in the server is involved.
+//! The device checks run for real: the participant's Chromium has a Retina-like screen,
+//! 2880 x 1800 device pixels at a device scale factor of 2 (`--screen-info`,
+//! `--force-device-scale-factor`), so 1440 x 900 CSS pixels, at zoom 100%, and enters full
+//! screen through the page's own button (a WebDriver click is a user gesture); the videos
+//! must come out at their native 650 x 550 device pixels. A 1366 x 768 screen is turned
+//! away. No test hook in the server is involved.
 //! Screenshots go to the folder named by `TMQA_STUDY_SCREENSHOTS` (the README's are made with
 //! `TMQA_STUDY_SCREENSHOTS=docs/study`), else to the test's temporary folder.
 
@@ -46,7 +49,7 @@ fn a_participant_completes_the_study_in_headless_chromium() {
     let driver = ChromeDriver::start();
 
     // A small screen is turned away with its reasons.
-    let small = driver.session(fixture.dir.path(), "1366x768");
+    let small = driver.session(fixture.dir.path(), (1366, 768), 1);
     small.goto(&format!("{}/?PROLIFIC_PID=small-screen", server.url));
     small.click_when_visible("#consent-box");
     small.click_when_visible("#consent-continue");
@@ -57,13 +60,17 @@ fn a_participant_completes_the_study_in_headless_chromium() {
         reasons
             .as_str()
             .unwrap()
-            .contains("1366 x 768 is smaller than the 1920 x 1080"),
+            .contains("screen 1366 x 768 is smaller than the 1920 x 1080 pixels this study needs"),
         "{reasons}"
     );
     small.screenshot(&shots.join("4-device-check-failed.png"));
     drop(small);
 
-    let browser = driver.session(fixture.dir.path(), "1920x1080");
+    let browser = driver.session(fixture.dir.path(), (2880, 1800), 2);
+    assert_eq!(
+        browser.script("return [screen.width, screen.height, devicePixelRatio]"),
+        json!([1440, 900, 2])
+    );
     browser.goto(&format!("{}/?PROLIFIC_PID=browser-participant", server.url));
     browser.wait_visible("#consent");
     browser.screenshot(&shots.join("1-consent.png"));
@@ -105,6 +112,11 @@ fn a_participant_completes_the_study_in_headless_chromium() {
         if shoot {
             browser.wait_until(&format!("document.getElementById('player-caption').textContent === '{caption}' && !document.getElementById('player').hidden"));
             browser.screenshot(&shots.join("7-test-pair.png"));
+            // Pixel for pixel: the CSS size times the device pixel ratio is the video's own.
+            assert_eq!(
+                browser.script("const r = document.getElementById('video-stimulus').getBoundingClientRect(); return [r.width * devicePixelRatio, r.height * devicePixelRatio]"),
+                json!([650, 550])
+            );
         }
         browser.wait_until(&format!("!document.getElementById('scale').hidden && document.querySelector('#scale-buttons button:not([disabled])') !== null && document.getElementById('scale-caption').textContent === '{caption}'"));
         assert_eq!(
@@ -223,18 +235,19 @@ impl ChromeDriver {
         driver
     }
 
-    /// A browser with a screen of `screen` ("WxH") pixels and a window as large.
-    fn session(&self, profile_parent: &Path, screen: &str) -> Browser<'_> {
-        let (width, height) = screen.split_once('x').unwrap();
+    /// A browser with a screen of `screen` device pixels at device scale factor `scale`
+    /// (OS scaling), and a window as large.
+    fn session(&self, profile_parent: &Path, screen: (u32, u32), scale: u32) -> Browser<'_> {
+        let (width, height) = screen;
         let profile = tempfile::tempdir_in(profile_parent).unwrap();
         let args = [
             "--headless=new".to_string(),
             "--no-sandbox".into(),
             "--disable-gpu".into(),
             "--disable-dev-shm-usage".into(),
-            format!("--screen-info={{{screen}}}"),
-            format!("--window-size={width},{height}"),
-            "--force-device-scale-factor=1".into(),
+            format!("--screen-info={{{width}x{height}}}"),
+            format!("--window-size={},{}", width / scale, height / scale),
+            format!("--force-device-scale-factor={scale}"),
             format!("--user-data-dir={}", profile.path().display()),
         ];
         let capabilities = json!({"capabilities": {"alwaysMatch": {

@@ -229,7 +229,9 @@ function whilePaused() {
   return $("paused").hidden ? Promise.resolve() : new Promise((resolve) => resumeWaiters.push(resolve));
 }
 
-// Plays both videos together, once, and resolves with how long each actually played.
+// Plays both videos together, once, and resolves with how much of each was played, in ms of
+// the video's own time (its played ranges: a busy page that delays the events does not
+// shorten it).
 function playBoth(pair, caption) {
   $("player-caption").textContent = caption;
   const players = [$("video-reference"), $("video-stimulus")];
@@ -238,16 +240,15 @@ function playBoth(pair, caption) {
   show("player");
   return new Promise((resolve) => {
     let ended = 0;
-    const played = [0, 0];
+    const playedMs = (video) => {
+      let seconds = 0;
+      for (let i = 0; i < video.played.length; i++) seconds += video.played.end(i) - video.played.start(i);
+      return Math.round(seconds * 1000);
+    };
     players.forEach((video, i) => {
-      let since = null;
-      const stop = () => { if (since !== null) { played[i] += performance.now() - since; since = null; } };
-      video.onplaying = () => { since = performance.now(); };
-      video.onpause = stop;
       video.onended = () => {
-        stop();
         ended += 1;
-        if (ended === 2) resolve(played.map(Math.round));
+        if (ended === 2) resolve(players.map(playedMs));
       };
       video.src = videos.get(sources[i]);
     });
