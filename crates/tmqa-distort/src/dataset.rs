@@ -589,8 +589,8 @@ impl SplitRecord {
         })
     }
 
-    /// Every stimulus of the grid with its shard, in grid order.
-    fn stimuli(&self) -> Result<Vec<(String, Shard)>, DistortError> {
+    /// Every stimulus of the grid with its shard and model, in grid order.
+    fn stimuli(&self) -> Result<Vec<(String, Shard, String)>, DistortError> {
         let levels = self.levels()?;
         let shapes: Vec<Shape> = self
             .sources
@@ -609,11 +609,12 @@ impl SplitRecord {
                 count: self.shards,
             };
             for unit in &all[shard.range_by_cost(&costs)] {
+                let model = &self.sources[unit.model].name;
                 for folder in folders(shapes[unit.model].textured, &levels) {
                     stimuli.push((
-                        unit.distortion(folder)
-                            .stimulus_name(&self.sources[unit.model].name),
+                        unit.distortion(folder).stimulus_name(model),
                         shard,
+                        model.clone(),
                     ));
                 }
             }
@@ -703,9 +704,9 @@ pub fn merge_manifests(root: &Path) -> Result<Option<MergeSummary>, DistortError
         }
         None => Vec::new(),
     };
-    let home: HashMap<&str, Shard> = expected
+    let home: HashMap<&str, (Shard, &str)> = expected
         .iter()
-        .map(|(s, shard)| (s.as_str(), *shard))
+        .map(|(s, shard, model)| (s.as_str(), (*shard, model.as_str())))
         .collect();
     let path = root.join(layout::STIMULI_TABLE);
     let existing = if path.is_file() {
@@ -716,9 +717,10 @@ pub fn merge_manifests(root: &Path) -> Result<Option<MergeSummary>, DistortError
     let merged = merge_rows(
         &files,
         existing,
-        expected.iter().map(|(s, _)| s.as_str()),
-        |s| home.get(s).copied(),
+        expected.iter().map(|(s, _, _)| s.as_str()),
+        |s| home.get(s).map(|(shard, _)| *shard),
         !expected.is_empty(),
+        |header, fields| check_stimulus_row(root, header, fields, |s| home.get(s).map(|h| h.1)),
     )?;
     tmqa_mesh::atomic_write_bytes(&path, merged.to_csv().as_bytes())?;
     Ok(Some(MergeSummary {
@@ -726,6 +728,67 @@ pub fn merge_manifests(root: &Path) -> Result<Option<MergeSummary>, DistortError
         stimuli: merged.rows.len(),
         merged: path,
     }))
+}
+
+/// A shard manifest's row as `tmqa dataset` writes it (see [`write_csv`]): the stimulus of
+/// its model (the split's, `model_of`, when recorded), the parameters empty or whole
+/// numbers, counts and sizes whole numbers, the path a file under `root`.
+fn check_stimulus_row<'a>(
+    root: &Path,
+    header: &[&str],
+    fields: &[&str],
+    model_of: impl Fn(&str) -> Option<&'a str>,
+) -> Result<(), String> {
+    if header != layout::STIMULI_COLUMNS {
+        return Err(format!(
+            "the header is not a tmqa stimuli table's ({})",
+            layout::STIMULI_COLUMNS.join(",")
+        ));
+    }
+    let field = |name: &str| fields[header.iter().position(|h| *h == name).expect("a column")];
+    let (stimulus, model) = (field("stimulus"), field("model"));
+    match model_of(stimulus) {
+        Some(recorded) if recorded != model => {
+            return Err(format!(
+                "stimulus {stimulus} has model {model:?}, but the split records it of {recorded:?}"
+            ))
+        }
+        None if !stimulus.starts_with(&format!("{model}_")) => {
+            return Err(format!("stimulus {stimulus} is not of its model {model:?}"))
+        }
+        _ => {}
+    }
+    let whole = |name: &str, optional: bool| {
+        let text = field(name);
+        if (optional && text.is_empty()) || text.parse::<u64>().is_ok() {
+            Ok(())
+        } else {
+            Err(format!("`{name}` is {text:?}, not a whole number"))
+        }
+    };
+    for name in ["lod", "qp", "qt", "ts", "tq"] {
+        whole(name, true)?;
+    }
+    for name in [
+        "faces",
+        "vertices",
+        "mesh_bytes",
+        "texture_bytes",
+        "total_bytes",
+    ] {
+        whole(name, false)?;
+    }
+    let path = field("path");
+    let climbs = Path::new(path)
+        .components()
+        .any(|c| !matches!(c, std::path::Component::Normal(_)));
+    if path.is_empty() || climbs || !root.join(path).is_file() {
+        return Err(format!(
+            "`path` {path:?} is not a file under {}",
+            root.display()
+        ));
+    }
+    Ok(())
 }
 
 fn check_names(sources: &[Source]) -> Result<(), DistortError> {

@@ -300,20 +300,57 @@ pub fn row_stimulus(row: &str) -> &str {
 /// shard file, or else in `existing`; `shard_of` names the shard a missing stimulus belongs
 /// to; with `placement_known`, a row in another shard's file than `shard_of` says is an
 /// error too (a stale file). A stimulus in two shard files, or missing everywhere, is an
-/// error naming it and its shards. Rows keep `existing`'s order, a shard's row replacing the
-/// row of the same stimulus, and new stimuli follow in shard order; so merging again gives
-/// the same table.
+/// error naming it and its shards. Every shard row must have the header's fields, be of a
+/// stimulus of `expected` (when that is known, not empty) and pass `check_row` (given the
+/// header's fields and the row's; its message is prefixed with the file and line): a shard
+/// file is the output of a task the merge did not watch, so nothing in it is trusted. Rows
+/// keep `existing`'s order, a shard's row replacing the row of the same stimulus, and new
+/// stimuli follow in shard order; so merging again gives the same table.
 pub fn merge_rows<'a>(
     files: &[ShardFile],
     existing: Option<Table>,
     expected: impl IntoIterator<Item = &'a str>,
     shard_of: impl Fn(&str) -> Option<Shard>,
     placement_known: bool,
+    check_row: impl Fn(&[&str], &[&str]) -> Result<(), String>,
 ) -> Result<Table, DistortError> {
-    let tables: Vec<Table> = files
-        .iter()
-        .map(|f| Table::read(&f.path))
-        .collect::<Result<_, _>>()?;
+    let expected: Vec<&str> = expected.into_iter().collect();
+    let grid: std::collections::HashSet<&str> = expected.iter().copied().collect();
+    let mut tables: Vec<Table> = Vec::new();
+    for file in files {
+        let table = Table::read(&file.path)?;
+        let header: Vec<&str> = table.header.split(',').collect();
+        let text =
+            std::fs::read_to_string(&file.path).map_err(|e| DistortError::io(&file.path, e))?;
+        let numbered = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+            .skip(1);
+        for ((index, _), row) in numbered.zip(&table.rows) {
+            let at = |message: String| {
+                DistortError::Conflict(format!(
+                    "{}: line {}: {message}",
+                    file.path.display(),
+                    index + 1
+                ))
+            };
+            let fields: Vec<&str> = row.split(',').collect();
+            if fields.len() != header.len() {
+                return Err(at(format!(
+                    "{} fields, the header {}",
+                    fields.len(),
+                    header.len()
+                )));
+            }
+            let stimulus = fields[0];
+            if !grid.is_empty() && !grid.contains(stimulus) {
+                return Err(at(format!("stimulus {stimulus:?} is not one of the stimuli to merge (not in the grid the shards were made from)")));
+            }
+            check_row(&header, &fields).map_err(at)?;
+        }
+        tables.push(table);
+    }
     let header = match (tables.first(), &existing) {
         (Some(t), _) => t.header.clone(),
         (None, Some(e)) => e.header.clone(),
@@ -453,6 +490,7 @@ mod tests {
 
     #[test]
     fn merging_checks_every_stimulus_once_and_is_idempotent() {
+        let ok = |_: &[&str], _: &[&str]| Ok(());
         let dir = tempfile::tempdir().unwrap();
         let write = |name: &str, rows: &[&str]| {
             std::fs::write(
@@ -468,7 +506,7 @@ mod tests {
             .contains("shard 1/2 is missing"));
         write("m_shard1of2.csv", &["c,3"]);
         let files = shard_files(dir.path(), "m", ".csv").unwrap();
-        let merged = merge_rows(&files, None, ["a", "b", "c"], |_| None, false).unwrap();
+        let merged = merge_rows(&files, None, ["a", "b", "c"], |_| None, false, ok).unwrap();
         assert_eq!(merged.to_csv(), "stimulus,x\na,1\nb,2\nc,3\n");
         assert_eq!(
             merge_rows(
@@ -476,7 +514,8 @@ mod tests {
                 Some(merged.clone()),
                 ["a", "b", "c"],
                 |_| None,
-                false
+                false,
+                ok
             )
             .unwrap(),
             merged
@@ -487,15 +526,40 @@ mod tests {
             ["a", "b", "c", "d"],
             |_| Some(Shard { index: 1, count: 2 }),
             false,
+            ok,
         )
         .unwrap_err();
         assert_eq!(
             missing.to_string(),
             "stimulus d is missing: shard 1/2 has no row for it"
         );
+        // Nothing in a shard file is trusted: a malformed row, a stimulus outside the
+        // grid, a row the caller's check refuses are errors naming the file and line.
+        let check = |what: &str, rows: &[&str], expected: &str| {
+            write("m_shard1of2.csv", rows);
+            let files = shard_files(dir.path(), "m", ".csv").unwrap();
+            let err = merge_rows(
+                &files,
+                None,
+                ["a", "b", "c"],
+                |_| None,
+                false,
+                |h, f| match f[1] {
+                    "nan" => Err(format!("`{}` is not a number", h[1])),
+                    _ => Ok(()),
+                },
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(err.ends_with(expected), "{what}: {err}");
+            assert!(err.contains("m_shard1of2.csv: line 2"), "{what}: {err}");
+        };
+        check("short row", &["c"], "1 fields, the header 2");
+        check("outside the grid", &["z,3"], "stimulus \"z\" is not one of the stimuli to merge (not in the grid the shards were made from)");
+        check("refused by the caller", &["c,nan"], "`x` is not a number");
         write("m_shard1of2.csv", &["c,3", "b,2"]);
         let files = shard_files(dir.path(), "m", ".csv").unwrap();
-        let duplicated = merge_rows(&files, None, ["a", "b", "c"], |_| None, false)
+        let duplicated = merge_rows(&files, None, ["a", "b", "c"], |_| None, false, ok)
             .unwrap_err()
             .to_string();
         assert!(
@@ -513,6 +577,7 @@ mod tests {
                 })
             },
             true,
+            ok,
         )
         .unwrap_err()
         .to_string();

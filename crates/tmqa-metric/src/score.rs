@@ -186,31 +186,7 @@ impl ReferenceView {
         rule: PatchRule,
         timings: &mut Timings,
     ) -> Result<Self> {
-        if (image.width(), image.height()) != (mask.width(), mask.height()) {
-            return Err(MetricError::Input(format!(
-                "the mask is {}x{} but the image is {}x{}",
-                mask.width(),
-                mask.height(),
-                image.width(),
-                image.height()
-            )));
-        }
-        let start = Instant::now();
-        let floor = rule
-            .silhouette_floor
-            .map_or(rule.min_coverage, |f| f.min(rule.min_coverage));
-        let (patches, silhouette): (Vec<Patch>, Vec<Patch>) = patches::select(mask, floor)
-            .into_iter()
-            .partition(|p| p.coverage >= rule.min_coverage);
-        timings.patches_s += start.elapsed().as_secs_f64();
-        if patches.is_empty() {
-            return Err(MetricError::Input(format!(
-                "no 64x64 patch of the {}x{} reference is at least {:.0}% object: nothing to score",
-                image.width(),
-                image.height(),
-                rule.min_coverage * 100.0
-            )));
-        }
+        let (patches, silhouette) = select_patches(image, mask, rule, timings)?;
         let all: Vec<Patch> = patches.iter().chain(&silhouette).copied().collect();
         let features = metric.features(image, &all, timings)?;
         Ok(Self {
@@ -236,15 +212,84 @@ impl ReferenceView {
             .collect();
         let features = metric.features(distorted, &all, timings)?;
         let raw = metric.distances(&self.features, &features, timings)?;
-        let clipped: Vec<f32> = raw.iter().map(|&d| d.min(PATCH_CLIP)).collect();
-        let (scored, silhouette) = clipped.split_at(self.patches.len());
-        let silhouette_score = (!self.silhouette.is_empty()).then(|| mean(silhouette));
-        Ok(ViewScore {
-            score: mean(scored),
-            patches: self.patches.clone(),
-            patch_scores: scored.to_vec(),
-            silhouette_score,
-        })
+        Ok(view_score(self.patches.clone(), &raw))
+    }
+}
+
+/// How many patch pairs [`score_pair`] featurizes at once: its memory is this chunk's
+/// features and tensors, not the image's (a 4096 x 4096 pair has 16,129 patch pairs, whose
+/// features and tensors held at once took 15.9 GB).
+const PAIR_CHUNK: usize = 256;
+
+/// Scores `distorted` against `reference` (one size, `mask` the reference's object) as
+/// [`ReferenceView::new`] then [`ReferenceView::score`] do, with the same result, but chunk
+/// by chunk of patch pairs: for a pair of images scored once, where nothing is reused.
+pub fn score_pair(
+    metric: &Metric,
+    reference: &RgbImage,
+    distorted: &RgbImage,
+    mask: &ObjectMask,
+    rule: PatchRule,
+    timings: &mut Timings,
+) -> Result<ViewScore> {
+    let (patches, silhouette) = select_patches(reference, mask, rule, timings)?;
+    let all: Vec<Patch> = patches.iter().chain(&silhouette).copied().collect();
+    let mut raw = Vec::with_capacity(all.len());
+    for chunk in all.chunks(PAIR_CHUNK) {
+        let ours = metric.features(reference, chunk, timings)?;
+        let theirs = metric.features(distorted, chunk, timings)?;
+        raw.extend(metric.distances(&ours, &theirs, timings)?);
+    }
+    Ok(view_score(patches, &raw))
+}
+
+/// The patches of a view that are scored (coverage >= `min_coverage`) and its silhouette
+/// band (see [`PatchRule`]); no scored patch is an error.
+fn select_patches(
+    image: &RgbImage,
+    mask: &ObjectMask,
+    rule: PatchRule,
+    timings: &mut Timings,
+) -> Result<(Vec<Patch>, Vec<Patch>)> {
+    if (image.width(), image.height()) != (mask.width(), mask.height()) {
+        return Err(MetricError::Input(format!(
+            "the mask is {}x{} but the image is {}x{}",
+            mask.width(),
+            mask.height(),
+            image.width(),
+            image.height()
+        )));
+    }
+    let start = Instant::now();
+    let floor = rule
+        .silhouette_floor
+        .map_or(rule.min_coverage, |f| f.min(rule.min_coverage));
+    let (patches, silhouette): (Vec<Patch>, Vec<Patch>) = patches::select(mask, floor)
+        .into_iter()
+        .partition(|p| p.coverage >= rule.min_coverage);
+    timings.patches_s += start.elapsed().as_secs_f64();
+    if patches.is_empty() {
+        return Err(MetricError::Input(format!(
+            "no 64x64 patch of the {}x{} reference is at least {:.0}% object: nothing to score",
+            image.width(),
+            image.height(),
+            rule.min_coverage * 100.0
+        )));
+    }
+    Ok((patches, silhouette))
+}
+
+/// A view's score from the raw distances of its scored patches followed by its silhouette
+/// patches: each clipped at `PATCH_CLIP`, the mean of each group.
+fn view_score(patches: Vec<Patch>, raw: &[f32]) -> ViewScore {
+    let clipped: Vec<f32> = raw.iter().map(|&d| d.min(PATCH_CLIP)).collect();
+    let (scored, silhouette) = clipped.split_at(patches.len());
+    let silhouette_score = (!silhouette.is_empty()).then(|| mean(silhouette));
+    ViewScore {
+        score: mean(scored),
+        patches,
+        patch_scores: scored.to_vec(),
+        silhouette_score,
     }
 }
 

@@ -243,26 +243,49 @@ pub fn reference_path(manifest: &Path, model: &str) -> PathBuf {
 }
 
 /// Result lines already written by an earlier run, in file order; they must come from the
-/// same metric, or mixing them would make the annotation inconsistent.
+/// same metric, or mixing them would make the annotation inconsistent. A file that is not a
+/// scores table at all (another header, a row cut short) is named as such, not as another
+/// metric's.
 fn done_rows(results: &Path, metric_id: &str) -> Result<Vec<String>> {
     if !results.is_file() {
         return Ok(Vec::new());
     }
     let text = read(results)?;
-    let rows: Vec<String> = text
+    let mut lines = text
         .lines()
-        .skip(1)
-        .filter(|l| !l.is_empty())
-        .map(str::to_owned)
-        .collect();
-    if rows
-        .iter()
-        .any(|line| !line.ends_with(&format!(",{metric_id}")))
-    {
-        return Err(bad(
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let header = lines.next().map_or("", |(_, h)| h);
+    let not_ours = |why: String| {
+        bad(
             results,
-            format!("holds scores of another metric than {metric_id}; move it away to rescore"),
-        ));
+            format!("is not a tmqa scores table ({why}); move it away to rescore"),
+        )
+    };
+    if !header.starts_with("stimulus,model,score,") || !header.ends_with(",metric") {
+        return Err(not_ours(format!(
+            "its header is {:?}",
+            header.chars().take(80).collect::<String>()
+        )));
+    }
+    let columns = header.split(',').count();
+    let mut rows = Vec::new();
+    for (index, line) in lines {
+        if line.split(',').count() != columns {
+            return Err(not_ours(format!(
+                "line {} has {} fields, the header {columns}",
+                index + 1,
+                line.split(',').count()
+            )));
+        }
+        let theirs = line.rsplit(',').next().unwrap_or_default();
+        if theirs != metric_id {
+            return Err(bad(
+                results,
+                format!("line {}: holds scores of another metric ({theirs}) than {metric_id}; move it away to rescore", index + 1),
+            ));
+        }
+        rows.push(line.to_owned());
     }
     Ok(rows)
 }
@@ -508,6 +531,55 @@ pub fn score_manifest(
     })
 }
 
+/// A shard scores row as scoring writes it (see [`result_header`]): the model the manifest
+/// gives its stimulus, a distance that is a number not below 0, a MOS (when there is one) on
+/// the 1..5 scale, every other measure empty or numbers (`;`-separated per view), none NaN.
+fn check_scores_row<'a>(
+    header: &[&str],
+    fields: &[&str],
+    model_of: impl Fn(&str) -> Option<&'a str>,
+) -> Result<(), String> {
+    let column = |name: &str| header.iter().position(|h| *h == name);
+    let (Some(model), Some(score)) = (column("model"), column("score")) else {
+        return Err("the header is not a tmqa scores table's (no `model` or `score`)".into());
+    };
+    let stimulus = fields[0];
+    if let Some(listed) = model_of(stimulus).filter(|m| *m != fields[model]) {
+        return Err(format!(
+            "stimulus {stimulus} has model {:?}, the manifest {listed:?}",
+            fields[model]
+        ));
+    }
+    let number = |k: usize, text: &str| {
+        text.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| !v.is_nan())
+            .ok_or_else(|| format!("`{}` is {text:?}, not a number", header[k]))
+    };
+    let distance = number(score, fields[score])?;
+    if !(distance.is_finite() && distance >= 0.0) {
+        return Err(format!(
+            "`score` is {distance}, not a distance (a finite number from 0)"
+        ));
+    }
+    if let Some(mos) = column("mos").filter(|&k| !fields[k].is_empty()) {
+        let value = number(mos, fields[mos])?;
+        if !(1.0..=5.0).contains(&value) {
+            return Err(format!("`mos` is {value}, outside the 1..5 scale"));
+        }
+    }
+    for (k, text) in fields.iter().enumerate() {
+        if [0, model].contains(&k) || header[k] == "metric" || text.is_empty() {
+            continue;
+        }
+        for part in text.split(';') {
+            number(k, part)?;
+        }
+    }
+    Ok(())
+}
+
 /// What [`merge_scores`] did.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct MergeSummary {
@@ -562,12 +634,17 @@ pub fn merge_scores(manifest: &Path) -> Result<Option<MergeSummary>> {
     } else {
         None
     };
+    let model_of: HashMap<&str, &str> = entries
+        .iter()
+        .map(|e| (e.stimulus.as_str(), e.model.as_str()))
+        .collect();
     let merged = merge_rows(
         &files,
         existing,
         entries.iter().map(|e| e.stimulus.as_str()),
         |s| home.get(s).copied(),
         false,
+        |header, fields| check_scores_row(header, fields, |s| model_of.get(s).copied()),
     )?;
     let metrics: std::collections::BTreeSet<&str> = merged
         .rows

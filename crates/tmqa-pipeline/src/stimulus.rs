@@ -244,8 +244,9 @@ pub fn score_images(
     with_measures: bool,
     timings: &mut Timings,
 ) -> Result<ImagesScore> {
-    let view = ReferenceView::new(metric, reference, mask, rule, timings)?;
-    let scored = view.score(metric, distorted, timings)?;
+    // Nothing is reused across stimuli here: the pair is scored chunk by chunk, in memory
+    // bounded by the chunk rather than by the images.
+    let scored = tmqa_metric::score::score_pair(metric, reference, distorted, mask, rule, timings)?;
     let need_measures = with_measures || metric.fusion.is_some();
     let baselines = need_measures.then(|| vec![baselines::baselines(reference, distorted)]);
     // Without meshes there is no stimulus mask: the reference's stands in, so the silhouette

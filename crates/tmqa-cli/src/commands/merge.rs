@@ -1,12 +1,15 @@
 //! `tmqa merge`: puts the shards of an array job back together: the shard manifests of
 //! `tmqa dataset --shard` into `manifest.csv`, the shard results of `tmqa score` into
-//! `manifest_scores.csv`, each checked to hold every stimulus exactly once (the work is in
-//! `tmqa_distort::dataset::merge_manifests` and `tmqa_pipeline::manifest::merge_scores`).
+//! `manifest_scores.csv` (a grid shard's own score shards into its scores first), each
+//! checked to hold every stimulus exactly once and every row to be well formed, of the
+//! recorded grid and its model (the work is in `tmqa_distort::dataset::merge_manifests` and
+//! `tmqa_pipeline::manifest::merge_scores`).
 
 use std::path::PathBuf;
 
 use serde_json::json;
 use tmqa_distort::dataset::merge_manifests;
+use tmqa_distort::shard::shard_files;
 use tmqa_pipeline::manifest::merge_scores;
 
 use super::distort::distort_error;
@@ -27,6 +30,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             anyhow::anyhow!("{}: no such dataset root", args.root.display()).context(BadInput),
         );
     }
+    // A grid shard scored in shards of its own (`score --manifest manifest_shard0of2.csv
+    // --shard 0/2`) is merged into that shard's scores first, which the whole merge then
+    // takes like any other.
+    let grid_shards = shard_files(&args.root, "manifest", ".csv").map_err(distort_error)?;
+    let sub_scores: Vec<_> = grid_shards
+        .iter()
+        .map(|shard| merge_scores(&shard.path))
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
     let manifests = merge_manifests(&args.root).map_err(distort_error)?;
     let manifest = args.root.join(tmqa_conditions::dataset::STIMULI_TABLE);
     let scores = if manifest.is_file() {
@@ -34,17 +48,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         None
     };
-    if manifests.is_none() && scores.is_none() && !manifest.is_file() {
+    if manifests.is_none() && scores.is_none() && sub_scores.is_empty() && !manifest.is_file() {
         return Err(anyhow::anyhow!("{}: no shard outputs to merge (manifest_shard<i>of<n>.csv, manifest_shard<i>of<n>_scores.csv)", args.root.display()).context(BadInput));
     }
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&json!({"manifest": manifests, "scores": scores}))?
+            serde_json::to_string_pretty(
+                &json!({"manifest": manifests, "shard_scores": sub_scores, "scores": scores})
+            )?
         );
         return Ok(());
     }
-    if manifests.is_none() && scores.is_none() {
+    for s in &sub_scores {
+        println!(
+            "merged {} score shards of a grid shard: {} scored stimuli in {}",
+            s.shards,
+            s.stimuli,
+            s.merged.display()
+        );
+    }
+    if manifests.is_none() && scores.is_none() && sub_scores.is_empty() {
         println!(
             "nothing to merge: {} is whole (made and scored in one piece)",
             manifest.display()
