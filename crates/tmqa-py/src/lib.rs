@@ -24,7 +24,7 @@ use pyo3::types::PyBytes;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 use tmqa_conditions::contract::{PATCH_SIZE, RENDER_HEIGHT, RENDER_WIDTH};
-use tmqa_conditions::viewing::{AUTO_VIEW_YAWS, CONDITIONS};
+use tmqa_conditions::viewing::{AUTO_VIEW_YAWS, CONDITIONS, MAX_RENDER_SIDE};
 use tmqa_distort::stimulus::{Stimulus, StimulusFormat};
 use tmqa_distort::{DistortError, Distortion};
 use tmqa_mesh::{LoadOptions, MeshError, MissingTexture};
@@ -365,9 +365,6 @@ fn load_image<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(u32, u32, Bound<
     ))
 }
 
-/// The largest render side, as `tmqa render` takes.
-const MAX_RENDER_SIDE: u32 = 16384;
-
 /// Renders `mesh` with the camera of `reference` (itself when None) turned to (yaw, pitch)
 /// degrees; returns (RGBA bytes, camera JSON). RGB is what `tmqa render` writes for the same
 /// options; alpha is the object mask (255 object, 0 background).
@@ -440,7 +437,10 @@ fn render<'py>(
             eye: camera.eye().to_array(),
             camera,
         };
-        Ok((rgba, serde_json::to_string(&used).expect("a camera serialises")))
+        Ok((
+            rgba,
+            serde_json::to_string(&used).expect("a camera serialises"),
+        ))
     })?;
     Ok((PyBytes::new(py, &rgba), camera))
 }

@@ -81,6 +81,18 @@ def _array(buffer: bytes, dtype: type, columns: int) -> np.ndarray:
     return np.frombuffer(buffer, dtype=dtype).reshape(-1, columns)
 
 
+def _buffer(method: str, dtype: type, columns: int, doc: str) -> property:
+    """A property of :class:`Mesh`: the native mesh's ``method`` buffer as a read-only
+    array of ``columns``, made on first access."""
+
+    def get(self: Mesh) -> np.ndarray:
+        if method not in self._cache:
+            self._cache[method] = _array(getattr(self._native, method)(), dtype, columns)
+        return self._cache[method]
+
+    return property(get, doc=doc)
+
+
 @dataclass(frozen=True)
 class Material:
     """A material: its name, diffuse colour and texture (H x W x 4 uint8 RGBA, or None)."""
@@ -112,48 +124,36 @@ class Mesh:
             self._cache[key] = make()
         return self._cache[key]
 
-    @property
-    def vertices(self) -> np.ndarray:
-        """Positions, N x 3 float32."""
-        return self._get("vertices", lambda: _array(self._native.positions(), np.float32, 3))
-
-    @property
-    def colors(self) -> np.ndarray:
-        """Linear RGB vertex colours, N x 3 float32 (0 rows when the mesh has none)."""
-        return self._get("colors", lambda: _array(self._native.colors(), np.float32, 3))
-
-    @property
-    def uvs(self) -> np.ndarray:
-        """Texture coordinates, M x 2 float32."""
-        return self._get("uvs", lambda: _array(self._native.uvs(), np.float32, 2))
-
-    @property
-    def normals(self) -> np.ndarray:
-        """Normals, K x 3 float32."""
-        return self._get("normals", lambda: _array(self._native.normals(), np.float32, 3))
-
-    def _triangles(self) -> np.ndarray:
-        return self._get("triangles", lambda: _array(self._native.triangles(), np.uint32, 10))
+    # Each a native buffer read once, as rows of float32 or uint32.
+    vertices = _buffer("positions", np.float32, 3, "Positions, N x 3 float32.")
+    colors = _buffer(
+        "colors", np.float32, 3, "Linear RGB vertex colours, N x 3 float32 (0 rows when none)."
+    )
+    uvs = _buffer("uvs", np.float32, 2, "Texture coordinates, M x 2 float32.")
+    normals = _buffer("normals", np.float32, 3, "Normals, K x 3 float32.")
+    _triangles = _buffer(
+        "triangles", np.uint32, 10, "Position, UV, normal indices (3 each) and material."
+    )
 
     @property
     def faces(self) -> np.ndarray:
         """Each triangle's position indices (into :attr:`vertices`), F x 3 uint32."""
-        return self._triangles()[:, 0:3]
+        return self._triangles[:, 0:3]
 
     @property
     def face_uvs(self) -> np.ndarray:
         """Each triangle's UV indices (into :attr:`uvs`), F x 3 uint32."""
-        return self._triangles()[:, 3:6]
+        return self._triangles[:, 3:6]
 
     @property
     def face_normals(self) -> np.ndarray:
         """Each triangle's normal indices (into :attr:`normals`), F x 3 uint32."""
-        return self._triangles()[:, 6:9]
+        return self._triangles[:, 6:9]
 
     @property
     def face_materials(self) -> np.ndarray:
         """Each triangle's material index (into :attr:`materials`), F uint32."""
-        return self._triangles()[:, 9]
+        return self._triangles[:, 9]
 
     @property
     def materials(self) -> list[Material]:
