@@ -48,6 +48,8 @@ enum Command {
     Evaluate(commands::evaluate::Args),
     /// What matters in a scored table (paper section 6): ANOVA of the parameters, boxplots, interactions, content influence
     Analyze(commands::analyze::Args),
+    /// The smallest output of an encoder (tmqa, gltfpack, Draco) that meets a predicted MOS, or the best within a byte budget
+    Target(commands::target::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -82,6 +84,7 @@ fn main() -> std::process::ExitCode {
         Command::Rd(args) => commands::rd::run(args),
         Command::Evaluate(args) => commands::evaluate::run(args),
         Command::Analyze(args) => commands::analyze::run(args),
+        Command::Target(args) => commands::target::run(args),
     };
     exit::report(result)
 }

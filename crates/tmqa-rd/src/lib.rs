@@ -3,13 +3,17 @@
 //! ([`stimuli::grid`]) or from the user's own encoders ([`stimuli::encoded`],
 //! [`stimuli::from_list`]); each is scored against the source and given a predicted MOS
 //! ([`scoring`]), grouped into series with their Pareto fronts ([`front`]), compared by the
-//! Bjontegaard delta ([`bd`]) and plotted ([`chart`]). `tmqa rd` is the command.
+//! Bjontegaard delta ([`bd`]) and plotted ([`chart`]). `tmqa rd` is the command. The other
+//! question, the smallest file of an encoder ([`encoders`]) that meets a quality target, is
+//! [`target`]'s (`tmqa target`).
 
 pub mod bd;
 pub mod chart;
+pub mod encoders;
 pub mod front;
 pub mod scoring;
 pub mod stimuli;
+pub mod target;
 
 use std::path::Path;
 
@@ -36,6 +40,9 @@ pub enum RdError {
     Distort(#[from] tmqa_distort::DistortError),
     #[error("cannot write {path}: {error}")]
     Write { path: String, error: std::io::Error },
+    /// An external encoder (gltfpack, gltf-transform) that failed or could not be run.
+    #[error("{0}")]
+    Encoder(String),
 }
 
 impl RdError {
@@ -46,7 +53,7 @@ impl RdError {
             RdError::Metric(e) => e.is_bad_input(),
             RdError::Pipeline(e) => e.is_bad_input(),
             RdError::Distort(e) => e.is_bad_input(),
-            RdError::Usage(_) | RdError::Write { .. } => false,
+            RdError::Usage(_) | RdError::Write { .. } | RdError::Encoder(_) => false,
         }
     }
 

@@ -15,4 +15,5 @@ pub mod render;
 pub mod score;
 pub mod select;
 pub mod study;
+pub mod target;
 pub mod videos;

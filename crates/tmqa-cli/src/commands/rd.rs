@@ -81,7 +81,7 @@ enum BdMethod {
 }
 
 /// Marks the errors the user's input caused (exit code 3) and bad usage (2).
-fn rd_error(err: RdError) -> anyhow::Error {
+pub(crate) fn rd_error(err: RdError) -> anyhow::Error {
     let (usage, bad_input) = (err.is_usage(), err.is_bad_input());
     let err = anyhow::Error::new(err);
     if usage {

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use anyhow::Context;
 use clap::Args as ClapArgs;
 use serde_json::json;
 use tmqa_conditions::contract::{MASK_THRESHOLD, MIN_COVERAGE};
@@ -25,7 +26,7 @@ use crate::commands::common::{load_mesh, write_png, LightingArgs};
 use crate::commands::dataset::scheduler_shard;
 use crate::commands::outputs::Inputs;
 use crate::commands::progress;
-use crate::exit::{BadInput, Usage};
+use crate::exit::{BadInput, QualityGate, Usage};
 
 #[derive(ClapArgs)]
 #[command(
@@ -69,9 +70,25 @@ pub struct Args {
         conflicts_with = "manifest"
     )]
     metric_maps: Option<PathBuf>,
-    /// Write the per-patch scores over the (main view's) stimulus render to this PNG
+    /// Write the distance map of the main view over the stimulus render to this PNG (every patch
+    /// touching the object, silhouettes included, blended per pixel; viridis, legend = the map's
+    /// range; parent folders are created)
     #[arg(long, value_name = "OUT.png")]
     heatmap: Option<PathBuf>,
+    /// Write the same map as a panel: reference | distorted | map, with the legend
+    #[arg(long, value_name = "OUT.png", conflicts_with = "manifest")]
+    heatmap_panel: Option<PathBuf>,
+    /// Write the same map's values as a NumPy .npy (float32, height x width, NaN off the object)
+    #[arg(long, value_name = "OUT.npy", conflicts_with = "manifest")]
+    heatmap_npy: Option<PathBuf>,
+    /// Quality gate: exit 5 (after printing) when the predicted MOS is below this; with
+    /// --manifest, when any stimulus's is
+    #[arg(long, value_name = "MOS", value_parser = gate_value)]
+    fail_below: Option<f64>,
+    /// Quality gate: exit 5 (after printing) when the score (the distance) is above this; with
+    /// --manifest, when any stimulus's is
+    #[arg(long, value_name = "SCORE", value_parser = gate_value)]
+    fail_above: Option<f64>,
     /// Embedded model name or model directory (features.onnx + head.onnx [+ fusion.onnx])
     #[arg(long, value_name = "NAME|DIR", default_value = DEFAULT_MODEL, value_parser = model_name)]
     model: String,
@@ -111,6 +128,13 @@ fn metrics_list(value: &str) -> Result<PanelList, String> {
     }
 }
 
+fn gate_value(value: &str) -> Result<f64, String> {
+    match value.parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        _ => Err(format!("{value} is not a finite number")),
+    }
+}
+
 fn fraction(value: &str) -> Result<f64, String> {
     let x: f64 = value.parse().map_err(|e| format!("{e}"))?;
     if (0.0..=1.0).contains(&x) {
@@ -146,6 +170,14 @@ impl Args {
         self.metrics.as_ref().map_or(&[], |list| &list.0)
     }
 
+    /// The files the heatmap options write.
+    fn heatmap_outputs(&self) -> impl Iterator<Item = &Path> {
+        [&self.heatmap, &self.heatmap_panel, &self.heatmap_npy]
+            .into_iter()
+            .flatten()
+            .map(PathBuf::as_path)
+    }
+
     fn view_set(&self) -> ViewSet {
         match (self.views, self.view) {
             (Some(n), _) => ViewSet::Around(n),
@@ -177,7 +209,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     .chain(&args.mask)
                     .map(PathBuf::as_path),
             );
-            inputs.check_all(args.heatmap.as_deref())?;
+            inputs.check_all(args.heatmap_outputs())?;
             score_images(
                 &load_metric(&args)?,
                 &inputs,
@@ -206,6 +238,13 @@ fn load_metric(args: &Args) -> anyhow::Result<Metric> {
     let metric = Metric::load(Some(&args.model), args.backend)?;
     if let Some(note) = &metric.backend_note {
         eprintln!("note: {note}");
+    }
+    if args.fail_below.is_some() && metric.model.mos.is_none() {
+        return Err(anyhow::anyhow!(
+            "--fail-below gates on the predicted MOS and model {} predicts none: use --fail-above SCORE",
+            metric.model.name
+        )
+        .context(Usage));
     }
     Ok(metric)
 }
@@ -295,6 +334,11 @@ fn score_images(
         baselines: s.baselines,
         measures: s.measures,
         panel,
+        map: MapInputs {
+            reference: reference_image.clone(),
+            reference_mask: mask.clone(),
+            distorted_mask: mask,
+        },
     };
     report(
         inputs,
@@ -332,7 +376,7 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
     let mut inputs = Inputs::new([reference, distorted]);
     inputs.add_mesh(&reference_mesh);
     inputs.add_mesh(&distorted_mesh);
-    inputs.check_all(args.heatmap.as_deref())?;
+    inputs.check_all(args.heatmap_outputs())?;
     let (metric, renderer) = started?;
     let load_s = reference_s.max(distorted_s);
     let mut timings = Timings::default();
@@ -370,6 +414,11 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
         baselines: s.baselines,
         measures: s.measures,
         panel,
+        map: MapInputs {
+            reference: prepared.renders[0].clone(),
+            reference_mask: prepared.views[0].mask.clone(),
+            distorted_mask: ObjectMask::from_gray(&s.masks[0]),
+        },
     };
     report(
         &inputs,
@@ -390,6 +439,103 @@ struct Scored {
     measures: Option<Vec<Measures>>,
     /// The panel metrics `--metrics=LIST` named.
     panel: Option<PanelScores>,
+    /// What the heatmap of the main view compares.
+    map: MapInputs,
+}
+
+/// The main view's reference render and mask, and the stimulus's mask (for images: the one
+/// mask given, or the whole image).
+struct MapInputs {
+    reference: image::RgbImage,
+    reference_mask: ObjectMask,
+    distorted_mask: ObjectMask,
+}
+
+/// Why a stimulus fails the quality gate (`--fail-below`, `--fail-above`), if it does;
+/// `what` names the stimulus.
+fn gate(args: &Args, what: &str, score: f64, mos: Option<f64>) -> Vec<String> {
+    let mut failures = Vec::new();
+    if let (Some(min), Some(mos)) = (args.fail_below, mos) {
+        if mos < min {
+            failures.push(format!("{what}: MOS {mos:.3} is below --fail-below {min}"));
+        }
+    }
+    if let Some(max) = args.fail_above {
+        if score > max {
+            failures.push(format!(
+                "{what}: score {score:.4} is above --fail-above {max}"
+            ));
+        }
+    }
+    failures
+}
+
+/// A [`QualityGate`] error (exit 5) listing the failures of `total` stimuli, if any.
+fn gate_result(failures: &[String], total: usize) -> anyhow::Result<()> {
+    match failures {
+        [] => Ok(()),
+        _ if total == 1 => Err(anyhow::anyhow!("{}", failures.join("; ")).context(QualityGate)),
+        _ => {
+            let shown: Vec<&str> = failures.iter().take(10).map(String::as_str).collect();
+            let more = failures.len() - shown.len();
+            Err(anyhow::anyhow!(
+                "{} of {total} stimuli fail the quality gate: {}{}",
+                failures.len(),
+                shown.join("; "),
+                if more > 0 {
+                    format!("; and {more} more")
+                } else {
+                    String::new()
+                }
+            )
+            .context(QualityGate))
+        }
+    }
+}
+
+/// Writes the heatmap outputs asked for (parent folders made), returning the map's JSON.
+fn write_heatmaps(
+    args: &Args,
+    metric: &Metric,
+    map: &MapInputs,
+    distorted: &image::RgbImage,
+    mos: Option<f64>,
+) -> anyhow::Result<Option<serde_json::Value>> {
+    if args.heatmap_outputs().next().is_none() {
+        return Ok(None);
+    }
+    let dmap = heatmap::DistanceMap::compute(
+        metric,
+        &map.reference,
+        &map.reference_mask,
+        distorted,
+        &map.distorted_mask,
+        &mut Timings::default(),
+    )?;
+    for path in args.heatmap_outputs() {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+        }
+    }
+    if let Some(out) = &args.heatmap {
+        write_png(out, &dmap.overlay(distorted, mos))?;
+    }
+    if let Some(out) = &args.heatmap_panel {
+        write_png(out, &dmap.panel(&map.reference, distorted, mos))?;
+    }
+    if let Some(out) = &args.heatmap_npy {
+        tmqa_mesh::atomic_write_bytes(out, &dmap.npy())
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+    }
+    Ok(Some(json!({
+        "overlay": args.heatmap,
+        "panel": args.heatmap_panel,
+        "npy": args.heatmap_npy,
+        "low": dmap.low,
+        "high": dmap.high,
+        "view": 0,
+    })))
 }
 
 fn report(
@@ -411,9 +557,8 @@ fn report(
     };
     // Every output is checked before any is written: a map named like an input is refused.
     inputs.check_all(maps.iter().map(|(path, _)| path.as_path()))?;
-    if let Some(out) = &args.heatmap {
-        write_png(out, &heatmap::draw(&renders[0], &views[0], mos))?;
-    }
+    let heatmap_json = write_heatmaps(args, metric, &scored.map, &renders[0], mos)?;
+    let verdict = gate_result(&gate(args, "the stimulus", score, mos), 1);
     if let Some(panel) = &scored.panel {
         write_metric_maps(&maps, panel, &renders[0])?;
     }
@@ -465,8 +610,14 @@ fn report(
             out["panel"] = json!(panel.scores);
             out["metric_maps"] = json!(maps);
         }
+        if let Some(map) = heatmap_json {
+            out["heatmap"] = map;
+        }
+        if args.fail_below.is_some() || args.fail_above.is_some() {
+            out["gate"] = json!({"fail_below": args.fail_below, "fail_above": args.fail_above, "passed": verdict.is_ok()});
+        }
         println!("{}", serde_json::to_string_pretty(&out)?);
-        return Ok(());
+        return verdict;
     }
     println!("score {score:.4}");
     match mos {
@@ -511,7 +662,7 @@ fn report(
     for path in &maps {
         println!("map   {}", path.display());
     }
-    Ok(())
+    verdict
 }
 
 /// Which map a metric-maps file holds.
@@ -611,10 +762,15 @@ fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<(
     })?;
     bar.finish_and_clear();
     let wall_s = start.elapsed().as_secs_f64();
+    let (failures, rows) = manifest_gate(args, &summary.results)?;
+    let verdict = gate_result(&failures, rows);
     if args.json {
         let mut out = json!({"summary": summary, "wall_s": wall_s, "model": metric.model, "backend": metric.backend_name()});
         if let Some(lighting) = args.lighting.record()? {
             out["lighting"] = json!(lighting);
+        }
+        if args.fail_below.is_some() || args.fail_above.is_some() {
+            out["gate"] = json!({"fail_below": args.fail_below, "fail_above": args.fail_above, "passed": failures.is_empty(), "failures": failures});
         }
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -628,5 +784,26 @@ fn score_manifest(metric: &Metric, path: &Path, args: &Args) -> anyhow::Result<(
             summary.results.display()
         );
     }
-    Ok(())
+    verdict
+}
+
+/// The quality gate over every row of a scores table: the failures and the number of rows.
+fn manifest_gate(args: &Args, results: &Path) -> anyhow::Result<(Vec<String>, usize)> {
+    if args.fail_below.is_none() && args.fail_above.is_none() {
+        return Ok((Vec::new(), 0));
+    }
+    let table = tmqa_study::table::Table::read(results).context(BadInput)?;
+    let [stimulus, score, mos] = table
+        .columns(["stimulus", "score", "mos"])
+        .context(BadInput)?;
+    let mut failures = Vec::new();
+    for (i, row) in table.rows.iter().enumerate() {
+        let value = table.number(i, score).context(BadInput)?;
+        let predicted = row[mos].trim().parse::<f64>().ok();
+        let why = gate(args, row[stimulus].trim(), value, predicted);
+        if !why.is_empty() {
+            failures.push(why.join(", "));
+        }
+    }
+    Ok((failures, table.rows.len()))
 }
