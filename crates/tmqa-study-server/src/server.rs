@@ -565,33 +565,30 @@ async fn api(
     let (parts, body) = request.into_parts();
     let limits = &app.study.config.limits;
     let wait = Duration::from_secs_f64(app.study.config.connections.body_seconds);
-    let body =
-        match tokio::time::timeout(wait, to_bytes(Body::new(body), limits.max_body_bytes)).await {
-            Ok(Ok(body)) => body,
-            Ok(Err(_)) => {
-                let reason = format!("request body over {} bytes", limits.max_body_bytes);
-                let failure = Failure::refused(
-                    StatusCode::PAYLOAD_TOO_LARGE,
-                    None,
-                    "request body too large",
-                    reason,
-                );
-                return respond(&app, client, &route, Err(failure));
-            }
-            Err(_) => {
-                let reason = format!(
-                    "request body not received within {:.1} s",
-                    wait.as_secs_f64()
-                );
-                let failure = Failure::refused(
-                    StatusCode::REQUEST_TIMEOUT,
-                    None,
-                    "request body too slow",
-                    reason,
-                );
-                return respond(&app, client, &route, Err(failure));
-            }
-        };
+    let received = tokio::time::timeout(wait, to_bytes(Body::new(body), limits.max_body_bytes));
+    let refused = match received.await {
+        Ok(Ok(body)) => Ok(body),
+        Ok(Err(_)) => Err((
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "request body too large",
+            format!("request body over {} bytes", limits.max_body_bytes),
+        )),
+        Err(_) => Err((
+            StatusCode::REQUEST_TIMEOUT,
+            "request body too slow",
+            format!(
+                "request body not received within {:.1} s",
+                wait.as_secs_f64()
+            ),
+        )),
+    };
+    let body = match refused {
+        Ok(body) => body,
+        Err((status, kind, reason)) => {
+            let failure = Failure::refused(status, None, kind, reason);
+            return respond(&app, client, &route, Err(failure));
+        }
+    };
     let blocking = app.clone();
     let result = tokio::task::spawn_blocking(move || {
         let app = blocking;

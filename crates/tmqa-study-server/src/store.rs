@@ -138,15 +138,21 @@ pub struct Store {
     path: String,
 }
 
+/// The error of a failed statement on the database at `path`, for when a transaction holds
+/// the connection.
+fn database_error(path: &str) -> impl Fn(rusqlite::Error) -> ServerError + Copy + '_ {
+    move |source| ServerError::Database {
+        path: path.to_string(),
+        source,
+    }
+}
+
 impl Store {
     /// Opens (creating if needed) the database of the study whose playlist file has the
     /// given fingerprint; a database made for another playlist file is refused.
     pub fn open(path: &Path, playlist_fingerprint: &str) -> Result<Store, ServerError> {
         let shown = path.display().to_string();
-        let database = |source| ServerError::Database {
-            path: shown.clone(),
-            source,
-        };
+        let database = database_error(&shown);
         let connection = Connection::open(path).map_err(database)?;
         connection
             .execute_batch("PRAGMA journal_mode = WAL; PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 5000;")
@@ -399,11 +405,7 @@ impl Store {
         rating: &NewRating,
         completion_code: Option<&str>,
     ) -> Result<bool, ServerError> {
-        let path = self.path.clone();
-        let database = |source| ServerError::Database {
-            path: path.clone(),
-            source,
-        };
+        let database = database_error(&self.path);
         let transaction = self.connection.transaction().map_err(database)?;
         let inserted = transaction
             .execute(
@@ -482,11 +484,7 @@ impl Store {
                 "has finished the study; their ratings are kept (release them instead)".into(),
             ));
         }
-        let path = self.path.clone();
-        let database = |source| ServerError::Database {
-            path: path.clone(),
-            source,
-        };
+        let database = database_error(&self.path);
         let transaction = self.connection.transaction().map_err(database)?;
         for table in ["ratings", "rejections"] {
             transaction
@@ -539,11 +537,7 @@ impl Store {
 
     /// Writes the refusal log's changes in one transaction.
     pub fn save_refusals(&mut self, changes: &Changes) -> Result<(), ServerError> {
-        let path = self.path.clone();
-        let database = |source| ServerError::Database {
-            path: path.clone(),
-            source,
-        };
+        let database = database_error(&self.path);
         let transaction = self.connection.transaction().map_err(database)?;
         for (key, row) in &changes.rows {
             transaction
@@ -604,10 +598,7 @@ pub fn export_ratings(path: &Path, scope: ExportScope) -> Result<Vec<Rating>, Se
     if !path.is_file() {
         return Err(ServerError::Input(format!("{shown}: no such database")));
     }
-    let database = |source| ServerError::Database {
-        path: shown.clone(),
-        source,
-    };
+    let database = database_error(&shown);
     let connection =
         Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY).map_err(database)?;
     let has_ratings: bool = connection

@@ -362,9 +362,9 @@ fn two_hundred_participants_complete_beside_two_thousand_half_open_connections()
     assert_eq!(closed_at_once, 36);
     drop(greedy);
 
-    // Half-open connections from 40 addresses, held (and opened again when the server's
-    // header timeout closes them) while everyone takes the study.
-    let slow_clients = attack::SlowClients::start(address, slow, slow.div_ceil(40));
+    // Half-open connections, 50 from each address (40 addresses for 2,000), held (and opened
+    // again when the server's header timeout closes them) while everyone takes the study.
+    let slow_clients = attack::SlowClients::start(address, slow, 50);
     let client = server.client();
     let (_, admin) = client.get_admin("/api/admin/progress", &server.admin_token);
     assert!(
@@ -462,7 +462,7 @@ fn two_hundred_participants_complete_beside_two_thousand_half_open_connections()
         report.reopened,
         stopping.as_secs_f64()
     );
-    assert!(report.fewest_closes >= 1, "{report:?}");
+    assert!(slow == 0 || report.fewest_closes >= 1, "{report:?}");
     assert!(status.success(), "{status}");
     assert!(stopping < Duration::from_millis(2500), "{stopping:?}");
 }
