@@ -158,6 +158,10 @@ pub fn marked_corners(size: u32) -> RgbaImage {
     })
 }
 
+/// The name that stands for [`builtin_pebble`] where a mesh file is expected (the CLI's
+/// arguments, the Python package's paths).
+pub const BUILTIN_PEBBLE: &str = "builtin:pebble";
+
 /// The built-in model (`builtin:pebble` for `tmqa render` and `tmqa score`, and `tmqa demo`'s
 /// source): the pebble with 256 segments, 128 rings (65 024 triangles) and a 1024 x 1024
 /// texture.

@@ -27,6 +27,7 @@ use tmqa_conditions::contract::{PATCH_SIZE, RENDER_HEIGHT, RENDER_WIDTH};
 use tmqa_conditions::viewing::{AUTO_VIEW_YAWS, CONDITIONS, MAX_RENDER_SIDE};
 use tmqa_distort::stimulus::{Stimulus, StimulusFormat};
 use tmqa_distort::{DistortError, Distortion};
+use tmqa_mesh::procedural::BUILTIN_PEBBLE;
 use tmqa_mesh::{LoadOptions, MeshError, MissingTexture};
 use tmqa_metric::baselines::Baselines;
 use tmqa_metric::measures::Measures;
@@ -321,9 +322,6 @@ impl Mesh {
         self.mesh.source_files.clone()
     }
 }
-
-/// The built-in procedural model, as `tmqa` names it on its command line.
-const BUILTIN_PEBBLE: &str = "builtin:pebble";
 
 fn load(path: &Path, missing_texture_kd: bool) -> Outcome<tmqa_mesh::Mesh> {
     if path == Path::new(BUILTIN_PEBBLE) {

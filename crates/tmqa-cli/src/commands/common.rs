@@ -12,8 +12,7 @@ use tmqa_render::{
 
 use crate::exit::Usage;
 
-/// The name that stands for the built-in procedural model (no file needed).
-pub const BUILTIN_PEBBLE: &str = "builtin:pebble";
+pub use tmqa_mesh::procedural::BUILTIN_PEBBLE;
 
 /// Loads a source or stimulus mesh; `use_kd` renders materials whose texture is missing with
 /// their `Kd` colour instead of failing. [`BUILTIN_PEBBLE`] gives the built-in model.
