@@ -35,45 +35,18 @@ const DEFAULT_DIFFUSE: [f32; 3] = [0.8, 0.8, 0.8];
 /// outside [0, 1]. Normals are taken from the file when every face has them, else computed.
 pub fn load_obj(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     let text = read_text(path, "an OBJ file")?;
-    let usemtl = scan_lines(path, &text)?;
-    let load = tobj::LoadOptions {
-        // Polygons are triangulated in `assemble`, not by tobj's fan (see `polygon_triangles`).
-        triangulate: false,
-        single_index: false,
-        ignore_points: true,
-        ignore_lines: true,
-    };
-    let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
-    // Each library's path and how many materials it added, in the order tobj merges them,
-    // so that each material's texture is found beside its own library.
-    let libraries: std::cell::RefCell<Vec<(PathBuf, usize)>> = Default::default();
-    let library_error: std::cell::RefCell<Option<MeshError>> = Default::default();
-    let loaded = tobj::load_obj_buf(&mut text.as_bytes(), &load, |mtl_name| {
-        let mtl_path = dir.join(mtl_name);
-        let library = read_mtl_text(&mtl_path).and_then(|text| {
-            tobj::load_mtl_buf(&mut text.as_bytes()).map_err(|e| MeshError::Parse {
-                path: mtl_path.clone(),
-                line: None,
-                message: format!("cannot read the material library: {e}"),
-            })
-        });
-        match library {
-            Ok(library) => {
-                libraries.borrow_mut().push((mtl_path, library.0.len()));
-                Ok(library)
-            }
-            Err(e) => {
-                library_error.borrow_mut().get_or_insert(e);
-                Err(tobj::LoadError::OpenFileFailed)
-            }
-        }
+    // The strict pass over the lines and tobj's parse read the same text and are independent,
+    // so they run on two threads (a fifth of a large scan's load, bench/speed/results.md);
+    // the pass's error still comes first, as when it ran before the parse.
+    let (usemtl, (loaded, libraries)) = std::thread::scope(|scope| {
+        let scan = scope.spawn(|| scan_lines(path, &text));
+        let parsed = parse_with_libraries(path, &text);
+        (scan.join().expect("the line scan does not panic"), parsed)
     });
-    if let Some(e) = library_error.into_inner() {
-        return Err(e);
-    }
+    let usemtl = usemtl?;
+    let (loaded, libraries) = (loaded, libraries?);
     let (models, materials) = loaded.map_err(|e| obj_error(path, &text, e))?;
     let materials = materials.unwrap_or_default();
-    let libraries = libraries.into_inner();
     let mut mesh = assemble(path, &models)?;
     mesh.materials = load_materials(&libraries, &materials, options)?;
     check_materials_in_use(path, &libraries, &materials, &models, &usemtl)?;
@@ -138,6 +111,53 @@ pub fn load_obj(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
         )
         .collect();
     Ok(mesh)
+}
+
+/// tobj's parse of `text` with its material libraries, each read beside the OBJ, and each
+/// library's path and how many materials it added, in the order tobj merges them, so that
+/// each material's texture is found beside its own library. A library that cannot be read is
+/// the error, naming it.
+#[allow(clippy::type_complexity)]
+fn parse_with_libraries(
+    path: &Path,
+    text: &str,
+) -> (tobj::LoadResult, Result<Vec<(PathBuf, usize)>, MeshError>) {
+    let load = tobj::LoadOptions {
+        // Polygons are triangulated in `assemble`, not by tobj's fan (see `polygon_triangles`).
+        triangulate: false,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
+    // tobj takes the library loader as `Fn`.
+    let libraries: std::cell::RefCell<Vec<(PathBuf, usize)>> = Default::default();
+    let library_error: std::cell::RefCell<Option<MeshError>> = Default::default();
+    let loaded = tobj::load_obj_buf(&mut text.as_bytes(), &load, |mtl_name| {
+        let mtl_path = dir.join(mtl_name);
+        let library = read_mtl_text(&mtl_path).and_then(|text| {
+            tobj::load_mtl_buf(&mut text.as_bytes()).map_err(|e| MeshError::Parse {
+                path: mtl_path.clone(),
+                line: None,
+                message: format!("cannot read the material library: {e}"),
+            })
+        });
+        match library {
+            Ok(library) => {
+                libraries.borrow_mut().push((mtl_path, library.0.len()));
+                Ok(library)
+            }
+            Err(e) => {
+                library_error.borrow_mut().get_or_insert(e);
+                Err(tobj::LoadError::OpenFileFailed)
+            }
+        }
+    });
+    let libraries = match library_error.into_inner() {
+        Some(e) => Err(e),
+        None => Ok(libraries.into_inner()),
+    };
+    (loaded, libraries)
 }
 
 /// The file as text: UTF-8 (OBJ and MTL are ASCII in practice; UTF-8 names are kept), a
@@ -357,8 +377,8 @@ fn check_materials_in_use(
 /// two vertices at one point with different colours stay two.
 fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
     let mut mesh = Mesh::default();
-    let mut position_ids: HashMap<([u32; 3], [u32; 3]), u32> = HashMap::new();
-    let mut uv_ids: HashMap<[u32; 2], u32> = HashMap::new();
+    let mut position_ids: WeldMap<([u32; 3], [u32; 3])> = WeldMap::default();
+    let mut uv_ids: WeldMap<[u32; 2]> = WeldMap::default();
     let every_face_has_normals = models.iter().all(|m| !m.mesh.normal_indices.is_empty());
     for model in models {
         let m = &model.mesh;
@@ -454,6 +474,43 @@ fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
     Ok(mesh)
 }
 
+/// The welding maps: a value's bits to its index. Only lookups are made (indices follow the
+/// order of first use), so the hasher changes no result.
+type WeldMap<K> = HashMap<K, u32, std::hash::BuildHasherDefault<WeldHasher>>;
+
+/// A multiply-rotate hasher (as rustc's FxHash): the keys are a file's float bits, so the
+/// denial-of-service resistance of the default SipHash buys nothing, and it took a sixth of a
+/// large scan's load.
+#[derive(Default)]
+struct WeldHasher(u64);
+
+impl WeldHasher {
+    fn add(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl std::hash::Hasher for WeldHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        let mut words = bytes.chunks_exact(8);
+        for word in &mut words {
+            self.add(u64::from_le_bytes(word.try_into().expect("8 bytes")));
+        }
+        let rest = words.remainder();
+        if !rest.is_empty() {
+            let mut word = [0u8; 8];
+            word[..rest.len()].copy_from_slice(rest);
+            self.add(u64::from_le_bytes(word));
+        }
+    }
+    fn write_usize(&mut self, n: usize) {
+        self.add(n as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
 /// The triangles of a polygon of `n` corners, as corner numbers. Small polygons are fanned
 /// from their first corner, as tobj and most tools do (quads become (0 1 2) (0 2 3)). A large
 /// one is cut as a zig-zag strip instead: a fan would give its first corner a valence of `n`,
@@ -480,7 +537,7 @@ fn polygon_triangles(n: usize) -> Vec<[usize; 3]> {
     triangles
 }
 
-fn uv_origin(mesh: &mut Mesh, uv_ids: &mut HashMap<[u32; 2], u32>) -> u32 {
+fn uv_origin(mesh: &mut Mesh, uv_ids: &mut WeldMap<[u32; 2]>) -> u32 {
     *uv_ids.entry([0, 0]).or_insert_with(|| {
         mesh.uvs.push(Vec2::ZERO);
         mesh.uvs.len() as u32 - 1
