@@ -364,14 +364,23 @@ fn two_hundred_participants_complete_beside_two_thousand_half_open_connections()
 
     // Half-open connections, 50 from each address (40 addresses for 2,000), held (and opened
     // again when the server's header timeout closes them) while everyone takes the study.
+    let opening = std::time::Instant::now();
     let slow_clients = attack::SlowClients::start(address, slow, 50);
     let client = server.client();
-    let (_, admin) = client.get_admin("/api/admin/progress", &server.admin_token);
-    assert!(
-        admin["connections"]["open"].as_u64().unwrap() >= slow as u64,
-        "{}",
-        admin["connections"]
+    // The server holds them all at once (they are accepted within the 10 s header timeout).
+    let open = || {
+        let (_, admin) = client.get_admin("/api/admin/progress", &server.admin_token);
+        admin["connections"]["open"].as_u64().unwrap()
+    };
+    while open() < slow as u64 && opening.elapsed() < Duration::from_secs(8) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let held = open();
+    println!(
+        "slow clients: {slow} opened in {:.2} s, {held} connections open on the server",
+        opening.elapsed().as_secs_f64()
     );
+    assert!(held >= slow as u64, "{held} open");
     let started = std::time::Instant::now();
     let results: Vec<(String, Acknowledged, Vec<Duration>)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..PARTICIPANTS)
@@ -447,12 +456,13 @@ fn two_hundred_participants_complete_beside_two_thousand_half_open_connections()
         );
     }
 
-    // By now the 5 s header timeout has closed each half-open connection (which was opened again).
-    if let Some(wait) = Duration::from_millis(6500).checked_sub(started.elapsed()) {
+    // Wait until the 10 s header timeout has closed each half-open connection (which was
+    // opened again).
+    if let Some(wait) = Duration::from_millis(11_000).checked_sub(opening.elapsed()) {
         std::thread::sleep(wait);
     }
     // SIGTERM with the slow connections still held: the server is gone within its 1 s grace
-    // period (plus the time to write the last counts), not after the clients' 5 s timeout.
+    // period (plus the time to write the last counts), not after the clients' 10 s timeout.
     let (report, held) = slow_clients.stop();
     let (stopping, status) = server.terminate();
     drop(held);
@@ -467,11 +477,12 @@ fn two_hundred_participants_complete_beside_two_thousand_half_open_connections()
     assert!(stopping < Duration::from_millis(2500), "{stopping:?}");
 }
 
-/// 200 participants at once: short videos, a 5 s header timeout and a 1 s shutdown grace
-/// period. They all come from 127.0.0.1, as if through the study's TLS proxy: its
+/// 200 participants at once: short videos, the default 10 s header timeout and a 1 s
+/// shutdown grace period. They all come from 127.0.0.1, as if through the study's TLS proxy: its
 /// connections are not bounded per address, and its requests get a high rate bound.
-const LOAD_CONFIG: &str = "completions_per_playlist = 50\n[timings]\nplay_seconds = 0.2\ntraining_scale_seconds = 0\n\
-[limits]\nrequests_per_minute_per_address = 100000\n[connections]\nheader_seconds = 5\nshutdown_grace_seconds = 1\n\
+const LOAD_CONFIG: &str =
+    "completions_per_playlist = 50\n[timings]\nplay_seconds = 0.2\ntraining_scale_seconds = 0\n\
+[limits]\nrequests_per_minute_per_address = 100000\n[connections]\nshutdown_grace_seconds = 1\n\
 [proxy]\ntrusted = [\"127.0.0.1\"]\n";
 
 #[test]
