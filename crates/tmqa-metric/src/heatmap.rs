@@ -164,10 +164,11 @@ impl DistanceMap {
         self.values[(y * self.width + x) as usize]
     }
 
-    /// The colour of value `v`: the colour map over `low..high` (its middle when the map is flat).
+    /// The colour of value `v`: the colour map over `low..high` (its middle when the map is
+    /// flat: a span of float rounding, under 1e-6, is no range to spread colours over).
     pub fn colour(&self, v: f32) -> Rgb<u8> {
         let span = self.high - self.low;
-        colour_map(if span > 0.0 {
+        colour_map(if span > 1e-6 {
             (v - self.low) / span
         } else {
             0.5

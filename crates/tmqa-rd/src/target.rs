@@ -164,7 +164,38 @@ struct Session<'e, 'j> {
     scored: Vec<Evaluation>,
 }
 
-impl Session<'_, '_> {
+impl<'e, 'j> Session<'e, 'j> {
+    fn new(encoder: &'e dyn Encoder, judge: &'e Judge<'j>, dir: &Path) -> Self {
+        Self {
+            encoder,
+            judge,
+            dir: dir.to_path_buf(),
+            bytes: HashMap::new(),
+            scores: HashMap::new(),
+            scored: Vec::new(),
+        }
+    }
+
+    /// The outcome of a search that chose `chosen`, begun at `start` (the best-quality point
+    /// is scored for it if it was not), and the chosen point's file.
+    fn finish(
+        mut self,
+        chosen: Option<Vec<usize>>,
+        start: Instant,
+    ) -> Result<(Outcome, Option<PathBuf>), RdError> {
+        let origin = vec![0; self.encoder.axes().len()];
+        self.score(&origin)?;
+        let outcome = Outcome {
+            chosen: chosen.as_ref().map(|p| self.evaluation(p)),
+            best_quality: self.evaluation(&origin),
+            encodes: self.bytes.len(),
+            evaluations: self.scores.len(),
+            scored: self.scored.clone(),
+            seconds: start.elapsed().as_secs_f64(),
+        };
+        Ok((outcome, chosen.map(|p| self.file(&p))))
+    }
+
     fn file(&self, point: &[usize]) -> PathBuf {
         let name: Vec<String> = point.iter().map(usize::to_string).collect();
         self.dir
@@ -244,29 +275,12 @@ pub fn search(
     dir: &Path,
 ) -> Result<(Outcome, Option<PathBuf>), RdError> {
     let start = Instant::now();
-    let mut s = Session {
-        encoder,
-        judge,
-        dir: dir.to_path_buf(),
-        bytes: HashMap::new(),
-        scores: HashMap::new(),
-        scored: Vec::new(),
-    };
+    let mut s = Session::new(encoder, judge, dir);
     let chosen = match goal {
         Goal::MaxBytes { bytes } => best_within(&mut s, goal, bytes)?,
         _ => smallest_meeting(&mut s, goal)?,
     };
-    let origin = vec![0; encoder.axes().len()];
-    s.score(&origin)?;
-    let outcome = Outcome {
-        chosen: chosen.as_ref().map(|p| s.evaluation(p)),
-        best_quality: s.evaluation(&origin),
-        encodes: s.bytes.len(),
-        evaluations: s.scores.len(),
-        scored: s.scored.clone(),
-        seconds: start.elapsed().as_secs_f64(),
-    };
-    Ok((outcome, chosen.map(|p| s.file(&p))))
+    s.finish(chosen, start)
 }
 
 /// Scores every point of the grid (what the search is checked against); the outcome's
@@ -279,14 +293,7 @@ pub fn exhaustive(
     progress: &dyn Fn(usize, usize),
 ) -> Result<(Outcome, Option<PathBuf>), RdError> {
     let start = Instant::now();
-    let mut s = Session {
-        encoder,
-        judge,
-        dir: dir.to_path_buf(),
-        bytes: HashMap::new(),
-        scores: HashMap::new(),
-        scored: Vec::new(),
-    };
+    let mut s = Session::new(encoder, judge, dir);
     let sizes: Vec<usize> = encoder.axes().iter().map(|a| a.levels.len()).collect();
     let total: usize = sizes.iter().product();
     let mut best: Option<(Vec<usize>, u64, f64)> = None;
@@ -322,17 +329,7 @@ pub fn exhaustive(
         }
         progress(k + 1, total);
     }
-    let origin = vec![0; sizes.len()];
-    let chosen = best.map(|(p, _, _)| p);
-    let outcome = Outcome {
-        chosen: chosen.as_ref().map(|p| s.evaluation(p)),
-        best_quality: s.evaluation(&origin),
-        encodes: s.bytes.len(),
-        evaluations: s.scores.len(),
-        scored: s.scored.clone(),
-        seconds: start.elapsed().as_secs_f64(),
-    };
-    Ok((outcome, chosen.map(|p| s.file(&p))))
+    s.finish(best.map(|(p, _, _)| p), start)
 }
 
 /// `point` with axis `a` at level `i`.
