@@ -14,6 +14,7 @@ mod jpeg;
 
 use std::error::Error as StdError;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use image::{GrayImage, RgbImage};
@@ -552,6 +553,9 @@ struct Prepared {
 struct Metric {
     metric: tmqa_metric::Metric,
     cache: Mutex<Option<Prepared>>,
+    /// Scorings that found their reference prepared, and preparations (functools' names).
+    hits: AtomicUsize,
+    misses: AtomicUsize,
 }
 
 /// A stimulus to score: a mesh in memory or a file, read inside the scoring threads.
@@ -655,10 +659,12 @@ impl Metric {
         };
         if let Some(p) = lock()?.as_ref() {
             if Arc::ptr_eq(&p.mesh, mesh) && p.views == views && p.rule == rule {
+                self.hits.fetch_add(1, Ordering::Relaxed);
                 return Ok(p.reference.clone());
             }
         }
         // Prepared outside the lock: other threads keep scoring against the cached one.
+        self.misses.fetch_add(1, Ordering::Relaxed);
         let cameras = cameras(renderer, mesh, views, timings)?;
         let reference = Arc::new(PreparedReference::new(
             &self.metric,
@@ -719,6 +725,8 @@ impl Metric {
         Ok(Metric {
             metric,
             cache: Mutex::new(None),
+            hits: AtomicUsize::new(0),
+            misses: AtomicUsize::new(0),
         })
     }
 
@@ -737,6 +745,14 @@ impl Metric {
     }
 
     /// Forgets the prepared reference.
+    /// (hits, misses): calls that found their reference prepared, and references prepared.
+    fn cache_info(&self) -> (usize, usize) {
+        (
+            self.hits.load(Ordering::Relaxed),
+            self.misses.load(Ordering::Relaxed),
+        )
+    }
+
     fn clear_cache(&self) -> PyResult<()> {
         if let Ok(mut cache) = self.cache.lock() {
             *cache = None;

@@ -170,9 +170,13 @@ def test_the_reference_cache_gives_the_numbers_of_fresh_calls(stimuli: list[Path
     many = [r.score for r in cached.score_many(reference, stimuli)]
     fresh = [tmqa.Metric().score(PEBBLE, s).score for s in stimuli]
     assert first == again == many == fresh
-    # The timings show the reference rendered once: only the first call of a batch pays.
-    batch = cached.score_many(tmqa.load_mesh(PEBBLE), stimuli)
-    assert batch[0].timings["render_s"] > batch[1].timings["render_s"]
+    # One reference object over 3 + 3 score calls and a score_many: prepared once, found 6 times.
+    assert cached.cache_info() == {"hits": 6, "misses": 1}
+    cached.score_many(tmqa.load_mesh(PEBBLE), stimuli)
+    assert cached.cache_info()["misses"] == 2
+    cached.clear_cache()
+    cached.score(reference, stimuli[0])
+    assert cached.cache_info()["misses"] == 3
 
 
 def test_characterize_equals_tmqa_characterize(pebble: tmqa.Mesh) -> None:

@@ -520,6 +520,13 @@ class Metric:
         )
         return Score._from_json(text)
 
+    def cache_info(self) -> dict[str, int]:
+        """The reference cache's counts, as ``functools.lru_cache`` names them: ``hits``
+        (scoring calls whose reference was already prepared) and ``misses`` (references
+        rendered and prepared)."""
+        hits, misses = self._native.cache_info()
+        return {"hits": hits, "misses": misses}
+
     def clear_cache(self) -> None:
         """Forgets the prepared reference."""
         self._reference = None
