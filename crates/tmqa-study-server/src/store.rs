@@ -212,14 +212,16 @@ impl Store {
     /// Every live session's token and participant, to tell a live session from a guessed
     /// one before the database is asked.
     pub fn tokens(&self) -> Result<Vec<(String, String)>, ServerError> {
-        let mut statement = self
-            .connection
-            .prepare("SELECT token, participant FROM sessions WHERE released_ms IS NULL")
-            .map_err(|e| self.error(e))?;
-        let tokens = statement
+        self.text_pairs("SELECT token, participant FROM sessions WHERE released_ms IS NULL")
+    }
+
+    /// The rows of a query of two text columns.
+    fn text_pairs<T: FromIterator<(String, String)>>(&self, sql: &str) -> Result<T, ServerError> {
+        let mut statement = self.connection.prepare(sql).map_err(|e| self.error(e))?;
+        let rows = statement
             .query_map([], |row| Ok((row.get(0)?, row.get(1)?)))
             .and_then(Iterator::collect);
-        tokens.map_err(|e| self.error(e))
+        rows.map_err(|e| self.error(e))
     }
 
     /// Each video's opaque id, made by `new_id` the first time the study starts and kept, so
@@ -229,16 +231,7 @@ impl Store {
         videos: &[String],
         mut new_id: impl FnMut() -> Result<String, ServerError>,
     ) -> Result<HashMap<String, String>, ServerError> {
-        let mut ids: HashMap<String, String> = {
-            let mut statement = self
-                .connection
-                .prepare("SELECT path, id FROM videos")
-                .map_err(|e| self.error(e))?;
-            let rows = statement
-                .query_map([], |row| Ok((row.get(0)?, row.get(1)?)))
-                .and_then(Iterator::collect);
-            rows.map_err(|e| self.error(e))?
-        };
+        let mut ids: HashMap<String, String> = self.text_pairs("SELECT path, id FROM videos")?;
         for video in videos {
             if !ids.contains_key(video) {
                 let id = new_id()?;
