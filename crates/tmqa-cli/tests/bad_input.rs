@@ -537,6 +537,22 @@ fn gltf_cases() -> Vec<Case> {
     }
     let edits: Vec<(&str, GltfEdit, Vec<&str>)> = vec![
         (
+            "KHR_texture_transform texCoord naming a set the primitive lacks",
+            Box::new(|g, _| {
+                g["extensionsUsed"] = json!(["KHR_texture_transform"]);
+                g["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+                    json!({"KHR_texture_transform": {"texCoord": 1}});
+            }),
+            vec!["quad.gltf", "no TEXCOORD_1"],
+        ),
+        (
+            "base colour texture of a set the primitive lacks",
+            Box::new(|g, _| {
+                g["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = json!(2)
+            }),
+            vec!["quad.gltf", "no TEXCOORD_2"],
+        ),
+        (
             "node that is its own child",
             Box::new(|g, _| g["nodes"][0]["children"] = json!([0])),
             vec!["quad.gltf", "cycle"],
@@ -1163,6 +1179,559 @@ fn other_file_cases() -> Vec<Case> {
 }
 
 // ---------------------------------------------------------------------------------------
+// The study's CSV readers (select, playlists, mos), rd's list, videos' playlist file, merge.
+
+/// A manifest of 12 stimuli of 2 models and its scores (distance, MOS, MS-SSIM), as `tmqa
+/// select` reads them; `edit` changes the scores' text.
+fn select_files(edit: impl Fn(&mut Vec<String>)) -> Files {
+    let mut manifest = vec!["stimulus,model,lod".to_string()];
+    let mut scores = vec!["stimulus,model,score,mos,ms_ssim".to_string()];
+    for k in 0..12 {
+        manifest.push(format!("s{k},m{},{}", k % 2, k % 3 + 1));
+        let d = 0.05 * k as f64;
+        scores.push(format!(
+            "s{k},m{},{d},{},{}",
+            k % 2,
+            5.0 - 3.0 * d,
+            1.0 - d / 2.0
+        ));
+    }
+    edit(&mut scores);
+    vec![
+        ("m.csv".into(), (manifest.join("\n") + "\n").into_bytes()),
+        ("s.csv".into(), (scores.join("\n") + "\n").into_bytes()),
+    ]
+}
+
+/// A rated CSV for `select --calibrate`: 10 rows of both measures and `mos`, `mos(k)` each.
+fn rated_file(mos: impl Fn(usize) -> String) -> (String, Vec<u8>) {
+    let mut text = "score,ms_ssim,mos\n".to_string();
+    for k in 0..10 {
+        let d = 0.05 * k as f64;
+        text += &format!("{d},{},{}\n", 1.0 - d / 2.0, mos(k));
+    }
+    ("rated.csv".into(), text.into_bytes())
+}
+
+const RATINGS_HEADER: &str = "participant,playlist,trial,stimulus,kind,score,time";
+
+fn ratings(rows: &[&str]) -> Files {
+    let text = std::iter::once(RATINGS_HEADER)
+        .chain(rows.iter().copied())
+        .collect::<Vec<_>>()
+        .join("\n");
+    vec![("r.csv".into(), (text + "\n").into_bytes())]
+}
+
+fn selection(rows: &[&str]) -> Files {
+    let text = std::iter::once("stimulus,model,pseudo_mos,pseudo_mos_other,selected")
+        .chain(rows.iter().copied())
+        .collect::<Vec<_>>()
+        .join("\n");
+    vec![("sel.csv".into(), (text + "\n").into_bytes())]
+}
+
+/// A playlist file with one playlist of one stimulus and `video` as its video format.
+fn playlist_file(video: Value) -> Files {
+    let trial = |id: &str, stimulus: &str, kind: &str| {
+        json!({"trial": id, "stimulus": stimulus, "source": "g", "kind": kind,
+               "reference_video": "g/reference.mp4", "stimulus_video": format!("g/{stimulus}.mp4"),
+               "pseudo_mos": 3.0})
+    };
+    let file = json!({
+        "format": "tmqa-playlists", "version": 1, "video": video,
+        "training": [],
+        "playlists": [{"id": "p0", "trials": [trial("t0", "s0", "stimulus")]}],
+        "videos": ["g/reference.mp4", "g/s0.mp4"],
+    });
+    vec![("p.json".into(), serde_json::to_vec_pretty(&file).unwrap())]
+}
+
+fn study_cases() -> Vec<Case> {
+    let case = |class: &'static str,
+                name: &str,
+                files: Files,
+                list: &[&str],
+                code: i32,
+                message: &[&str]| Case {
+        class,
+        name: name.into(),
+        files,
+        args: args(list),
+        code,
+        message: strings(message),
+        outputs: vec![],
+    };
+    let select = [
+        "select",
+        "--manifest",
+        "m.csv",
+        "--scores",
+        "s.csv",
+        "-o",
+        "out.csv",
+    ];
+    let with = |extra: &[&'static str]| -> Vec<&'static str> {
+        let mut all = select.to_vec();
+        all.extend_from_slice(extra);
+        all
+    };
+    let score_cell = |line: usize, value: &'static str| {
+        move |rows: &mut Vec<String>| {
+            let mut fields: Vec<String> = rows[line - 1].split(',').map(str::to_owned).collect();
+            fields[2] = value.to_owned();
+            rows[line - 1] = fields.join(",");
+        }
+    };
+    let mut cases = vec![];
+    for (what, value, says) in [
+        ("text", "abc", "not a finite number"),
+        ("NaN", "NaN", "not a finite number"),
+        ("infinity", "inf", "not a finite number"),
+        ("negative", "-0.5", "outside 0.. (a distance)"),
+    ] {
+        cases.push(case(
+            "study CSVs",
+            &format!("select: a score that is {what}"),
+            select_files(score_cell(4, value)),
+            &select,
+            3,
+            &["s.csv", "line 4", says],
+        ));
+    }
+    cases.extend([
+        case(
+            "study CSVs",
+            "select: a model MOS of 99",
+            select_files(|rows| rows[5] = "s4,m0,0.2,99,0.9".into()),
+            &select,
+            3,
+            &[
+                "s.csv",
+                "line 6",
+                "`mos` is 99, outside the 1..5 rating scale",
+            ],
+        ),
+        case(
+            "study CSVs",
+            "select: a stimulus scored twice",
+            select_files(|rows| rows.push(rows[3].clone())),
+            &select,
+            3,
+            &[
+                "s.csv",
+                "line 14",
+                "stimulus \"s2\" again (first on line 4)",
+            ],
+        ),
+        case(
+            "study CSVs",
+            "select --calibrate: a MOS of 17",
+            {
+                let mut f = select_files(|_| {});
+                f.push(rated_file(|k| {
+                    if k == 3 {
+                        "17".into()
+                    } else {
+                        format!("{}", 1 + k % 5)
+                    }
+                }));
+                f
+            },
+            &with(&["--calibrate", "rated.csv"]),
+            3,
+            &[
+                "rated.csv",
+                "line 5",
+                "`mos` is 17, outside the 1..5 rating scale",
+            ],
+        ),
+        case(
+            "study CSVs",
+            "select --calibrate: a constant MOS",
+            {
+                let mut f = select_files(|_| {});
+                f.push(rated_file(|_| "3".into()));
+                f
+            },
+            &with(&["--calibrate", "rated.csv"]),
+            3,
+            &["rated.csv", "every rated row has `mos` 3"],
+        ),
+        case(
+            "study CSVs",
+            "mos: a header and no ratings",
+            ratings(&[]),
+            &["mos", "r.csv", "-o", "mos.csv"],
+            3,
+            &["r.csv", "no ratings"],
+        ),
+        case(
+            "study CSVs",
+            "mos: a rating twice",
+            ratings(&[
+                "a,p0,t0,s0,stimulus,4,1",
+                "a,p0,t1,s1,stimulus,2,1",
+                "a,p0,t1,s1,stimulus,2,1",
+            ]),
+            &["mos", "r.csv", "-o", "mos.csv"],
+            3,
+            &["r.csv", "line 4", "trial", "first on line 3"],
+        ),
+        case(
+            "study CSVs",
+            "mos: one stimulus rated twice in two trials",
+            ratings(&["a,p0,t0,s0,stimulus,4,1", "a,p0,t1,s0,stimulus,2,1"]),
+            &["mos", "r.csv", "-o", "mos.csv"],
+            3,
+            &[
+                "r.csv",
+                "line 3",
+                "rating of the stimulus",
+                "first on line 2",
+            ],
+        ),
+        case(
+            "study CSVs",
+            "mos: a participant in two playlists",
+            ratings(&["a,p0,t0,s0,stimulus,4,1", "a,p1,t5,s1,stimulus,2,1"]),
+            &["mos", "r.csv", "-o", "mos.csv"],
+            3,
+            &[
+                "r.csv",
+                "line 3",
+                "in playlist \"p1\", and in \"p0\" on line 2",
+            ],
+        ),
+        case(
+            "study CSVs",
+            "mos: a score of 6, after a blank line",
+            ratings(&["a,p0,t0,s0,stimulus,4,1", "", "a,p0,t1,s1,stimulus,6,1"]),
+            &["mos", "r.csv", "-o", "mos.csv"],
+            3,
+            &["r.csv", "line 4", "not an integer 1..5"],
+        ),
+        case(
+            "study CSVs",
+            "playlists: a stimulus listed twice",
+            selection(&["s0,m0,2.5,3,1", "s1,m0,3.5,3,1", "s0,m0,2.5,3,1"]),
+            &["playlists", "sel.csv", "-o", "p.json"],
+            3,
+            &[
+                "sel.csv",
+                "line 4",
+                "stimulus \"s0\" again (first on line 2)",
+            ],
+        ),
+        case(
+            "study CSVs",
+            "playlists: a pseudo-MOS of 7",
+            selection(&["s0,m0,7,3,1"]),
+            &["playlists", "sel.csv", "-o", "p.json"],
+            3,
+            &["sel.csv", "line 2", "outside 1..5"],
+        ),
+        case(
+            "study CSVs",
+            "rd --list: a row twice",
+            {
+                let mut f = grid_files("g");
+                f.push((
+                    "list.csv".into(),
+                    b"series,file\na,g.obj\na,g.obj\n".to_vec(),
+                ));
+                f
+            },
+            &["rd", "g.obj", "--list", "list.csv", "-o", "rd"],
+            3,
+            &["list.csv", "line 3", "again (first on line 2)"],
+        ),
+    ]);
+    let video = |width: u32, fps: u32| json!({"width": width, "height": 48, "fps": fps, "seconds": 1.0, "bitrate_kbps": 500});
+    let manifest = (
+        "m.csv".to_string(),
+        b"stimulus,model,path\ns0,g,g.obj\n".to_vec(),
+    );
+    for (name, spec, says) in [
+        ("fps 0", video(64, 0), "video fps is 0"),
+        (
+            "width 100000",
+            video(100_000, 30),
+            "video size 100000 x 48 is outside 1..8192",
+        ),
+    ] {
+        let mut files = playlist_file(spec);
+        files.push(manifest.clone());
+        files.extend(grid_files("g"));
+        cases.push(case(
+            "videos",
+            &format!("videos: a playlist file's {name}"),
+            files,
+            &["videos", "p.json", "--manifest", "m.csv", "-o", "v"],
+            3,
+            &["p.json", says],
+        ));
+    }
+    cases.push(case(
+        "videos",
+        "videos: a missing manifest",
+        playlist_file(video(64, 30)),
+        &["videos", "p.json", "--manifest", "missing.csv", "-o", "v"],
+        3,
+        &["missing.csv", "no such file"],
+    ));
+    // The output guard, for every command that writes.
+    let guard = |name: &str, files: Files, list: &[&str], message: &[&str]| {
+        case("overwrite", name, files, list, 2, message)
+    };
+    cases.extend([
+        guard(
+            "select -o onto its scores",
+            select_files(|_| {}),
+            &[
+                "select",
+                "--manifest",
+                "m.csv",
+                "--scores",
+                "s.csv",
+                "-o",
+                "s.csv",
+            ],
+            &["s.csv", "input"],
+        ),
+        guard(
+            "select --plot onto its manifest",
+            select_files(|_| {}),
+            &with(&["--plot", "m.csv"]),
+            &["m.csv", "input"],
+        ),
+        guard(
+            "select -o and --plot onto one file",
+            select_files(|_| {}),
+            &with(&["--plot", "out.csv"]),
+            &["out.csv", "two outputs"],
+        ),
+        guard(
+            "playlists -o onto its selection",
+            selection(&["s0,m0,2.5,3,1"]),
+            &["playlists", "sel.csv", "-o", "sel.csv"],
+            &["sel.csv", "input"],
+        ),
+        guard(
+            "mos -o onto its ratings",
+            ratings(&["a,p0,t0,s0,stimulus,4,1"]),
+            &["mos", "r.csv", "-o", "r.csv"],
+            &["r.csv", "input"],
+        ),
+        guard(
+            "mos --report onto its ratings",
+            ratings(&["a,p0,t0,s0,stimulus,4,1"]),
+            &["mos", "r.csv", "-o", "mos.csv", "--report", "r.csv"],
+            &["r.csv", "input"],
+        ),
+        guard(
+            "mos -o onto its own report",
+            ratings(&["a,p0,t0,s0,stimulus,4,1"]),
+            &["mos", "r.csv", "-o", "mos.csv", "--report", "mos.csv"],
+            &["mos.csv", "two outputs"],
+        ),
+        guard(
+            "videos: a video onto a mesh it renders",
+            {
+                let mut f = playlist_file(video(64, 30));
+                f.push((
+                    "m.csv".into(),
+                    b"stimulus,model,path\ns0,g,g/s0.mp4\n".to_vec(),
+                ));
+                f.push(("g/s0.mp4".into(), grid_obj(1.0, "none.mtl").into_bytes()));
+                f
+            },
+            &["videos", "p.json", "--manifest", "m.csv", "-o", "."],
+            &["g/s0.mp4", "input"],
+        ),
+        guard(
+            "render -o and its sidecar onto one file",
+            grid_files("g"),
+            &[
+                "render", "g.obj", "-o", "g.json", "--width", "64", "--height", "48",
+            ],
+            &["g.json", "two outputs"],
+        ),
+    ]);
+    cases.extend([
+        case(
+            "options",
+            "select --n 0",
+            select_files(|_| {}),
+            &with(&["--n", "0"]),
+            2,
+            &["--n"],
+        ),
+        case(
+            "options",
+            "render --width 8193 (the renderer's limit)",
+            grid_files("g"),
+            &["render", "g.obj", "-o", "out.png", "--width", "8193"],
+            2,
+            &["--width", "8192"],
+        ),
+        case(
+            "untextured sources",
+            "dataset --format glb of a source of two materials: nothing written",
+            {
+                let mut f = grid_files("g");
+                let obj = String::from_utf8(f[0].1.clone()).unwrap();
+                // The last face in a second material.
+                let last = obj.trim_end().rfind('\n').unwrap();
+                let two = format!("{}\nusemtl other{}", &obj[..last], &obj[last..]);
+                f[0].1 = two.into_bytes();
+                f[1].1.extend(b"newmtl other\nKd 0.5 0.5 0.5\n");
+                f
+            },
+            &[
+                "dataset", "g.obj", "-o", "ds", "--lod", "1", "--qp", "8", "--qt", "8", "--ts",
+                "16", "--tq", "50", "--format", "glb",
+            ],
+            3,
+            &["source 'g'", "2 materials", "write it as OBJ"],
+        ),
+    ]);
+    cases.extend(merge_cases());
+    cases
+}
+
+/// A sharded dataset root as `tmqa dataset --shard i/2` leaves it (two models, plain grids
+/// of one stimulus per shard, with their split record), with `edit` applied to shard 1's
+/// manifest rows and then to its scores rows.
+fn merge_files(
+    edit_manifest: impl Fn(&mut Vec<String>),
+    edit_scores: impl Fn(&mut Vec<String>),
+) -> Files {
+    let header =
+        "stimulus,model,lod,qp,qt,ts,tq,faces,vertices,mesh_bytes,texture_bytes,total_bytes,path";
+    let row = |model: &str| {
+        format!("{model}_simpL1_qp8,{model},1,8,,,,2,4,100,0,100,{model}/distortions/untextured/{model}_simpL1_qp8.obj")
+    };
+    let scores_header = "stimulus,model,score,view_scores,patches,mos,metric";
+    let score = |model: &str| format!("{model}_simpL1_qp8,{model},0.1,0.1,5,4.5,m 1");
+    let source = |name: &str, faces: usize| json!({"name": name, "faces": faces, "hash": "0", "textured": false});
+    let split = json!({"shards": 2, "sources": [source("a", 2), source("b", 2)],
+        "lods": [1], "qps": [8], "qts": [8], "sizes": [16], "qualities": [50]});
+    let mut files: Files = vec![(
+        ".tmqa/shards.json".into(),
+        serde_json::to_vec(&split).unwrap(),
+    )];
+    let mut manifest1 = vec![row("b")];
+    let mut scores1 = vec![score("b")];
+    edit_manifest(&mut manifest1);
+    edit_scores(&mut scores1);
+    for (i, model, rows, scores) in [
+        (0, "a", vec![row("a")], vec![score("a")]),
+        (1, "b", manifest1, scores1),
+    ] {
+        files.push((
+            format!("manifest_shard{i}of2.csv"),
+            format!("{header}\n{}\n", rows.join("\n")).into_bytes(),
+        ));
+        files.push((
+            format!("manifest_shard{i}of2_scores.csv"),
+            format!("{scores_header}\n{}\n", scores.join("\n")).into_bytes(),
+        ));
+        let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n";
+        files.push((
+            format!("{model}/distortions/untextured/{model}_simpL1_qp8.obj"),
+            obj.as_bytes().to_vec(),
+        ));
+    }
+    files
+}
+
+fn merge_cases() -> Vec<Case> {
+    let case = |name: &str, files: Files, message: &[&str]| Case {
+        class: "merge",
+        name: name.into(),
+        files,
+        args: args(&["merge", "."]),
+        code: 3,
+        message: strings(message),
+        outputs: vec![],
+    };
+    let none = |_: &mut Vec<String>| {};
+    vec![
+        case(
+            "a shard manifest's row cut short",
+            merge_files(|rows| rows[0].truncate(30), none),
+            &["manifest_shard1of2.csv", "line 2", "fields, the header 13"],
+        ),
+        case(
+            "a stimulus outside the recorded grid",
+            merge_files(
+                |rows| rows[0] = rows[0].replacen("b_simpL1", "b_simpL9", 1),
+                none,
+            ),
+            &[
+                "manifest_shard1of2.csv",
+                "line 2",
+                "not in the grid the shards were made from",
+            ],
+        ),
+        case(
+            "a stimulus of an unknown model",
+            merge_files(|rows| rows[0] = rows[0].replacen(",b,", ",zz,", 1), none),
+            &[
+                "manifest_shard1of2.csv",
+                "line 2",
+                "model \"zz\", but the split records it of \"b\"",
+            ],
+        ),
+        case(
+            "a count that is not a number",
+            merge_files(
+                |rows| rows[0] = rows[0].replacen(",2,4,", ",two,4,", 1),
+                none,
+            ),
+            &["manifest_shard1of2.csv", "line 2", "`faces` is \"two\""],
+        ),
+        case(
+            "a stimulus whose file is not there",
+            merge_files(
+                |rows| rows[0] = rows[0].replace("untextured/", "gone/"),
+                none,
+            ),
+            &[
+                "manifest_shard1of2.csv",
+                "line 2",
+                "`path`",
+                "is not a file",
+            ],
+        ),
+        case(
+            "a NaN score",
+            merge_files(none, |rows| rows[0] = rows[0].replacen(",0.1,", ",NaN,", 1)),
+            &[
+                "manifest_shard1of2_scores.csv",
+                "line 2",
+                "`score` is \"NaN\", not a number",
+            ],
+        ),
+        case(
+            "a score of another model",
+            merge_files(none, |rows| rows[0] = rows[0].replacen(",b,", ",a,", 1)),
+            &[
+                "manifest_shard1of2_scores.csv",
+                "line 2",
+                "has model \"a\", the manifest \"b\"",
+            ],
+        ),
+        case(
+            "a MOS of 99 in a score shard",
+            merge_files(none, |rows| rows[0] = rows[0].replacen(",4.5,", ",99,", 1)),
+            &["manifest_shard1of2_scores.csv", "line 2", "`mos` is 99"],
+        ),
+    ]
+}
+
+// ---------------------------------------------------------------------------------------
 // The runner.
 
 fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
@@ -1299,6 +1868,7 @@ fn every_bad_input_gets_a_clear_error_and_leaves_everything_as_it_was() {
         overwrite_cases(),
         option_cases(),
         other_file_cases(),
+        study_cases(),
     ]
     .into_iter()
     .flatten()
@@ -1334,4 +1904,234 @@ fn every_bad_input_gets_a_clear_error_and_leaves_everything_as_it_was() {
         corpus.len(),
         failures.join("\n")
     );
+}
+
+/// `-o` onto a symbolic link is refused before any work (the atomic rename would replace the
+/// link, not write through it), and the link and its target are kept.
+#[cfg(unix)]
+#[test]
+fn an_output_onto_a_symbolic_link_is_refused_before_any_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (name, bytes) in grid_files("g") {
+        std::fs::write(tmp.path().join(name), bytes).unwrap();
+    }
+    std::fs::write(tmp.path().join("target.png"), b"kept").unwrap();
+    std::os::unix::fs::symlink("target.png", tmp.path().join("link.png")).unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_tmqa"))
+        .args([
+            "render", "g.obj", "-o", "link.png", "--width", "64", "--height", "48",
+        ])
+        .current_dir(tmp.path())
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("link.png: is a symbolic link"), "{stderr}");
+    assert!(std::fs::symlink_metadata(tmp.path().join("link.png"))
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(
+        std::fs::read(tmp.path().join("target.png")).unwrap(),
+        b"kept"
+    );
+    assert!(!tmp.path().join("link.json").exists());
+}
+
+/// A small deterministic generator (SplitMix64) for the mutations.
+struct Mutator(u64);
+
+impl Mutator {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+
+    /// One edit of a CSV text: a field replaced by a hostile token, a line repeated, removed
+    /// or cut, a byte dropped, or the file cut short.
+    fn mutate(&mut self, text: &str) -> String {
+        const TOKENS: [&str; 12] = [
+            "NaN", "inf", "-inf", "-1", "", "\"", "99", "1e309", "x", "0", ",", "\u{0}",
+        ];
+        let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+        let line = self.below(lines.len());
+        match self.below(6) {
+            0 | 1 => {
+                let mut fields: Vec<String> = lines[line].split(',').map(str::to_owned).collect();
+                let k = self.below(fields.len());
+                fields[k] = TOKENS[self.below(TOKENS.len())].to_owned();
+                lines[line] = fields.join(",");
+            }
+            2 => {
+                let copy = lines[line].clone();
+                lines.insert(self.below(lines.len() + 1), copy);
+            }
+            3 => {
+                lines.remove(line);
+            }
+            4 => {
+                let cut = self.below(lines[line].len() + 1);
+                lines[line] = lines[line].chars().take(cut).collect();
+            }
+            _ => return text.chars().take(self.below(text.len() + 1)).collect(),
+        }
+        lines.join("\n") + "\n"
+    }
+}
+
+/// The study's CSV readers and merge on mutated seed files: each run must exit 0 (the
+/// mutation left a valid file), 2 or 3 with a message naming a file, never panic or hang,
+/// never change an input, and leave no output when it fails.
+#[test]
+fn mutated_study_and_shard_files_load_or_fail_with_an_error_naming_a_file() {
+    let select = select_files(|_| {});
+    let seeds: Vec<(&str, Files, &str, Vec<&str>)> = vec![
+        (
+            "select",
+            select.clone(),
+            "s.csv",
+            vec![
+                "select",
+                "--manifest",
+                "m.csv",
+                "--scores",
+                "s.csv",
+                "-o",
+                "out.csv",
+                "--n",
+                "4",
+            ],
+        ),
+        (
+            "select --calibrate",
+            {
+                let mut f = select.clone();
+                f.push(rated_file(|k| format!("{}", 1 + k % 5)));
+                f
+            },
+            "rated.csv",
+            vec![
+                "select",
+                "--manifest",
+                "m.csv",
+                "--scores",
+                "s.csv",
+                "-o",
+                "out.csv",
+                "--calibrate",
+                "rated.csv",
+                "--n",
+                "4",
+            ],
+        ),
+        (
+            "mos",
+            ratings(&[
+                "a,p0,t0,s0,stimulus,4,1",
+                "a,p0,t1,s1,gu_poor,1,1",
+                "b,p0,t0,s0,stimulus,3,1",
+                "b,p0,t1,s1,gu_poor,2,1",
+            ]),
+            "r.csv",
+            vec!["mos", "r.csv", "-o", "mos.csv"],
+        ),
+        (
+            "playlists",
+            selection(&["s0,m0,2.5,3,1", "s1,m1,3.5,3,0", "s2,m0,4.5,2,1"]),
+            "sel.csv",
+            vec!["playlists", "sel.csv", "-o", "p.json"],
+        ),
+        (
+            "merge (grid shard)",
+            merge_files(|_| {}, |_| {}),
+            "manifest_shard1of2.csv",
+            vec!["merge", "."],
+        ),
+        (
+            "merge (score shard)",
+            merge_files(|_| {}, |_| {}),
+            "manifest_shard1of2_scores.csv",
+            vec!["merge", "."],
+        ),
+    ];
+    let mut mutator = Mutator(25);
+    let mut failures = Vec::new();
+    let mut runs = 0;
+    for (what, files, target, command) in &seeds {
+        for round in 0..12 {
+            let mut files = files.clone();
+            let slot = files.iter_mut().find(|(n, _)| n == target).unwrap();
+            slot.1 = mutator
+                .mutate(&String::from_utf8_lossy(&slot.1))
+                .into_bytes();
+            let mutated = String::from_utf8_lossy(&slot.1).into_owned();
+            runs += 1;
+            if let Err(e) = run_fuzz_case(&files, command) {
+                failures.push(format!("{what} #{round} ({target}: {mutated:?}): {e}"));
+            }
+        }
+    }
+    println!("study and shard fuzzing: {runs} mutated runs");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Runs a mutated case: any of exit 0, 2 or 3; on failure a message naming a file and no
+/// new file; never a changed input.
+fn run_fuzz_case(files: &Files, command: &[&str]) -> Result<(), String> {
+    let tmp = tempfile::tempdir().unwrap();
+    for (name, bytes) in files {
+        let path = tmp.path().join(name);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(&path, bytes).unwrap();
+    }
+    let before = snapshot(tmp.path());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tmqa"))
+        .args(command)
+        .current_dir(tmp.path())
+        .env("NODEVICE_SELECT", "1")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if start.elapsed() > HANG_LIMIT {
+            child.kill().unwrap();
+            return Err("a hang".into());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let stderr = String::from_utf8_lossy(&child.wait_with_output().unwrap().stderr).into_owned();
+    let code = status.code().unwrap_or(-1);
+    if stderr.contains("panicked") || ![0, 2, 3].contains(&code) {
+        return Err(format!("exit {code}: {stderr}"));
+    }
+    let after = snapshot(tmp.path());
+    if before.iter().any(|(p, b)| after.get(p) != Some(b)) {
+        return Err("an input was changed".into());
+    }
+    if code != 0 {
+        let named = files
+            .iter()
+            .any(|(n, _)| stderr.contains(Path::new(n).file_name().unwrap().to_str().unwrap()));
+        if !named {
+            return Err(format!("the message names no input file: {stderr}"));
+        }
+        let lock = |p: &Path| p.components().any(|c| c.as_os_str() == ".tmqa");
+        if let Some(new) = after.keys().find(|p| !before.contains_key(*p) && !lock(p)) {
+            return Err(format!("failed (exit {code}) but left {}", new.display()));
+        }
+    }
+    Ok(())
 }

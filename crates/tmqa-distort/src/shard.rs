@@ -411,14 +411,18 @@ pub fn merge_rows<'a>(
         .filter(|s| !from_shards.contains_key(s) && !existing_stimuli.contains(s))
         .collect();
     if let Some(first) = missing.first() {
-        let shard = shard_of(first).map_or_else(|| "no shard".to_owned(), |s| format!("shard {s}"));
+        let home = shard_of(first);
+        let shard = home.map_or_else(|| "no shard".to_owned(), |s| format!("shard {s}"));
+        let file = home
+            .and_then(|s| files.iter().find(|f| f.shard == s))
+            .map_or_else(String::new, |f| format!(" in {}", f.path.display()));
         let more = if missing.len() > 1 {
             format!(" ({} stimuli are missing in all)", missing.len())
         } else {
             String::new()
         };
         return Err(DistortError::Conflict(format!(
-            "stimulus {first} is missing: {shard} has no row for it{more}"
+            "stimulus {first} is missing: {shard} has no row for it{file}{more}"
         )));
     }
     let mut merged = existing.clone();
@@ -531,7 +535,10 @@ mod tests {
         .unwrap_err();
         assert_eq!(
             missing.to_string(),
-            "stimulus d is missing: shard 1/2 has no row for it"
+            format!(
+                "stimulus d is missing: shard 1/2 has no row for it in {}",
+                dir.path().join("m_shard1of2.csv").display()
+            )
         );
         // Nothing in a shard file is trusted: a malformed row, a stimulus outside the
         // grid, a row the caller's check refuses are errors naming the file and line.

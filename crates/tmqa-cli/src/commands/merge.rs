@@ -7,6 +7,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
 use serde_json::json;
 use tmqa_distort::dataset::merge_manifests;
 use tmqa_distort::shard::shard_files;
@@ -41,12 +42,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .into_iter()
         .flatten()
         .collect();
-    let manifests = merge_manifests(&args.root).map_err(distort_error)?;
     let manifest = args.root.join(tmqa_conditions::dataset::STIMULI_TABLE);
-    let scores = if manifest.is_file() {
-        merge_scores(&manifest)?
-    } else {
-        None
+    // The scores merge reads the merged manifest; if it then refuses a score shard, the
+    // manifest is put back as it was, so that a failed merge leaves nothing changed.
+    let before = std::fs::read(&manifest).ok();
+    let manifests = merge_manifests(&args.root).map_err(distort_error)?;
+    let scores = match manifest
+        .is_file()
+        .then(|| merge_scores(&manifest))
+        .transpose()
+    {
+        Ok(scores) => scores.flatten(),
+        Err(e) => {
+            if manifests.is_some() {
+                match &before {
+                    Some(bytes) => tmqa_mesh::atomic_write_bytes(&manifest, bytes)?,
+                    None => std::fs::remove_file(&manifest)
+                        .with_context(|| format!("removing {}", manifest.display()))?,
+                }
+            }
+            return Err(e.into());
+        }
     };
     if manifests.is_none() && scores.is_none() && sub_scores.is_empty() && !manifest.is_file() {
         return Err(anyhow::anyhow!("{}: no shard outputs to merge (manifest_shard<i>of<n>.csv, manifest_shard<i>of<n>_scores.csv)", args.root.display()).context(BadInput));

@@ -105,6 +105,19 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
                     extensions::base_colour_mapping(primitive.material()).map_err(parse)?;
                 let corners = read_primitive(&gltf, &primitive, &views, &mapping, quantized)
                     .map_err(parse)?;
+                // A texture without its coordinates would be drawn as one texel's colour.
+                let textured = primitive
+                    .material()
+                    .pbr_metallic_roughness()
+                    .base_color_texture()
+                    .is_some();
+                if textured && corners.uvs.is_none() {
+                    return Err(parse(format!(
+                        "a primitive of mesh {} has no TEXCOORD_{}, which its material's base colour texture reads",
+                        mesh.index(),
+                        mapping.set
+                    )));
+                }
                 builder.add(corners, &world, primitive.material().index());
             }
         }
