@@ -437,6 +437,14 @@ fn mtl_and_texture_cases() -> Vec<Case> {
     };
     let mtl_cases: Vec<(&str, Files, Vec<&str>)> = vec![
         (
+            "map_Kd with options and no file name",
+            files(
+                b"newmtl tex\nKd 1 1 1\nmap_Kd -s 1 1 1\n",
+                ("tex.png", texture_png(16, 16)),
+            ),
+            vec!["bad.mtl", "material 'tex'", "has options and no file name"],
+        ),
+        (
             "missing MTL",
             vec![("bad.obj".into(), obj.clone())],
             vec!["bad.mtl"],

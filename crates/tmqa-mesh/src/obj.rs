@@ -558,6 +558,13 @@ fn load_materials(
         .map(|(m, mtl)| {
             let dir = mtl.parent().unwrap_or(Path::new(""));
             let mut material = Material::flat(m.name.clone(), m.diffuse.unwrap_or(DEFAULT_DIFFUSE));
+            if let Some(spec) = m.diffuse_texture.as_deref().filter(|t| !t.trim().is_empty() && texture_file_name(t).is_empty()) {
+                return Err(MeshError::Parse {
+                    path: mtl.into(),
+                    line: None,
+                    message: format!("material '{}': map_Kd `{}` has options and no file name", m.name, spec.trim()),
+                });
+            }
             if let Some(name) = m.diffuse_texture.as_deref().map(texture_file_name).filter(|n| !n.is_empty()) {
                 let texture_path = dir.join(name);
                 match load_texture(&texture_path) {
@@ -600,8 +607,10 @@ fn texture_file_name(spec: &str) -> &str {
             rest = split_word(rest).1;
         }
         for _ in 0..optional {
+            // A number is an option's value even at the end: `-s 1 1 1` names no file (an
+            // error), not a texture called `1`.
             let (value, after) = split_word(rest);
-            if value.parse::<f32>().is_err() || after.is_empty() {
+            if value.parse::<f32>().is_err() {
                 break;
             }
             rest = after;
