@@ -353,6 +353,11 @@ fn obj_cases() -> Vec<Case> {
                 .join("\n"),
             vec!["bad.obj", "texture coordinates"],
         ),
+        (
+            "textured material with some faces without vt",
+            grid.clone() + "f 1 2 3\n",
+            vec!["bad.obj:", "mix vertices with texture coordinates"],
+        ),
         ("not UTF-8", format!("{grid}# \u{0}"), vec!["bad.obj"]),
         (
             "all vertices at one point",

@@ -646,11 +646,9 @@ fn a_killed_scoring_run_and_a_rerun_give_the_uninterrupted_output() {
     let tmp = tempfile::tempdir().unwrap();
     let spec = source_spec(tmp.path(), "rock", 32);
     let data = tmp.path().join("data");
-    // 12 stimuli: the results file is first saved a few stimuli in
-    let grid = [
-        "--lod", "1,10", "--qp", "7,9,11", "--qt", "10", "--ts", "16,8", "--tq", "90",
-    ];
-    ok(tmqa(&dataset_args(&[&spec], &data, &grid)));
+    // 48 stimuli: the results file is first saved a few seconds in (every 2 s), so the run
+    // must last longer than that for a kill to land midway
+    ok(tmqa(&dataset_args(&[&spec], &data, &LONG_GRID)));
     let manifest = data.join("manifest.csv");
     let score_into = |renders: &Path, results: &str| {
         let copy = data.join(format!("{results}.csv"));
@@ -669,6 +667,8 @@ fn a_killed_scoring_run_and_a_rerun_give_the_uninterrupted_output() {
         .wait_with_output()
         .unwrap());
     let expected_scores = read(&data.join("uninterrupted_scores.csv"));
+    let total = lines(&data.join("uninterrupted_scores.csv")).len() - 1;
+    assert_eq!(total, 48);
     let expected_renders = tree(&reference);
     for (signal, name) in [("-KILL", "killed"), ("-INT", "interrupted")] {
         let renders = tmp.path().join(format!("renders_{name}"));
@@ -676,7 +676,7 @@ fn a_killed_scoring_run_and_a_rerun_give_the_uninterrupted_output() {
         let results = data.join(format!("{name}_scores.csv"));
         interrupt_when(score_into(&renders, name), || results.exists(), signal);
         let saved = lines(&results).len() - 1;
-        assert!(saved < 12, "{signal} came too late to test anything");
+        assert!(saved < total, "{signal} came too late to test anything");
         let rerun = ok(tmqa(&score_args(
             &data.join(format!("{name}.csv")),
             &["--save-renders", renders.to_str().unwrap()],
@@ -684,7 +684,7 @@ fn a_killed_scoring_run_and_a_rerun_give_the_uninterrupted_output() {
         assert!(
             text(&rerun.stdout).contains(&format!(
                 "scored {} stimuli ({saved} already done)",
-                12 - saved
+                total - saved
             )),
             "{}",
             text(&rerun.stdout)

@@ -38,18 +38,18 @@ pub fn load_obj(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     // The strict pass over the lines and tobj's parse read the same text and are independent,
     // so they run on two threads (a fifth of a large scan's load, bench/speed/results.md);
     // the pass's error still comes first, as when it ran before the parse.
-    let (usemtl, (loaded, libraries)) = std::thread::scope(|scope| {
+    let (scan, (loaded, libraries)) = std::thread::scope(|scope| {
         let scan = scope.spawn(|| scan_lines(path, &text));
         let parsed = parse_with_libraries(path, &text);
         (scan.join().expect("the line scan does not panic"), parsed)
     });
-    let usemtl = usemtl?;
+    let scan = scan?;
     let (loaded, libraries) = (loaded, libraries?);
     let (models, materials) = loaded.map_err(|e| obj_error(path, &text, e))?;
     let materials = materials.unwrap_or_default();
     let mut mesh = assemble(path, &models)?;
     mesh.materials = load_materials(&libraries, &materials, options)?;
-    check_materials_in_use(path, &libraries, &materials, &models, &usemtl)?;
+    check_materials_in_use(path, &libraries, &materials, &models, &scan)?;
     let default_material = mesh.materials.len() as u32;
     let mut needs_default = false;
     for t in &mut mesh.triangles {
@@ -232,10 +232,10 @@ fn read_mtl_text(path: &Path) -> Result<String, MeshError> {
 /// in the middle of a face, or a mangled one, is an error instead of a face silently dropped.
 /// Vertex colours (`v x y z r g b`) are checked here too: tobj stores the colours it finds in
 /// a list of their own, so one vertex without a colour, or with a colour that is not a number,
-/// would shift every later colour onto the wrong vertex. Returns each `usemtl`'s material
-/// name and line.
-fn scan_lines(path: &Path, text: &str) -> Result<Vec<(String, usize)>, MeshError> {
+/// would shift every later colour onto the wrong vertex.
+fn scan_lines(path: &Path, text: &str) -> Result<LineScan, MeshError> {
     let mut usemtl = Vec::new();
+    let mut uv_faces: HashMap<String, UvFaces> = HashMap::new();
     // The first vertex line with a colour and the first without one.
     let (mut coloured, mut uncoloured) = (None, None);
     for (n, line) in text.lines().enumerate() {
@@ -298,6 +298,12 @@ fn scan_lines(path: &Path, text: &str) -> Result<Vec<(String, usize)>, MeshError
                     (parts.next().is_none() && complete).then_some(present)
                 };
                 let first = form(corners[0]);
+                let material = usemtl.last().map_or("", |(name, _): &(String, usize)| name);
+                let lines = uv_faces.entry(material.to_string()).or_default();
+                match first {
+                    Some([_, true, _]) => lines.with.get_or_insert(n + 1),
+                    _ => lines.without.get_or_insert(n + 1),
+                };
                 for corner in &corners {
                     let this = form(corner).ok_or_else(|| bad(format!("bad face line: vertex '{corner}' is not of the form v, v/vt, v//vn or v/vt/vn")))?;
                     if Some(this) != first {
@@ -315,20 +321,54 @@ fn scan_lines(path: &Path, text: &str) -> Result<Vec<(String, usize)>, MeshError
             _ => {}
         }
     }
-    Ok(usemtl)
+    Ok(LineScan { usemtl, uv_faces })
+}
+
+/// What [`scan_lines`] found out about the file's materials.
+struct LineScan {
+    /// Each `usemtl`'s material name and line.
+    usemtl: Vec<(String, usize)>,
+    /// Per material name (empty before the first `usemtl`): where its faces with and without
+    /// texture coordinates first appear.
+    uv_faces: HashMap<String, UvFaces>,
+}
+
+/// The first face line with texture coordinates (`v/vt`, `v/vt/vn`) and the first without.
+#[derive(Default)]
+struct UvFaces {
+    with: Option<usize>,
+    without: Option<usize>,
 }
 
 /// Fails on material use that would render wrongly without a word: a `usemtl` naming a
 /// material no library defines (its faces would be grey), and faces of a textured material
-/// that have no texture coordinates (they would show one texel's colour).
+/// that have no texture coordinates, all of them or some (they would show one texel's colour).
 fn check_materials_in_use(
     path: &Path,
     libraries: &[(PathBuf, usize)],
     materials: &[tobj::Material],
     models: &[tobj::Model],
-    usemtl: &[(String, usize)],
+    scan: &LineScan,
 ) -> Result<(), MeshError> {
-    for (name, line) in usemtl {
+    for material in materials {
+        let textured = material
+            .diffuse_texture
+            .as_deref()
+            .is_some_and(|t| !texture_file_name(t).is_empty());
+        let lines = scan.uv_faces.get(&material.name);
+        if let Some(UvFaces {
+            with: Some(with),
+            without: Some(without),
+        }) = lines.filter(|_| textured)
+        {
+            return Err(MeshError::Parse {
+                path: path.into(),
+                line: Some(*without),
+                message: format!("faces of material '{}' mix vertices with texture coordinates (line {with}) and without (this line), but the material has a texture: the faces without would show one texel's colour; give every face of a textured material v/vt indices", material.name),
+            });
+        }
+    }
+    for (name, line) in &scan.usemtl {
         if materials.iter().any(|m| &m.name == name) {
             continue;
         }
