@@ -576,6 +576,22 @@ fn renders_go_only_into_a_folder_of_renders() {
 }
 
 /// Waits until `midway()` holds or the child ends, then sends `signal`.
+/// `command` started with SIGINT at its default action. A shell that runs the tests as a
+/// background job (`bash scripts/test &`) starts them with SIGINT ignored, and an ignored signal
+/// stays ignored across exec, so the `-INT` runs would never be interrupted.
+fn spawn_interruptible(command: &mut Command) -> Child {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: the closure runs in the forked child before exec and only calls signal(2),
+    // which is async-signal-safe.
+    unsafe {
+        command.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    command.spawn().unwrap()
+}
+
 fn interrupt_when(mut child: Child, midway: impl Fn() -> bool, signal: &str) {
     let start = Instant::now();
     while !midway()
@@ -607,10 +623,9 @@ fn a_killed_dataset_run_and_a_rerun_give_the_uninterrupted_output() {
     let tmp = tempfile::tempdir().unwrap();
     let spec = source_spec(tmp.path(), "rock", 64);
     let run_into = |root: &Path| {
-        unsharded(&dataset_args(&[&spec], root, &LONG_GRID), &[])
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap()
+        spawn_interruptible(
+            unsharded(&dataset_args(&[&spec], root, &LONG_GRID), &[]).stderr(Stdio::null()),
+        )
     };
     let reference = tmp.path().join("uninterrupted");
     ok(run_into(&reference).wait_with_output().unwrap());
@@ -653,14 +668,14 @@ fn a_killed_scoring_run_and_a_rerun_give_the_uninterrupted_output() {
     let score_into = |renders: &Path, results: &str| {
         let copy = data.join(format!("{results}.csv"));
         std::fs::copy(&manifest, &copy).unwrap();
-        unsharded(
-            &score_args(&copy, &["--save-renders", renders.to_str().unwrap()]),
-            &[],
+        spawn_interruptible(
+            unsharded(
+                &score_args(&copy, &["--save-renders", renders.to_str().unwrap()]),
+                &[],
+            )
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
         )
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap()
     };
     let reference = tmp.path().join("renders_uninterrupted");
     ok(score_into(&reference, "uninterrupted")
