@@ -376,6 +376,9 @@ fn two_hundred_participants_complete_beside_two_thousand_half_open_connections()
         std::thread::sleep(Duration::from_millis(100));
     }
     let held = open();
+    // Every one of them has been accepted by now, so each header timeout runs from here at
+    // the latest (the 2,000 connects alone can take seconds on a busy machine).
+    let all_held = std::time::Instant::now();
     println!(
         "slow clients: {slow} opened in {:.2} s, {held} connections open on the server",
         opening.elapsed().as_secs_f64()
@@ -457,8 +460,8 @@ fn two_hundred_participants_complete_beside_two_thousand_half_open_connections()
     }
 
     // Wait until the 10 s header timeout has closed each half-open connection (which was
-    // opened again).
-    if let Some(wait) = Duration::from_millis(11_000).checked_sub(opening.elapsed()) {
+    // opened again), with 2 s for the watcher's rounds over the 2,000.
+    if let Some(wait) = Duration::from_millis(12_000).checked_sub(all_held.elapsed()) {
         std::thread::sleep(wait);
     }
     // SIGTERM with the slow connections still held: the server is gone within its 1 s grace
