@@ -647,7 +647,14 @@ impl std::hash::Hasher for WeldHasher {
         self.add(n as u64);
     }
     fn finish(&self) -> u64 {
-        self.0
+        // The multiply moves input bits only upwards, so without this fold the low bits (the
+        // table's bucket) of a UV key came from its u alone: a `--qt 8` stimulus has 256 of
+        // those, and its 100k-face OBJ took 0.3 s of probing. SplitMix64's finalizer sends
+        // every bit into every bit.
+        let mut h = self.0;
+        h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        h ^ (h >> 31)
     }
 }
 
@@ -935,4 +942,30 @@ pub fn write_obj(
         Ok(())
     })?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use std::hash::BuildHasher;
+
+    use super::WeldMap;
+
+    /// A hash table picks a key's bucket by the hash's low bits, and a multiply moves bits
+    /// only upwards: without a final fold, a UV key's low bits came from its u coordinate
+    /// alone, and `tmqa distort --qt 8` leaves 256 of those, so a 100k-face stimulus's UVs
+    /// shared a few hundred buckets (0.3 s of probing). 4,096 UVs of an 8-bit grid must fall
+    /// into about as many buckets as random hashes would (4,096 (1 - 1/e) = 2,589 expected).
+    #[test]
+    fn quantized_uvs_spread_over_the_buckets() {
+        let hasher = WeldMap::<[u32; 2]>::default().hasher().clone();
+        let level = |k: u32| (k as f32 / 255.0).to_bits();
+        let buckets: std::collections::HashSet<u64> = (0..4096u32)
+            .map(|k| hasher.hash_one([level(k % 64 * 4), level(k / 64 * 4)]) & 0xfff)
+            .collect();
+        assert!(
+            buckets.len() > 2400,
+            "4,096 quantized UVs fell into {} of 4,096 buckets",
+            buckets.len()
+        );
+    }
 }
