@@ -763,8 +763,8 @@ fn shared_models_reach_their_levels_without_degenerate_faces() {
     assert!(ran > 0, "the shared models directory holds no OBJ model");
 }
 
-/// Runs in debug builds too (`cargo test -p tmqa-distort --test simplify coloured`), where the
-/// decimator checks its invariants after every collapse and at every level.
+/// Also run with the decimator's invariants checked after every collapse and at every level
+/// (`TMQA_DECIMATOR_INVARIANTS=1 cargo test --release -p tmqa-distort --test simplify coloured`).
 #[test]
 fn coloured_levels_keep_the_colours_interpolated_and_the_untouched_ones_exact() {
     let source = procedural::coloured_pebble(64, 32);
@@ -812,9 +812,9 @@ fn coloured_levels_keep_the_colours_interpolated_and_the_untouched_ones_exact() 
     }
 }
 
-/// The debug-build invariant checks on meshes with seams, borders and two materials (only in
-/// debug builds: what it checks are the decimator's own assertions).
-#[cfg(debug_assertions)]
+/// The decimator's invariant checks on meshes with seams, borders and two materials. They
+/// run in a debug build or with `TMQA_DECIMATOR_INVARIANTS=1` (scripts/test's second run of
+/// this file); without them only the levels are checked.
 #[test]
 fn decimating_seams_borders_and_materials_keeps_every_invariant() {
     for mesh in [
@@ -823,6 +823,14 @@ fn decimating_seams_borders_and_materials_keeps_every_invariant() {
         bumpy_sphere(64, 32),
     ] {
         assert!(mesh.triangles.len() > 3000);
+        println!(
+            "decimator invariants {}",
+            if tmqa_distort::simplify::invariants_checked() {
+                "checked after every collapse"
+            } else {
+                "not checked in this run (TMQA_DECIMATOR_INVARIANTS unset): levels only"
+            }
+        );
         let levels = simplify_progressive(&mesh, &lod_face_targets(mesh.triangles.len()));
         assert_eq!(levels.len(), 10);
         assert!(levels.iter().all(|l| l.colors.is_empty()));

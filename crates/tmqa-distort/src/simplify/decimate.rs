@@ -10,8 +10,8 @@ use tmqa_mesh::{Mesh, Triangle};
 
 use super::quadric::{ColourQuadric, Quadric3, Quadric5};
 
-#[cfg(debug_assertions)]
 mod invariants;
+pub(super) use invariants::checked as invariants_checked;
 
 /// Multiplier on the UV scale that makes one UV unit worth its length on the surface.
 const UV_WEIGHT: f64 = 1.0;
@@ -210,8 +210,9 @@ impl<'t> Levels<'t> {
     /// Snapshots every level whose target the face count has reached.
     fn take_due(&mut self, decimator: &Decimator) {
         while !self.done() && decimator.face_count <= self.targets[self.order[self.next]] {
-            #[cfg(debug_assertions)]
-            decimator.check_invariants();
+            if invariants::checked() {
+                decimator.check_invariants();
+            }
             self.meshes[self.order[self.next]] = Some(decimator.snapshot());
             self.next += 1;
         }
@@ -220,8 +221,9 @@ impl<'t> Levels<'t> {
     /// Gives the remaining levels the current mesh (no valid collapse was left).
     fn finish(mut self, decimator: &Decimator) -> Vec<Mesh> {
         if !self.done() {
-            #[cfg(debug_assertions)]
-            decimator.check_invariants();
+            if invariants::checked() {
+                decimator.check_invariants();
+            }
             let last = decimator.snapshot();
             for &i in &self.order[self.next..] {
                 self.meshes[i] = Some(last.clone());
@@ -1093,8 +1095,7 @@ impl<'m> Decimator<'m> {
 
     /// Performs the collapse that `s` describes; returns the surviving vertex.
     fn execute(&mut self, a: u32, b: u32, plan: Plan, s: &Scratch) -> u32 {
-        #[cfg(debug_assertions)]
-        let before = self.before_collapse(a, b, s);
+        let before = invariants::checked().then(|| self.before_collapse(a, b, s));
         let survivor = plan.locked.unwrap_or(a.min(b));
         let removed = if survivor == a { b } else { a };
         let (sv, rv) = (survivor as usize, removed as usize);
@@ -1155,8 +1156,9 @@ impl<'m> Decimator<'m> {
         self.kind[rv] = Kind::Removed;
         self.on_border[sv] |= self.on_border[rv];
         self.version[sv] += 1;
-        #[cfg(debug_assertions)]
-        self.check_collapse(&before, survivor, &plan);
+        if let Some(before) = before {
+            self.check_collapse(&before, survivor, &plan);
+        }
         survivor
     }
 

@@ -111,6 +111,13 @@ pub fn simplify_progressive(mesh: &Mesh, targets: &[usize]) -> Vec<Mesh> {
     decimate::Decimator::new(mesh).run(targets)
 }
 
+/// Whether this process's decimator checks its own invariants after every collapse and at
+/// every level (panicking on a broken one): in a debug build, or with
+/// `TMQA_DECIMATOR_INVARIANTS=1` in the environment. They never change a result, only the time.
+pub fn invariants_checked() -> bool {
+    decimate::invariants_checked()
+}
+
 /// Simplifies `mesh` to `target` faces (see [`simplify_progressive`]).
 pub fn simplify(mesh: &Mesh, target: usize) -> Mesh {
     simplify_progressive(mesh, &[target])

@@ -1,14 +1,26 @@
-//! Debug-build checks of the decimator's own invariants, as meshoptimizer's simplifier
+//! Checks of the decimator's own invariants, as meshoptimizer's simplifier
 //! asserts its own: after every collapse, the faces around the merged vertex turned no more
 //! than [`MIN_NORMAL_COS`] allows and kept their UV orientation, the collapse kept the surface
 //! manifold where the link condition promised it, and the merged vertex's wedges and colour
 //! are consistent; at every snapshot, the whole working mesh (live faces, adjacency, wedges,
-//! colours, no duplicated faces). Compiled only with `debug_assertions`: they cost a pass
-//! over the ring per collapse and over the mesh per level.
+//! colours, no duplicated faces). They cost a pass over the ring per collapse and over the
+//! mesh per level, so they run only in a debug build or when `TMQA_DECIMATOR_INVARIANTS=1`
+//! (scripts/test sets it for a release run of the simplifier's tests: a debug build of the
+//! crate and its dependencies would cost CI five minutes of compiling for 15 s of tests).
 
 use std::collections::HashMap;
+use std::sync::OnceLock;
 
 use super::{Decimator, FaceShape, Kind, Plan, Scratch, MIN_NORMAL_COS};
+
+/// Whether the decimator checks its invariants: in a debug build, or when the environment
+/// says `TMQA_DECIMATOR_INVARIANTS=1` (read once).
+pub(crate) fn checked() -> bool {
+    static REQUESTED: OnceLock<bool> = OnceLock::new();
+    cfg!(debug_assertions)
+        || *REQUESTED
+            .get_or_init(|| std::env::var_os("TMQA_DECIMATOR_INVARIANTS").is_some_and(|v| v == "1"))
+}
 
 /// What a collapse is checked against, taken before it is performed.
 pub(super) struct Before {
