@@ -270,6 +270,26 @@ impl Renderer {
         Ok((drop_alpha(&rgba), object_mask(&rgba)))
     }
 
+    /// Draws a small textured square at `width` x `height` and discards it, so that the
+    /// pipeline and Lavapipe's rasteriser code for it are compiled, and the render targets
+    /// made, before the first real frame: a one-pair score does this while its meshes load.
+    /// The frames after it are the same bytes as without it.
+    pub fn warm_up(&self, width: u32, height: u32) -> Result<(), RenderError> {
+        use tmqa_mesh::procedural::{checker, quad, texture};
+        // A power-of-two texture with a mip chain, as most models have: llvmpipe compiles a
+        // rasteriser variant per kind of texture, and a 1 x 1 one would get a variant of its own.
+        let material = tmqa_mesh::Material {
+            name: "warm-up".into(),
+            diffuse: [1.0; 3],
+            texture: Some(texture("warm-up", checker(4, 2))),
+        };
+        let square = quad(1.0, 1, material);
+        let gpu = self.upload(&square)?;
+        let camera = Camera::from_reference(&square, crate::View::MAIN);
+        self.render_rgba(&gpu, &camera, Mode::Full, width, height)
+            .map(drop)
+    }
+
     /// The resolved render, with the fraction of each pixel's samples that the object covers
     /// in alpha (the background clears to alpha 0, every fragment writes 1).
     fn render_rgba(

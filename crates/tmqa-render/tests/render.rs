@@ -649,3 +649,26 @@ fn render_with_mask_is_the_full_and_mask_renders_in_one_pass() {
         .enumerate_pixels()
         .all(|(x, y, p)| mask_mode.get_pixel(x, y).0 == [p.0[0]; 3]));
 }
+
+/// The warm-up draw (what `tmqa score` makes while its meshes load) changes no byte of the
+/// frames after it: a textured pebble rendered by a fresh renderer and by one warmed up, at
+/// the warm-up's size and at another.
+#[test]
+fn a_warmed_up_renderer_renders_the_same_bytes() {
+    let mesh = procedural::textured_pebble(48, 24, 256);
+    let camera = Camera::from_reference(&mesh, View::MAIN);
+    let fresh = renderer();
+    let warmed = renderer();
+    warmed.warm_up(W, H).unwrap();
+    for (width, height) in [(W, H), (320, 240)] {
+        let gpu = [&fresh, &warmed].map(|r| r.upload(&mesh).unwrap());
+        let [a, b] = [0, 1].map(|i| {
+            [&fresh, &warmed][i]
+                .render_with_mask(&gpu[i], &camera, width, height)
+                .unwrap()
+        });
+        assert!(a.1.pixels().any(|p| p.0[0] == 255), "the pebble is in view");
+        assert_eq!(a.0.as_raw(), b.0.as_raw(), "render at {width} x {height}");
+        assert_eq!(a.1.as_raw(), b.1.as_raw(), "mask at {width} x {height}");
+    }
+}

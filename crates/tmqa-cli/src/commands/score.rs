@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args as ClapArgs;
 use serde_json::json;
-use tmqa_conditions::contract::{MASK_THRESHOLD, MIN_COVERAGE};
+use tmqa_conditions::contract::{MASK_THRESHOLD, MIN_COVERAGE, RENDER_HEIGHT, RENDER_WIDTH};
 use tmqa_conditions::viewing::{
     AUTO_VIEW_PITCHES_DEGREES, AUTO_VIEW_YAWS, CONDITIONS, MAIN_VIEW_PITCH_DEGREES,
     MAIN_VIEW_YAW_DEGREES,
@@ -21,6 +21,7 @@ use tmqa_metric::{heatmap, Metric, Timings, ViewScore};
 use tmqa_pipeline::manifest;
 use tmqa_pipeline::panel::{self, PanelList, PanelMetric, PanelScores};
 use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
+use tmqa_render::Renderer;
 
 use crate::commands::common::{load_mesh, write_png, LightingArgs};
 use crate::commands::dataset::scheduler_shard;
@@ -325,9 +326,10 @@ fn score_images(
     )
 }
 
-/// The two meshes load, each on its own thread, while the model and the graphics device
-/// start up, which take about as long as a large scan's load (bench/notes.md); `load_s` is
-/// the longer load, which overlaps `setup_s`.
+/// The two meshes load, each on its own thread, while the model loads and the graphics
+/// device starts up and compiles its first frame (a warm-up draw), each on its own thread
+/// too: together they take about as long as a large scan's load (bench/notes.md). `load_s`
+/// is the longer load, which overlaps `setup_s`.
 fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Result<()> {
     let timed_load = |path: &Path| {
         let start = Instant::now();
@@ -336,8 +338,16 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
     let (setup_s, started, [reference_load, distorted_load]) = std::thread::scope(|s| {
         let loads = [reference, distorted].map(|path| s.spawn(move || timed_load(path)));
         let setup = Instant::now();
-        let started = load_metric(args)
-            .and_then(|metric| Ok((metric, args.lighting.renderer(CONDITIONS.msaa_samples)?)));
+        let renderer = s.spawn(|| -> anyhow::Result<Renderer> {
+            let renderer = args.lighting.renderer(CONDITIONS.msaa_samples)?;
+            renderer.warm_up(RENDER_WIDTH, RENDER_HEIGHT)?;
+            Ok(renderer)
+        });
+        let metric = load_metric(args);
+        let renderer = renderer
+            .join()
+            .expect("the renderer's start does not panic");
+        let started = metric.and_then(|metric| Ok((metric, renderer?)));
         let setup_s = setup.elapsed().as_secs_f64();
         (
             setup_s,
