@@ -7,26 +7,22 @@
 //!
 //! cargo run --release -p tmqa-metric --example forward_rate -- ort alone 158 10
 
+mod bench_args;
+
 use std::time::Instant;
 
 use image::RgbImage;
 use rayon::prelude::*;
 use tmqa_conditions::contract::PATCH_SIZE;
-use tmqa_metric::model::ModelSpec;
 use tmqa_metric::patches::Patch;
-use tmqa_metric::{BackendChoice, Metric, Timings};
+use tmqa_metric::Timings;
 
 fn main() {
-    let mut args = std::env::args().skip(1);
-    let backend: BackendChoice = args
-        .next()
-        .unwrap_or_else(|| "auto".into())
-        .parse()
-        .expect("backend: ort, tract or auto");
-    let mode = args.next().unwrap_or_else(|| "alone".into());
-    let patches: u32 = args.next().map_or(158, |a| a.parse().expect("patch count"));
-    let calls: usize = args.next().map_or(10, |a| a.parse().expect("call count"));
-    let metric = Metric::load(&ModelSpec::DEFAULT, backend).expect("model and backend load");
+    let mut args = bench_args::BenchArgs::parse();
+    let mode = args.next::<String>("mode: alone or workers", "alone".into());
+    let patches: u32 = args.next("patch count", 158);
+    let calls: usize = args.next("call count", 10);
+    let metric = args.metric;
 
     // A strip of patches side by side, every pixel different, so nothing is constant.
     let image = RgbImage::from_fn(PATCH_SIZE * patches, PATCH_SIZE, |x, y| {

@@ -6,23 +6,19 @@
 //!
 //! cargo run --release -p tmqa-metric --example inference_throughput -- ort 64 5
 
+mod bench_args;
+
 use std::time::Instant;
 
 use image::RgbImage;
-use tmqa_metric::model::ModelSpec;
 use tmqa_metric::patches::Patch;
-use tmqa_metric::{BackendChoice, Metric, Timings};
+use tmqa_metric::Timings;
 
 fn main() {
-    let mut args = std::env::args().skip(1);
-    let backend: BackendChoice = args
-        .next()
-        .unwrap_or_else(|| "auto".into())
-        .parse()
-        .expect("backend: auto, ort or tract");
-    let pairs: u32 = args.next().map_or(64, |a| a.parse().expect("pair count"));
-    let repeats: u32 = args.next().map_or(5, |a| a.parse().expect("repeat count"));
-    let metric = Metric::load(&ModelSpec::DEFAULT, backend).expect("model and backend load");
+    let mut args = bench_args::BenchArgs::parse();
+    let pairs: u32 = args.next("pair count", 64);
+    let repeats: u32 = args.next("repeat count", 5);
+    let metric = args.metric;
 
     // Deterministic patches side by side: a smooth pattern and a noisy copy of it.
     let mut state = 1u32;
