@@ -57,8 +57,9 @@ pub struct Args {
     bd_method: BdMethod,
     #[command(flatten)]
     views: ViewsArgs,
+    /// `--model` and `--backend`.
     #[command(flatten)]
-    metric: MetricArgs,
+    model: MetricArgs,
     /// Print JSON: the points, each series' Pareto front, the delta, the files written, timings
     #[arg(long)]
     json: bool,
@@ -148,7 +149,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     inputs.add_mesh(&source_mesh);
     inputs.check_all([csv_path.as_path(), plot_path.as_path()])?;
 
-    let metric = args.metric.load()?;
+    let metric = args.model.load()?;
     if metric.model.mos.is_none() {
         return Err(anyhow!(
             "model {} predicts no MOS; rate-quality curves need one (tmqa-fused, graphics-lpips)",

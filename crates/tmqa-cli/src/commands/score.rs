@@ -88,8 +88,9 @@ pub struct Args {
     /// --manifest, when any stimulus's is
     #[arg(long, value_name = "SCORE", value_parser = gate_value)]
     fail_above: Option<f64>,
+    /// `--model` and `--backend` (the metric itself; `--metrics` names the other measures).
     #[command(flatten)]
-    metric: MetricArgs,
+    model: MetricArgs,
     #[arg(long, help = format!("Fraction of a patch that must be object in the reference's mask for it to count (default: the model's, else {MIN_COVERAGE})"), value_parser = fraction, allow_negative_numbers = true)]
     min_coverage: Option<f64>,
     /// With --manifest: keep every render (and each reference's mask) in this folder
@@ -213,7 +214,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 fn load_metric(args: &Args) -> anyhow::Result<Metric> {
-    let metric = args.metric.load()?;
+    let metric = args.model.load()?;
     if args.fail_below.is_some() && metric.model.mos.is_none() {
         return Err(anyhow::anyhow!(
             "--fail-below gates on the predicted MOS and model {} predicts none: use --fail-above SCORE",

@@ -64,8 +64,9 @@ pub struct Args {
     exhaustive: Option<PathBuf>,
     #[command(flatten)]
     views: ViewsArgs,
+    /// `--model` and `--backend`.
     #[command(flatten)]
-    metric: MetricArgs,
+    model: MetricArgs,
     /// Print JSON: the goal, the chosen settings with bytes, score and MOS, the counts, every scored setting
     #[arg(long)]
     json: bool,
@@ -158,7 +159,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         EncoderChoice::Gltfpack => Some(find_tool("gltfpack", tools).map_err(rd_error)?),
         EncoderChoice::Draco => Some(find_tool("gltf-transform", tools).map_err(rd_error)?),
     };
-    let metric = args.metric.load()?;
+    let metric = args.model.load()?;
     if metric.model.mos.is_none() && args.mos.is_some() {
         return Err(anyhow!(
             "model {} predicts no MOS: give --score instead of --mos",
