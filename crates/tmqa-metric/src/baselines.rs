@@ -213,8 +213,28 @@ impl Plane {
 
     /// Separable Gaussian filter over the positions where the window fits ("valid"): the
     /// border pixels scikit-image crops after filtering are never produced. Each output sums
-    /// its taps in kernel order; the loops run along rows so that they vectorize.
+    /// its taps in kernel order; the loops run along rows so that they vectorize, four f64
+    /// lanes wide where the CPU has AVX2 (x86-64's baseline has two). Either way each tap is a
+    /// multiply and an add, rounded apart (Rust never fuses them into an FMA on its own), so
+    /// the sums are the same bits on every CPU.
     fn gaussian_valid(&self) -> Plane {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.gaussian_valid_avx2() };
+        }
+        self.gaussian_valid_portable()
+    }
+
+    /// [`Plane::gaussian_valid`]'s loops compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn gaussian_valid_avx2(&self) -> Plane {
+        self.gaussian_valid_portable()
+    }
+
+    #[inline(always)]
+    fn gaussian_valid_portable(&self) -> Plane {
         let kernel = gaussian_kernel();
         let taps = kernel.len();
         let (w, h) = (self.width - taps + 1, self.height - taps + 1);
@@ -303,4 +323,34 @@ fn ssim_terms(x: &ReferenceScale, y: &Plane) -> (f64, f64) {
         cs_sum += cs;
     }
     (ssim_sum / n as f64, cs_sum / n as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Plane;
+
+    /// The Gaussian filter that runs (AVX2 where the CPU has it) gives the same bits as the
+    /// portable loops, on a plane of odd size with values of every magnitude.
+    #[test]
+    fn the_gaussian_filter_is_the_same_bits_on_every_path() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let (width, height) = (97, 61);
+        let data = (0..width * height)
+            .map(|_| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64 * 10f64.powi((state % 7) as i32 - 3)
+            })
+            .collect();
+        let plane = Plane {
+            width,
+            height,
+            data,
+        };
+        let (fast, portable) = (plane.gaussian_valid(), plane.gaussian_valid_portable());
+        assert_eq!((fast.width, fast.height), (width - 10, height - 10));
+        let bits = |p: &Plane| p.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&fast), bits(&portable));
+    }
 }
