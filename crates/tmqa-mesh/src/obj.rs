@@ -618,6 +618,43 @@ fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
 /// lookups are made (indices follow the order of first use), so the hasher changes no result.
 pub(crate) type WeldMap<K> = HashMap<K, u32, std::hash::BuildHasherDefault<WeldHasher>>;
 
+/// For each of `count` elements, the first element with an equal key (itself where none comes
+/// before it): welding by value is then one array lookup per corner.
+///
+/// The elements are sorted by their keys' hashes, so that equal keys end up next to each
+/// other, instead of being inserted into a [`WeldMap`]. For the 500k positions of a 1M-face
+/// OBJ, the map's cache misses made welding them take twice as long. Elements whose hashes
+/// agree are then sorted by their keys (stably: in element order), so no choice of keys
+/// makes this worse than a sort.
+pub(crate) fn first_equal<K: std::hash::Hash + Ord>(
+    count: usize,
+    key: impl Fn(usize) -> K,
+) -> Vec<u32> {
+    use std::hash::BuildHasher;
+    let hasher = std::hash::BuildHasherDefault::<WeldHasher>::default();
+    // The hash's upper half above the element's index: one u64 sorts by both.
+    let mut by_hash: Vec<u64> = (0..count)
+        .map(|i| hasher.hash_one(key(i)) & !u64::from(u32::MAX) | i as u64)
+        .collect();
+    by_hash.sort_unstable();
+    let mut first: Vec<u32> = (0..count as u32).collect();
+    let mut same_hash: Vec<u32> = Vec::new();
+    for run in by_hash
+        .chunk_by(|a, b| a >> 32 == b >> 32)
+        .filter(|run| run.len() > 1)
+    {
+        same_hash.clear();
+        same_hash.extend(run.iter().map(|&entry| entry as u32));
+        same_hash.sort_by_key(|&i| key(i as usize));
+        for equal in same_hash.chunk_by(|&a, &b| key(a as usize) == key(b as usize)) {
+            for &i in &equal[1..] {
+                first[i as usize] = equal[0];
+            }
+        }
+    }
+    first
+}
+
 /// A multiply-rotate hasher (as rustc's FxHash): the keys are a file's float bits, so the
 /// denial-of-service resistance of the default SipHash buys nothing, and it took a sixth of a
 /// large scan's load.
@@ -948,7 +985,50 @@ pub fn write_obj(
 mod tests {
     use std::hash::BuildHasher;
 
-    use super::WeldMap;
+    use super::{first_equal, WeldMap};
+
+    /// The welding map's answer, to compare [`first_equal`] with: each key's first element.
+    fn first_by_map<K: std::hash::Hash + Eq>(keys: &[K]) -> Vec<u32> {
+        let mut first = std::collections::HashMap::new();
+        (0..keys.len() as u32)
+            .map(|i| *first.entry(&keys[i as usize]).or_insert(i))
+            .collect()
+    }
+
+    #[test]
+    fn first_equal_finds_each_keys_first_element() {
+        // Few distinct values among many elements, as a welded mesh's corners have.
+        let mut state = 1u64;
+        let keys: Vec<[u32; 2]> = (0..20_000)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                [(state >> 33) as u32 % 97, (state >> 50) as u32 % 89]
+            })
+            .collect();
+        let first = first_equal(keys.len(), |i| keys[i]);
+        assert_eq!(first, first_by_map(&keys));
+        assert_eq!(first[..4], [0, 1, 2, 3]);
+        assert!(first.iter().enumerate().any(|(i, &f)| f as usize != i));
+    }
+
+    /// Keys that all hash alike (as keys chosen against the hasher could) are still told
+    /// apart by their values.
+    #[test]
+    fn first_equal_separates_unequal_keys_of_one_hash() {
+        #[derive(PartialEq, Eq, PartialOrd, Ord)]
+        struct Colliding(u32);
+        impl std::hash::Hash for Colliding {
+            fn hash<H: std::hash::Hasher>(&self, _: &mut H) {}
+        }
+        let values = [5, 3, 5, 9, 3, 3, 0, 9, 5];
+        let keys: Vec<Colliding> = values.iter().map(|&v| Colliding(v)).collect();
+        assert_eq!(
+            first_equal(keys.len(), |i| &keys[i]),
+            [0, 1, 0, 3, 1, 1, 6, 3, 0]
+        );
+    }
 
     /// A hash table picks a key's bucket by the hash's low bits, and a multiply moves bits
     /// only upwards: without a final fold, a UV key's low bits came from its u coordinate

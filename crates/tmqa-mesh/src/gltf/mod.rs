@@ -24,7 +24,7 @@ use std::sync::Arc;
 
 use glam::{Mat4, Vec2, Vec3};
 
-use crate::obj::WeldMap;
+use crate::obj::first_equal;
 use crate::{LoadOptions, Material, Mesh, MeshError, MissingTexture, Texture, Triangle};
 
 mod accessor;
@@ -92,39 +92,27 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
             ::gltf::buffer::Source::Bin => None,
         })
         .collect();
-    let mut builder = Builder::default();
     let scene = gltf
         .default_scene()
         .or_else(|| gltf.scenes().next())
         .ok_or_else(|| parse("has no scene".into()))?;
-    let mut stack: Vec<(::gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
-    while let Some((node, parent)) = stack.pop() {
-        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        if let Some(mesh) = node.mesh() {
-            for primitive in mesh.primitives() {
-                let mapping =
-                    extensions::base_colour_mapping(primitive.material()).map_err(parse)?;
-                let corners = read_primitive(&gltf, &primitive, &views, &mapping, quantized)
-                    .map_err(parse)?;
-                // A texture without its coordinates would be drawn as one texel's colour.
-                let textured = primitive
-                    .material()
-                    .pbr_metallic_roughness()
-                    .base_color_texture()
-                    .is_some();
-                if textured && corners.uvs.is_none() {
-                    return Err(parse(format!(
-                        "a primitive of mesh {} has no TEXCOORD_{}, which its material's base colour texture reads",
-                        mesh.index(),
-                        mapping.set
-                    )));
-                }
-                builder.add(corners, &world, primitive.material().index());
-            }
-        }
-        stack.extend(node.children().map(|c| (c, world)));
-    }
-    let materials = load_materials(path, dir, &gltf, &buffers, &builder.materials_used, options)?;
+    // The textures decode on a second thread while the geometry is read: a Draco primitive
+    // decodes on one core.
+    let (builder, mut images) = std::thread::scope(|scope| {
+        let images = scope.spawn(|| decode_scene_images(path, dir, &gltf, &scene, &buffers));
+        let builder = read_scene(&gltf, &scene, &views, quantized).map_err(parse);
+        (builder, images.join().expect("decoding does not panic"))
+    });
+    let builder = builder?;
+    let materials = load_materials(
+        path,
+        dir,
+        &gltf,
+        &buffers,
+        &builder.materials_used,
+        &mut images,
+        options,
+    )?;
     let mut mesh = builder.finish(materials);
     if mesh.triangles.is_empty() {
         return Err(MeshError::Empty {
@@ -406,16 +394,88 @@ fn read_draco_primitive(
     Err("the file is Draco-compressed and tmqa-mesh was built without its `draco` feature".into())
 }
 
+/// Every primitive of `scene`, read into a [`Builder`]; `Err` says what is wrong.
+fn read_scene(
+    gltf: &::gltf::Gltf,
+    scene: &::gltf::Scene,
+    views: &Views,
+    quantized: bool,
+) -> Result<Builder, String> {
+    let mut builder = Builder::default();
+    let mut stack: Vec<(::gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    while let Some((node, parent)) = stack.pop() {
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if let Some(mesh) = node.mesh() {
+            for primitive in mesh.primitives() {
+                let mapping = extensions::base_colour_mapping(primitive.material())?;
+                let corners = read_primitive(gltf, &primitive, views, &mapping, quantized)?;
+                // A texture without its coordinates would be drawn as one texel's colour.
+                let textured = primitive
+                    .material()
+                    .pbr_metallic_roughness()
+                    .base_color_texture()
+                    .is_some();
+                if textured && corners.uvs.is_none() {
+                    return Err(format!(
+                        "a primitive of mesh {} has no TEXCOORD_{}, which its material's base colour texture reads",
+                        mesh.index(),
+                        mapping.set
+                    ));
+                }
+                builder.add(corners, &world, primitive.material().index());
+            }
+        }
+        stack.extend(node.children().map(|c| (c, world)));
+    }
+    Ok(builder)
+}
+
+/// The base colour images of the materials of `scene`'s primitives, decoded (or why not), by
+/// image index; [`load_materials`] takes them from here as it would decode them.
+fn decode_scene_images(
+    path: &Path,
+    dir: &Path,
+    gltf: &::gltf::Gltf,
+    scene: &::gltf::Scene,
+    buffers: &[Vec<u8>],
+) -> HashMap<usize, Result<Texture, String>> {
+    let mut images = HashMap::new();
+    let mut stack: Vec<::gltf::Node> = scene.nodes().collect();
+    while let Some(node) = stack.pop() {
+        for primitive in node.mesh().iter().flat_map(|mesh| mesh.primitives()) {
+            let texture = primitive
+                .material()
+                .pbr_metallic_roughness()
+                .base_color_texture();
+            // An image that cannot be found is left to `load_materials`, which says why.
+            if let Some(image) =
+                texture.and_then(|info| extensions::texture_image(gltf, &info.texture()).ok())
+            {
+                images
+                    .entry(image.index())
+                    .or_insert_with(|| load_image(path, dir, &image, buffers));
+            }
+        }
+        stack.extend(node.children());
+    }
+    images
+}
+
 /// Welds corners of all primitives into one mesh. Every position gets a colour (white, the
 /// specification's default, for a primitive without COLOR_0), and a position with two colours
 /// stays two positions; the colours are dropped at the end when no primitive had any.
+///
+/// The primitives' vertices are kept one after the other and welded at the end, each value's
+/// id given in the order the vertices first hold it ([`first_equal`]).
 #[derive(Default)]
 struct Builder {
-    mesh: Mesh,
-    // Hashed as the OBJ reader's welding is (only lookups: the ids do not depend on it).
-    position_ids: WeldMap<([u32; 3], [u32; 3])>,
+    /// Every vertex of the primitives added: its position (in the scene) and colour, as bits.
+    vertices: Vec<([u32; 3], [u32; 3])>,
+    /// Every vertex's texture coordinates, as bits ((0, 0) in a primitive without any).
+    vertex_uvs: Vec<[u32; 2]>,
+    /// Each triangle's vertices (indices into `vertices`) and its material.
+    triangles: Vec<([u32; 3], u32)>,
     has_colours: bool,
-    uv_ids: WeldMap<[u32; 2]>,
     /// glTF material index (`None`: the default material) for each of our materials.
     materials_used: Vec<Option<usize>>,
 }
@@ -430,76 +490,99 @@ impl Builder {
             }
         } as u32;
         self.has_colours |= corners.colours.is_some();
-        let colour = |i: usize| {
-            corners
-                .colours
-                .as_ref()
-                .map_or(Vec3::ONE, |c| Vec3::from_array(c[i]))
-        };
-        let positions: Vec<u32> = corners
-            .positions
-            .iter()
-            .enumerate()
-            .map(|(i, p)| self.position(world.transform_point3(Vec3::from_array(*p)), colour(i)))
-            .collect();
-        let uvs: Vec<u32> = match &corners.uvs {
-            Some(uvs) => uvs.iter().map(|t| self.uv(Vec2::from_array(*t))).collect(),
-            None => vec![self.uv(Vec2::ZERO); corners.positions.len()],
-        };
+        let first = self.vertices.len() as u32;
+        let count = corners.positions.len();
+        self.vertices
+            .extend(corners.positions.iter().enumerate().map(|(i, p)| {
+                let p = world.transform_point3(Vec3::from_array(*p));
+                let colour = corners.colours.as_ref().map_or([1.0; 3], |c| c[i]);
+                (p.to_array().map(f32::to_bits), colour.map(f32::to_bits))
+            }));
+        match &corners.uvs {
+            Some(uvs) => self
+                .vertex_uvs
+                .extend(uvs.iter().map(|t| t.map(f32::to_bits))),
+            None => self.vertex_uvs.extend(std::iter::repeat_n([0; 2], count)),
+        }
         // A mirroring transform (negative determinant) reverses the winding: glTF 2.0
         // specification, section 3.7.2 (meshes), the determinant of a node's global transform
         // says whether its triangles are counter-clockwise (positive) or clockwise. Reordering
         // the corners keeps our convention (counter-clockwise is the outside) and so the
         // normals computed from the winding pointing out.
         let mirrored = world.determinant() < 0.0;
-        for t in &corners.triangles {
+        self.triangles.extend(corners.triangles.iter().map(|t| {
             let t = if mirrored { [t[0], t[2], t[1]] } else { *t };
-            let position = t.map(|i| positions[i as usize]);
-            self.mesh.triangles.push(Triangle {
-                position,
-                uv: t.map(|i| uvs[i as usize]),
-                normal: position,
-                material: material_id,
+            (t.map(|i| first + i), material_id)
+        }));
+    }
+
+    fn finish(self, materials: Vec<Material>) -> Mesh {
+        let mut mesh = Mesh {
+            materials,
+            ..Mesh::default()
+        };
+        // Positions and texture coordinates are welded independently: one on each of two
+        // threads.
+        let ((position_ids, (positions, colours)), (uv_ids, uvs)) = std::thread::scope(|scope| {
+            let uvs = scope.spawn(|| {
+                let mut uvs = Vec::new();
+                let ids = welded_ids(&self.vertex_uvs, |t| {
+                    uvs.push(Vec2::from_array(t.map(f32::from_bits)));
+                });
+                (ids, uvs)
             });
-        }
-    }
-
-    fn position(&mut self, p: Vec3, colour: Vec3) -> u32 {
-        let (positions, colours) = (&mut self.mesh.positions, &mut self.mesh.colors);
-        *self
-            .position_ids
-            .entry((
-                p.to_array().map(f32::to_bits),
-                colour.to_array().map(f32::to_bits),
-            ))
-            .or_insert_with(|| {
-                positions.push(p);
-                colours.push(colour);
-                positions.len() as u32 - 1
+            let (mut positions, mut colours) = (Vec::new(), Vec::new());
+            let ids = welded_ids(&self.vertices, |&(p, colour)| {
+                positions.push(Vec3::from_array(p.map(f32::from_bits)));
+                colours.push(Vec3::from_array(colour.map(f32::from_bits)));
+            });
+            (
+                (ids, (positions, colours)),
+                uvs.join().expect("welding does not panic"),
+            )
+        });
+        (mesh.positions, mesh.colors, mesh.uvs) = (positions, colours, uvs);
+        mesh.triangles = self
+            .triangles
+            .iter()
+            .map(|&(t, material)| {
+                let position = t.map(|v| position_ids[v as usize]);
+                Triangle {
+                    position,
+                    uv: t.map(|v| uv_ids[v as usize]),
+                    normal: position,
+                    material,
+                }
             })
-    }
-
-    fn uv(&mut self, t: Vec2) -> u32 {
-        let uvs = &mut self.mesh.uvs;
-        *self
-            .uv_ids
-            .entry(t.to_array().map(f32::to_bits))
-            .or_insert_with(|| {
-                uvs.push(t);
-                uvs.len() as u32 - 1
-            })
-    }
-
-    fn finish(mut self, materials: Vec<Material>) -> Mesh {
-        self.mesh.materials = materials;
+            .collect();
         if !self.has_colours {
-            self.mesh.colors.clear();
+            mesh.colors.clear();
         }
-        if self.mesh.uvs.is_empty() {
-            self.mesh.uvs.push(Vec2::ZERO);
+        if mesh.uvs.is_empty() {
+            mesh.uvs.push(Vec2::ZERO);
         }
-        self.mesh
+        mesh
     }
+}
+
+/// Each value's welded id, in the order the values first appear; `new` is called with each
+/// value as it first appears.
+fn welded_ids<K: std::hash::Hash + Ord>(values: &[K], mut new: impl FnMut(&K)) -> Vec<u32> {
+    let first = first_equal(values.len(), |i| &values[i]);
+    let mut ids = Vec::with_capacity(values.len());
+    let mut count = 0;
+    for (i, &f) in first.iter().enumerate() {
+        // An earlier equal value has its id already.
+        let id = if f as usize == i {
+            new(&values[i]);
+            count += 1;
+            count - 1
+        } else {
+            ids[f as usize]
+        };
+        ids.push(id);
+    }
+    ids
 }
 
 /// Our materials, in the order of `used`: base colour factor and texture of each.
@@ -509,6 +592,7 @@ fn load_materials(
     gltf: &::gltf::Gltf,
     buffers: &[Vec<u8>],
     used: &[Option<usize>],
+    decoded: &mut HashMap<usize, Result<Texture, String>>,
     options: LoadOptions,
 ) -> Result<Vec<Material>, MeshError> {
     let mut images: HashMap<usize, Texture> = HashMap::new();
@@ -524,7 +608,10 @@ fn load_materials(
             if let Some(info) = pbr.base_color_texture() {
                 let image = extensions::texture_image(gltf, &info.texture()).map_err(|message| MeshError::Parse { path: path.into(), line: None, message })?;
                 if let std::collections::hash_map::Entry::Vacant(slot) = images.entry(image.index()) {
-                    match load_image(path, dir, &image, buffers) {
+                    let loaded = decoded
+                        .remove(&image.index())
+                        .unwrap_or_else(|| load_image(path, dir, &image, buffers));
+                    match loaded {
                         Ok(texture) => {
                             slot.insert(texture);
                         }

@@ -22,7 +22,7 @@ use std::sync::OnceLock;
 use glam::{Vec2, Vec3};
 
 use super::float::parse_f32;
-use super::{polygon_triangles, read_library, Geometry, LineScan, WeldMap};
+use super::{first_equal, polygon_triangles, read_library, Geometry, LineScan, WeldMap};
 use crate::{Mesh, Triangle};
 
 /// Below this size a file is one chunk, read on the calling thread.
@@ -418,7 +418,6 @@ struct Totals {
     normals: usize,
     faces: usize,
     form: Form,
-    coloured: bool,
 }
 
 /// Resolves every chunk's indices against the counts before it; `None` where an index
@@ -464,7 +463,6 @@ fn join(chunks: &mut [Chunk]) -> Option<Totals> {
         normals,
         faces,
         form,
-        coloured,
     })
 }
 
@@ -626,31 +624,29 @@ fn weld_positions<'a>(
         .iter()
         .flat_map(|c| c.positions.iter().copied())
         .collect();
-    let colours: Vec<[f32; 3]> = chunks
+    let file_linear: Vec<Vec3> = chunks
         .iter()
-        .flat_map(|c| c.colours.iter().copied())
+        .flat_map(|c| c.colours.iter())
+        .map(|&c| Vec3::from_array(c).map(crate::srgb_to_linear))
         .collect();
+    let key = |p: usize| {
+        let colour = file_linear.get(p).copied().unwrap_or(Vec3::ZERO);
+        (
+            file[p].map(f32::to_bits),
+            colour.to_array().map(f32::to_bits),
+        )
+    };
+    let first_equal = first_equal(totals.positions, key);
     let (mut positions, mut linear) = (Vec::new(), Vec::new());
-    // Welded id of each file position, once used (u32::MAX: not yet).
+    // Welded id of each first equal file position, once used (u32::MAX: not yet).
     let mut id_of = vec![u32::MAX; totals.positions];
-    let mut ids: WeldMap<([u32; 3], [u32; 3])> = WeldMap::default();
     let corner_ids = corners
         .map(|corner| {
-            let p = corner[0] as usize;
+            let p = first_equal[corner[0] as usize] as usize;
             if id_of[p] == u32::MAX {
-                let xyz = file[p];
-                let colour = totals
-                    .coloured
-                    .then(|| Vec3::from_array(colours[p]).map(crate::srgb_to_linear));
-                let key = (
-                    xyz.map(f32::to_bits),
-                    colour.unwrap_or(Vec3::ZERO).to_array().map(f32::to_bits),
-                );
-                id_of[p] = *ids.entry(key).or_insert_with(|| {
-                    positions.push(Vec3::from_array(xyz));
-                    linear.extend(colour);
-                    positions.len() as u32 - 1
-                });
+                id_of[p] = positions.len() as u32;
+                positions.push(Vec3::from_array(file[p]));
+                linear.extend(file_linear.get(p));
             }
             id_of[p]
         })
