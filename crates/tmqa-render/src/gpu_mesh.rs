@@ -5,7 +5,7 @@ use bytemuck::{Pod, Zeroable};
 use tmqa_mesh::Mesh;
 use wgpu::util::DeviceExt;
 
-use crate::mipmap::mip_chain;
+use crate::mipmap::levels_below;
 use crate::{RenderError, Renderer};
 
 /// What every mesh draws with: 32 bytes. Vertex colours, which few meshes have, are a second
@@ -251,7 +251,11 @@ pub(crate) fn texture_view(
     queue: &wgpu::Queue,
     image: &image::RgbaImage,
 ) -> wgpu::TextureView {
-    let levels = mip_chain(image.width(), image.height(), image.as_raw());
+    let below = levels_below(image.width(), image.height(), image.as_raw());
+    let base = (image.width(), image.height(), &image.as_raw()[..]);
+    let levels: Vec<(u32, u32, &[u8])> = std::iter::once(base)
+        .chain(below.iter().map(|l| (l.width, l.height, &l.rgba[..])))
+        .collect();
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("tmqa albedo"),
         size: wgpu::Extent3d {
@@ -266,7 +270,7 @@ pub(crate) fn texture_view(
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
-    for (mip, level) in levels.iter().enumerate() {
+    for (mip, &(width, height, rgba)) in levels.iter().enumerate() {
         queue.write_texture(
             wgpu::TexelCopyTextureInfo {
                 texture: &texture,
@@ -274,15 +278,15 @@ pub(crate) fn texture_view(
                 origin: wgpu::Origin3d::ZERO,
                 aspect: wgpu::TextureAspect::All,
             },
-            &level.rgba,
+            rgba,
             wgpu::TexelCopyBufferLayout {
                 offset: 0,
-                bytes_per_row: Some(level.width * 4),
-                rows_per_image: Some(level.height),
+                bytes_per_row: Some(width * 4),
+                rows_per_image: Some(height),
             },
             wgpu::Extent3d {
-                width: level.width,
-                height: level.height,
+                width,
+                height,
                 depth_or_array_layers: 1,
             },
         );
