@@ -632,11 +632,12 @@ pub(crate) fn first_equal<K: std::hash::Hash + Ord>(
 ) -> Vec<u32> {
     use std::hash::BuildHasher;
     let hasher = std::hash::BuildHasherDefault::<WeldHasher>::default();
-    // The hash's upper half above the element's index: one u64 sorts by both.
-    let mut by_hash: Vec<u64> = (0..count)
-        .map(|i| hasher.hash_one(key(i)) & !u64::from(u32::MAX) | i as u64)
-        .collect();
-    by_hash.sort_unstable();
+    // The hash's upper half above the element's index, in element order.
+    let by_hash = sort_by_upper_half(
+        (0..count)
+            .map(|i| hasher.hash_one(key(i)) & !u64::from(u32::MAX) | i as u64)
+            .collect(),
+    );
     let mut first: Vec<u32> = (0..count as u32).collect();
     let mut same_hash: Vec<u32> = Vec::new();
     for run in by_hash
@@ -653,6 +654,32 @@ pub(crate) fn first_equal<K: std::hash::Hash + Ord>(
         }
     }
     first
+}
+
+/// `entries` sorted by their upper 32 bits, stably: a least-significant-digit radix sort, in
+/// four passes of a byte each (a comparison sort of a 1M-face OBJ's positions took a tenth of
+/// its load).
+fn sort_by_upper_half(entries: Vec<u64>) -> Vec<u64> {
+    let mut from = entries;
+    let mut to = vec![0u64; from.len()];
+    for shift in [32, 40, 48, 56] {
+        let digit = |entry: u64| (entry >> shift) as usize & 0xff;
+        let mut starts = [0usize; 256];
+        for &entry in &from {
+            starts[digit(entry)] += 1;
+        }
+        let mut next = 0;
+        for start in &mut starts {
+            (*start, next) = (next, next + *start);
+        }
+        for &entry in &from {
+            let slot = &mut starts[digit(entry)];
+            to[*slot] = entry;
+            *slot += 1;
+        }
+        std::mem::swap(&mut from, &mut to);
+    }
+    from
 }
 
 /// A multiply-rotate hasher (as rustc's FxHash): the keys are a file's float bits, so the
@@ -993,6 +1020,23 @@ mod tests {
         (0..keys.len() as u32)
             .map(|i| *first.entry(&keys[i as usize]).or_insert(i))
             .collect()
+    }
+
+    #[test]
+    fn the_radix_sort_orders_by_the_upper_half_and_keeps_ties_in_order() {
+        let mut state = 7u64;
+        let entries: Vec<u64> = (0..5000u64)
+            .map(|i| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                // Few distinct upper halves, so that ties are many.
+                (state >> 58) << 32 | i
+            })
+            .collect();
+        let mut expected = entries.clone();
+        expected.sort_by_key(|&e| e >> 32);
+        assert_eq!(super::sort_by_upper_half(entries), expected);
     }
 
     #[test]
