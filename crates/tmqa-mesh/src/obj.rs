@@ -646,6 +646,17 @@ pub(crate) fn first_equal<K: std::hash::Hash + Ord>(
     {
         same_hash.clear();
         same_hash.extend(run.iter().map(|&entry| entry as u32));
+        // Mostly one value's repeats (a UV that ten corners share): all equal to the first.
+        let leader_key = key(same_hash[0] as usize);
+        if same_hash[1..]
+            .iter()
+            .all(|&i| key(i as usize) == leader_key)
+        {
+            for &i in &same_hash[1..] {
+                first[i as usize] = same_hash[0];
+            }
+            continue;
+        }
         same_hash.sort_by_key(|&i| key(i as usize));
         for equal in same_hash.chunk_by(|&a, &b| key(a as usize) == key(b as usize)) {
             for &i in &equal[1..] {
