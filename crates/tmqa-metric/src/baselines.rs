@@ -235,27 +235,34 @@ impl Plane {
 
     #[inline(always)]
     fn gaussian_valid_portable(&self) -> Plane {
+        const TAPS: usize = 2 * RADIUS + 1;
         let kernel = gaussian_kernel();
-        let taps = kernel.len();
-        let (w, h) = (self.width - taps + 1, self.height - taps + 1);
+        let (w, h) = (self.width - TAPS + 1, self.height - TAPS + 1);
+        // Each output's taps are summed in a register, in kernel order from 0.0; the loop over
+        // the outputs is the one that vectorizes.
         let mut rows = vec![0.0; w * self.height];
         for (line, out) in self
             .data
             .chunks_exact(self.width)
             .zip(rows.chunks_exact_mut(w))
         {
-            for (i, &k) in kernel.iter().enumerate() {
-                for (o, &v) in out.iter_mut().zip(&line[i..i + w]) {
-                    *o += k * v;
+            for (x, o) in out.iter_mut().enumerate() {
+                let mut sum = 0.0;
+                for (i, &k) in kernel.iter().enumerate() {
+                    sum += k * line[x + i];
                 }
+                *o = sum;
             }
         }
         let mut out = vec![0.0; w * h];
         for (y, dst) in out.chunks_exact_mut(w).enumerate() {
-            for (i, &k) in kernel.iter().enumerate() {
-                for (o, &v) in dst.iter_mut().zip(&rows[(y + i) * w..(y + i + 1) * w]) {
-                    *o += k * v;
+            let window = &rows[y * w..(y + TAPS) * w];
+            for (x, o) in dst.iter_mut().enumerate() {
+                let mut sum = 0.0;
+                for (i, &k) in kernel.iter().enumerate() {
+                    sum += k * window[i * w + x];
                 }
+                *o = sum;
             }
         }
         Plane {
