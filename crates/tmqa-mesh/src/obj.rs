@@ -58,7 +58,7 @@ enum Reader {
 fn load_obj_with(path: &Path, options: LoadOptions, reader: Reader) -> Result<Mesh, MeshError> {
     let text = read_text(path, "an OBJ file")?;
     let parsed = match reader {
-        Reader::Parallel { chunks } => parallel::read(path, &text, chunks),
+        Reader::Parallel { chunks } => parallel::read(path, &text, chunks, options),
         #[cfg(test)]
         Reader::Tobj => None,
     };
@@ -68,11 +68,15 @@ fn load_obj_with(path: &Path, options: LoadOptions, reader: Reader) -> Result<Me
         materials,
         scan,
         objects_without_uvs,
+        loaded_materials,
     } = match parsed {
         Some(geometry) => geometry,
         None => read_with_tobj(path, &text)?,
     };
-    mesh.materials = load_materials(&libraries, &materials, options)?;
+    mesh.materials = match loaded_materials {
+        Some(loaded) => loaded?,
+        None => load_materials(&libraries, &materials, options)?,
+    };
     check_materials_in_use(path, &libraries, &materials, &objects_without_uvs, &scan)?;
     let default_material = mesh.materials.len() as u32;
     let mut needs_default = false;
@@ -150,6 +154,9 @@ struct Geometry {
     /// tobj's material id of each object (a run of faces between `o`, `g` and `usemtl`
     /// changes) whose faces have no texture coordinates, in file order.
     objects_without_uvs: Vec<Option<usize>>,
+    /// [`load_materials`] of `libraries` and `materials`, where the reader made it (the
+    /// parallel reader does, while it welds).
+    loaded_materials: Option<Result<Vec<Material>, MeshError>>,
 }
 
 /// The geometry as tobj reads it, with the strict line pass ([`scan_lines`]) on a second
@@ -176,6 +183,7 @@ fn read_with_tobj(path: &Path, text: &str) -> Result<Geometry, MeshError> {
         materials: materials.unwrap_or_default(),
         scan,
         objects_without_uvs,
+        loaded_materials: None,
     })
 }
 

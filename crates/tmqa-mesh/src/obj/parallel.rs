@@ -22,8 +22,10 @@ use std::sync::OnceLock;
 use glam::{Vec2, Vec3};
 
 use super::float::parse_f32;
-use super::{first_equal, polygon_triangles, read_library, Geometry, LineScan, WeldMap};
-use crate::{Mesh, Triangle};
+use super::{
+    first_equal, load_materials, polygon_triangles, read_library, Geometry, LineScan, WeldMap,
+};
+use crate::{LoadOptions, Mesh, Triangle};
 
 /// Below this size a file is one chunk, read on the calling thread.
 const PARALLEL_FROM_BYTES: usize = 1 << 20;
@@ -35,7 +37,12 @@ const CHUNKS_PER_THREAD: usize = 4;
 /// The geometry of `text` as tobj reads it (see the module comment), or `None` where the
 /// file is not one this reader takes; read in `chunks` pieces (`None`: by its size and the
 /// machine's threads).
-pub(super) fn read(path: &Path, text: &str, chunks: Option<usize>) -> Option<Geometry> {
+pub(super) fn read(
+    path: &Path,
+    text: &str,
+    chunks: Option<usize>,
+    options: LoadOptions,
+) -> Option<Geometry> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let count = chunks.unwrap_or(if text.len() < PARALLEL_FROM_BYTES {
         1
@@ -46,9 +53,23 @@ pub(super) fn read(path: &Path, text: &str, chunks: Option<usize>) -> Option<Geo
     let totals = join(&mut chunks)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     let objects = objects(&chunks, totals.faces, dir)?;
-    let mesh = weld(&chunks, &totals, &objects)?;
+    if totals.faces == 0 {
+        return None;
+    }
+    // The textures decode on a second thread while the mesh is welded (the weld's two
+    // threads do not take the same time, and its last part takes one).
+    let (mesh, loaded_materials) = std::thread::scope(|scope| {
+        let materials =
+            scope.spawn(|| load_materials(&objects.libraries, &objects.materials, options));
+        let mesh = weld(&chunks, &totals, &objects);
+        (
+            mesh,
+            materials.join().expect("loading textures does not panic"),
+        )
+    });
     Some(Geometry {
         mesh,
+        loaded_materials: Some(loaded_materials),
         libraries: objects.libraries,
         materials: objects.materials,
         scan: LineScan {
@@ -548,14 +569,11 @@ fn objects(chunks: &[Chunk], faces: usize, dir: &Path) -> Option<Objects> {
 
 /// The mesh `assemble` makes of tobj's objects: positions (with their colours) and UVs
 /// welded by value in the order faces first use them, each object's normals in the order its
-/// faces first use them, polygons cut by [`polygon_triangles`]; `None` without faces.
+/// faces first use them, polygons cut by [`polygon_triangles`].
 ///
 /// Each stream's ids depend only on that stream's corners, so positions are welded on one
 /// thread while UVs and normals are on another; the triangles are then made of the ids.
-fn weld(chunks: &[Chunk], totals: &Totals, objects: &Objects) -> Option<Mesh> {
-    if totals.faces == 0 {
-        return None;
-    }
+fn weld(chunks: &[Chunk], totals: &Totals, objects: &Objects) -> Mesh {
     // tobj gives an object no normals when it has no faces, and `assemble` then computes all.
     let file_normals =
         totals.form.normal && objects.runs.iter().all(|r| r.faces.start < r.faces.end);
@@ -611,7 +629,7 @@ fn weld(chunks: &[Chunk], totals: &Totals, objects: &Objects) -> Option<Mesh> {
     if !file_normals {
         mesh.compute_smooth_normals();
     }
-    Some(mesh)
+    mesh
 }
 
 /// The welded positions and their colours (linear), and each corner's position id.

@@ -75,7 +75,7 @@ fn assert_as_tobj(dir: &Path, text: &str) -> bool {
         assert_eq!(got, expected, "{chunks:?} chunks, file:\n{text}");
     }
     let text = super::super::read_text(&path, "an OBJ file").unwrap();
-    super::read(&path, &text, Some(3)).is_some()
+    super::read(&path, &text, Some(3), LoadOptions::default()).is_some()
 }
 
 const P: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0.5\n";
