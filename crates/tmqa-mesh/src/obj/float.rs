@@ -29,7 +29,7 @@ const POWERS_OF_TEN: [f64; 23] = [
 /// The largest mantissa that is exact in f64.
 const EXACT_MANTISSA: u64 = 1 << 53;
 
-/// `[+-]digits[.digits][(e|E)[+-]digits]` with at most 19 significant digits, where the
+/// `[+-]digits[.digits][(e|E)[+-]digits]` with at most 19 digits before the exponent, where the
 /// reasoning in the module comment gives the correctly rounded f32; `None` elsewhere.
 fn fast(text: &[u8]) -> Option<f32> {
     let (negative, digits) = match text.first()? {
@@ -37,33 +37,34 @@ fn fast(text: &[u8]) -> Option<f32> {
         b'+' => (false, &text[1..]),
         _ => (false, text),
     };
+    // The integer digits, then the fraction's, into one mantissa: at most 19 digits in all, so
+    // that it fits a u64 (a longer one, leading zeros included, is left to `str::parse`).
+    let digit = |at: usize| {
+        digits
+            .get(at)
+            .map(|b| b.wrapping_sub(b'0'))
+            .filter(|&d| d < 10)
+    };
     let mut mantissa: u64 = 0;
-    let mut significant = 0u32;
-    let mut exponent: i64 = 0;
-    let mut seen_digit = false;
     let mut at = 0;
-    let mut fraction = false;
-    while let Some(&byte) = digits.get(at) {
-        match byte {
-            b'0'..=b'9' => {
-                seen_digit = true;
-                if mantissa != 0 || byte != b'0' {
-                    significant += 1;
-                    if significant > 19 {
-                        return None;
-                    }
-                }
-                mantissa = mantissa * 10 + u64::from(byte - b'0');
-                exponent -= i64::from(fraction);
-            }
-            b'.' if !fraction => fraction = true,
-            _ => break,
-        }
+    while let Some(d) = digit(at) {
+        mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
         at += 1;
     }
-    if !seen_digit {
+    let integer_digits = at;
+    if digits.get(at) == Some(&b'.') {
+        at += 1;
+    }
+    let fraction_start = at;
+    while let Some(d) = digit(at) {
+        mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
+        at += 1;
+    }
+    let fraction_digits = at - fraction_start;
+    if integer_digits + fraction_digits == 0 || integer_digits + fraction_digits > 19 {
         return None;
     }
+    let mut exponent = -(fraction_digits as i64);
     if let Some(&marker) = digits.get(at) {
         if marker | 0x20 != b'e' {
             return None;
@@ -88,7 +89,7 @@ fn fast(text: &[u8]) -> Option<f32> {
     } else {
         // Cut to 15 digits (so that the next one up is still below 2^53): the number lies in
         // [low, low + 1) * 10^(exponent + cut digits).
-        let cut_digits = significant - 15;
+        let cut_digits = mantissa.ilog10() + 1 - 15;
         let low = mantissa / 10u64.pow(cut_digits);
         let scale = exponent + i64::from(cut_digits);
         let below = clinger(low, scale)?;
