@@ -353,11 +353,16 @@ fn parse_face(cursor: &mut Cursor, chunk: &mut Chunk) -> Option<()> {
     let counts = [chunk.positions.len(), chunk.uvs.len(), chunk.normals.len()].map(|n| n as i64);
     let mut arity = 0u32;
     loop {
-        let word = cursor.word();
-        if word.is_empty() {
-            break;
-        }
-        let (indices, form) = parse_corner(word)?;
+        let (indices, form) = match plain_corner(cursor) {
+            Some(corner) => corner,
+            None => {
+                let word = cursor.word();
+                if word.is_empty() {
+                    break;
+                }
+                parse_corner(word)?
+            }
+        };
         if *chunk.form.get_or_insert(form) != form {
             return None;
         }
@@ -383,6 +388,54 @@ fn parse_face(cursor: &mut Cursor, chunk: &mut Chunk) -> Option<()> {
     }
     chunk.arities.push(arity);
     Some(())
+}
+
+/// The next corner where it is written with unsigned indices only (as most files write
+/// them), read straight from the text: what [`parse_corner`] reads of its word. `None`, with
+/// the cursor where it was (past any blanks), for anything else.
+fn plain_corner(cursor: &mut Cursor) -> Option<([Option<i64>; STREAMS], Form)> {
+    while cursor.at < cursor.bytes.len() && is_blank(cursor.bytes[cursor.at]) {
+        cursor.at += 1;
+    }
+    let bytes = cursor.bytes;
+    let mut at = cursor.at;
+    let position = unsigned_index(bytes, &mut at)?;
+    let (mut uv, mut normal) = (None, None);
+    if bytes.get(at) == Some(&b'/') {
+        at += 1;
+        if bytes.get(at) != Some(&b'/') {
+            uv = Some(unsigned_index(bytes, &mut at)?);
+        }
+        if bytes.get(at) == Some(&b'/') {
+            at += 1;
+            normal = Some(unsigned_index(bytes, &mut at)?);
+        }
+    }
+    // The corner must end its word.
+    if bytes.get(at).is_some_and(|&b| !is_blank(b) && b != b'\n') {
+        return None;
+    }
+    cursor.at = at;
+    let form = Form {
+        uv: uv.is_some(),
+        normal: normal.is_some(),
+    };
+    Some(([Some(position), uv, normal], form))
+}
+
+/// The digits at `at` (1 to 18, as [`parse_index`] reads them) as a number, `at` moved past
+/// them.
+fn unsigned_index(bytes: &[u8], at: &mut usize) -> Option<i64> {
+    let start = *at;
+    let mut value = 0i64;
+    while let Some(&d) = bytes.get(*at).filter(|d| d.is_ascii_digit()) {
+        value = value * 10 + i64::from(d - b'0');
+        *at += 1;
+        if *at - start > 18 {
+            return None;
+        }
+    }
+    (*at > start).then_some(value)
 }
 
 /// A corner `v`, `v/vt`, `v//vn` or `v/vt/vn`: its indices as written and its form.

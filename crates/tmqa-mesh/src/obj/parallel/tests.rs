@@ -298,3 +298,57 @@ fn mutated_files_load_or_fail_as_tobj_reads_them() {
         taken.get()
     );
 }
+
+/// A corner read straight from the text is what `parse_corner` makes of its word; where it is
+/// not read so, the cursor is left at the word for `parse_corner`.
+#[test]
+fn plain_corners_read_as_their_words_do() {
+    use super::{parse_corner, plain_corner, Cursor};
+    let words = [
+        "1",
+        "1/2",
+        "1//3",
+        "1/2/3",
+        "01/002/0003",
+        "0",
+        "7/0/7",
+        "1/",
+        "1//",
+        "/1",
+        "//",
+        "-1",
+        "+1",
+        "1/-2",
+        "1/2/-3",
+        "1/2/3/4",
+        "1a",
+        "1/2a",
+        "1//3x",
+        "123456789012345678",
+        "1234567890123456789",
+        "1/123456789012345678",
+    ];
+    let mut plain_read = 0;
+    for word in words {
+        for end in ["", " ", "\t5", "\n", "\r\n"] {
+            let text = format!("  {word}{end}");
+            let mut cursor = Cursor {
+                bytes: text.as_bytes(),
+                at: 0,
+            };
+            match plain_corner(&mut cursor) {
+                Some(corner) => {
+                    plain_read += 1;
+                    assert_eq!(Some(corner), parse_corner(word.as_bytes()), "{text:?}");
+                    assert_eq!(cursor.at, 2 + word.len(), "{text:?}");
+                }
+                None => {
+                    assert_eq!(cursor.at, 2, "{text:?}");
+                    assert_eq!(cursor.word(), word.as_bytes(), "{text:?}");
+                }
+            }
+        }
+    }
+    // "1", "1/2", "1//3", "1/2/3", "01/002/0003", "0", "7/0/7" and the two 18-digit ones.
+    assert_eq!(plain_read, 9 * 5);
+}
