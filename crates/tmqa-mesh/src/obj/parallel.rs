@@ -425,6 +425,7 @@ fn plain_corner(cursor: &mut Cursor) -> Option<([Option<i64>; STREAMS], Form)> {
 
 /// The digits at `at` (1 to 18, as [`parse_index`] reads them) as a number, `at` moved past
 /// them.
+#[inline]
 fn unsigned_index(bytes: &[u8], at: &mut usize) -> Option<i64> {
     let start = *at;
     let mut value = 0i64;
@@ -630,11 +631,10 @@ fn weld(chunks: &[Chunk], totals: &Totals, objects: &Objects) -> Mesh {
     // tobj gives an object no normals when it has no faces, and `assemble` then computes all.
     let file_normals =
         totals.form.normal && objects.runs.iter().all(|r| r.faces.start < r.faces.end);
-    let corners = || chunks.iter().flat_map(|c| c.corners.iter());
     let ((positions, colours, position_ids), (uvs, normals, uv_normal_ids)) =
         std::thread::scope(|scope| {
             let others = scope.spawn(|| {
-                let (uvs, uv_ids) = weld_uvs(chunks, totals, corners());
+                let (uvs, uv_ids) = weld_uvs(chunks, totals);
                 let (normals, normal_ids) = if file_normals {
                     object_normals(chunks, totals, objects)
                 } else {
@@ -642,7 +642,7 @@ fn weld(chunks: &[Chunk], totals: &Totals, objects: &Objects) -> Mesh {
                 };
                 (uvs, normals, (uv_ids, normal_ids))
             });
-            let positions = weld_positions(chunks, totals, corners());
+            let positions = weld_positions(chunks, totals);
             (positions, others.join().expect("welding does not panic"))
         });
     let (uv_ids, normal_ids) = uv_normal_ids;
@@ -686,11 +686,7 @@ fn weld(chunks: &[Chunk], totals: &Totals, objects: &Objects) -> Mesh {
 }
 
 /// The welded positions and their colours (linear), and each corner's position id.
-fn weld_positions<'a>(
-    chunks: &[Chunk],
-    totals: &Totals,
-    corners: impl Iterator<Item = &'a [u32; STREAMS]>,
-) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>) {
+fn weld_positions(chunks: &[Chunk], totals: &Totals) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>) {
     let file: Vec<[f32; 3]> = chunks
         .iter()
         .flat_map(|c| c.positions.iter().copied())
@@ -711,27 +707,21 @@ fn weld_positions<'a>(
     let (mut positions, mut linear) = (Vec::new(), Vec::new());
     // Welded id of each first equal file position, once used (u32::MAX: not yet).
     let mut id_of = vec![u32::MAX; totals.positions];
-    let corner_ids = corners
-        .map(|corner| {
-            let p = first_equal[corner[0] as usize] as usize;
-            if id_of[p] == u32::MAX {
-                id_of[p] = positions.len() as u32;
-                positions.push(Vec3::from_array(file[p]));
-                linear.extend(file_linear.get(p));
-            }
-            id_of[p]
-        })
-        .collect();
+    let corner_ids = per_corner(chunks, 0, |index| {
+        let p = first_equal[index] as usize;
+        if id_of[p] == u32::MAX {
+            id_of[p] = positions.len() as u32;
+            positions.push(Vec3::from_array(file[p]));
+            linear.extend(file_linear.get(p));
+        }
+        id_of[p]
+    });
     (positions, linear, corner_ids)
 }
 
 /// The welded UVs and each corner's UV id; faces without UVs all get (0, 0), as `assemble`
 /// gives them.
-fn weld_uvs<'a>(
-    chunks: &[Chunk],
-    totals: &Totals,
-    corners: impl Iterator<Item = &'a [u32; STREAMS]>,
-) -> (Vec<Vec2>, Vec<u32>) {
+fn weld_uvs(chunks: &[Chunk], totals: &Totals) -> (Vec<Vec2>, Vec<u32>) {
     if !totals.form.uv {
         return (vec![Vec2::ZERO], Vec::new());
     }
@@ -739,20 +729,31 @@ fn weld_uvs<'a>(
     let mut uvs = Vec::new();
     let mut id_of = vec![u32::MAX; totals.uvs];
     let mut ids: WeldMap<[u32; 2]> = WeldMap::default();
-    let corner_ids = corners
-        .map(|corner| {
-            let t = corner[1] as usize;
-            if id_of[t] == u32::MAX {
-                let st = file[t];
-                id_of[t] = *ids.entry(st.map(f32::to_bits)).or_insert_with(|| {
-                    uvs.push(Vec2::from_array(st));
-                    uvs.len() as u32 - 1
-                });
-            }
-            id_of[t]
-        })
-        .collect();
+    let corner_ids = per_corner(chunks, 1, |t| {
+        if id_of[t] == u32::MAX {
+            let st = file[t];
+            id_of[t] = *ids.entry(st.map(f32::to_bits)).or_insert_with(|| {
+                uvs.push(Vec2::from_array(st));
+                uvs.len() as u32 - 1
+            });
+        }
+        id_of[t]
+    });
     (uvs, corner_ids)
+}
+
+/// `id` of each corner's index into `stream` (0: positions, 1: UVs), in file order.
+fn per_corner(chunks: &[Chunk], stream: usize, mut id: impl FnMut(usize) -> u32) -> Vec<u32> {
+    let mut ids = Vec::with_capacity(chunks.iter().map(|c| c.corners.len()).sum());
+    for chunk in chunks {
+        ids.extend(
+            chunk
+                .corners
+                .iter()
+                .map(|corner| id(corner[stream] as usize)),
+        );
+    }
+    ids
 }
 
 /// Each object's normals (normalized) in the order its faces first use them, one list after
