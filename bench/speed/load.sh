@@ -4,8 +4,8 @@
 # bench/speed/make_big_glb.py, and the Draco GLB stimulus `tmqa distort --format glb` writes
 # of that OBJ) and of the scan itself, timed by two builds of
 # crates/tmqa-mesh/examples/load_bench.rs (before / after) in the same run, interleaved;
-# prints each median, the ratio and the digests of the loaded meshes (equal digests: the same
-# mesh, bit for bit), and the load average before and after.
+# prints each median, the ratio, the CPU time per load and the digests of the loaded meshes
+# (equal digests: the same mesh, bit for bit), and the load average before and after.
 #
 #   bash bench/speed/load.sh BEFORE_LOAD_BENCH AFTER_LOAD_BENCH [ROUNDS=3] [TMQA]
 #
@@ -30,18 +30,30 @@ fi
 files+=("100k-face OBJ scan" "$scan" 5)
 echo "machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
 python3 - "$before" "$after" "$rounds" "${files[@]}" <<'PY'
-import json, statistics, subprocess, sys
+import json, resource, statistics, subprocess, sys
 before, after, rounds, *files = sys.argv[1:]
+
+def cpu_s():
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
 for label, path, runs in zip(files[0::3], files[1::3], files[2::3]):
     got = {"before": [], "after": []}
+    # CPU seconds (user + sys, every thread) per load, the process's start and digest included:
+    # steadier than wall time on a shared machine.
+    cpu = {"before": [], "after": []}
     digests = {}
     for _ in range(int(rounds)):
         for name, binary in (("before", before), ("after", after)):
+            start = cpu_s()
             out = json.loads(subprocess.run([binary, path, runs], check=True, capture_output=True, text=True).stdout)
+            cpu[name].append((cpu_s() - start) / int(runs))
             got[name].append(out["median_s"])
             digests[name] = (out["digest"], out["faces"], out["positions"], out["uvs"], out["normals"])
     b, a = statistics.median(got["before"]), statistics.median(got["after"])
-    print(f"{label}: before {b:.3f} s, after {a:.3f} s, ratio {b / a:.2f}x (best {min(got['before']):.3f} / {min(got['after']):.3f} s); "
+    cb, ca = statistics.median(cpu["before"]), statistics.median(cpu["after"])
+    print(f"{label}: before {b:.3f} s, after {a:.3f} s, ratio {b / a:.2f}x (best {min(got['before']):.3f} / {min(got['after']):.3f} s; "
+          f"CPU per load {cb:.3f} / {ca:.3f} s); "
           f"digest before {digests['before'][0]}, after {digests['after'][0]} "
           f"({'same mesh' if digests['before'] == digests['after'] else 'DIFFERENT MESH'}; faces, positions, uvs, normals {digests['after'][1:]})")
 PY
