@@ -622,8 +622,9 @@ fn assemble(path: &Path, models: &[tobj::Model]) -> Result<Mesh, MeshError> {
     Ok(mesh)
 }
 
-/// The welding maps (of this reader and the glTF reader): a value's bits to its index. Only
-/// lookups are made (indices follow the order of first use), so the hasher changes no result.
+/// The welding maps of tobj's path and of the parallel reader's UVs: a value's bits to its
+/// index. Only lookups are made (indices follow the order of first use), so the hasher changes
+/// no result.
 pub(crate) type WeldMap<K> = HashMap<K, u32, std::hash::BuildHasherDefault<WeldHasher>>;
 
 /// For each of `count` elements, the first element with an equal key (itself where none comes
@@ -701,9 +702,9 @@ fn sort_by_upper_half(entries: Vec<u64>) -> Vec<u64> {
     from
 }
 
-/// A multiply-rotate hasher (as rustc's FxHash): the keys are a file's float bits, so the
-/// denial-of-service resistance of the default SipHash buys nothing, and it took a sixth of a
-/// large scan's load.
+/// A multiply-rotate hasher (as rustc's FxHash), of the welding maps and of [`first_equal`]:
+/// the keys are a file's float bits, so the denial-of-service resistance of the default SipHash
+/// buys nothing, and it took a sixth of a large scan's load.
 #[derive(Default)]
 pub(crate) struct WeldHasher(u64);
 
