@@ -86,6 +86,10 @@ fn main() -> std::process::ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     embedded_onnxruntime::register();
+    // Large meshes are mapped rather than copied (a fifth of a 1M-face pair's CPU went to
+    // copying its two files); this process owns its exit, so a file truncated under it can
+    // end it with an error naming the file (docs/bad-input.md).
+    tmqa_io::mapped::map_large_files();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => commands::render::run(args),

@@ -7,6 +7,8 @@
 //!   file they share.
 //! - [`table`] is the one CSV reader and writer (RFC 4180 fields, a header, columns found by
 //!   name) of every table: the stimuli table, the scores table, the study's files.
+//! - Large inputs are mapped rather than copied ([`mapped`]), in a process that opts in and
+//!   so takes a file truncated under it as an error exit naming the file.
 //! - [`shard`] splits a batch job into cost-balanced shards (array tasks of a scheduler) and
 //!   checks and merges their output tables.
 //!
@@ -33,6 +35,7 @@
 //! ```
 
 mod file;
+pub mod mapped;
 pub mod shard;
 pub mod table;
 

@@ -13,6 +13,8 @@ fn main() {
     let runs: usize = args
         .next()
         .map_or(5, |r| r.parse().expect("RUNS is a number"));
+    // As the `tmqa` executable loads: large files mapped.
+    tmqa_io::mapped::map_large_files();
     let mut times = Vec::new();
     let mut mesh = None;
     for _ in 0..runs {

@@ -239,27 +239,60 @@ fn read_library(mtl_path: &Path) -> Result<Library, MeshError> {
     })
 }
 
+/// An OBJ or MTL file's text: read, or mapped when it is large (`tmqa_io::mapped`, in a
+/// process that opted in).
+pub(crate) enum Text {
+    Read(String),
+    /// A mapping checked to be UTF-8 from `start` (past a byte-order mark) to its end.
+    Mapped {
+        mapping: tmqa_io::mapped::Mapping,
+        start: usize,
+    },
+}
+
+impl std::ops::Deref for Text {
+    type Target = str;
+
+    fn deref(&self) -> &str {
+        match self {
+            Text::Read(text) => text,
+            // SAFETY: checked to be UTF-8 when it was mapped (`read_text`); the mapping is
+            // read-only, and a file truncated under it ends the process before a byte is read.
+            Text::Mapped { mapping, start } => unsafe {
+                std::str::from_utf8_unchecked(&mapping[*start..])
+            },
+        }
+    }
+}
+
 /// The file as text: UTF-8 (OBJ and MTL are ASCII in practice; UTF-8 names are kept), a
 /// leading byte-order mark dropped.
-fn read_text(path: &Path, what: &str) -> Result<String, MeshError> {
-    let bytes = read_bytes(path).map_err(|e| MeshError::io(path, e))?;
-    let mut text = String::from_utf8(bytes).map_err(|e| {
-        let offset = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..offset]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1;
+pub(crate) fn read_text(path: &Path, what: &str) -> Result<Text, MeshError> {
+    let not_utf8 = |bytes: &[u8], e: std::str::Utf8Error| {
+        let offset = e.valid_up_to();
+        let line = bytes[..offset].iter().filter(|&&b| b == b'\n').count() + 1;
         MeshError::Parse {
             path: path.into(),
             line: Some(line),
             message: format!("not {what}: not UTF-8 text (byte {offset})"),
         }
-    })?;
-    if text.starts_with('\u{feff}') {
-        text.drain(..'\u{feff}'.len_utf8());
+    };
+    const BOM: &str = "\u{feff}";
+    if let Some(mapping) = tmqa_io::mapped::map(path).map_err(|e| MeshError::io(path, e))? {
+        std::str::from_utf8(&mapping).map_err(|e| not_utf8(&mapping, e))?;
+        let start = if mapping.starts_with(BOM.as_bytes()) {
+            BOM.len()
+        } else {
+            0
+        };
+        return Ok(Text::Mapped { mapping, start });
     }
-    Ok(text)
+    let bytes = read_bytes(path).map_err(|e| MeshError::io(path, e))?;
+    let mut text = String::from_utf8(bytes).map_err(|e| not_utf8(e.as_bytes(), e.utf8_error()))?;
+    if text.starts_with(BOM) {
+        text.drain(..BOM.len());
+    }
+    Ok(Text::Read(text))
 }
 
 /// The file's bytes, as `std::fs::read` reads them; a large file in two halves on two threads

@@ -41,7 +41,15 @@ const DRACO_EXTENSION: &str = "KHR_draco_mesh_compression";
 
 /// Loads a `.gltf` or `.glb` file; `options` says what an unreadable texture does.
 pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
-    let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
+    let mapped = tmqa_io::mapped::map(path).map_err(|e| MeshError::io(path, e))?;
+    let read;
+    let bytes: &[u8] = match &mapped {
+        Some(mapping) => mapping,
+        None => {
+            read = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
+            &read
+        }
+    };
     let parse = |message: String| MeshError::Parse {
         path: path.into(),
         line: None,
@@ -60,7 +68,7 @@ pub fn load_gltf(path: &Path, options: LoadOptions) -> Result<Mesh, MeshError> {
     }
     // Parsed without the crate's validation, which rejects the Draco extension it does not
     // know; `validate` runs the same rules and skips only that one.
-    let gltf = ::gltf::Gltf::from_slice_without_validation(&bytes)
+    let gltf = ::gltf::Gltf::from_slice_without_validation(bytes)
         .map_err(|e| parse(format!("not a valid glTF file: {e}")))?;
     // Extensions first: an unsupported one can make a file that is valid with it look broken
     // without it (EXT_texture_webp's textures have no core `source`).
