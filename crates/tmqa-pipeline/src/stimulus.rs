@@ -100,14 +100,100 @@ fn render_views<T>(
     timings: &mut Timings,
     draw: impl Fn(&GpuMesh, &Camera) -> std::result::Result<T, RenderError>,
 ) -> Result<Vec<T>> {
+    let gpu = upload(renderer, mesh, timings)?;
+    draw_views(&gpu, cameras, timings, draw)
+}
+
+/// `mesh` uploaded to `renderer`; the time goes to `render_s`.
+fn upload(renderer: &Renderer, mesh: &Mesh, timings: &mut Timings) -> Result<GpuMesh> {
     let start = Instant::now();
     let gpu = renderer.upload(mesh)?;
+    timings.render_s += start.elapsed().as_secs_f64();
+    Ok(gpu)
+}
+
+/// One drawing per camera of an uploaded mesh, by `draw`; the time goes to `render_s`.
+fn draw_views<T>(
+    gpu: &GpuMesh,
+    cameras: &[Camera],
+    timings: &mut Timings,
+    draw: impl Fn(&GpuMesh, &Camera) -> std::result::Result<T, RenderError>,
+) -> Result<Vec<T>> {
+    let start = Instant::now();
     let images = cameras
         .iter()
-        .map(|camera| draw(&gpu, camera))
+        .map(|camera| draw(gpu, camera))
         .collect::<std::result::Result<Vec<_>, _>>()?;
     timings.render_s += start.elapsed().as_secs_f64();
     Ok(images)
+}
+
+/// The full snapshot of each camera, with its object mask taken from the render's coverage
+/// (one pass per view, not two).
+fn snapshots(
+    renderer: &Renderer,
+    gpu: &GpuMesh,
+    cameras: &[Camera],
+    timings: &mut Timings,
+) -> Result<Vec<(RgbImage, GrayImage)>> {
+    draw_views(gpu, cameras, timings, |gpu, camera| {
+        renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT)
+    })
+}
+
+/// One pair's score, as [`PreparedReference::new`] then [`PreparedReference::score`] give it,
+/// with the two meshes' work overlapped where one of them leaves a core idle: `distorted`
+/// uploads (normals, vertices and mip chains: one thread) while `reference` is drawn, and is
+/// drawn while the reference's patch features are computed. Same renders, same features,
+/// same score; `timings` sums both threads' times.
+#[allow(clippy::too_many_arguments)]
+pub fn score_pair(
+    metric: &Metric,
+    renderer: &Renderer,
+    reference: &Mesh,
+    distorted: &Mesh,
+    cameras: Vec<Camera>,
+    rule: PatchRule,
+    with_measures: bool,
+    timings: &mut Timings,
+) -> Result<(PreparedReference, StimulusScore)> {
+    let mut beside = Timings::default();
+    let (prepared, distorted_snapshots) = std::thread::scope(|s| {
+        let distorted_gpu = s.spawn(|| {
+            let mut t = Timings::default();
+            upload(renderer, distorted, &mut t).map(|gpu| (gpu, t))
+        });
+        let reference_gpu = upload(renderer, reference, timings);
+        let reference_snapshots =
+            reference_gpu.and_then(|gpu| snapshots(renderer, &gpu, &cameras, timings));
+        let distorted_gpu = distorted_gpu
+            .join()
+            .expect("uploading a mesh does not panic");
+        // The reference's error first, as when the two are scored one after the other.
+        let reference_snapshots = reference_snapshots?;
+        let (distorted_gpu, t) = distorted_gpu?;
+        beside.add(&t);
+        let views = &cameras;
+        let distorted_snapshots = s.spawn(move || {
+            let mut t = Timings::default();
+            snapshots(renderer, &distorted_gpu, views, &mut t).map(|r| (r, t))
+        });
+        let prepared = PreparedReference::from_renders(
+            metric,
+            cameras.clone(),
+            reference_snapshots,
+            rule,
+            timings,
+        );
+        let (distorted_snapshots, t) = distorted_snapshots
+            .join()
+            .expect("rendering a mesh does not panic")?;
+        beside.add(&t);
+        Ok::<_, crate::PipelineError>((prepared?, distorted_snapshots))
+    })?;
+    timings.add(&beside);
+    let score = prepared.score_renders(metric, distorted_snapshots, with_measures, timings)?;
+    Ok((prepared, score))
 }
 
 /// A reference rendered from its cameras, with the patch features of each view.
@@ -145,11 +231,20 @@ impl PreparedReference {
         rule: PatchRule,
         timings: &mut Timings,
     ) -> Result<Self> {
-        // The mask comes from the full render's coverage: one pass per view, not two.
-        let renders_and_masks =
-            render_views(renderer, reference, &cameras, timings, |gpu, camera| {
-                renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT)
-            })?;
+        let gpu = upload(renderer, reference, timings)?;
+        let renders = snapshots(renderer, &gpu, &cameras, timings)?;
+        Self::from_renders(metric, cameras, renders, rule, timings)
+    }
+
+    /// The reference prepared from its snapshots (`renders_and_masks`, one per camera): the
+    /// patch features of each view.
+    fn from_renders(
+        metric: &Metric,
+        cameras: Vec<Camera>,
+        renders_and_masks: Vec<(RgbImage, GrayImage)>,
+        rule: PatchRule,
+        timings: &mut Timings,
+    ) -> Result<Self> {
         let mut renders = Vec::with_capacity(cameras.len());
         let mut prepared = Vec::with_capacity(cameras.len());
         for (full, mask) in renders_and_masks {
@@ -181,12 +276,22 @@ impl PreparedReference {
         with_measures: bool,
         timings: &mut Timings,
     ) -> Result<StimulusScore> {
+        let gpu = upload(renderer, stimulus, timings)?;
+        let snapshots = snapshots(renderer, &gpu, &self.cameras, timings)?;
+        self.score_renders(metric, snapshots, with_measures, timings)
+    }
+
+    /// Scores a stimulus from its snapshots (`renders_and_masks`, one per camera of this
+    /// reference).
+    fn score_renders(
+        &self,
+        metric: &Metric,
+        renders_and_masks: Vec<(RgbImage, GrayImage)>,
+        with_measures: bool,
+        timings: &mut Timings,
+    ) -> Result<StimulusScore> {
         let (renders, masks): (Vec<RgbImage>, Vec<GrayImage>) =
-            render_views(renderer, stimulus, &self.cameras, timings, |gpu, camera| {
-                renderer.render_with_mask(gpu, camera, RENDER_WIDTH, RENDER_HEIGHT)
-            })?
-            .into_iter()
-            .unzip();
+            renders_and_masks.into_iter().unzip();
         let views = self
             .views
             .iter()

@@ -20,7 +20,7 @@ use tmqa_metric::patches::ObjectMask;
 use tmqa_metric::{heatmap, Metric, Timings, ViewScore};
 use tmqa_pipeline::manifest;
 use tmqa_pipeline::panel::{self, PanelList, PanelMetric, PanelScores};
-use tmqa_pipeline::stimulus::{cameras, PreparedReference, ViewSet};
+use tmqa_pipeline::stimulus::{cameras, ViewSet};
 use tmqa_render::Renderer;
 
 use crate::commands::common::{load_mesh, write_png, LightingArgs};
@@ -330,7 +330,8 @@ fn score_images(
 /// The two meshes load, each on its own thread, while the model loads and the graphics
 /// device starts up and compiles its first frame (a warm-up draw), each on its own thread
 /// too: together they take about as long as a large scan's load (bench/notes.md). `load_s`
-/// is the longer load, which overlaps `setup_s`.
+/// is the longer load, which overlaps `setup_s`. The two meshes' renders and features then
+/// overlap too ([`tmqa_pipeline::stimulus::score_pair`]: 5-7 % off a 1M-face pair).
 fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Result<()> {
     let timed_load = |path: &Path| {
         let start = Instant::now();
@@ -367,18 +368,13 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
     let mut timings = Timings::default();
     let cameras = cameras(&renderer, &reference_mesh, args.view_set(), &mut timings)?;
     let rule = metric.patch_rule(args.min_coverage, args.metrics.is_some());
-    let prepared = PreparedReference::new(
+    let (prepared, s) = tmqa_pipeline::stimulus::score_pair(
         &metric,
         &renderer,
         &reference_mesh,
+        &distorted_mesh,
         cameras,
         rule,
-        &mut timings,
-    )?;
-    let s = prepared.score(
-        &metric,
-        &renderer,
-        &distorted_mesh,
         args.metrics.is_some(),
         &mut timings,
     )?;
