@@ -88,8 +88,10 @@ fn main() -> std::process::ExitCode {
     embedded_onnxruntime::register();
     // Large meshes are mapped rather than copied (a fifth of a 1M-face pair's CPU went to
     // copying its two files); this process owns its exit, so a file truncated under it can
-    // end it with an error naming the file (docs/bad-input.md).
+    // end it with an error naming the file (docs/bad-input.md). Freed memory is kept from
+    // the start: the loaders' temporaries as well as Lavapipe's frames.
     tmqa_io::mapped::map_large_files();
+    tmqa_io::keep_freed_memory();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => commands::render::run(args),

@@ -8,7 +8,8 @@
 //! - [`table`] is the one CSV reader and writer (RFC 4180 fields, a header, columns found by
 //!   name) of every table: the stimuli table, the scores table, the study's files.
 //! - Large inputs are mapped rather than copied ([`mapped`]), in a process that opts in and
-//!   so takes a file truncated under it as an error exit naming the file.
+//!   so takes a file truncated under it as an error exit naming the file; freed memory is kept
+//!   for the next allocation instead of being faulted in again ([`keep_freed_memory`]).
 //! - [`shard`] splits a batch job into cost-balanced shards (array tasks of a scheduler) and
 //!   checks and merges their output tables.
 //!
@@ -36,6 +37,7 @@
 
 mod file;
 pub mod mapped;
+mod memory;
 pub mod shard;
 pub mod table;
 
@@ -43,3 +45,4 @@ pub use file::{
     atomic_write, atomic_write_bytes, remove_stray_temporaries, temporary_sibling, FileError,
     FileLock,
 };
+pub use memory::keep_freed_memory;

@@ -13,8 +13,9 @@ fn main() {
     let runs: usize = args
         .next()
         .map_or(5, |r| r.parse().expect("RUNS is a number"));
-    // As the `tmqa` executable loads: large files mapped.
+    // As the `tmqa` executable loads: large files mapped, freed memory kept.
     tmqa_io::mapped::map_large_files();
+    tmqa_io::keep_freed_memory();
     let mut times = Vec::new();
     let mut mesh = None;
     for _ in 0..runs {

@@ -83,7 +83,8 @@ impl Renderer {
                 "{samples} MSAA samples: use 1 or 4"
             )));
         }
-        keep_freed_memory();
+        // Lavapipe frees and allocates tens of megabytes in every frame.
+        tmqa_io::keep_freed_memory();
         let (adapter, _instance) = [wgpu::Backends::VULKAN, wgpu::Backends::GL]
             .into_iter()
             .find_map(|backends| {
@@ -508,29 +509,6 @@ impl Renderer {
             frame_buffer,
             frame_group,
         }
-    }
-}
-
-/// Lavapipe allocates and frees tens of megabytes in every frame (about 26 MB at 100k
-/// triangles and one sample), which glibc gives back to the kernel at each free, so that the
-/// next frame faults them in again, zeroed: a fifth of the steady frame's CPU. Keeping up to
-/// 64 MiB of freed memory in the heap and serving blocks of up to 32 MiB from it (glibc's
-/// `mallopt`; process-wide, set once) takes those page faults out of the steady frame.
-fn keep_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    {
-        use std::ffi::c_int;
-        extern "C" {
-            fn mallopt(param: c_int, value: c_int) -> c_int;
-        }
-        const M_TRIM_THRESHOLD: c_int = -1;
-        const M_MMAP_THRESHOLD: c_int = -3;
-        static ONCE: std::sync::Once = std::sync::Once::new();
-        // SAFETY: mallopt only sets the allocator's tunables; both values are in range.
-        ONCE.call_once(|| unsafe {
-            mallopt(M_TRIM_THRESHOLD, 64 << 20);
-            mallopt(M_MMAP_THRESHOLD, 32 << 20);
-        });
     }
 }
 
