@@ -141,11 +141,18 @@ fn snapshots(
     })
 }
 
-/// One pair's score, as [`PreparedReference::new`] then [`PreparedReference::score`] give it,
-/// with the two meshes' work overlapped where one of them leaves a core idle: `distorted`
-/// uploads (normals, vertices and mip chains: one thread) while `reference` is drawn, and is
-/// drawn while the reference's patch features are computed. Same renders, same features,
-/// same score; `timings` sums both threads' times.
+/// Meshes of this many triangles or more (the two together) are worth [`score_pair`]'s
+/// overlap: at 1.8M triangles (two 900k-face meshes) it took 5-17 % off the pair, at 3.2M
+/// 5-9 %, while at 200k (two 100k-face scans) the reference's features, computed on every core
+/// beside the other render, took longer by as much as the overlap saved (bench/speed/results.md,
+/// "Stop 34").
+pub const OVERLAP_FROM_TRIANGLES: usize = 1_000_000;
+
+/// One pair's score, as [`PreparedReference::new`] then [`PreparedReference::score`] give it;
+/// with `overlap`, the two meshes' work overlaps where one of them leaves a core idle:
+/// `distorted` uploads (normals, vertices and mip chains: one thread) while `reference` is
+/// drawn, and is drawn while the reference's patch features are computed. Same renders, same
+/// features, same score either way; `timings` sums both threads' times.
 #[allow(clippy::too_many_arguments)]
 pub fn score_pair(
     metric: &Metric,
@@ -155,8 +162,14 @@ pub fn score_pair(
     cameras: Vec<Camera>,
     rule: PatchRule,
     with_measures: bool,
+    overlap: bool,
     timings: &mut Timings,
 ) -> Result<(PreparedReference, StimulusScore)> {
+    if !overlap {
+        let prepared = PreparedReference::new(metric, renderer, reference, cameras, rule, timings)?;
+        let score = prepared.score(metric, renderer, distorted, with_measures, timings)?;
+        return Ok((prepared, score));
+    }
     let mut beside = Timings::default();
     let (prepared, distorted_snapshots) = std::thread::scope(|s| {
         let distorted_gpu = s.spawn(|| {

@@ -38,6 +38,9 @@ fn the_overlapped_pair_scores_as_the_reference_then_the_stimulus() {
         views,
         rule,
         true,
+        // Overlapped, as `tmqa score` scores large meshes (this pebble is far below
+        // OVERLAP_FROM_TRIANGLES, which only decides whether it pays).
+        true,
         &mut timings,
     )
     .unwrap();

@@ -330,8 +330,8 @@ fn score_images(
 /// The two meshes load, each on its own thread, while the model loads and the graphics
 /// device starts up and compiles its first frame (a warm-up draw), each on its own thread
 /// too: together they take about as long as a large scan's load (bench/notes.md). `load_s`
-/// is the longer load, which overlaps `setup_s`. The two meshes' renders and features then
-/// overlap too ([`tmqa_pipeline::stimulus::score_pair`]: 5-7 % off a 1M-face pair).
+/// is the longer load, which overlaps `setup_s`. Large meshes' renders and features then
+/// overlap too ([`tmqa_pipeline::stimulus::score_pair`]: 5-9 % off a 1M-face pair).
 fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Result<()> {
     let timed_load = |path: &Path| {
         let start = Instant::now();
@@ -368,6 +368,8 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
     let mut timings = Timings::default();
     let cameras = cameras(&renderer, &reference_mesh, args.view_set(), &mut timings)?;
     let rule = metric.patch_rule(args.min_coverage, args.metrics.is_some());
+    let overlap = reference_mesh.triangles.len() + distorted_mesh.triangles.len()
+        >= tmqa_pipeline::stimulus::OVERLAP_FROM_TRIANGLES;
     let (prepared, s) = tmqa_pipeline::stimulus::score_pair(
         &metric,
         &renderer,
@@ -376,6 +378,7 @@ fn score_meshes(reference: &Path, distorted: &Path, args: &Args) -> anyhow::Resu
         cameras,
         rule,
         args.metrics.is_some(),
+        overlap,
         &mut timings,
     )?;
     let views_json = json!(prepared.cameras.iter().map(|c| c.view).collect::<Vec<_>>());
