@@ -85,11 +85,11 @@ def main() -> None:
         f.write(f"# {os.path.basename(source)} with every triangle cut into {n}x{n} (bench/speed/make_dense_obj.py)\n")
         f.write("\n".join(h for h in header if h.startswith("mtllib")) + "\n")
         for p, _, _ in vertices:
-            f.write("v %.7g %.7g %.7g\n" % tuple(p))
+            f.write("v {:.7g} {:.7g} {:.7g}\n".format(*p))
         for _, t, _ in vertices:
-            f.write("vt %.7g %.7g\n" % tuple(t))
+            f.write("vt {:.7g} {:.7g}\n".format(*t))
         for _, _, nn in vertices:
-            f.write("vn %.7g %.7g %.7g\n" % tuple(nn))
+            f.write("vn {:.7g} {:.7g} {:.7g}\n".format(*nn))
         f.write("\n".join(h for h in header if not h.startswith("mtllib")) + "\n")
         for face in out_faces:
             f.write("f " + " ".join(f"{i + 1}/{i + 1}/{i + 1}" for i in face) + "\n")
