@@ -19,7 +19,8 @@ use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicUsize, Ordering};
 use std::sync::OnceLock;
 
 /// Files of this size or more are mapped once [`map_large_files`] was called; smaller ones
-/// are read (a mapping's set-up and unmapping cost more than copying a few megabytes).
+/// are read, as before (the size from which the OBJ reader already read a file in two halves
+/// on two threads).
 pub const MAP_FROM_BYTES: u64 = 8 << 20;
 
 /// The exit code of a process whose mapped input was truncated under it: 3, bad input data
@@ -63,10 +64,10 @@ pub fn map(path: &Path) -> io::Result<Option<Mapping>> {
     let Some(slot) = Slot::claim(path) else {
         return Ok(None);
     };
-    // SAFETY: the mapping is read-only and private to this process; the one way another
-    // program can invalidate it, truncating the file, raises SIGBUS, which the handler
-    // installed by `map_large_files` turns into an error exit naming the file (the slot holds
-    // its address range from before the first access).
+    // SAFETY: the mapping is read-only; the one way another program can invalidate it,
+    // truncating the file, raises SIGBUS, which the handler installed by `map_large_files`
+    // turns into an error exit naming the file (the slot holds its address range from before
+    // the first access).
     match unsafe { memmap2::MmapOptions::new().populate().map(&file) } {
         Ok(map) => {
             slot.register(&map);
@@ -81,7 +82,7 @@ pub fn map(path: &Path) -> io::Result<Option<Mapping>> {
 
 static MAPPING_ENABLED: AtomicBool = AtomicBool::new(false);
 
-/// Lets [`read`] map large files in this process, installing the `SIGBUS` handler first;
+/// Lets [`map`] map large files in this process, installing the `SIGBUS` handler first;
 /// without a handler (the call fails) files keep being read.
 pub fn map_large_files() {
     #[cfg(target_os = "linux")]
