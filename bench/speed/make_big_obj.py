@@ -10,6 +10,16 @@ import os
 import sys
 
 
+def link_beside(source: str, out: str) -> None:
+    """Links every file beside SOURCE but the OBJs (its MTL, textures, SOURCE.md) beside OUT."""
+    src_dir, out_dir = os.path.dirname(os.path.abspath(source)), os.path.dirname(os.path.abspath(out))
+    for name in os.listdir(src_dir):
+        if not name.endswith(".obj") and os.path.isfile(os.path.join(src_dir, name)):
+            link = os.path.join(out_dir, name)
+            if not os.path.exists(link):
+                os.symlink(os.path.join(src_dir, name), link)
+
+
 def main() -> None:
     source, out = sys.argv[1], sys.argv[2]
     copies = int(sys.argv[3]) if len(sys.argv) > 3 else 10
@@ -43,12 +53,7 @@ def main() -> None:
                     f.write("f " + " ".join(corners) + "\n")
                 else:
                     f.write(line + "\n")
-    src_dir, out_dir = os.path.dirname(os.path.abspath(source)), os.path.dirname(os.path.abspath(out))
-    for name in os.listdir(src_dir):
-        if not name.endswith(".obj") and os.path.isfile(os.path.join(src_dir, name)):
-            link = os.path.join(out_dir, name)
-            if not os.path.exists(link):
-                os.symlink(os.path.join(src_dir, name), link)
+    link_beside(source, out)
 
 
 if __name__ == "__main__":

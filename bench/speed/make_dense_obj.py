@@ -17,6 +17,8 @@ import math
 import os
 import sys
 
+from make_big_obj import link_beside
+
 
 def lerp(a, b, t):
     return [x + (y - x) * t for x, y in zip(a, b)]
@@ -93,12 +95,7 @@ def main() -> None:
         f.write("\n".join(h for h in header if not h.startswith("mtllib")) + "\n")
         for face in out_faces:
             f.write("f " + " ".join(f"{i + 1}/{i + 1}/{i + 1}" for i in face) + "\n")
-    src_dir, out_dir = os.path.dirname(os.path.abspath(source)), os.path.dirname(os.path.abspath(out))
-    for name in os.listdir(src_dir):
-        if not name.endswith(".obj") and os.path.isfile(os.path.join(src_dir, name)):
-            link = os.path.join(out_dir, name)
-            if not os.path.exists(link):
-                os.symlink(os.path.join(src_dir, name), link)
+    link_beside(source, out)
     print(f"{out}: {len(out_faces)} faces, {len(vertices)} vertices")
 
 
